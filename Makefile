@@ -1,0 +1,26 @@
+# Two commands for a fresh machine: `make test` and `make race`; both set up on first use.
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.setup-stamp
+SETUP_INPUTS := scripts/setup.sh requirements.txt requirements-lock.txt setup.py setup.cfg package.xml \
+	msg_defs/package.xml msg_defs/CMakeLists.txt $(wildcard msg_defs/msg/*.msg)
+
+.PHONY: setup test race bench clean
+
+$(STAMP): $(SETUP_INPUTS)
+	VENV=$(VENV) bash scripts/setup.sh
+	touch $@
+
+setup: $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pytest -q -p no:cacheprovider test
+
+race: $(STAMP)
+	$(VENV)/bin/hybrid-race $(RACE_ARGS)
+
+bench: $(STAMP)
+	$(VENV)/bin/hybrid-bench track
+
+clean:
+	rm -rf build install log

@@ -1,0 +1,91 @@
+"""hybrid-bench <name>: micro-benchmarks, one JSON object on stdout per run.
+
+Every entry warms up, then times ``--repeat`` runs on one thread (torch and BLAS pinned to one thread
+unless --threads is given) and reports name, n, median_ms, p95_ms, p99_ms and its workload size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from typing import Callable
+
+import numpy as np
+
+
+def _pin_threads(threads: int) -> None:
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = str(threads)
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(threads)
+    except ImportError:
+        pass
+
+
+def time_it(func: Callable[[], object], repeat: int, warmup: int) -> dict:
+    for _ in range(warmup):
+        func()
+    samples = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        func()
+        samples.append((time.perf_counter() - start) * 1e3)
+    arr = np.asarray(samples)
+    return {
+        "n": repeat,
+        "median_ms": round(float(np.median(arr)), 4),
+        "p95_ms": round(float(np.percentile(arr, 95)), 4),
+        "p99_ms": round(float(np.percentile(arr, 99)), 4),
+        "min_ms": round(float(arr.min()), 4),
+    }
+
+
+def bench_track(args: argparse.Namespace) -> dict:
+    """Cartesian -> Frenet of ``--points`` points spread over the whole track, inside the bounds."""
+    from hybrid_planner_ros.track import load_track
+
+    ref = load_track(args.track)
+    rng = np.random.default_rng(args.seed)
+    s = rng.uniform(0.0, ref.length_m, args.points)
+    left = rng.uniform(size=args.points) < 0.5
+    d = np.where(left, ref.interp(ref.w_left_m, s), -ref.interp(ref.w_right_m, s)) * rng.uniform(0.0, 1.0, args.points)
+    x, y = ref.to_cartesian(s, d)
+    hint = s + rng.uniform(-5.0, 5.0, args.points)
+    result = {"name": "track", "track": args.track, "points": args.points, "mode": "with_hint" if args.hint else "no_hint"}
+    result.update(time_it(lambda: ref.to_frenet(x, y, s_hint_m=hint if args.hint else None), args.repeat, args.warmup))
+    s2, d2 = ref.to_frenet(x, y, s_hint_m=hint if args.hint else None)
+    xr, yr = ref.to_cartesian(s2, d2)
+    result["max_roundtrip_error_m"] = float(np.max(np.hypot(xr - x, yr - y)))
+    return result
+
+
+BENCHES = {"track": bench_track}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="hybrid-bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("name", choices=sorted(BENCHES), help="benchmark to run")
+    parser.add_argument("--repeat", type=int, default=50, help="timed repetitions")
+    parser.add_argument("--warmup", type=int, default=5, help="untimed repetitions first")
+    parser.add_argument("--threads", type=int, default=1, help="threads for numpy/torch")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--track", default="YasMarina")
+    parser.add_argument("--points", type=int, default=100_000, help="track: points converted per run")
+    parser.add_argument("--hint", action="store_true", help="track: pass a hint s within 5 m of the truth")
+    args = parser.parse_args(argv)
+    if args.repeat < 1 or args.warmup < 0:
+        parser.error("--repeat must be >= 1 and --warmup >= 0")
+    _pin_threads(args.threads)
+    result = BENCHES[args.name](args)
+    result["threads"] = args.threads
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,16 @@
+"""Track model: CSV loading, the race-line Reference with its Frenet frame, race line QP, speed profile."""
+
+from hybrid_planner_ros.track.builder import build_reference, load_track
+from hybrid_planner_ros.track.io import Centerline, TrackFileError, load_centerline, load_raceline, vendored_track_names
+from hybrid_planner_ros.track.reference import Reference
+
+__all__ = [
+    "Centerline",
+    "Reference",
+    "TrackFileError",
+    "build_reference",
+    "load_centerline",
+    "load_raceline",
+    "load_track",
+    "vendored_track_names",
+]

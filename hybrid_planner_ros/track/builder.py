@@ -1,0 +1,70 @@
+"""Build the race-line Reference of a track: geometry from the race line, edges from the centre line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hybrid_planner_ros.track.bounds import centre_reference, edge_distances
+from hybrid_planner_ros.track.io import Centerline, TrackFileError, load_centerline, load_raceline, vendored_paths
+from hybrid_planner_ros.track.reference import Reference, resample_closed_curve
+from hybrid_planner_ros.track.speed_profile import speed_profile
+from hybrid_planner_ros.vehicle import VehicleParams
+
+FloatArray = NDArray[np.float64]
+
+DEFAULT_DS_M = 1.0
+# A race line may touch the edges this much outside (data rounding: the TUM line is drawn for a point car
+# and sits up to ~0.3 m beyond our spline of the centre-line edges); there its edge distance is set to 0.
+EDGE_TOLERANCE_M = 0.5
+
+
+def build_reference(name: str, centerline: Centerline, raceline_xy: FloatArray, vehicle: VehicleParams, ds_m: float = DEFAULT_DS_M) -> Reference:
+    """Smooth closed reference on the race line with edge distances and the vehicle's speed profile.
+
+    The race line is resampled at ~``ds_m`` by a periodic cubic spline (s, x, y, yaw, kappa); w_left and
+    w_right are measured from each race-line sample along its normal to the edges given by the centre line
+    and its widths; v_ref comes from ``speed_profile``. The race line must lie inside the track (up to
+    EDGE_TOLERANCE_M, where the distance is clipped to 0).
+    """
+    x, y, yaw, kappa, length = resample_closed_curve(raceline_xy[:, 0], raceline_xy[:, 1], ds_m)
+    centre = centre_reference(centerline)
+    w_left, w_right = edge_distances(centre, x, y, yaw)
+    outside = np.flatnonzero((w_left < -EDGE_TOLERANCE_M) | (w_right < -EDGE_TOLERANCE_M))
+    if outside.size:
+        raise ValueError(f"{name}: race line leaves the track at s = {outside[0] * length / x.size:.1f} m")
+    w_left, w_right = np.maximum(w_left, 0.0), np.maximum(w_right, 0.0)
+    ds = length / x.size
+    v_ref = speed_profile(kappa, ds, vehicle)
+    return Reference(name, np.arange(x.size) * ds, x, y, yaw, kappa, w_left, w_right, v_ref, length)
+
+
+def load_track(
+    name: str | None = None,
+    vehicle: VehicleParams | None = None,
+    raceline: str = "safe",
+    centerline_path: str | Path | None = None,
+    raceline_path: str | Path | None = None,
+    ds_m: float = DEFAULT_DS_M,
+) -> Reference:
+    """Load a track by vendored ``name`` (e.g. 'YasMarina', race line 'safe' or 'tum'), or from two CSV paths.
+
+    Paths take precedence over the name. Raises TrackFileError (file and line in the message) on bad files.
+    """
+    from hybrid_planner_ros.vehicle import load_vehicle
+
+    vehicle = vehicle if vehicle is not None else load_vehicle()
+    if centerline_path is None or raceline_path is None:
+        if name is None:
+            raise ValueError("give a vendored track name or both centerline_path and raceline_path")
+        default_centre, default_line = vendored_paths(name, raceline)
+        centerline_path = centerline_path or default_centre
+        raceline_path = raceline_path or default_line
+    centerline = load_centerline(centerline_path)
+    line = load_raceline(raceline_path)
+    try:
+        return build_reference(name or Path(centerline_path).stem, centerline, line, vehicle, ds_m)
+    except ValueError as err:
+        raise TrackFileError(raceline_path, str(err)) from None

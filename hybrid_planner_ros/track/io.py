@@ -1,0 +1,107 @@
+"""Readers for the racetrack-database CSV formats, with errors that name the file and the line."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hybrid_planner_ros.paths import config_dir
+
+FloatArray = NDArray[np.float64]
+
+
+class TrackFileError(ValueError):
+    """A track or race line file is missing or malformed. ``str()`` names the file and, where known, the line."""
+
+    def __init__(self, path: str | Path, message: str, line: int | None = None) -> None:
+        self.path = str(path)
+        self.line = line
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {message}")
+
+
+@dataclass(frozen=True)
+class Centerline:
+    """Closed centre line with track widths, as in racetrack-database ``tracks/<Name>.csv``."""
+
+    x_m: FloatArray
+    y_m: FloatArray
+    w_right_m: FloatArray
+    w_left_m: FloatArray
+
+
+def _read_rows(path: Path, n_columns: int) -> FloatArray:
+    """Read a comma-separated file of ``n_columns`` finite floats per row; '#' lines are comments."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise TrackFileError(path, "file not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise TrackFileError(path, f"cannot read: {err}") from None
+    rows = []
+    for line_no, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        cells = [c.strip() for c in line.split(",")]
+        if len(cells) != n_columns:
+            raise TrackFileError(path, f"expected {n_columns} comma-separated values, got {len(cells)}", line_no)
+        try:
+            values = [float(c) for c in cells]
+        except ValueError:
+            raise TrackFileError(path, f"not a number in {line!r}", line_no) from None
+        if not all(np.isfinite(values)):
+            raise TrackFileError(path, f"non-finite value in {line!r}", line_no)
+        rows.append(values)
+    if len(rows) < 10:
+        raise TrackFileError(path, f"a closed track needs at least 10 points, found {len(rows)}")
+    return np.asarray(rows, dtype=np.float64)
+
+
+def load_centerline(path: str | Path) -> Centerline:
+    """Load ``# x_m,y_m,w_tr_right_m,w_tr_left_m`` rows; widths must be positive."""
+    path = Path(path)
+    data = _read_rows(path, 4)
+    bad = np.flatnonzero((data[:, 2] <= 0) | (data[:, 3] <= 0))
+    if bad.size:
+        raise TrackFileError(path, "track widths must be positive", line=_data_line_number(path, int(bad[0])))
+    return Centerline(x_m=data[:, 0].copy(), y_m=data[:, 1].copy(), w_right_m=data[:, 2].copy(), w_left_m=data[:, 3].copy())
+
+
+def load_raceline(path: str | Path) -> FloatArray:
+    """Load ``# x_m,y_m`` rows of a closed race line; returns an (n, 2) array."""
+    return _read_rows(Path(path), 2)
+
+
+def _data_line_number(path: Path, data_index: int) -> int:
+    """1-based file line of the data row ``data_index`` (comments and blank lines skipped)."""
+    count = -1
+    for line_no, raw in enumerate(path.read_text().splitlines(), start=1):
+        line = raw.strip()
+        if line and not line.startswith("#"):
+            count += 1
+            if count == data_index:
+                return line_no
+    return line_no
+
+
+RACELINE_KINDS = ("safe", "tum")
+
+
+def vendored_track_names() -> list[str]:
+    """Names of the tracks shipped under config/tracks/centerlines."""
+    return sorted(p.stem for p in (config_dir() / "tracks" / "centerlines").glob("*.csv"))
+
+
+def vendored_paths(name: str, raceline: str = "safe") -> tuple[Path, Path]:
+    """Centre line and race line files of a vendored track; ``raceline`` is 'safe' (ours) or 'tum'."""
+    if raceline not in RACELINE_KINDS:
+        raise ValueError(f"raceline must be one of {RACELINE_KINDS}, got {raceline!r}")
+    tracks = config_dir() / "tracks"
+    names = vendored_track_names()
+    if name not in names:
+        raise TrackFileError(tracks / "centerlines" / f"{name}.csv", f"no vendored track {name!r}; known: {names}")
+    return tracks / "centerlines" / f"{name}.csv", tracks / f"racelines_{raceline}" / f"{name}.csv"

@@ -1,0 +1,219 @@
+"""The race-line reference of a closed track and its Frenet frame (d = 0 on the race line, positive left).
+
+Between two samples k and k+1 the reference is the chord P(u) = P_k + u (P_k+1 - P_k), u in [0, 1], with
+the normal blended linearly, N(u) = (1 - u) N_k + u N_k+1. A point is p = P(u) + d N(u) / |N(u)|. Because
+the normals are blended there are no gaps or overlaps between segments on the outside or inside of a bend
+(as a per-segment normal would have), and both directions of the conversion use the same formula, so a
+Cartesian -> Frenet -> Cartesian round trip is exact up to rounding.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.interpolate import CubicSpline
+from scipy.spatial import cKDTree
+
+FloatArray = NDArray[np.float64]
+
+# Lookup grid for Cartesian -> Frenet without a hint: cell size and padding around the reference [m].
+GRID_CELL_M = 2.0
+GRID_PAD_M = 60.0
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Uniformly sampled closed reference. Arrays have shape (n,); sample k is at s = k * ds_m."""
+
+    name: str
+    s_m: FloatArray
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+    kappa_1pm: FloatArray
+    w_left_m: FloatArray
+    w_right_m: FloatArray
+    v_ref_mps: FloatArray
+    length_m: float
+    _tree: cKDTree = field(init=False, repr=False, compare=False)
+    _grid: tuple | None = field(init=False, repr=False, compare=False, default=None)
+
+    def __post_init__(self) -> None:
+        n = self.s_m.size
+        for name in ("x_m", "y_m", "yaw_rad", "kappa_1pm", "w_left_m", "w_right_m", "v_ref_mps"):
+            if getattr(self, name).shape != (n,):
+                raise ValueError(f"Reference.{name} must have shape ({n},), got {getattr(self, name).shape}")
+        if n < 10 or not np.allclose(np.diff(self.s_m), self.ds_m, rtol=1e-6, atol=1e-9) or self.s_m[0] != 0.0:
+            raise ValueError("Reference.s_m must start at 0 and be uniformly spaced with at least 10 samples")
+        object.__setattr__(self, "_tree", cKDTree(np.column_stack([self.x_m, self.y_m])))
+        # Per-segment constants of the Frenet map (segment k runs from sample k to k+1).
+        nx, ny = -np.sin(self.yaw_rad), np.cos(self.yaw_rad)
+        derived = {
+            "_nx": nx, "_ny": ny,
+            "_seg_dx": np.roll(self.x_m, -1) - self.x_m, "_seg_dy": np.roll(self.y_m, -1) - self.y_m,
+            "_seg_dnx": np.roll(nx, -1) - nx, "_seg_dny": np.roll(ny, -1) - ny,
+        }
+        derived["_seg_a2"] = -(derived["_seg_dx"] * derived["_seg_dny"] - derived["_seg_dy"] * derived["_seg_dnx"])
+        derived["_seg_cross_dn0"] = derived["_seg_dx"] * ny - derived["_seg_dy"] * nx
+        for name, value in derived.items():
+            object.__setattr__(self, name, value)
+
+    @property
+    def n(self) -> int:
+        return int(self.s_m.size)
+
+    @property
+    def ds_m(self) -> float:
+        return self.length_m / self.s_m.size
+
+    # -- interpolation along s -------------------------------------------------------------------------
+    def _segment(self, s_m: FloatArray) -> tuple[NDArray[np.int64], FloatArray]:
+        """Segment index k and fraction u in [0, 1) of arc lengths (wrapped onto one lap)."""
+        pos = np.mod(np.asarray(s_m, dtype=np.float64), self.length_m) / self.ds_m
+        k = np.minimum(np.floor(pos).astype(np.int64), self.n - 1)
+        return k, pos - k
+
+    def interp(self, values: FloatArray, s_m: FloatArray) -> FloatArray:
+        """Periodic linear interpolation of per-sample ``values`` at arc lengths ``s_m``."""
+        k, u = self._segment(s_m)
+        return values[k] * (1.0 - u) + values[(k + 1) % self.n] * u
+
+    def heading(self, s_m: FloatArray) -> FloatArray:
+        """Reference heading at ``s_m`` (blended normal direction, consistent with the Frenet frame)."""
+        nx, ny = self._normal(*self._segment(s_m))
+        return np.arctan2(-nx, ny)
+
+    def _normal(self, k: NDArray[np.int64], u: FloatArray) -> tuple[FloatArray, FloatArray]:
+        nx = self._nx[k] + u * self._seg_dnx[k]
+        ny = self._ny[k] + u * self._seg_dny[k]
+        norm = np.hypot(nx, ny)
+        return nx / norm, ny / norm
+
+    # -- Frenet -> Cartesian ---------------------------------------------------------------------------
+    def to_cartesian(self, s_m: FloatArray, d_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Map frame (x, y) of Frenet points (s, d); any matching shapes, s wraps at the lap length."""
+        s_m, d_m = np.broadcast_arrays(np.asarray(s_m, dtype=np.float64), np.asarray(d_m, dtype=np.float64))
+        k, u = self._segment(s_m)
+        nx, ny = self._normal(k, u)
+        return self.x_m[k] + u * self._seg_dx[k] + d_m * nx, self.y_m[k] + u * self._seg_dy[k] + d_m * ny
+
+    # -- Cartesian -> Frenet ---------------------------------------------------------------------------
+    def to_frenet(self, x_m: FloatArray, y_m: FloatArray, s_hint_m: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+        """Frenet (s, d) of map points; s in [0, length).
+
+        Without ``s_hint_m`` each point starts from the reference sample nearest to its cell of a 2 m grid
+        over the track (built once, on first use, by a KD-tree), refined by two Newton steps. With a hint
+        (same shape, or a scalar) it starts from the hint and slides along the reference by Newton steps
+        on the along-track error, so a point near a hairpin or a crossing stays on the intended branch;
+        hints within a few tens of metres of the truth converge.
+        """
+        x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=np.float64), np.asarray(y_m, dtype=np.float64))
+        shape = x_m.shape
+        px, py = x_m.ravel(), y_m.ravel()
+        if s_hint_m is None:
+            s_start = self._coarse_s(px, py)
+            nearest = self._slide_from_hint(px, py, s_start, steps=2)
+        else:
+            s_start = np.broadcast_to(np.asarray(s_hint_m, dtype=np.float64), shape).ravel()
+            nearest = self._slide_from_hint(px, py, s_start)
+        s, d = self._project(px, py, nearest)
+        return s.reshape(shape), d.reshape(shape)
+
+    def _coarse_s(self, px: FloatArray, py: FloatArray) -> FloatArray:
+        """Arc length of the sample nearest to each point's grid cell (points off the grid: KD-tree)."""
+        if self._grid is None:
+            x0, y0 = self.x_m.min() - GRID_PAD_M, self.y_m.min() - GRID_PAD_M
+            nx = int(np.ceil((self.x_m.max() + GRID_PAD_M - x0) / GRID_CELL_M))
+            ny = int(np.ceil((self.y_m.max() + GRID_PAD_M - y0) / GRID_CELL_M))
+            cx, cy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * GRID_CELL_M, y0 + (np.arange(ny) + 0.5) * GRID_CELL_M, indexing="ij")
+            _, idx = self._tree.query(np.column_stack([cx.ravel(), cy.ravel()]), k=1)
+            object.__setattr__(self, "_grid", (x0, y0, np.asarray(idx, dtype=np.int32).reshape(nx, ny)))
+        x0, y0, grid = self._grid
+        ix = np.floor((px - x0) / GRID_CELL_M).astype(np.int64)
+        iy = np.floor((py - y0) / GRID_CELL_M).astype(np.int64)
+        inside = (ix >= 0) & (ix < grid.shape[0]) & (iy >= 0) & (iy < grid.shape[1])
+        idx = np.empty(px.size, dtype=np.int64)
+        idx[inside] = grid[ix[inside], iy[inside]]
+        if not np.all(inside):
+            idx[~inside] = self._tree.query(np.column_stack([px[~inside], py[~inside]]), k=1)[1]
+        return self.s_m[idx]
+
+    def _slide_from_hint(self, px: FloatArray, py: FloatArray, s: FloatArray, steps: int = 4) -> NDArray[np.int64]:
+        """Nearest sample index after Newton steps s += e / (1 - kappa d), e the along-track error."""
+        s = s.copy()
+        for _ in range(steps):
+            k, u = self._segment(s)
+            k1 = (k + 1) % self.n
+            rx = self.x_m[k] + u * self._seg_dx[k] - px
+            ry = self.y_m[k] + u * self._seg_dy[k] - py
+            tx, ty = self._ny[k], -self._nx[k]
+            along = -(rx * tx + ry * ty)
+            lateral = -(-rx * ty + ry * tx)
+            kappa = self.kappa_1pm[k] * (1.0 - u) + self.kappa_1pm[k1] * u
+            s += along / np.maximum(1.0 - kappa * lateral, 0.2)
+        return np.rint(np.mod(s, self.length_m) / self.ds_m).astype(np.int64) % self.n
+
+    def _project(self, px: FloatArray, py: FloatArray, nearest: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
+        """Solve p = P_k(u) + d N_k(u) on the segment after the nearest sample, or the one before it."""
+        k = nearest.copy()
+        u = self._segment_fraction(px, py, k)
+        before = u < 0.0
+        if np.any(before):
+            k_prev = (k[before] - 1) % self.n
+            u_prev = self._segment_fraction(px[before], py[before], k_prev)
+            k[before], u[before] = k_prev, u_prev
+        u = np.clip(u, 0.0, 1.0)
+        fx = self.x_m[k] + u * self._seg_dx[k]
+        fy = self.y_m[k] + u * self._seg_dy[k]
+        nx = self._nx[k] + u * self._seg_dnx[k]
+        ny = self._ny[k] + u * self._seg_dny[k]
+        d = ((px - fx) * nx + (py - fy) * ny) / np.hypot(nx, ny)
+        return np.mod(self.s_m[k] + u * self.ds_m, self.length_m), d
+
+    def _segment_fraction(self, px: FloatArray, py: FloatArray, k: NDArray[np.int64]) -> FloatArray:
+        """u solving cross(p - P_k - u D, N0 + u dN) = 0 (a quadratic), the root nearest the linear one."""
+        qx, qy = px - self.x_m[k], py - self.y_m[k]
+        a2 = self._seg_a2[k]
+        a1 = qx * self._seg_dny[k] - qy * self._seg_dnx[k] - self._seg_cross_dn0[k]
+        a0 = qx * self._ny[k] - qy * self._nx[k]
+        disc = np.sqrt(np.maximum(a1 * a1 - 4.0 * a2 * a0, 0.0))
+        # Citardauq form: stable when a2 -> 0 (straight segments), where it tends to -a0 / a1.
+        denom = a1 + np.copysign(disc, a1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(np.abs(denom) > 1e-15, -2.0 * a0 / denom, 0.0)
+
+
+def resample_closed_curve(x_m: FloatArray, y_m: FloatArray, ds_target_m: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float]:
+    """Fit a periodic cubic spline through a closed polyline and resample it at uniform arc length.
+
+    Returns (x, y, yaw, kappa, length) at n = round(length / ds_target) samples. Curvature is positive for a
+    left (counter-clockwise) turn: kappa = (x' y'' - y' x'') / (x'^2 + y'^2)^1.5.
+    """
+    if ds_target_m <= 0:
+        raise ValueError(f"ds_target_m must be > 0, got {ds_target_m}")
+    pts = np.column_stack([x_m, y_m])
+    if np.hypot(*(pts[0] - pts[-1])) < 1e-6:
+        pts = pts[:-1]
+    closed = np.vstack([pts, pts[:1]])
+    chord = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))])
+    if np.any(np.diff(chord) <= 1e-9):
+        raise ValueError("closed curve has repeated consecutive points")
+    # Two passes: the second parameterises the spline by its own arc length, so resampling is uniform in s.
+    for _ in range(2):
+        spline = CubicSpline(chord, closed, bc_type="periodic")
+        fine = np.linspace(0.0, chord[-1], 20 * closed.shape[0] + 1)
+        speed = np.hypot(*spline(fine, 1).T)
+        arc = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(fine))])
+        length = float(arc[-1])
+        n = max(10, int(round(length / ds_target_m)))
+        s_uniform = np.arange(n) * (length / n)
+        param = np.interp(s_uniform, arc, fine)
+        closed = np.vstack([spline(param), spline(param[:1])])
+        chord = np.concatenate([s_uniform, [length]])
+    spline = CubicSpline(chord, closed, bc_type="periodic")
+    p, d1, d2 = spline(chord[:-1]), spline(chord[:-1], 1), spline(chord[:-1], 2)
+    yaw = np.arctan2(d1[:, 1], d1[:, 0])
+    kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.hypot(d1[:, 0], d1[:, 1]) ** 3
+    return p[:, 0].copy(), p[:, 1].copy(), yaw, kappa, length

@@ -1,0 +1,39 @@
+"""ros2 launch hybrid_planner_ros race.launch.py [track:=YasMarina] [use_sim_time:=true]
+
+For teams that have the ros2 launch system: starts the project's nodes with their config/<node>.yaml.
+Nodes are added here as they land; hybrid-race is the launcher that works from pip alone.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+NODES = ["track_server"]
+
+
+def generate_launch_description() -> LaunchDescription:
+    share = get_package_share_directory("hybrid_planner_ros")
+    track = LaunchConfiguration("track")
+    use_sim_time = LaunchConfiguration("use_sim_time")
+    nodes = [
+        Node(
+            package="hybrid_planner_ros",
+            executable=name,
+            name=name,
+            output="screen",
+            parameters=[os.path.join(share, "config", f"{name}.yaml"), {"use_sim_time": use_sim_time}]
+            + ([{"track_name": track}] if name == "track_server" else []),
+        )
+        for name in NODES
+    ]
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument("track", default_value="YasMarina", description="vendored track name"),
+            DeclareLaunchArgument("use_sim_time", default_value="false", description="follow /clock"),
+            *nodes,
+        ]
+    )

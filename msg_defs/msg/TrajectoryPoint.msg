@@ -1,0 +1,10 @@
+# One sample of a planned trajectory. Frenet coordinates are relative to the race line (d = 0 on it).
+float64 t       # time from the trajectory's start [s]
+float64 s       # arc length along the race line [m]
+float64 d       # lateral offset from the race line, positive to the left [m]
+float64 x       # position in the map frame [m]
+float64 y       # position in the map frame [m]
+float64 yaw     # heading in the map frame, counter-clockwise from +x [rad]
+float64 kappa   # path curvature, positive turning left [1/m]
+float64 v       # speed [m/s]
+float64 a       # longitudinal acceleration [m/s^2]
