@@ -18,11 +18,11 @@ def tree(folder: str) -> list[tuple[str, list[str]]]:
     return sorted(entries.items())
 
 
-NODES = {
-    "track_server": "hybrid_planner_ros.nodes.track_server:main",
-}
+from hybrid_planner_ros.nodes import NODE_ENTRY_POINTS  # noqa: E402  (a plain dict, no ROS import)
+
 TOOLS = {
     "hybrid-bench": "hybrid_planner_ros.tools.bench:main",
+    "hybrid-race": "hybrid_planner_ros.tools.race:main",
     "hybrid-track": "hybrid_planner_ros.tools.track_cli:main",
 }
 
@@ -43,5 +43,5 @@ setup(
     description="Hybrid sampling-based racing planner with game-theoretic guidance, as ROS 2 nodes.",
     license="Apache-2.0",
     tests_require=["pytest"],
-    entry_points={"console_scripts": [f"{name} = {target}" for name, target in {**NODES, **TOOLS}.items()]},
+    entry_points={"console_scripts": [f"{name} = {target}" for name, target in {**NODE_ENTRY_POINTS, **TOOLS}.items()]},
 )

@@ -1,0 +1,8 @@
+"""Thin rclpy nodes over the core. Each is a console script, so `ros2 run hybrid_planner_ros <node>` works.
+
+NODE_ENTRY_POINTS is read by setup.py and by the tests that check every node is installed.
+"""
+
+NODE_ENTRY_POINTS = {
+    "track_server": "hybrid_planner_ros.nodes.track_server:main",
+}

@@ -34,15 +34,15 @@ class TrackServer(Node):
         except (TrackFileError, ConfigError, ValueError) as err:
             raise NodeStartupError(str(err)) from None
         stamp = self.get_clock().now().to_msg()
+        self.get_logger().info(
+            f"serving track '{self.reference.name}': {self.reference.n} samples, {self.reference.length_m:.1f} m, frame '{self.frame_id}'"
+        )
         self.track_pub = self.create_publisher(Track, "track", LATCHED_QOS)
         self.path_pub = self.create_publisher(Path, "raceline", LATCHED_QOS)
         self.bounds_pub = self.create_publisher(MarkerArray, "track_bounds", LATCHED_QOS)
         self.track_pub.publish(reference_to_track_msg(self.reference, self.frame_id, stamp))
         self.path_pub.publish(reference_to_path(self.reference, self.frame_id, stamp))
         self.bounds_pub.publish(bounds_to_markers(self.reference, self.frame_id, stamp))
-        self.get_logger().info(
-            f"published track '{self.reference.name}': {self.reference.n} samples, {self.reference.length_m:.1f} m, frame '{self.frame_id}'"
-        )
 
 
 def main(args: list[str] | None = None) -> int:

@@ -31,18 +31,27 @@ def speed_profile(kappa_1pm: FloatArray, ds_m: float, vehicle: VehicleParams) ->
         ratio = v * v * k / vehicle.ay_max_mps2
         return np.sqrt(max(0.0, 1.0 - ratio * ratio))
 
+    # The grip left for ax is taken at the faster end of each step and the larger curvature of its two
+    # samples (one fixed-point update), so the ellipse holds at both ends, not just at one.
     forward = cap3.copy()
     for i in range(1, 3 * n):
         v = forward[i - 1]
-        a_grip = vehicle.ax_max_mps2 * grip_fraction(v, kappa3[i - 1])
-        a_power = vehicle.power_w / (vehicle.mass_kg * max(v, 1.0))
-        a = min(a_grip, a_power) - drag_per_mass * v * v
-        forward[i] = min(cap3[i], np.sqrt(max(v * v + 2.0 * ds_m * a, 0.0)))
+        k = max(kappa3[i - 1], kappa3[i])
+        a_power = vehicle.power_w / (vehicle.mass_kg * max(v, 1.0)) - drag_per_mass * v * v
+        v_new = v
+        for _ in range(2):
+            a = min(vehicle.ax_max_mps2 * grip_fraction(max(v, v_new), k) - drag_per_mass * v * v, a_power)
+            v_new = min(cap3[i], np.sqrt(max(v * v + 2.0 * ds_m * a, 0.0)))
+        forward[i] = v_new
     backward = forward.copy()
     for i in range(3 * n - 2, -1, -1):
         v = backward[i + 1]
-        a_brake = -vehicle.ax_min_mps2 * grip_fraction(v, kappa3[i + 1]) + drag_per_mass * v * v
-        backward[i] = min(backward[i], np.sqrt(v * v + 2.0 * ds_m * a_brake))
+        k = max(kappa3[i], kappa3[i + 1])
+        v_new = v
+        for _ in range(2):
+            a_brake = -vehicle.ax_min_mps2 * grip_fraction(max(v, v_new), k) + drag_per_mass * v * v
+            v_new = min(backward[i], np.sqrt(v * v + 2.0 * ds_m * a_brake))
+        backward[i] = v_new
     return backward[n : 2 * n].copy()
 
 

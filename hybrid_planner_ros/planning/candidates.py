@@ -1,0 +1,240 @@
+"""Candidate trajectories of the sampling planner: Werling primitives combined, all at once with numpy.
+
+Layout. Longitudinal profiles (index j, n_lon = n_end_speeds) are arrays (n_lon, n_t); lateral profiles
+are (n_sets, n_lat, n_lon, n_t), and candidate index = (set * n_lat + lat) * n_lon + lon. Reference
+quantities depend on s only, hence only on the longitudinal profile: they are looked up n_lon x n_t times,
+not n_candidates x n_t times.
+
+Sampling (from the current Frenet state x0 = (s, s_dot, s_ddot, d, d_dot, d_ddot)):
+- end speeds: linspace(v_min, min(scale * max(s_dot0, v_rl), v_max), n_lon - 1) plus p_vel * v_rl, with
+  v_rl the race line's speed at s0 (the p_vel-scaled target, = v_rl for the baseline);
+- end offsets, per longitudinal profile j: linspace(-w_r + h, w_l - h, n_lat - 1) at s_end,j, plus 0
+  (the race line), with h = half the car width + the bound margin;
+- set 0 ("race-line relative"): the quintic d(t) itself; the car ends at a constant offset from the race
+  line, moving parallel to it (d' = d'' = 0 at T);
+- set 1 ("track relative"): the lateral motion is re-expressed relative to the track centre,
+  d(t) = q(t) + phi(t) (c(s(t)) - c(s_end)), q the set-0 quintic, c(s) = (w_l - w_r)/2 the smoothed offset
+  of the track centre from the race line and phi(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 (tau = t / T).
+  phi, phi', phi'' vanish at t = 0, so the start state is matched exactly; d(T) = q(T) = d_end, and at T the
+  car moves parallel to the track centre (e.g. holds the inside of a bend where the race line crosses to
+  the outside) instead of parallel to the race line. Both sets share their end points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import gaussian_filter1d
+
+from hybrid_planner_ros.planning.config import PlannerConfig
+from hybrid_planner_ros.planning.kinematics import PathKinematics, frenet_kinematics
+from hybrid_planner_ros.planning.polynomials import power_basis, quartic_coefficients, quintic_coefficients
+from hybrid_planner_ros.planning.types import FrenetState
+from hybrid_planner_ros.track import Reference
+from hybrid_planner_ros.vehicle import VehicleParams
+
+FloatArray = NDArray[np.float64]
+
+# Columns of the per-sample lookup table.
+COLUMNS = ("kappa", "dkappa", "w_left", "w_right", "v_ref", "centre", "dcentre", "ddcentre")
+_COL = {name: i for i, name in enumerate(COLUMNS)}
+
+
+@dataclass(frozen=True)
+class PlannerTables:
+    """Everything that does not depend on the state: time grid, polynomial bases, reference lookup table.
+
+    t_s (n_t,) sample times dt..T [s]; basis4 (3, 5, n_t) and basis5 (3, 6, n_t) power bases (value and two
+    derivatives); blend (3, n_t) phi, phi', phi''; table (n + 1, 8) per-sample reference columns COLUMNS
+    (the first row repeated at the end) and its forward differences table_step; half_width_m the bound
+    shrink h = width / 2 + margin.
+    """
+
+    t_s: FloatArray
+    basis4: FloatArray
+    basis5: FloatArray
+    blend: FloatArray
+    table: FloatArray
+    table_step: FloatArray
+    length_m: float
+    ds_m: float
+    n_samples: int
+    half_width_m: float
+
+    @classmethod
+    def build(cls, ref: Reference, vehicle: VehicleParams, config: PlannerConfig) -> "PlannerTables":
+        T = config.horizon_s
+        t = config.dt_s * np.arange(1, config.n_steps + 1)
+        tau = t / T
+        blend = np.stack([
+            10 * tau**3 - 15 * tau**4 + 6 * tau**5,
+            (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / T,
+            (60 * tau - 180 * tau**2 + 120 * tau**3) / (T * T),
+        ])
+        ds = ref.ds_m
+
+        def periodic_derivative(values: FloatArray) -> FloatArray:
+            return (np.roll(values, -1) - np.roll(values, 1)) / (2.0 * ds)
+
+        centre = gaussian_filter1d(0.5 * (ref.w_left_m - ref.w_right_m), config.centre_smoothing_m / ds, mode="wrap")
+        dcentre = periodic_derivative(centre)
+        columns = np.column_stack([
+            ref.kappa_1pm, periodic_derivative(ref.kappa_1pm), ref.w_left_m, ref.w_right_m, ref.v_ref_mps,
+            centre, dcentre, periodic_derivative(dcentre),
+        ])
+        table = np.vstack([columns, columns[:1]])
+        return cls(
+            t_s=t, basis4=power_basis(t, 4), basis5=power_basis(t, 5), blend=blend, table=table,
+            table_step=np.diff(table, axis=0), length_m=float(ref.length_m), ds_m=float(ds), n_samples=ref.n,
+            half_width_m=0.5 * vehicle.width_m + config.bound_margin_m,
+        )
+
+    def lookup(self, s_m: FloatArray) -> FloatArray:
+        """Periodic linear interpolation of all COLUMNS at arc lengths s_m: shape s_m.shape + (8,)."""
+        pos = np.mod(s_m, self.length_m) * (1.0 / self.ds_m)
+        k = np.minimum(pos.astype(np.int64), self.n_samples - 1)
+        u = (pos - k)[..., None]
+        return self.table[k] + u * self.table_step[k]
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """A pool of candidate trajectories (layout in the module doc) and their path kinematics.
+
+    Longitudinal (n_lon, n_t): s_m, s_dot_mps, s_ddot_mps2 and the reference at s: kappa_ref_1pm,
+    w_left_m, w_right_m, v_ref_mps. Lateral (n_sets, n_lat, n_lon, n_t): d_m, d_dot_mps, d_ddot_mps2 and
+    kin (PathKinematics of the same shape). end_speeds_mps (n_lon,), end_offsets_m (n_lat, n_lon).
+    """
+
+    t_s: FloatArray
+    s_m: FloatArray
+    s_dot_mps: FloatArray
+    s_ddot_mps2: FloatArray
+    kappa_ref_1pm: FloatArray
+    w_left_m: FloatArray
+    w_right_m: FloatArray
+    v_ref_mps: FloatArray
+    d_m: FloatArray
+    d_dot_mps: FloatArray
+    d_ddot_mps2: FloatArray
+    kin: PathKinematics
+    end_speeds_mps: FloatArray
+    end_offsets_m: FloatArray
+
+    @property
+    def grid_shape(self) -> tuple[int, int, int]:
+        """(n_sets, n_lat, n_lon)."""
+        return self.d_m.shape[:3]
+
+    @property
+    def n_candidates(self) -> int:
+        n_sets, n_lat, n_lon = self.grid_shape
+        return n_sets * n_lat * n_lon
+
+    def lon_index(self, index: int | NDArray[np.int64]) -> int | NDArray[np.int64]:
+        """Longitudinal profile of candidate ``index``."""
+        return index % self.grid_shape[2]
+
+    def flat(self, values: FloatArray) -> FloatArray:
+        """A longitudinal (n_lon, n_t) or lateral array as (n_candidates, n_t)."""
+        n_t = self.t_s.size
+        return np.broadcast_to(values, self.d_m.shape).reshape(-1, n_t)
+
+
+def end_speeds(state: FrenetState, v_rl_mps: float, vehicle: VehicleParams, config: PlannerConfig, p_vel: float = 1.0) -> FloatArray:
+    """Sampled end speeds [m/s] (n_end_speeds,): linspace(v_min, v_hi, n - 1) plus min(p_vel v_rl, v_max)."""
+    v_hi = min(config.end_speed_scale * max(state.s_dot_mps, v_rl_mps), vehicle.v_max_mps)
+    v_hi = max(v_hi, config.end_speed_min_mps)
+    spread = np.linspace(config.end_speed_min_mps, v_hi, config.n_end_speeds - 1)
+    return np.append(spread, min(p_vel * v_rl_mps, vehicle.v_max_mps))
+
+
+def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float, n_offsets: int) -> FloatArray:
+    """Sampled end offsets [m] (n_offsets, n): evenly between -w_r + h and w_l - h, plus 0 (the race line).
+
+    Where the shrunk corridor is empty (w_l + w_r < 2 h) the spread collapses to its middle.
+    """
+    low = -np.asarray(w_right_m) + half_width_m
+    high = np.asarray(w_left_m) - half_width_m
+    middle = 0.5 * (low + high)
+    low, high = np.minimum(low, middle), np.maximum(high, middle)
+    fraction = np.linspace(0.0, 1.0, n_offsets - 1)[:, None]
+    spread = low[None, :] + fraction * (high - low)[None, :]
+    return np.vstack([spread, np.zeros((1, low.size))])
+
+
+def generate_candidates(tables: PlannerTables, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState, p_vel: float = 1.0) -> Candidates:
+    """All candidates from ``state``: quartic s(t) x quintic d(t) (x 2 sets), with their path kinematics.
+
+    Inputs: precomputed tables, vehicle (v_max), config (sampling), the ego Frenet state and p_vel (scales
+    the race line's speed used as one end speed). Output: Candidates with n_candidates = n_sets x
+    n_end_offsets x n_end_speeds, sampled at t = dt..T. Equations: polynomials.py, kinematics.py.
+    """
+    T = config.horizon_s
+    s0 = float(np.mod(state.s_m, tables.length_m))
+    v_rl0 = float(tables.lookup(np.array(s0))[_COL["v_ref"]])
+    speeds = end_speeds(state, v_rl0, vehicle, config, p_vel)
+    lon_c = quartic_coefficients(s0, state.s_dot_mps, state.s_ddot_mps2, speeds, T)
+    s, s_dot, s_ddot = lon_c @ tables.basis4[0], lon_c @ tables.basis4[1], lon_c @ tables.basis4[2]
+    ref_at = tables.lookup(s)
+    kappa_ref = ref_at[..., _COL["kappa"]]
+    w_left, w_right = ref_at[..., _COL["w_left"]], ref_at[..., _COL["w_right"]]
+    offsets = end_offsets(w_left[:, -1], w_right[:, -1], tables.half_width_m, config.n_end_offsets)
+    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, T)
+    n_lat, n_lon, n_t = offsets.shape[0], speeds.size, tables.t_s.size
+    shape = (config.n_sets, n_lat, n_lon, n_t)
+    flat_c = lat_c.reshape(-1, 6)
+    d = np.empty(shape)
+    d_dot = np.empty(shape)
+    d_ddot = np.empty(shape)
+    d[0] = (flat_c @ tables.basis5[0]).reshape(n_lat, n_lon, n_t)
+    d_dot[0] = (flat_c @ tables.basis5[1]).reshape(n_lat, n_lon, n_t)
+    d_ddot[0] = (flat_c @ tables.basis5[2]).reshape(n_lat, n_lon, n_t)
+    if config.n_sets == 2:
+        centre, dcentre, ddcentre = ref_at[..., _COL["centre"]], ref_at[..., _COL["dcentre"]], ref_at[..., _COL["ddcentre"]]
+        phi, dphi, ddphi = tables.blend
+        shift = centre - centre[:, -1:]
+        shift_dot = dcentre * s_dot
+        shift_ddot = ddcentre * s_dot * s_dot + dcentre * s_ddot
+        d[1] = d[0] + phi * shift
+        d_dot[1] = d_dot[0] + (dphi * shift + phi * shift_dot)
+        d_ddot[1] = d_ddot[0] + (ddphi * shift + 2.0 * dphi * shift_dot + phi * shift_ddot)
+    kin = frenet_kinematics(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, ref_at[..., _COL["dkappa"]], config.min_s_dot_mps)
+    return Candidates(
+        t_s=tables.t_s, s_m=s, s_dot_mps=s_dot, s_ddot_mps2=s_ddot, kappa_ref_1pm=kappa_ref, w_left_m=w_left,
+        w_right_m=w_right, v_ref_mps=ref_at[..., _COL["v_ref"]], d_m=d, d_dot_mps=d_dot, d_ddot_mps2=d_ddot,
+        kin=kin, end_speeds_mps=speeds, end_offsets_m=offsets,
+    )
+
+
+def braking_candidate(tables: PlannerTables, config: PlannerConfig, state: FrenetState) -> Candidates:
+    """One trajectory that brakes at ``config.braking_decel_mps2`` to a stop and holds the current offset.
+
+    s_ddot = -b until s_dot = 0 (then the car stands), so the start acceleration is not matched; d(t) is the
+    quintic from the current lateral state to d0 clipped into the shrunk bounds at s0. Layout as Candidates
+    with n_sets = n_lat = n_lon = 1.
+    """
+    t = tables.t_s
+    b = config.braking_decel_mps2
+    v0 = state.s_dot_mps
+    t_stop = v0 / b
+    moving = t < t_stop
+    s0 = float(np.mod(state.s_m, tables.length_m))
+    s = np.where(moving, s0 + v0 * t - 0.5 * b * t * t, s0 + 0.5 * v0 * t_stop)[None, :]
+    s_dot = np.where(moving, v0 - b * t, 0.0)[None, :]
+    s_ddot = np.where(moving, -b, 0.0)[None, :]
+    ref_at = tables.lookup(s)
+    here = tables.lookup(np.array(s0))
+    hold = float(np.clip(state.d_m, -here[_COL["w_right"]] + tables.half_width_m, here[_COL["w_left"]] - tables.half_width_m))
+    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, np.array([[hold]]), config.horizon_s)
+    # lat_c (1, 1, 6) @ basis (6, n_t) -> (1, 1, n_t); one more leading axis gives (n_sets, n_lat, n_lon, n_t).
+    d, d_dot, d_ddot = [(lat_c @ tables.basis5[r])[None] for r in range(3)]
+    kappa_ref = ref_at[..., _COL["kappa"]]
+    kin = frenet_kinematics(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, ref_at[..., _COL["dkappa"]], config.min_s_dot_mps)
+    return Candidates(
+        t_s=t, s_m=s, s_dot_mps=s_dot, s_ddot_mps2=s_ddot, kappa_ref_1pm=kappa_ref, w_left_m=ref_at[..., _COL["w_left"]],
+        w_right_m=ref_at[..., _COL["w_right"]], v_ref_mps=ref_at[..., _COL["v_ref"]], d_m=d, d_dot_mps=d_dot,
+        d_ddot_mps2=d_ddot, kin=kin, end_speeds_mps=np.array([0.0]), end_offsets_m=np.array([[hold]]),
+    )

@@ -1,0 +1,80 @@
+"""Cost of every candidate: J_total = J_perf + w_strat J_strat, integrals as sums over t = dt..T times dt.
+
+    c_dv   = int ((v - p_vel v_ref(s)) / v_ref(s))^2 dt      (p_vel = 1: the baseline's normalised form)
+    c_dk   = int (kappa - kappa_ref(s))^2 dt                 (deviation from the race line's curvature)
+    c_drl  = int d^2 dt                                      (d is the offset from the race line)
+    c_pr,i = int exp(-a ds_i^2 - b dd_i^2) dt,  ds_i = s - s_i(t) wrapped to [-L/2, L/2), dd_i = d - d_i(t)
+    J_perf = w_dv c_dv + w_dk c_dk + w_drl c_drl + w_pr sum_i c_pr,i
+    J_strat = int |d - d_IRP(s)| ds = sum_t |d - d_IRP(s(t))| s_dot dt
+Opponent predictions are interpolated at the candidate times (shared by all candidates); every reference or
+IRP lookup is per longitudinal profile (n_lon x n_t points).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hybrid_planner_ros.planning.candidates import Candidates
+from hybrid_planner_ros.planning.config import PlannerConfig
+from hybrid_planner_ros.planning.types import IRP, Predictions
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Costs:
+    """Per-candidate cost terms (n_candidates,): weighted total, J_perf, J_strat (unweighted)."""
+
+    total: FloatArray
+    performance: FloatArray
+    strategy: FloatArray
+
+
+def opponents_at(predictions: Predictions, t_s: FloatArray, lap_length_m: float) -> tuple[FloatArray, FloatArray]:
+    """Opponent s [m] (unwrapped) and d [m] at times t_s, shapes (n_opp, n_t); rules in Predictions' doc."""
+    n_opp = predictions.n_opponents
+    s_out = np.empty((n_opp, t_s.size))
+    d_out = np.empty((n_opp, t_s.size))
+    half = 0.5 * lap_length_m
+    for i in range(n_opp):  # loop over opponents (a handful), not over candidates
+        times = predictions.t_s[i]
+        steps = np.mod(np.diff(predictions.s_m[i]) + half, lap_length_m) - half
+        s = predictions.s_m[i, 0] + np.concatenate([[0.0], np.cumsum(steps)])
+        s_out[i] = np.interp(t_s, times, s)
+        rate = (s[-1] - s[-2]) / (times[-1] - times[-2])
+        s_out[i] += np.where(t_s > times[-1], (t_s - times[-1]) * rate, 0.0)
+        d_out[i] = np.interp(t_s, times, predictions.d_m[i])
+    return s_out, d_out
+
+
+def candidate_costs(
+    cands: Candidates, config: PlannerConfig, lap_length_m: float, predictions: Predictions | None = None,
+    irp: IRP | None = None, p_vel: float = 1.0, w_strat: float = 0.0,
+) -> Costs:
+    """Costs of every candidate (module doc). ``w_strat`` weights J_strat; without an IRP J_strat is 0."""
+    dt = float(cands.t_s[1] - cands.t_s[0]) if cands.t_s.size > 1 else config.dt_s
+    kin = cands.kin
+    d = cands.d_m
+    inv_vref = 1.0 / cands.v_ref_mps
+    rel = kin.v_mps * inv_vref - p_vel
+    dk = kin.kappa_1pm - cands.kappa_ref_1pm
+    integrand = config.w_velocity * (rel * rel) + config.w_curvature * (dk * dk) + config.w_raceline * (d * d)
+    if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
+        s_opp, d_opp = opponents_at(predictions, cands.t_s, lap_length_m)
+        half = 0.5 * lap_length_m
+        ds = np.mod(cands.s_m[None] - s_opp[:, None, :] + half, lap_length_m) - half  # (n_opp, n_lon, n_t)
+        along = config.w_proximity * np.exp(-config.proximity_ds_coeff_1pm2 * ds * ds)
+        for i in range(s_opp.shape[0]):
+            dd = d - d_opp[i]
+            integrand = integrand + along[i] * np.exp(-config.proximity_dd_coeff_1pm2 * (dd * dd))
+    performance = integrand.sum(axis=-1).ravel() * dt
+    if irp is not None:
+        d_irp = irp.offset_at(cands.s_m, lap_length_m)  # (n_lon, n_t)
+        strategy = (np.abs(d - d_irp) * (np.maximum(cands.s_dot_mps, 0.0) * dt)).sum(axis=-1).ravel()
+    else:
+        strategy = np.zeros_like(performance)
+    total = performance + w_strat * strategy if w_strat else performance
+    return Costs(total, performance, strategy)

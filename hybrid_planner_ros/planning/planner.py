@@ -1,0 +1,140 @@
+"""The sampling planner's cycle: generate candidates, check them, cost them, pick the cheapest feasible one.
+
+    tau* = argmin_{tau feasible} J_perf(tau) + w_strat J_strat(tau)
+If no candidate is feasible, tau* = the candidate with the least total violation (ties: the cheaper),
+flagged ``fallback``. Map poses (x, y, yaw) are computed for the chosen trajectory only: no check or cost
+needs them. ``SamplingPlanner`` holds the state-independent tables; ``plan`` / ``braking_trajectory`` are
+the same calls with a small cache of planners keyed by (reference, vehicle, config).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, generate_candidates
+from hybrid_planner_ros.planning.config import PlannerConfig
+from hybrid_planner_ros.planning.cost import candidate_costs
+from hybrid_planner_ros.planning.feasibility import check_feasibility
+from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
+from hybrid_planner_ros.track import Reference
+from hybrid_planner_ros.vehicle import VehicleParams
+
+
+def _check_inputs(state: FrenetState, predictions: Predictions | None, irp: IRP | None, p_vel: float, w_strat: float) -> None:
+    if not isinstance(state, FrenetState):
+        raise ValueError(f"state must be a FrenetState, got {type(state).__name__}")
+    if predictions is not None and not isinstance(predictions, Predictions):
+        raise ValueError(f"predictions must be Predictions or None, got {type(predictions).__name__}")
+    if irp is not None and not isinstance(irp, IRP):
+        raise ValueError(f"irp must be an IRP or None, got {type(irp).__name__}")
+    if not (np.isfinite(p_vel) and p_vel > 0.0):
+        raise ValueError(f"p_vel must be a finite number > 0, got {p_vel}")
+    if not (np.isfinite(w_strat) and w_strat >= 0.0):
+        raise ValueError(f"w_strat must be a finite number >= 0, got {w_strat}")
+
+
+@dataclass(frozen=True)
+class SamplingPlanner:
+    """A planner for one reference, vehicle and config; build with ``SamplingPlanner.create``."""
+
+    reference: Reference
+    vehicle: VehicleParams
+    config: PlannerConfig
+    tables: PlannerTables
+
+    @classmethod
+    def create(cls, reference: Reference, vehicle: VehicleParams, config: PlannerConfig | None = None) -> "SamplingPlanner":
+        config = config if config is not None else PlannerConfig()
+        return cls(reference, vehicle, config, PlannerTables.build(reference, vehicle, config))
+
+    def candidates(self, state: FrenetState, p_vel: float = 1.0) -> Candidates:
+        """The whole candidate pool from ``state`` (for inspection and tests)."""
+        _check_inputs(state, None, None, p_vel, 0.0)
+        return generate_candidates(self.tables, self.vehicle, self.config, state, p_vel)
+
+    def plan(
+        self, state: FrenetState, predictions: Predictions | None = None, irp: IRP | None = None,
+        p_vel: float = 1.0, w_strat: float | None = None,
+    ) -> PlanResult:
+        """One planning cycle from the ego ``state``.
+
+        predictions: opponents' predicted (s, d) over time (relative to the state), or None;
+        irp: the interaction-aware reference d_IRP(s), or None (J_strat = 0);
+        p_vel: scales the race line's target speed; w_strat: weight of J_strat (None: config.w_strat;
+        0: the baseline planner). Raises ValueError on bad input (NaN state, wrong shapes, p_vel <= 0).
+        """
+        w_strat = self.config.w_strat if w_strat is None else float(w_strat)
+        _check_inputs(state, predictions, irp, float(p_vel), w_strat)
+        cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel)
+        feas = check_feasibility(cands, self.vehicle, self.config)
+        costs = candidate_costs(cands, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
+        if feas.counts.feasible:
+            index = int(np.argmin(np.where(feas.feasible, costs.total, np.inf)))
+            fallback = False
+        else:
+            violation = feas.total_violation
+            least = violation <= violation.min() * (1.0 + 1e-9) + 1e-12
+            index = int(np.argmin(np.where(least, costs.total, np.inf)))
+            fallback = True
+        return self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, fallback, False)
+
+    def braking_trajectory(self, state: FrenetState) -> PlanResult:
+        """Brake at config.braking_decel_mps2 to a stop, holding the current offset (clipped into the bounds).
+
+        For the node's bad-input path: no opponents, no cost terms beyond J_perf; fallback and braking True.
+        """
+        _check_inputs(state, None, None, 1.0, 0.0)
+        cands = braking_candidate(self.tables, self.config, state)
+        feas = check_feasibility(cands, self.vehicle, self.config)
+        costs = candidate_costs(cands, self.config, self.tables.length_m)
+        result = self._result(cands, 0, float(costs.total[0]), 0.0, feas.counts, True, True)
+        return result
+
+    def _result(self, cands: Candidates, index: int, cost: float, strategy: float, counts, fallback: bool, braking: bool) -> PlanResult:
+        grid = cands.grid_shape
+        k_set, k_lat, k_lon = np.unravel_index(index, grid)
+        pick = (k_set, k_lat, k_lon)
+        s = cands.s_m[k_lon].copy()
+        d = cands.d_m[pick].copy()
+        kin = cands.kin
+        x, y = self.reference.to_cartesian(s, d)
+        yaw = self.reference.heading(s) + np.arctan(kin.heading_error_tan[pick])
+        yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
+        return PlanResult(
+            t_s=cands.t_s.copy(), s_m=np.mod(s, self.tables.length_m), s_dot_mps=cands.s_dot_mps[k_lon].copy(),
+            s_ddot_mps2=cands.s_ddot_mps2[k_lon].copy(), d_m=d, d_dot_mps=cands.d_dot_mps[pick].copy(),
+            d_ddot_mps2=cands.d_ddot_mps2[pick].copy(), x_m=x, y_m=y, yaw_rad=yaw,
+            kappa_1pm=kin.kappa_1pm[pick].copy(), v_mps=kin.v_mps[pick].copy(), ax_mps2=kin.ax_mps2[pick].copy(),
+            ay_mps2=kin.ay_mps2[pick].copy(), cost=cost, strategy_cost=strategy, counts=counts,
+            fallback=fallback, braking=braking, index=-1 if braking else int(index),
+        )
+
+
+_CACHE: dict[tuple[int, int, PlannerConfig], SamplingPlanner] = {}
+_CACHE_SIZE = 4
+
+
+def _planner(ref: Reference, vehicle: VehicleParams, config: PlannerConfig) -> SamplingPlanner:
+    key = (id(ref), id(vehicle), config)
+    planner = _CACHE.get(key)
+    if planner is None or planner.reference is not ref or planner.vehicle is not vehicle:
+        planner = SamplingPlanner.create(ref, vehicle, config)
+        if len(_CACHE) >= _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = planner  # holds ref and vehicle, so their ids stay unique while cached
+    return planner
+
+
+def plan(
+    ref: Reference, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState,
+    predictions: Predictions | None = None, irp: IRP | None = None, p_vel: float = 1.0, w_strat: float | None = None,
+) -> PlanResult:
+    """``SamplingPlanner.plan`` with the planner's tables cached per (ref, vehicle, config)."""
+    return _planner(ref, vehicle, config).plan(state, predictions, irp, p_vel, w_strat)
+
+
+def braking_trajectory(ref: Reference, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState) -> PlanResult:
+    """``SamplingPlanner.braking_trajectory`` with the planner's tables cached per (ref, vehicle, config)."""
+    return _planner(ref, vehicle, config).braking_trajectory(state)

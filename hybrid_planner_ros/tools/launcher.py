@@ -1,0 +1,82 @@
+"""Start the project's nodes as separate processes on loopback with a ROS domain of their own, stop them cleanly."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class NodeProcess:
+    """One node to start: its console script and ``--ros-args`` parameters."""
+
+    executable: str
+    parameters: dict = field(default_factory=dict)
+
+    def command(self) -> list[str]:
+        exe = Path(sys.executable).parent / self.executable
+        if not exe.exists():
+            raise FileNotFoundError(f"{exe} not found; run `make setup`")
+        args = [str(exe), "--ros-args"]
+        for key, value in self.parameters.items():
+            text = str(value).lower() if isinstance(value, bool) else str(value)
+            args += ["-p", f"{key}:={text}"]
+        return args
+
+
+def graph_environment(domain_id: int) -> dict:
+    """Environment of a private graph: loopback discovery only, in its own domain."""
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
+                RCUTILS_LOGGING_BUFFERED_STREAM="0")
+
+
+class ProcessGroup:
+    """The running node processes of one graph; logs go to ``log_dir/<executable>.log``."""
+
+    def __init__(self, nodes: list[NodeProcess], domain_id: int, log_dir: Path) -> None:
+        self.nodes = nodes
+        self.env = graph_environment(domain_id)
+        self.log_dir = log_dir
+        self.procs: list[tuple[NodeProcess, subprocess.Popen]] = []
+
+    def __enter__(self) -> "ProcessGroup":
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        for node in self.nodes:
+            log = open(self.log_dir / f"{node.executable}.log", "w")
+            proc = subprocess.Popen(node.command(), env=self.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+            log.close()
+            self.procs.append((node, proc))
+        return self
+
+    def failed(self) -> list[str]:
+        """Nodes that already exited with an error, with the last line of their log."""
+        out = []
+        for node, proc in self.procs:
+            code = proc.poll()
+            if code not in (None, 0):
+                lines = (self.log_dir / f"{node.executable}.log").read_text().strip().splitlines() or ["(no output)"]
+                out.append(f"{node.executable} exited with {code}: {lines[-1]}")
+        return out
+
+    def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
+        """SIGINT every node, wait, then SIGKILL stragglers; returns exit codes."""
+        for _, proc in self.procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout_s
+        codes = {}
+        for node, proc in self.procs:
+            try:
+                codes[node.executable] = proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                codes[node.executable] = proc.wait()
+        return codes
+
+    def __exit__(self, *exc) -> None:
+        self.stop()

@@ -1,0 +1,36 @@
+"""Shared test setup: ROS 2 traffic stays on this machine, in a domain of the test run's own."""
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+# Set before any rclpy import so every participant (this process and its children) uses them.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
+
+REPO = Path(__file__).resolve().parent.parent
+VENV_BIN = Path(sys.executable).parent
+
+
+def executable(name: str) -> str:
+    """Path of one of the project's console scripts in the venv running the tests."""
+    path = VENV_BIN / name
+    if not path.exists():
+        pytest.fail(f"{name} not found next to {sys.executable}; run `make setup`")
+    return str(path)
+
+
+@pytest.fixture(scope="session")
+def yas():
+    from hybrid_planner_ros.track import load_track
+
+    return load_track("YasMarina")
+
+
+@pytest.fixture(scope="session")
+def monza():
+    from hybrid_planner_ros.track import load_track
+
+    return load_track("Monza")

@@ -1,0 +1,25 @@
+"""hybrid-bench prints one JSON object with the agreed keys (speed itself is the benchmark's job, not a test's)."""
+
+import json
+import subprocess
+
+from conftest import executable
+
+
+def test_bench_track_prints_one_json_object():
+    result = subprocess.run([executable("hybrid-bench"), "track", "--points", "2000", "--repeat", "3", "--warmup", "1"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.strip().splitlines()
+    assert len(lines) == 1
+    report = json.loads(lines[0])
+    assert report["name"] == "track" and report["n"] == 3 and report["points"] == 2000
+    for key in ("median_ms", "p95_ms", "p99_ms"):
+        assert report[key] > 0
+    assert report["p99_ms"] >= report["p95_ms"] >= report["min_ms"]
+    assert report["max_roundtrip_error_m"] < 0.01
+
+
+def test_bench_rejects_unknown_names():
+    result = subprocess.run([executable("hybrid-bench"), "nothing"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "invalid choice" in result.stderr

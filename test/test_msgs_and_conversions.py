@@ -1,0 +1,87 @@
+"""The custom interfaces import and round-trip through rclpy serialization; conversions are lossless."""
+
+import math
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from rclpy.serialization import deserialize_message, serialize_message
+
+from hybrid_planner_msgs.msg import (
+    Prediction,
+    PredictionArray,
+    StrategyParams,
+    Track,
+    Trajectory,
+    TrajectoryPoint,
+    VehicleState,
+    VehicleStateArray,
+)
+from hybrid_planner_ros.nodes.conversions import (
+    bounds_to_markers,
+    quaternion_to_yaw,
+    reference_to_path,
+    reference_to_track_msg,
+    track_msg_to_reference,
+    yaw_to_quaternion,
+)
+
+
+def test_trajectory_round_trips_through_cdr():
+    msg = Trajectory(agent_id="ego", cost=12.5, strategy_cost=3.0, n_candidates=1200, n_feasible=870,
+                     n_removed_curvature=10, n_removed_bounds=300, n_removed_acceleration=20, fallback=False,
+                     planning_time_ms=2.5)
+    msg.header.frame_id = "map"
+    msg.header.stamp = Time(sec=12, nanosec=500)
+    msg.points = [TrajectoryPoint(t=0.1 * i, s=100.0 + i, d=-0.5, x=1.0 * i, y=2.0, yaw=0.3, kappa=0.01, v=50.0, a=-1.0) for i in range(30)]
+    data = serialize_message(msg)
+    assert isinstance(data, bytes) and len(data) > 30 * 9 * 8
+    back = deserialize_message(data, Trajectory)
+    assert back == msg
+
+
+@pytest.mark.parametrize(
+    "msg",
+    [
+        VehicleStateArray(states=[VehicleState(id="opp1", v=45.0, s=10.0, d=1.0), VehicleState(id="opp2", s_dot=3.0)]),
+        PredictionArray(predictions=[Prediction(id="opp1", dt=0.1, t=[0.0, 0.1], s=[1.0, 2.0], d=[0.0, 0.1], x=[1.0, 2.0], y=[0.0, 0.0], v=[10.0, 10.0])]),
+        StrategyParams(p_vel=1.05, p_amp=0.5, p_decay=0.1, p_block=0.7, potential=33.0, iterations=20, solve_time_ms=1.2, raceline_only=False),
+    ],
+)
+def test_other_interfaces_round_trip(msg):
+    assert deserialize_message(serialize_message(msg), type(msg)) == msg
+
+
+def test_track_message_round_trips_to_the_same_reference(yas):
+    msg = reference_to_track_msg(yas, "map", Time(sec=1))
+    back = deserialize_message(serialize_message(msg), Track)
+    ref = track_msg_to_reference(back)
+    for name in ("s_m", "x_m", "y_m", "yaw_rad", "kappa_1pm", "w_left_m", "w_right_m", "v_ref_mps"):
+        np.testing.assert_array_equal(getattr(ref, name), getattr(yas, name))
+    assert ref.length_m == yas.length_m and ref.name == "YasMarina"
+    x, y = yas.to_cartesian(np.array([100.0, 2000.0]), np.array([1.0, -2.0]))
+    np.testing.assert_allclose(ref.to_frenet(x, y), yas.to_frenet(x, y))
+
+
+def test_a_broken_track_message_is_a_value_error(yas):
+    msg = reference_to_track_msg(yas, "map", Time())
+    msg.kappa = msg.kappa[:-1]
+    with pytest.raises(ValueError, match="kappa_1pm"):
+        track_msg_to_reference(msg)
+
+
+def test_path_and_markers_describe_the_closed_race_line(yas):
+    path = reference_to_path(yas, "map", Time())
+    assert len(path.poses) == yas.n + 1 and path.header.frame_id == "map"
+    assert path.poses[0].pose.position == path.poses[-1].pose.position
+    assert quaternion_to_yaw(path.poses[10].pose.orientation) == pytest.approx(yas.yaw_rad[10])
+    markers = bounds_to_markers(yas, "map", Time())
+    assert [m.id for m in markers.markers] == [0, 1]
+    left = markers.markers[0].points[100]
+    s, d = yas.to_frenet(left.x, left.y, s_hint_m=yas.s_m[100])
+    assert float(d) == pytest.approx(yas.w_left_m[100], abs=1e-6)
+
+
+@pytest.mark.parametrize("yaw", [-3.0, -1.0, 0.0, 0.5, 3.1])
+def test_quaternion_yaw_round_trip(yaw):
+    assert quaternion_to_yaw(yaw_to_quaternion(yaw)) == pytest.approx(math.atan2(math.sin(yaw), math.cos(yaw)))
