@@ -6,6 +6,7 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${VENV:-$ROOT/.venv}"
+case "$VENV" in /*) ;; *) VENV="$ROOT/$VENV" ;; esac  # absolute: links and shebangs must not depend on cwd
 PYTHON="${PYTHON:-python3}"
 BUILD_DIR="$ROOT/build/msg_defs"
 LOG_DIR="$ROOT/build/setup-logs"
