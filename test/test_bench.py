@@ -23,3 +23,12 @@ def test_bench_track_prints_one_json_object():
 def test_bench_rejects_unknown_names():
     result = subprocess.run([executable("hybrid-bench"), "nothing"], capture_output=True, text=True, timeout=60)
     assert result.returncode == 2 and "invalid choice" in result.stderr
+
+
+def test_bench_planner_reports_candidates_and_feasible_count():
+    result = subprocess.run([executable("hybrid-bench"), "planner", "--repeat", "2", "--warmup", "1"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["name"] == "planner" and report["candidates"] == 1200 and report["opponents"] == 2
+    assert 0 < report["feasible"] <= 1200 and report["median_ms"] > 0

@@ -5,4 +5,5 @@ NODE_ENTRY_POINTS is read by setup.py and by the tests that check every node is 
 
 NODE_ENTRY_POINTS = {
     "track_server": "hybrid_planner_ros.nodes.track_server:main",
+    "sampling_planner": "hybrid_planner_ros.nodes.sampling_planner:main",
 }

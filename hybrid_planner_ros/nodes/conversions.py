@@ -7,12 +7,89 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
-from hybrid_planner_msgs.msg import Track
-from nav_msgs.msg import Path
+from hybrid_planner_msgs.msg import PredictionArray, Track, Trajectory, TrajectoryPoint, VehicleState
+from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hybrid_planner_ros.planning.types import IRP, PlanResult, Predictions
 from hybrid_planner_ros.track import Reference
+
+
+def stamp_to_s(stamp: Time) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def s_to_stamp(t_s: float) -> Time:
+    sec = math.floor(t_s)
+    return Time(sec=int(sec), nanosec=min(int(round((t_s - sec) * 1e9)), 999_999_999))
+
+
+def pose_from_odometry(msg: Odometry) -> dict:
+    """Stamp [s], x, y [m], yaw [rad], speed [m/s] (twist is in the body frame: forward + sideways)."""
+    p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
+    return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(q),
+            "v_mps": math.hypot(v.x, v.y), "a_mps2": 0.0, "s_hint_m": None}
+
+
+def pose_from_vehicle_state(msg: VehicleState) -> dict:
+    """Like pose_from_odometry, plus the acceleration and the state's own s as a hint for the projection."""
+    p = msg.pose.position
+    hint = msg.s if math.isfinite(msg.s) and msg.s != 0.0 else None
+    return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(msg.pose.orientation),
+            "v_mps": msg.v, "a_mps2": msg.a, "s_hint_m": hint}
+
+
+def path_to_irp(msg: Path, ref: Reference) -> IRP:
+    """IRP d(s) from a Path of poses along the race line (each projected with the previous s as hint).
+
+    s is unwrapped across the start/finish line; poses that do not advance s are dropped. Raises
+    ValueError for fewer than two usable poses.
+    """
+    if len(msg.poses) < 2:
+        raise ValueError(f"IRP path needs at least 2 poses, got {len(msg.poses)}")
+    x = np.array([p.pose.position.x for p in msg.poses])
+    y = np.array([p.pose.position.y for p in msg.poses])
+    s0, _ = ref.to_frenet(x[:1], y[:1])
+    # Consecutive poses are close: the first pose's s, advanced by the path length so far, is a good hint.
+    hint = s0[0] + np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    s, d = ref.to_frenet(x, y, s_hint_m=hint)
+    s = np.unwrap(s, period=ref.length_m)
+    keep = np.concatenate([[True], np.diff(s) > 1e-6])
+    keep &= s >= np.maximum.accumulate(s)
+    return IRP(s_m=s[keep], d_m=d[keep])
+
+
+def predictions_from_msg(msg: PredictionArray, ego_time_s: float) -> Predictions:
+    """Predictions with times relative to the ego state's time. Rows are resampled to a common length."""
+    rows = [p for p in msg.predictions if len(p.t) >= 2 and len(p.t) == len(p.s) == len(p.d)]
+    if not rows:
+        return Predictions.empty()
+    n = min(len(p.t) for p in rows)
+    offset = stamp_to_s(msg.header.stamp) - ego_time_s
+    t = np.array([np.asarray(p.t[:n]) for p in rows]) + offset
+    s = np.array([np.asarray(p.s[:n]) for p in rows])
+    d = np.array([np.asarray(p.d[:n]) for p in rows])
+    return Predictions(t_s=t, s_m=s, d_m=d)
+
+
+def plan_to_trajectory_msg(result: PlanResult, agent_id: str, frame_id: str, stamp: Time, planning_time_ms: float) -> Trajectory:
+    counts = result.counts
+    points = [
+        TrajectoryPoint(t=float(t), s=float(s), d=float(d), x=float(x), y=float(y), yaw=float(yaw), kappa=float(k), v=float(v), a=float(a))
+        for t, s, d, x, y, yaw, k, v, a in zip(result.t_s, result.s_m, result.d_m, result.x_m, result.y_m, result.yaw_rad,
+                                               result.kappa_1pm, result.v_mps, result.ax_mps2)
+    ]
+    return Trajectory(
+        header=Header(frame_id=frame_id, stamp=stamp), agent_id=agent_id, points=points, cost=float(result.cost),
+        strategy_cost=float(result.strategy_cost), n_candidates=counts.total, n_feasible=counts.feasible,
+        n_removed_curvature=counts.removed_curvature, n_removed_bounds=counts.removed_bounds,
+        n_removed_acceleration=counts.removed_acceleration, fallback=bool(result.fallback), planning_time_ms=float(planning_time_ms),
+    )
+
+
+def plan_to_path(result: PlanResult, frame_id: str, stamp: Time) -> Path:
+    return xy_to_path(result.x_m, result.y_m, result.yaw_rad, frame_id, stamp)
 
 
 def yaw_to_quaternion(yaw_rad: float) -> Quaternion:

@@ -64,7 +64,13 @@ def bench_track(args: argparse.Namespace) -> dict:
     return result
 
 
-BENCHES = {"track": bench_track}
+def bench_planner(args: argparse.Namespace) -> dict:
+    from hybrid_planner_ros.tools.bench_planner import bench_planner as run
+
+    return run(args)
+
+
+BENCHES = {"track": bench_track, "planner": bench_planner}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,271 @@
+"""Behaviour of the Frenet sampling planner core (hybrid_planner_ros.planning); no timing assertions."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hybrid_planner_ros.planning import (
+    IRP, FrenetState, PlannerConfig, Predictions, SamplingPlanner, braking_trajectory, candidate_costs, check_feasibility,
+    evaluate,
+    frenet_kinematics, load_planner_config, opponents_at, plan, quartic_coefficients, quintic_coefficients,
+)
+from hybrid_planner_ros.track import load_track
+from hybrid_planner_ros.vehicle import ConfigError, VehicleParams, load_vehicle
+
+STRAIGHT_S_M = 1900.0  # Yas Marina: the long straight runs from about s = 1600 m to 2690 m
+CAR_LENGTH_M, CAR_WIDTH_M = 5.2, 1.9
+finite = st.floats(-50.0, 50.0, allow_nan=False)
+
+
+@pytest.fixture(scope="module")
+def ref():
+    return load_track("YasMarina")
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return load_vehicle()
+
+
+@pytest.fixture(scope="module")
+def planner(ref, vehicle):
+    return SamplingPlanner.create(ref, vehicle, PlannerConfig())
+
+
+def v_ref(ref, s_m: float) -> float:
+    return float(ref.interp(ref.v_ref_mps, np.array(s_m)))
+
+
+def shrunk_bounds(ref, vehicle, s_m, margin_m=0.2):
+    h = 0.5 * vehicle.width_m + margin_m
+    return -ref.interp(ref.w_right_m, s_m) + h, ref.interp(ref.w_left_m, s_m) - h
+
+
+# -- polynomial families --------------------------------------------------------------------------------
+@settings(max_examples=60, deadline=None)
+@given(s0=st.floats(0.0, 5000.0), v0=st.floats(0.0, 80.0), a0=st.floats(-20.0, 15.0), v1=st.floats(0.0, 90.0), horizon=st.floats(0.5, 6.0))
+def test_quartic_matches_start_and_end_state(s0, v0, a0, v1, horizon):
+    coeffs = quartic_coefficients(s0, v0, a0, np.array([v1]), horizon)
+    s, s_dot, s_ddot = evaluate(coeffs, np.array([0.0, horizon]))
+    assert s[0, 0] == pytest.approx(s0, abs=1e-9)
+    assert s_dot[0, 0] == pytest.approx(v0, abs=1e-9)
+    assert s_ddot[0, 0] == pytest.approx(a0, abs=1e-9)
+    assert s_dot[0, 1] == pytest.approx(v1, abs=1e-9)
+    assert s_ddot[0, 1] == pytest.approx(0.0, abs=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(d0=finite, v0=st.floats(-10.0, 10.0), a0=st.floats(-10.0, 10.0), d1=finite, horizon=st.floats(0.5, 6.0))
+def test_quintic_matches_start_and_end_state(d0, v0, a0, d1, horizon):
+    coeffs = quintic_coefficients(d0, v0, a0, np.array([[d1, -d1]]), horizon)
+    d, d_dot, d_ddot = evaluate(coeffs, np.array([0.0, horizon]))
+    np.testing.assert_allclose(d[..., 0], d0, atol=1e-9)
+    np.testing.assert_allclose(d_dot[..., 0], v0, atol=1e-9)
+    np.testing.assert_allclose(d_ddot[..., 0], a0, atol=1e-9)
+    np.testing.assert_allclose(d[0, :, 1], [d1, -d1], atol=1e-9)
+    np.testing.assert_allclose(d_dot[..., 1], 0.0, atol=1e-9)
+    np.testing.assert_allclose(d_ddot[..., 1], 0.0, atol=1e-9)
+
+
+def test_candidate_pool_layout_and_end_states(planner, ref):
+    state = FrenetState(STRAIGHT_S_M, 60.0, 1.0, 1.5, 0.5, -0.2)
+    cands = planner.candidates(state)
+    assert cands.n_candidates == 1200 and cands.d_m.shape == (2, 15, 40, 30)
+    np.testing.assert_allclose(cands.t_s, 0.1 * np.arange(1, 31), atol=1e-12)
+    # End speeds: 39 spread from 1 m/s to min(1.2 max(v0, v_rl), v_max), then the race line's speed.
+    v_rl = v_ref(ref, STRAIGHT_S_M)
+    np.testing.assert_allclose(cands.end_speeds_mps[:39], np.linspace(1.0, min(1.2 * max(60.0, v_rl), 80.0), 39))
+    assert cands.end_speeds_mps[39] == pytest.approx(v_rl)
+    np.testing.assert_allclose(cands.s_dot_mps[:, -1], cands.end_speeds_mps, atol=1e-9)
+    np.testing.assert_allclose(cands.s_ddot_mps2[:, -1], 0.0, atol=1e-9)
+    # Both sets end at the sampled offsets (the last one the race line); set 0 ends parallel to the race line.
+    for k in range(2):
+        np.testing.assert_allclose(cands.d_m[k, ..., -1], cands.end_offsets_m, atol=1e-9)
+    assert np.all(cands.end_offsets_m[-1] == 0.0)
+    np.testing.assert_allclose(cands.d_dot_mps[0, ..., -1], 0.0, atol=1e-9)
+    np.testing.assert_allclose(cands.d_ddot_mps2[0, ..., -1], 0.0, atol=1e-9)
+    # Lateral start matches to O(dt^3) in both sets (the blend of set 1 and its two derivatives vanish at 0).
+    dt = 0.1
+    d_taylor = state.d_m + state.d_dot_mps * dt + 0.5 * state.d_ddot_mps2 * dt * dt
+    assert np.all(np.abs(cands.d_m[..., 0] - d_taylor) < 0.05)
+
+
+def test_kinematics_of_a_constant_offset_on_a_circle():
+    kappa_ref, d, s_dot = 0.02, 5.0, 30.0
+    kin = frenet_kinematics(np.array(s_dot), np.array(0.0), np.array(d), np.array(0.0), np.array(0.0), np.array(kappa_ref), np.array(0.0))
+    assert kin.kappa_1pm == pytest.approx(kappa_ref / (1.0 - kappa_ref * d))
+    assert kin.v_mps == pytest.approx(s_dot * (1.0 - kappa_ref * d))
+    assert kin.ax_mps2 == pytest.approx(0.0)
+    assert kin.ay_mps2 == pytest.approx(kin.v_mps**2 * kin.kappa_1pm)
+
+
+def test_chosen_trajectory_kinematics_match_its_map_path(planner, ref):
+    state = FrenetState(350.0, 40.0, 0.0, 1.0, 0.0, 0.0)
+    result = planner.plan(state)
+    dt = 0.1
+    x, y = result.x_m, result.y_m
+    speed_fd = np.hypot(np.diff(x), np.diff(y)) / dt
+    np.testing.assert_allclose(speed_fd, 0.5 * (result.v_mps[1:] + result.v_mps[:-1]), rtol=0.02)
+    heading_fd = np.arctan2(np.diff(y), np.diff(x))
+    mid_yaw = result.yaw_rad[:-1] + 0.5 * np.angle(np.exp(1j * (result.yaw_rad[1:] - result.yaw_rad[:-1])))
+    assert np.max(np.abs(np.angle(np.exp(1j * (heading_fd - mid_yaw))))) < 0.02
+
+
+# -- selection ------------------------------------------------------------------------------------------
+def test_chosen_trajectory_stays_inside_the_shrunk_bounds(planner, ref, vehicle):
+    rng = np.random.default_rng(3)
+    checked = 0
+    for s0 in rng.uniform(0.0, ref.length_m, 25):
+        low, high = shrunk_bounds(ref, vehicle, s0)
+        d0 = rng.uniform(low, high)
+        result = planner.plan(FrenetState(float(s0), 0.75 * v_ref(ref, s0), 0.0, float(d0), 0.0, 0.0))
+        if result.fallback:
+            continue
+        checked += 1
+        low, high = shrunk_bounds(ref, vehicle, result.s_m)
+        assert np.all(result.d_m >= low - 1e-9) and np.all(result.d_m <= high + 1e-9)
+        assert np.all(np.abs(result.kappa_1pm) <= vehicle.max_curvature_1pm + 1e-12)
+        counts = result.counts
+        assert counts.total == 1200
+        assert counts.removed_curvature + counts.removed_bounds + counts.removed_acceleration + counts.feasible == 1200
+    assert checked >= 20
+
+
+def test_alone_on_a_straight_converges_to_the_race_line_at_target_speed(planner, ref):
+    state = FrenetState(STRAIGHT_S_M, 0.85 * v_ref(ref, STRAIGHT_S_M), 0.0, 3.0, 0.0, 0.0)
+    offsets, ratios = [], []
+    for _ in range(60):  # 6 s closed loop, advancing 0.1 s along each chosen trajectory
+        result = planner.plan(state)
+        assert not result.fallback
+        state = result.state_at(0)
+        offsets.append(abs(state.d_m))
+        ratios.append(state.s_dot_mps / v_ref(ref, state.s_m))
+    assert offsets[-1] < 0.1 and max(offsets[-20:]) < 0.3
+    assert 0.97 < ratios[-1] < 1.02
+    assert ratios[-1] > ratios[0] + 0.1
+
+
+@pytest.mark.parametrize(("v_ego_mps", "v_opp_mps", "gap_m"), [(60.0, 45.0, 40.0), (70.0, 40.0, 60.0), (55.0, 50.0, 25.0), (50.0, 49.0, 20.0)])
+def test_behind_a_slower_car_it_overtakes_or_slows_and_never_hits_it(planner, v_ego_mps, v_opp_mps, gap_m):
+    state = FrenetState(STRAIGHT_S_M, v_ego_mps, 0.0, 0.0, 0.0, 0.0)
+    s_opp = STRAIGHT_S_M + gap_m
+    t_pred = np.arange(0.0, 3.05, 0.1)
+    gaps = []
+    for _ in range(80):
+        predictions = Predictions(t_pred, (s_opp + v_opp_mps * t_pred)[None, :], np.zeros((1, t_pred.size)))
+        result = planner.plan(state, predictions)
+        state = result.state_at(0)
+        s_opp += 0.1 * v_opp_mps
+        gap_s, gap_d = state.s_m - s_opp, state.d_m
+        assert not (abs(gap_s) < CAR_LENGTH_M and abs(gap_d) < CAR_WIDTH_M), f"collision: ds={gap_s:.2f} dd={gap_d:.2f}"
+        gaps.append(gap_s)
+    overtook = gaps[-1] > CAR_LENGTH_M
+    stayed_behind = max(gaps) < -CAR_LENGTH_M
+    assert overtook or stayed_behind
+
+
+def test_soft_fallback_with_an_absurd_curvature_limit(ref, vehicle):
+    strict = dataclasses.replace(vehicle, max_curvature_1pm=1e-6)
+    config = PlannerConfig()
+    state = FrenetState(400.0, 25.0, 0.0, 0.0, 0.0, 0.0)  # in a bend
+    result = plan(ref, strict, config, state)
+    assert result.fallback and not result.braking
+    assert result.counts.feasible == 0 and result.counts.removed_curvature == 1200
+    feas = check_feasibility(SamplingPlanner.create(ref, strict, config).candidates(state), strict, config)
+    assert feas.total_violation[result.index] == pytest.approx(feas.total_violation.min())
+    assert np.all(np.isfinite(result.x_m)) and result.t_s.shape == (30,)
+
+
+def test_soft_fallback_far_outside_the_track(planner, ref, vehicle):
+    state = FrenetState(STRAIGHT_S_M, 50.0, 0.0, 40.0, 0.0, 0.0)
+    result = planner.plan(state)
+    assert result.fallback and result.counts.feasible == 0
+    assert result.d_m[-1] < 40.0  # the least-violating candidate heads back towards the track
+
+
+def test_strategy_cost_of_the_choice_never_grows_with_w_strat(planner, ref):
+    irp = IRP(ref.s_m.copy(), np.full(ref.n, 3.0))
+    t_pred = np.arange(0.0, 3.05, 0.1)
+    predictions = Predictions(t_pred, (STRAIGHT_S_M + 60.0 + 50.0 * t_pred)[None, :], np.full((1, t_pred.size), -1.0))
+    state = FrenetState(STRAIGHT_S_M, 60.0, 0.0, -1.0, 0.0, 0.0)
+    distances = [planner.plan(state, predictions, irp, w_strat=w).strategy_cost for w in (0.0, 1.0, 10.0, 100.0, 1e4)]
+    assert all(b <= a + 1e-9 for a, b in zip(distances, distances[1:])), distances
+    # With a dominant weight the choice is (nearly) the feasible candidate closest to the IRP.
+    cands = planner.candidates(state)
+    feasible = check_feasibility(cands, planner.vehicle, planner.config).feasible
+    strategy = candidate_costs(cands, planner.config, ref.length_m, predictions, irp).strategy
+    assert distances[-1] <= 1.01 * strategy[feasible].min()
+    assert distances[-1] < 0.6 * distances[0]
+
+
+def test_p_vel_below_one_lowers_the_chosen_speed(planner, ref):
+    state = FrenetState(STRAIGHT_S_M, v_ref(ref, STRAIGHT_S_M), 0.0, 0.0, 0.0, 0.0)
+    nominal = planner.plan(state, p_vel=1.0)
+    slow = planner.plan(state, p_vel=0.85)
+    assert slow.v_mps.mean() < nominal.v_mps.mean() - 2.0
+    assert slow.v_mps[-1] < nominal.v_mps[-1]
+
+
+def test_braking_trajectory_stops_on_the_current_offset(planner, ref, vehicle):
+    state = FrenetState(STRAIGHT_S_M, 20.0, 0.0, 2.0, 0.0, 0.0)
+    result = braking_trajectory(ref, vehicle, PlannerConfig(), state)
+    assert result.braking and result.fallback and result.index == -1
+    assert np.all(np.diff(result.s_dot_mps) <= 1e-12) and result.s_dot_mps[-1] == 0.0
+    np.testing.assert_allclose(result.d_m, 2.0, atol=1e-9)
+    assert np.all(np.diff(result.s_m) >= -1e-12)
+
+
+# -- inputs ---------------------------------------------------------------------------------------------
+def test_opponent_predictions_wrap_at_the_lap_length(ref):
+    length = ref.length_m
+    t = np.array([0.0, 1.0, 2.0])
+    s = np.mod(length - 30.0 + 40.0 * t, length)[None, :]
+    s_at, d_at = opponents_at(Predictions(t, s, np.zeros((1, 3))), np.array([0.5, 1.5, 3.0]), length)
+    np.testing.assert_allclose(s_at[0], length - 30.0 + 40.0 * np.array([0.5, 1.5, 3.0]))
+    np.testing.assert_allclose(d_at, 0.0)
+
+
+def test_irp_lookup_wraps_and_holds(ref):
+    periodic = IRP(ref.s_m.copy(), np.sin(2 * np.pi * ref.s_m / ref.length_m))
+    assert periodic.offset_at(np.array([ref.length_m + 100.0]), ref.length_m)[0] == pytest.approx(
+        np.sin(2 * np.pi * 100.0 / ref.length_m), abs=1e-3)
+    window = IRP(np.array([ref.length_m - 20.0, ref.length_m + 20.0]), np.array([1.0, 3.0]))
+    np.testing.assert_allclose(window.offset_at(np.array([0.0, 10.0, 100.0, ref.length_m - 40.0]), ref.length_m), [2.0, 2.5, 3.0, 1.0])
+
+
+def test_bad_input_raises_value_error(planner):
+    with pytest.raises(ValueError):
+        FrenetState(float("nan"), 10.0, 0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError):
+        FrenetState(0.0, -3.0, 0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError):
+        Predictions(np.arange(3.0), np.zeros((2, 3)), np.zeros((2, 4)))
+    with pytest.raises(ValueError):
+        Predictions(np.array([0.0, 0.0, 1.0]), np.zeros((1, 3)), np.zeros((1, 3)))
+    with pytest.raises(ValueError):
+        IRP(np.array([0.0, 2.0, 1.0]), np.zeros(3))
+    state = FrenetState(0.0, 10.0, 0.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError):
+        planner.plan(state, p_vel=0.0)
+    with pytest.raises(ValueError):
+        planner.plan(state, w_strat=float("nan"))
+
+
+def test_config_file_holds_the_defaults_and_rejects_bad_keys(tmp_path):
+    assert load_planner_config() == PlannerConfig()
+    bad = tmp_path / "planner.yaml"
+    bad.write_text("planner:\n  ros__parameters:\n    n_end_speedz: 40\n")
+    with pytest.raises(ConfigError, match="n_end_speedz"):
+        load_planner_config(bad)
+    bad.write_text("planner:\n  gg_shape: square\n")
+    with pytest.raises(ConfigError, match="gg_shape"):
+        load_planner_config(bad)
+    with pytest.raises(ConfigError):
+        PlannerConfig(n_steps=1)
+    small = PlannerConfig(track_relative_set=False, n_end_offsets=5, n_end_speeds=6)
+    assert small.n_candidates == 30

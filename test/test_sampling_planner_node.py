@@ -1,0 +1,179 @@
+"""sampling_planner over real rclpy: a state in, a Trajectory out; NaN, off-track, stale and missing inputs."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, PoseStamped
+from hybrid_planner_msgs.msg import Prediction, PredictionArray, Track, Trajectory
+from nav_msgs.msg import Odometry, Path
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Header
+
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS
+from hybrid_planner_ros.nodes.conversions import (
+    path_to_irp,
+    predictions_from_msg,
+    reference_to_track_msg,
+    s_to_stamp,
+    xy_to_path,
+    yaw_to_quaternion,
+)
+from hybrid_planner_ros.nodes.sampling_planner import SamplingPlannerNode
+
+
+def odometry(ref, s, d, v, t_s, dyaw=0.0):
+    x, y = ref.to_cartesian(np.array([s]), np.array([d]))
+    yaw = float(ref.heading(np.array([s]))[0]) + dyaw
+    msg = Odometry(header=Header(frame_id="map", stamp=s_to_stamp(t_s)), child_frame_id="ego")
+    msg.pose.pose = Pose(position=Point(x=float(x[0]), y=float(y[0])), orientation=yaw_to_quaternion(yaw))
+    msg.twist.twist.linear.x = v
+    return msg
+
+
+def irp_path(ref, s_start, d_offset, t_s, length_m=200.0):
+    s = s_start + np.arange(0.0, length_m, 2.0)
+    x, y = ref.to_cartesian(s, np.full(s.shape, d_offset))
+    return xy_to_path(x, y, ref.heading(s), "map", s_to_stamp(t_s))
+
+
+class Harness:
+    """The planner node and a test node on one executor; collects Trajectory messages."""
+
+    def __init__(self, parameters=()):
+        self.planner = SamplingPlannerNode(parameter_overrides=[Parameter(k, value=v) for k, v in parameters])
+        self.node = Node("planner_test_driver")
+        self.track_pub = self.node.create_publisher(Track, "track", LATCHED_QOS)
+        self.odom_pub = self.node.create_publisher(Odometry, "ego/odom", LATEST_QOS)
+        self.irp_pub = self.node.create_publisher(Path, "irp", LATEST_QOS)
+        self.pred_pub = self.node.create_publisher(PredictionArray, "predictions", LATEST_QOS)
+        self.received = []
+        self.node.create_subscription(Trajectory, "trajectory", self.received.append, LATEST_QOS)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.planner)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout_s=10.0):
+        deadline = time.monotonic() + timeout_s
+        while not predicate() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def send_track(self, ref):
+        self.track_pub.publish(reference_to_track_msg(ref, "map", Time()))
+        assert self.spin_until(lambda: self.planner.planner is not None), "planner never got the track"
+
+    def plan(self, msg, timeout_s=10.0):
+        before = len(self.received)
+        self.odom_pub.publish(msg)
+        ok = self.spin_until(lambda: len(self.received) > before, timeout_s)
+        return self.received[-1] if ok else None
+
+    def close(self):
+        self.executor.shutdown()
+        self.planner.destroy_node()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+def test_a_state_in_gives_a_trajectory_out(ros, yas):
+    h = Harness()
+    try:
+        h.send_track(yas)
+        traj = h.plan(odometry(yas, 100.0, 0.5, 40.0, 5.0))
+        assert traj is not None
+        assert traj.agent_id == "ego" and traj.header.frame_id == "map"
+        assert traj.header.stamp == s_to_stamp(5.0)  # stamped with the state's time: lockstep matching
+        assert len(traj.points) == 30 and traj.n_candidates == 1200 and 0 < traj.n_feasible <= 1200
+        assert not traj.fallback
+        s = np.array([p.s for p in traj.points])
+        assert np.all(np.diff(s) > 0) and s[0] > 100.0
+        x, y = yas.to_cartesian(s, np.array([p.d for p in traj.points]))
+        np.testing.assert_allclose(x, [p.x for p in traj.points], atol=1e-6)
+        assert all(math.isfinite(p.v) and p.v > 30.0 for p in traj.points)
+    finally:
+        h.close()
+
+
+def test_no_track_means_no_plan(ros, yas):
+    h = Harness()
+    try:
+        assert h.plan(odometry(yas, 100.0, 0.0, 40.0, 1.0), timeout_s=1.0) is None
+    finally:
+        h.close()
+
+
+def test_nan_state_brakes_from_the_last_good_state(ros, yas):
+    h = Harness()
+    try:
+        h.send_track(yas)
+        good = h.plan(odometry(yas, 500.0, 0.0, 50.0, 1.0))
+        assert good is not None and not good.fallback
+        bad = odometry(yas, 500.0, 0.0, 50.0, 1.1)
+        bad.pose.pose.position.x = float("nan")
+        braking = h.plan(bad)
+        assert braking is not None and braking.fallback
+        v = np.array([p.v for p in braking.points])
+        assert v[0] < 50.0 and np.all(np.diff(v) <= 1e-9)
+    finally:
+        h.close()
+
+
+def test_off_track_state_brakes(ros, yas):
+    h = Harness()
+    try:
+        h.send_track(yas)
+        w_left = float(yas.interp(yas.w_left_m, np.array([800.0]))[0])
+        traj = h.plan(odometry(yas, 800.0, w_left + 5.0, 45.0, 2.0))
+        assert traj is not None and traj.fallback
+        v = np.array([p.v for p in traj.points])
+        assert np.all(np.diff(v) <= 1e-9) and v[-1] < 45.0
+    finally:
+        h.close()
+
+
+def test_stale_or_missing_irp_means_w_strat_zero(ros, yas):
+    h = Harness(parameters=[("w_strat", 1e4)])
+    try:
+        h.send_track(yas)
+        no_irp = h.plan(odometry(yas, 300.0, 0.0, 40.0, 10.0))
+        assert no_irp is not None and no_irp.strategy_cost == 0.0
+        h.irp_pub.publish(irp_path(yas, 300.0, 3.0, t_s=10.0))
+        h.spin_until(lambda: h.planner.irp_msg is not None, 5.0)
+        fresh = h.plan(odometry(yas, 300.0, 0.0, 40.0, 10.05))
+        assert fresh is not None and fresh.strategy_cost > 0.0
+        # The IRP pulls the plan towards d = 3 m.
+        assert fresh.points[-1].d > no_irp.points[-1].d + 0.5
+        stale = h.plan(odometry(yas, 300.0, 0.0, 40.0, 12.0))  # IRP now 2 s old
+        assert stale is not None and stale.strategy_cost == 0.0
+        assert stale.points[-1].d == pytest.approx(no_irp.points[-1].d, abs=1e-6)
+    finally:
+        h.close()
+
+
+def test_irp_path_converts_to_offsets_across_the_finish_line(yas):
+    msg = irp_path(yas, yas.length_m - 50.0, -1.5, t_s=0.0, length_m=120.0)
+    irp = path_to_irp(msg, yas)
+    assert np.all(np.diff(irp.s_m) > 0) and irp.s_m[-1] > yas.length_m
+    np.testing.assert_allclose(irp.d_m, -1.5, atol=1e-6)
+    with pytest.raises(ValueError, match="at least 2 poses"):
+        path_to_irp(Path(poses=[PoseStamped()]), yas)
+
+
+def test_prediction_times_are_relative_to_the_ego_state():
+    msg = PredictionArray(header=Header(stamp=s_to_stamp(10.2)))
+    msg.predictions = [Prediction(id="opp1", dt=0.1, t=[0.0, 0.1, 0.2], s=[5.0, 6.0, 7.0], d=[0.0, 0.0, 0.0])]
+    pred = predictions_from_msg(msg, ego_time_s=10.0)
+    np.testing.assert_allclose(pred.t_s, [[0.2, 0.3, 0.4]])
+    assert predictions_from_msg(PredictionArray(), 0.0).n_opponents == 0
