@@ -6,4 +6,6 @@ NODE_ENTRY_POINTS is read by setup.py and by the tests that check every node is 
 NODE_ENTRY_POINTS = {
     "track_server": "hybrid_planner_ros.nodes.track_server:main",
     "sampling_planner": "hybrid_planner_ros.nodes.sampling_planner:main",
+    "recorder": "hybrid_planner_ros.nodes.recorder:main",
+    "opponent_prediction": "hybrid_planner_ros.nodes.opponent_prediction:main",
 }

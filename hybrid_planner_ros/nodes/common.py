@@ -18,9 +18,13 @@ LATEST_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=Re
 _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 
 
+_ARRAY_TYPES = {str: ParameterType.PARAMETER_STRING_ARRAY, float: ParameterType.PARAMETER_DOUBLE_ARRAY, int: ParameterType.PARAMETER_INTEGER_ARRAY}
+
+
 def declare(node: Node, name: str, default, description: str):
-    """Declare a typed parameter with a description and return its value."""
-    descriptor = ParameterDescriptor(description=description, type=_TYPES[type(default)])
+    """Declare a typed parameter with a description and return its value (lists: a non-empty default)."""
+    kind = _ARRAY_TYPES[type(default[0])] if isinstance(default, list) else _TYPES[type(default)]
+    descriptor = ParameterDescriptor(description=description, type=kind)
     return node.declare_parameter(name, default, descriptor).value
 
 

@@ -7,12 +7,13 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
-from hybrid_planner_msgs.msg import PredictionArray, Track, Trajectory, TrajectoryPoint, VehicleState
+from hybrid_planner_msgs.msg import Prediction, PredictionArray, Track, Trajectory, TrajectoryPoint, VehicleState
 from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hybrid_planner_ros.planning.types import IRP, PlanResult, Predictions
+from hybrid_planner_ros.prediction import OpponentPrediction
 from hybrid_planner_ros.track import Reference
 
 
@@ -156,3 +157,17 @@ def bounds_to_markers(ref: Reference, frame_id: str, stamp: Time) -> MarkerArray
         )
         markers[-1].scale.x = 0.3
     return MarkerArray(markers=markers)
+
+
+def prediction_to_msg(prediction: OpponentPrediction, ids: list[str], frame_id: str, stamp: Time) -> PredictionArray:
+    """PredictionArray with one Prediction per row of ``prediction`` (times relative to ``stamp``)."""
+    dt = float(prediction.t_s[1] - prediction.t_s[0]) if prediction.t_s.size > 1 else 0.0
+    t = prediction.t_s.tolist()
+    return PredictionArray(
+        header=Header(frame_id=frame_id, stamp=stamp),
+        predictions=[
+            Prediction(id=ids[i], dt=dt, t=t, s=prediction.s_m[i].tolist(), d=prediction.d_m[i].tolist(),
+                       x=prediction.x_m[i].tolist(), y=prediction.y_m[i].tolist(), v=prediction.v_mps[i].tolist())
+            for i in range(prediction.n_opponents)
+        ],
+    )

@@ -1,0 +1,35 @@
+"""A rosbags type store that knows ROS 2 Jazzy's standard messages and hybrid_planner_msgs."""
+
+from __future__ import annotations
+
+import os
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
+
+MSG_PACKAGE = "hybrid_planner_msgs"
+
+
+def msg_definition_dir() -> Path:
+    """Folder with hybrid_planner_msgs' .msg files: an installed share/ (AMENT_PREFIX_PATH, the venv) or msg_defs/."""
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p] + [sys.prefix]
+    candidates = [Path(p) / "share" / MSG_PACKAGE / "msg" for p in prefixes]
+    candidates.append(Path(__file__).resolve().parents[2] / "msg_defs" / "msg")
+    for path in candidates:
+        if path.is_dir() and any(path.glob("*.msg")):
+            return path
+    raise FileNotFoundError(f"{MSG_PACKAGE} message definitions not found; looked in: " + ", ".join(map(str, candidates)))
+
+
+@lru_cache(maxsize=1)
+def project_typestore() -> Typestore:
+    """Jazzy's type store plus every hybrid_planner_msgs/msg/* type, parsed from the .msg files."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for file in sorted(msg_definition_dir().glob("*.msg")):
+        types.update(get_types_from_msg(file.read_text(), f"{MSG_PACKAGE}/msg/{file.stem}"))
+    store.register(types)
+    return store

@@ -1,0 +1,249 @@
+"""Strategy vector theta and the interaction-aware reference path (IRP) built from it (paper, section III-C).
+
+theta = (p_vel, p_amp, p_decay, p_block), each in its Table I range (THETA_LOW, THETA_HIGH). For every
+relevant opponent i (Frenet position s_i [m], d_i [m], speed v_i [m/s]) the ego's lateral reference is shifted
+off the race line (d = 0, positive left):
+
+    G_i(s)    = exp(-p_decay * ((s - s_i) / L_s)^2)                         (L_s = decay_length_m)
+    d_bl,i(s) = I_block,i * d_i * (1 - exp(-p_block * dv_i)) * G_i(s)       dv_i = v_i - v_ego
+    d_ot,i(s) = I_ot,i * sigma_i * p_amp * w_side,i(s) * G_i(s)
+    d_raw(s)  = sum_i (d_ot,i(s) + d_bl,i(s))
+    d_IRP(s)  = clip(d_raw(s), -(w_r(s) - m), w_l(s) - m)                   (m = clip_margin_m)
+
+* I_block,i = 1 when the opponent is behind and approaching: 0 < s_ego - s_i <= block_range_m and dv_i > 0.
+* I_ot,i = 1 when the opponent is ahead: 0 < s_i - s_ego <= overtake_range_m (at equal s neither is active).
+* sigma_i = sign(d_ego - d_i), the side the ego already is on relative to the opponent, when
+  |d_ego - d_i| >= side_deadband_m; otherwise the side with more room beside the opponent at s_i
+  (left if w_l(s_i) - d_i >= w_r(s_i) + d_i). w_side,i(s) is w_l(s) for sigma_i = +1, w_r(s) for -1, so
+  p_amp is the fraction of the half-width on the passing side (p_amp >= 1 reaches the clipped bound).
+* Gaps are wrapped to [-L/2, L/2) (L the lap length) and s_i is moved to the lap copy nearest the ego.
+* L_s = 10 m by default, so p_decay in [0.01, 0.5] gives a Gaussian with sigma = L_s / sqrt(2 p_decay) of
+  10 m to 71 m; decay_length_m = 1 is the paper's formula read literally with s in metres (sigma 1-7 m,
+  shorter than a car). p_decay keeps its Table I range; its unit is 1 / L_s^2.
+* m = half the car width + 0.2 m = 1.15 m by default (0 clips to the track edges, as the paper writes);
+  where the track is narrower than 2 m the bound is 0 (the race line).
+
+The IRP is sampled from the ego's s to s + horizon_m every spacing_m (s may exceed the lap length). With no
+opponent in range it is the race line (d = 0). Plain numpy, no I/O, no clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hybrid_planner_ros.planning.types import IRP
+from hybrid_planner_ros.track import Reference
+
+FloatArray = NDArray[np.float64]
+
+THETA_NAMES: tuple[str, ...] = ("p_vel", "p_amp", "p_decay", "p_block")
+THETA_LOW: FloatArray = np.array([0.85, 0.1, 0.01, 0.0])
+THETA_HIGH: FloatArray = np.array([1.1, 1.2, 0.5, 1.0])
+THETA_RANGE: FloatArray = THETA_HIGH - THETA_LOW
+for _array in (THETA_LOW, THETA_HIGH, THETA_RANGE):
+    _array.setflags(write=False)
+
+# Slack on the range check of Theta, for values that went through float32 or a round trip through [0, 1].
+_RANGE_SLACK = 1e-6
+
+
+def _number(owner: str, name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
+    if not np.isfinite(value):
+        raise ValueError(f"{owner}.{name} must be finite, got {value}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Theta:
+    """One agent's strategy parameters, each within its Table I range (ValueError otherwise).
+
+    p_vel [-]: scale of the race line's target speed, [0.85, 1.1]; p_amp [-]: overtaking amplitude as a
+    fraction of the half-width on the passing side, [0.1, 1.2]; p_decay [1/L_s^2]: spatial decay of a
+    shift, [0.01, 0.5]; p_block [s/m]: blocking aggressiveness per m/s of closing speed, [0, 1].
+    """
+
+    p_vel: float
+    p_amp: float
+    p_decay: float
+    p_block: float
+
+    def __post_init__(self) -> None:
+        for k, name in enumerate(THETA_NAMES):
+            value = _number("Theta", name, getattr(self, name))
+            low, high = float(THETA_LOW[k]), float(THETA_HIGH[k])
+            if not low - _RANGE_SLACK <= value <= high + _RANGE_SLACK:
+                raise ValueError(f"Theta.{name} must be in [{low}, {high}], got {value}")
+            object.__setattr__(self, name, min(max(value, low), high))
+
+    def as_array(self) -> FloatArray:
+        """(4,) array in THETA_NAMES order."""
+        return np.array([self.p_vel, self.p_amp, self.p_decay, self.p_block])
+
+    def normalised(self) -> FloatArray:
+        """(4,) array u in [0, 1]^4 with theta = THETA_LOW + u * (THETA_HIGH - THETA_LOW)."""
+        return (self.as_array() - THETA_LOW) / THETA_RANGE
+
+    @classmethod
+    def from_array(cls, values: Sequence[float] | FloatArray, clip: bool = False) -> "Theta":
+        """Theta from 4 values in THETA_NAMES order; ``clip`` projects them onto the ranges first."""
+        array = np.asarray(values, dtype=np.float64)
+        if array.shape != (4,):
+            raise ValueError(f"theta needs 4 values {THETA_NAMES}, got shape {array.shape}")
+        if clip:
+            array = np.clip(array, THETA_LOW, THETA_HIGH)
+        return cls(*(float(v) for v in array))
+
+    @classmethod
+    def from_normalised(cls, u: Sequence[float] | FloatArray) -> "Theta":
+        """Theta from u in [0, 1]^4 (clipped onto the cube): theta = THETA_LOW + u * THETA_RANGE."""
+        array = np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+        if array.shape != (4,):
+            raise ValueError(f"normalised theta needs 4 values, got shape {array.shape}")
+        return cls.from_array(THETA_LOW + array * THETA_RANGE, clip=True)
+
+    @classmethod
+    def middle(cls) -> "Theta":
+        """The centre of the ranges (u = 0.5 everywhere), a neutral start for the ascent."""
+        return cls.from_normalised(np.full(4, 0.5))
+
+
+@dataclass(frozen=True)
+class AgentState:
+    """An agent in the race-line Frenet frame: s [m] (any lap), d [m] left of the race line, speed v [m/s]
+    (>= 0) and heading error [rad] relative to the race line's heading (positive: turned left)."""
+
+    s_m: float
+    d_m: float
+    v_mps: float
+    heading_err_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            object.__setattr__(self, f.name, _number("AgentState", f.name, getattr(self, f.name)))
+        if self.v_mps < 0.0:
+            raise ValueError(f"AgentState.v_mps must be >= 0, got {self.v_mps}")
+
+
+@dataclass(frozen=True)
+class IRPConfig:
+    """Settings of the IRP construction (module doc). Lengths in metres, ranges measured along s."""
+
+    horizon_m: float = 250.0
+    spacing_m: float = 2.0
+    block_range_m: float = 60.0
+    overtake_range_m: float = 60.0
+    decay_length_m: float = 10.0
+    clip_margin_m: float = 1.15
+    side_deadband_m: float = 0.5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = _number("IRPConfig", f.name, getattr(self, f.name))
+            positive = f.name in ("horizon_m", "spacing_m", "decay_length_m")
+            if (positive and not value > 0.0) or (not positive and value < 0.0):
+                raise ValueError(f"IRPConfig.{f.name} must be {'> 0' if positive else '>= 0'}, got {value}")
+            object.__setattr__(self, f.name, value)
+        if self.spacing_m > self.horizon_m:
+            raise ValueError(f"IRPConfig.spacing_m ({self.spacing_m}) must not exceed horizon_m ({self.horizon_m})")
+
+
+@dataclass(frozen=True)
+class IRPPath:
+    """The IRP for the planner and its poses for a nav_msgs/Path: arrays of shape (n,).
+
+    irp: IRP(s_m, d_m) in the race-line Frenet frame; x_m, y_m [m] and yaw_rad [rad] in the map frame, yaw
+    = heading(s) + atan2(d'(s), 1 - kappa(s) d(s)); d_raw_m: the shift before clipping.
+    """
+
+    irp: IRP
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+    d_raw_m: FloatArray
+
+
+def wrap_gap(gap_m: FloatArray | float, length_m: float) -> FloatArray:
+    """Arc-length difference wrapped to [-L/2, L/2): the signed gap on a closed track of length L [m]."""
+    return np.mod(np.asarray(gap_m, dtype=np.float64) + 0.5 * length_m, length_m) - 0.5 * length_m
+
+
+def lateral_shift(
+    ref: Reference, s_grid_m: FloatArray, ego: AgentState, opponents: Sequence[AgentState], theta: Theta,
+    config: IRPConfig = IRPConfig(),
+) -> tuple[FloatArray, FloatArray]:
+    """d_raw(s) and d_IRP(s) [m] on ``s_grid_m`` (module doc equations), one column per opponent summed.
+
+    s_grid_m: (n,) arc lengths on the ego's lap copy (s_ego .. s_ego + horizon); opponents: 0 or more.
+    Returns (d_raw, d_irp), both (n,).
+    """
+    s_grid = np.asarray(s_grid_m, dtype=np.float64)
+    d_raw = np.zeros_like(s_grid)
+    if opponents:
+        s_i = np.array([o.s_m for o in opponents])
+        d_i = np.array([o.d_m for o in opponents])
+        v_i = np.array([o.v_mps for o in opponents])
+        gap = wrap_gap(s_i - ego.s_m, ref.length_m)  # > 0: opponent ahead
+        dv = v_i - ego.v_mps
+        block = (gap < 0.0) & (-gap <= config.block_range_m) & (dv > 0.0)
+        overtake = (gap > 0.0) & (gap <= config.overtake_range_m)
+        active = block | overtake
+        if np.any(active):
+            s_i, d_i, gap, dv, block = s_i[active], d_i[active], gap[active], dv[active], block[active]
+            s_opp = ego.s_m + gap  # the opponent's lap copy nearest the ego
+            z = (s_grid[None, :] - s_opp[:, None]) / config.decay_length_m
+            gauss = np.exp(-theta.p_decay * z * z)  # (n_active, n)
+            # Blocking: towards the opponent's lateral offset, saturating in the closing speed.
+            blocking = d_i * (1.0 - np.exp(-theta.p_block * np.maximum(dv, 0.0)))
+            # Overtaking: the ego's side of the opponent, or the roomier side when level with it.
+            rel = ego.d_m - d_i
+            room_left = ref.interp(ref.w_left_m, s_i) - d_i
+            room_right = ref.interp(ref.w_right_m, s_i) + d_i
+            roomier = np.where(room_left >= room_right, 1.0, -1.0)
+            side = np.where(np.abs(rel) >= config.side_deadband_m, np.sign(rel), roomier)
+            w_left = ref.interp(ref.w_left_m, s_grid)
+            w_right = ref.interp(ref.w_right_m, s_grid)
+            w_side = np.where(side[:, None] > 0.0, w_left[None, :], w_right[None, :])
+            amplitude = np.where(block[:, None], blocking[:, None], side[:, None] * theta.p_amp * w_side)
+            d_raw = (amplitude * gauss).sum(axis=0)
+    low, high = clip_bounds(ref, s_grid, config.clip_margin_m)
+    return d_raw, np.clip(d_raw, low, high)
+
+
+def clip_bounds(ref: Reference, s_m: FloatArray, margin_m: float) -> tuple[FloatArray, FloatArray]:
+    """Lower and upper clip bounds [m] at ``s_m``: -(w_r - margin) and w_l - margin, never past 0."""
+    low = np.minimum(-ref.interp(ref.w_right_m, s_m) + margin_m, 0.0)
+    high = np.maximum(ref.interp(ref.w_left_m, s_m) - margin_m, 0.0)
+    return low, high
+
+
+def irp_grid(ego_s_m: float, config: IRPConfig = IRPConfig()) -> FloatArray:
+    """Arc lengths s_ego + k * spacing, k = 0 .. floor(horizon / spacing) [m]."""
+    n = int(np.floor(config.horizon_m / config.spacing_m + 1e-9)) + 1
+    return ego_s_m + config.spacing_m * np.arange(n, dtype=np.float64)
+
+
+def build_irp(
+    ref: Reference, ego: AgentState, opponents: Sequence[AgentState], theta: Theta, config: IRPConfig = IRPConfig(),
+) -> IRPPath:
+    """The IRP over the planning horizon for the ego's theta and its map-frame poses.
+
+    ref: the race-line reference; ego, opponents: current Frenet states (any lap; opponents may be empty);
+    theta: the ego's strategy. Returns an IRPPath (irp: IRP with s from s_ego to s_ego + horizon_m every
+    spacing_m, d = d_IRP(s); x, y, yaw for a nav_msgs/Path; d_raw before clipping).
+    """
+    if not isinstance(theta, Theta):
+        raise ValueError(f"theta must be a Theta, got {type(theta).__name__}")
+    s_grid = irp_grid(ego.s_m, config)
+    d_raw, d_irp = lateral_shift(ref, s_grid, ego, opponents, theta, config)
+    x, y = ref.to_cartesian(s_grid, d_irp)
+    slope = np.gradient(d_irp, s_grid)
+    kappa = ref.interp(ref.kappa_1pm, s_grid)
+    yaw = ref.heading(s_grid) + np.arctan2(slope, 1.0 - kappa * d_irp)
+    yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
+    return IRPPath(IRP(s_grid, d_irp), x, y, yaw, d_raw)

@@ -1,0 +1,74 @@
+"""opponent_prediction: predicts every opponent over the planning horizon (constant Frenet speed and offset).
+
+Inputs: track (latched Track), opponents (VehicleStateArray, e.g. from the simulator or a perception
+stack: only pose, speed and stamp are needed; s is used as a projection hint when non-zero). Output:
+predictions (PredictionArray, stamped with the opponents' stamp), published for each new opponent array.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+from hybrid_planner_msgs.msg import PredictionArray, Track, VehicleStateArray
+from rclpy.node import Node
+
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.conversions import pose_from_vehicle_state, prediction_to_msg, track_msg_to_reference
+from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
+from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel, predict_opponents
+
+THROTTLE_S = 2.0
+
+
+class OpponentPredictionNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("opponent_prediction", **kwargs)
+        self.frame_id = declare(self, "frame_id", "map", "frame of the predicted x, y")
+        horizon_s = declare(self, "horizon_s", 3.0, "prediction horizon [s]")
+        n_steps = declare(self, "n_steps", 30, "samples over the horizon, at dt .. T [-]")
+        speed_model = declare(self, "speed_model", "constant", "'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)")
+        try:
+            self.config = PredictionConfig(horizon_s=horizon_s, n_steps=n_steps, speed_model=SpeedModel(speed_model))
+        except ValueError as err:
+            raise NodeStartupError(f"bad prediction parameters: {err}") from None
+        self.reference = None
+        self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
+        self.create_subscription(VehicleStateArray, "opponents", self.on_opponents, LATEST_QOS)
+        self.pub = self.create_publisher(PredictionArray, "predictions", LATEST_QOS)
+
+    def on_track(self, msg: Track) -> None:
+        try:
+            self.reference = track_msg_to_reference(msg)
+        except ValueError as err:
+            self.get_logger().error(f"ignoring invalid Track message: {err}")
+
+    def on_opponents(self, msg: VehicleStateArray) -> None:
+        if self.reference is None:
+            self.get_logger().warn("no track received yet: not predicting", throttle_duration_sec=THROTTLE_S)
+            return
+        ids, s, d, s_dot = [], [], [], []
+        for state in msg.states:
+            pose = pose_from_vehicle_state(state)
+            try:
+                frenet = frenet_state_from_pose(self.reference, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], 0.0, pose["s_hint_m"])
+            except ValueError as err:
+                self.get_logger().warn(f"skipping opponent '{state.id}': {err}", throttle_duration_sec=THROTTLE_S)
+                continue
+            ids.append(state.id)
+            s.append(frenet.s_m)
+            d.append(frenet.d_m)
+            s_dot.append(frenet.s_dot_mps)
+        if not ids:
+            self.pub.publish(PredictionArray(header=msg.header))
+            return
+        prediction = predict_opponents(self.reference, np.array(s), np.array(d), np.array(s_dot), self.config)
+        self.pub.publish(prediction_to_msg(prediction, ids, self.frame_id, msg.header.stamp))
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node("opponent_prediction", OpponentPredictionNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

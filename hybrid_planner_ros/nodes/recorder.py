@@ -1,0 +1,92 @@
+"""recorder: writes topics as serialized CDR into a rosbag2-layout MCAP bag (no deserialisation).
+
+Topics come from the ``topics`` parameter, or every topic on the graph when it is empty (rediscovered every
+``discovery_period_s``). The receive time on the node clock stamps each message (sim time with
+use_sim_time). SIGINT or SIGTERM closes the bag cleanly (summary and metadata.yaml written).
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from hybrid_planner_ros.bag.writer import SplitBagWriter, TopicSpec, make_qos
+from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
+
+# Graph bookkeeping topics nobody wants in a race bag.
+SKIPPED_TOPICS = {"/parameter_events", "/rosout"}
+
+
+def message_class(type_name: str):
+    """'pkg/msg/Type' -> the Python message class (ImportError/AttributeError for unknown types)."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+class Recorder(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("recorder", **kwargs)
+        topics = declare(self, "topics", [""], "topics to record; [''] or [] = every topic on the graph")
+        output = declare(self, "output", "", "bag folder to create (must not exist); '' = bags/recording_<wall time>")
+        split_mb = declare(self, "split_max_mb", 0.0, "start a new split after this many MB of messages; 0 = no size split [MB]")
+        split_s = declare(self, "split_max_duration_s", 0.0, "start a new split after this long (node clock); 0 = no time split [s]")
+        self.discovery_period_s = declare(self, "discovery_period_s", 0.5, "how often the graph is searched for the topics [s]")
+        self.wanted = {t if t.startswith("/") else "/" + t for t in topics if t}
+        path = output or f"bags/recording_{time.strftime('%Y%m%d_%H%M%S')}"
+        try:
+            self.writer = SplitBagWriter(path, int(split_mb * 1e6), int(split_s * 1e9))
+        except (FileExistsError, OSError) as err:
+            raise NodeStartupError(str(err)) from None
+        self.subscriptions_by_topic = {}
+        self.discover()
+        self.create_timer(self.discovery_period_s, self.discover)
+        self.get_logger().info(f"recording {'all topics' if not self.wanted else sorted(self.wanted)} to {path}")
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscriptions_by_topic or topic in SKIPPED_TOPICS or (self.wanted and topic not in self.wanted):
+                continue
+            if not types:
+                continue
+            type_name = types[0]
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            latched = any(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+            reliable = all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in publishers)
+            try:
+                cls = message_class(type_name)
+                self.writer.add_topic(TopicSpec(topic, type_name, make_qos(reliable, latched)))
+            except (ImportError, AttributeError, ValueError) as err:
+                self.get_logger().warn(f"not recording {topic} ({type_name}): {err}")
+                self.subscriptions_by_topic[topic] = None
+                continue
+            qos = QoSProfile(
+                depth=100, history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            )
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                cls, topic, lambda data, topic=topic: self.on_message(topic, data), qos, raw=True
+            )
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+
+    def destroy_node(self) -> None:
+        self.writer.close()
+        # The context may already be shut down (SIGINT), so not through the ROS logger.
+        print(f"recorder: bag closed: {self.writer.message_count} messages in {[str(p) for p in self.writer.paths]}", file=sys.stderr)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node("recorder", Recorder, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

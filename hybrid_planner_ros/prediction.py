@@ -1,0 +1,160 @@
+"""Opponent prediction in the race-line Frenet frame, vectorised over opponents.
+
+Two speed models (``SpeedModel``), both holding the lateral offset d constant over the horizon:
+
+- CONSTANT: the Frenet speed is held,          s(t) = s0 + s_dot0 t,              d(t) = d0;
+- RACELINE: the car keeps its ratio to the race line's speed profile,
+                                               ds/dt = r v_ref(s),  r = s_dot0 / v_ref(s0),  d(t) = d0,
+  integrated with ``substeps`` midpoint (RK2) steps per sample.
+
+Samples are at t_k = k dt, k = 1..n_steps (dt = horizon / n_steps, the planner's grid), with t = 0 prepended
+when ``include_start`` is set. s is wrapped into [0, lap length); the planner's ``Predictions`` unwraps it
+before interpolating. No clock is read: times are relative to the states given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hybrid_planner_ros.planning.types import Predictions
+from hybrid_planner_ros.track import Reference
+
+FloatArray = NDArray[np.float64]
+
+
+class SpeedModel(str, Enum):
+    """How an opponent's speed evolves over the prediction horizon."""
+
+    CONSTANT = "constant"  # Frenet speed s_dot held
+    RACELINE = "raceline"  # s_dot = (s_dot0 / v_ref(s0)) v_ref(s): follows the race line's speed profile
+
+
+@dataclass(frozen=True)
+class PredictionConfig:
+    """Horizon and speed model of the opponent prediction (defaults: the planner's 3 s at 0.1 s)."""
+
+    horizon_s: float = 3.0
+    n_steps: int = 30
+    speed_model: SpeedModel = SpeedModel.CONSTANT
+    include_start: bool = False  # prepend the sample at t = 0 (the current state)
+    substeps: int = 4            # RK2 steps per sample for the RACELINE model
+    min_v_ref_mps: float = 1.0   # floor of v_ref in the ratio r (avoids a division by ~0)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.speed_model, str) and not isinstance(self.speed_model, SpeedModel):
+            try:
+                object.__setattr__(self, "speed_model", SpeedModel(self.speed_model))
+            except ValueError:
+                raise ValueError(f"speed_model must be one of {[m.value for m in SpeedModel]}, got {self.speed_model!r}") from None
+        if not (np.isfinite(self.horizon_s) and self.horizon_s > 0.0):
+            raise ValueError(f"horizon_s must be a finite number > 0, got {self.horizon_s}")
+        for name in ("n_steps", "substeps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if not (np.isfinite(self.min_v_ref_mps) and self.min_v_ref_mps > 0.0):
+            raise ValueError(f"min_v_ref_mps must be a finite number > 0, got {self.min_v_ref_mps}")
+
+    @property
+    def dt_s(self) -> float:
+        return self.horizon_s / self.n_steps
+
+    def times_s(self) -> FloatArray:
+        """The sample times (n_pred,) [s]: dt .. T, or 0 .. T with include_start."""
+        first = 0 if self.include_start else 1
+        return np.arange(first, self.n_steps + 1, dtype=np.float64) * self.dt_s
+
+
+@dataclass(frozen=True)
+class OpponentPrediction:
+    """Predicted motion of n_opp cars, arrays (n_opp, n_pred) except t_s (n_pred,).
+
+    t_s [s] relative to now; s_m [m] in [0, lap) and d_m [m] in the race-line frame; s_dot_mps [m/s] the
+    Frenet speed; x_m, y_m [m] map positions; v_mps [m/s] the map-frame speed along the offset path,
+    v = s_dot (1 - kappa(s) d) (d held, so d_dot = 0).
+    """
+
+    t_s: FloatArray
+    s_m: FloatArray
+    d_m: FloatArray
+    s_dot_mps: FloatArray
+    x_m: FloatArray
+    y_m: FloatArray
+    v_mps: FloatArray
+
+    @property
+    def n_opponents(self) -> int:
+        return int(self.s_m.shape[0])
+
+    def to_predictions(self, indices: NDArray[np.int64] | list[int] | None = None) -> Predictions:
+        """The planner's ``Predictions`` for the rows ``indices`` (None: all), sharing the time stamps."""
+        rows = np.arange(self.n_opponents) if indices is None else np.asarray(indices, dtype=np.int64)
+        if rows.size == 0:
+            return Predictions.empty()
+        if self.t_s.size < 2:
+            raise ValueError("the planner needs at least 2 prediction samples (n_steps >= 2 or include_start)")
+        return Predictions(self.t_s, self.s_m[rows], self.d_m[rows])
+
+
+def _as_row(name: str, value: FloatArray) -> FloatArray:
+    array = np.atleast_1d(np.asarray(value, dtype=np.float64))
+    if array.ndim != 1:
+        raise ValueError(f"{name} must be a scalar or 1-D (one value per opponent), got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite")
+    return array
+
+
+def predict_opponents(
+    ref: Reference, s_m: FloatArray, d_m: FloatArray, s_dot_mps: FloatArray, config: PredictionConfig | None = None,
+) -> OpponentPrediction:
+    """Predict n_opp opponents from their current Frenet positions s, d [m] and speeds s_dot [m/s], shape (n_opp,).
+
+    Negative speeds are floored at 0 (cars do not reverse). Raises ValueError for mismatched shapes or
+    non-finite input. See the module docstring for the equations.
+    """
+    config = config if config is not None else PredictionConfig()
+    s0 = _as_row("s_m", s_m)
+    d0 = _as_row("d_m", d_m)
+    v0 = np.maximum(_as_row("s_dot_mps", s_dot_mps), 0.0)
+    if not (s0.shape == d0.shape == v0.shape):
+        raise ValueError(f"s_m, d_m and s_dot_mps must have the same shape, got {s0.shape}, {d0.shape}, {v0.shape}")
+    t = config.times_s()
+    length = ref.length_m
+    if config.speed_model is SpeedModel.CONSTANT:
+        s = s0[:, None] + v0[:, None] * t[None, :]
+        s_dot = np.broadcast_to(v0[:, None], s.shape).copy()
+    else:
+        ratio = v0 / np.maximum(ref.interp(ref.v_ref_mps, s0), config.min_v_ref_mps)
+        h = config.dt_s / config.substeps
+        s = np.empty((s0.size, t.size))
+        s_dot = np.empty_like(s)
+        current = s0.copy()
+        column = 0
+        if config.include_start:
+            s[:, 0], s_dot[:, 0] = s0, v0
+            column = 1
+        for _ in range(config.n_steps):
+            for _ in range(config.substeps):
+                mid = current + 0.5 * h * ratio * ref.interp(ref.v_ref_mps, current)
+                current = current + h * ratio * ref.interp(ref.v_ref_mps, mid)
+            s[:, column] = current
+            s_dot[:, column] = ratio * ref.interp(ref.v_ref_mps, current)
+            column += 1
+    s = np.mod(s, length)
+    d = np.broadcast_to(d0[:, None], s.shape).copy()
+    x, y = ref.to_cartesian(s, d)
+    v = s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d)
+    return OpponentPrediction(t_s=t, s_m=s, d_m=d, s_dot_mps=s_dot, x_m=x, y_m=y, v_mps=v)
+
+
+def predictions_for_agent(prediction: OpponentPrediction, agent_index: int) -> Predictions:
+    """The planner's ``Predictions`` of every car but ``agent_index`` from a prediction of all cars."""
+    n = prediction.n_opponents
+    if not 0 <= agent_index < n:
+        raise ValueError(f"agent_index must be in [0, {n}), got {agent_index}")
+    return prediction.to_predictions(np.delete(np.arange(n), agent_index))

@@ -1,0 +1,147 @@
+"""Simulator settings: the frozen SimConfig, its Enums and the YAML loader (config/simulator.yaml).
+
+The file holds a top-level ``simulator:`` mapping; every key is optional (the dataclass defaults apply) and
+unknown keys raise ConfigError naming the file. ``prediction_*`` keys fill the opponent PredictionConfig.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from enum import Enum
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from hybrid_planner_ros.paths import config_dir
+from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel
+from hybrid_planner_ros.vehicle import ConfigError
+
+DEFAULT_SIM_FILE = "simulator.yaml"
+
+
+class TrackingMode(str, Enum):
+    """How a car follows its planned trajectory."""
+
+    KINEMATIC = "kinematic"  # pure pursuit + speed control driving the kinematic single-track model
+    IDEAL = "ideal"          # the car is placed on its planned trajectory, interpolated at the step time
+
+
+class CollisionMode(str, Enum):
+    """What a collision does."""
+
+    EVALUATION = "evaluation"            # record collision events (the ego's per episode); cars keep going
+    DATA_GENERATION = "data_generation"  # scale speeds by exp(-k c) per step of overlap c: rear k = 20, front k = 5
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Pure pursuit on the planned path plus speed feed-forward and P-control.
+
+    Look-ahead L_d = clip(lookahead_time_s * v, lookahead_min_m, lookahead_max_m) from the rear axle;
+    steer = atan(2 L sin(alpha) / L_d); a_cmd = a_plan(t + dt) + speed_gain_1ps (v_plan(t + dt) - v).
+    """
+
+    lookahead_time_s: float = 0.3
+    lookahead_min_m: float = 4.0
+    lookahead_max_m: float = 30.0
+    speed_gain_1ps: float = 2.0
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Step, replanning, tracking, collision and off-track settings of the simulator (units in the names)."""
+
+    dt_s: float = 0.05                     # integration step
+    replan_period_s: float = 0.1           # every agent replans this often (a multiple of dt_s)
+    tracking: TrackingMode = TrackingMode.KINEMATIC
+    collision_mode: CollisionMode = CollisionMode.EVALUATION
+    ego_index: int = 0                     # agent whose collisions, gaps and position change are the metrics
+    rear_penalty_1pm: float = 20.0         # DATA_GENERATION: rear car's speed *= exp(-rear_penalty * c)
+    front_penalty_1pm: float = 5.0         # DATA_GENERATION: front car's speed *= exp(-front_penalty * c)
+    offtrack_speed_factor: float = 0.97    # speed *= this per step while a car's centre is clamped at an edge
+    rear_axle_to_centre_m: float | None = None  # None: wheelbase / 2
+    trajectory_points: int = 31            # trajectories of another length are resampled to this many points
+    record_log: bool = False               # keep (n_steps, n_agents) arrays of the states in the result
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    prediction: PredictionConfig = field(default_factory=PredictionConfig)
+
+    def __post_init__(self) -> None:
+        for name, enum in (("tracking", TrackingMode), ("collision_mode", CollisionMode)):
+            value = getattr(self, name)
+            if not isinstance(value, enum):
+                try:
+                    object.__setattr__(self, name, enum(value))
+                except ValueError:
+                    raise ConfigError(f"simulator {name} must be one of {[m.value for m in enum]}, got {value!r}") from None
+        for name in ("dt_s", "replan_period_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and 0.0 < value < float("inf")):
+                raise ConfigError(f"simulator {name} must be a finite number > 0, got {value!r}")
+        ratio = self.replan_period_s / self.dt_s
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ConfigError(f"simulator replan_period_s ({self.replan_period_s}) must be a multiple of dt_s ({self.dt_s})")
+        for name in ("rear_penalty_1pm", "front_penalty_1pm"):
+            if not getattr(self, name) >= 0.0:
+                raise ConfigError(f"simulator {name} must be >= 0, got {getattr(self, name)}")
+        if not 0.0 < self.offtrack_speed_factor <= 1.0:
+            raise ConfigError(f"simulator offtrack_speed_factor must be in (0, 1], got {self.offtrack_speed_factor}")
+        if isinstance(self.ego_index, bool) or not isinstance(self.ego_index, int) or self.ego_index < 0:
+            raise ConfigError(f"simulator ego_index must be an integer >= 0, got {self.ego_index!r}")
+        if isinstance(self.trajectory_points, bool) or not isinstance(self.trajectory_points, int) or self.trajectory_points < 2:
+            raise ConfigError(f"simulator trajectory_points must be an integer >= 2, got {self.trajectory_points!r}")
+        c = self.controller
+        if not (c.lookahead_time_s >= 0.0 and 0.0 < c.lookahead_min_m <= c.lookahead_max_m and c.speed_gain_1ps >= 0.0):
+            raise ConfigError(f"simulator controller settings out of range: {c}")
+        if self.rear_axle_to_centre_m is not None and not self.rear_axle_to_centre_m >= 0.0:
+            raise ConfigError(f"simulator rear_axle_to_centre_m must be >= 0 or null, got {self.rear_axle_to_centre_m}")
+
+    @property
+    def replan_steps(self) -> int:
+        """Steps between two replans of an agent."""
+        return int(round(self.replan_period_s / self.dt_s))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], source: str = "simulator config") -> "SimConfig":
+        """Build from a flat mapping; ``controller_*`` and ``prediction_*`` keys go to the nested configs."""
+        top = {f.name for f in fields(cls)} - {"controller", "prediction"}
+        ctrl_names = {f.name for f in fields(ControllerConfig)}
+        pred_names = {f.name for f in fields(PredictionConfig)}
+        top_vals: dict[str, Any] = {}
+        ctrl_vals: dict[str, Any] = {}
+        pred_vals: dict[str, Any] = {}
+        unknown = []
+        for key, value in values.items():
+            if key in top:
+                top_vals[key] = value
+            elif key.startswith("controller_") and key[len("controller_"):] in ctrl_names:
+                ctrl_vals[key[len("controller_"):]] = float(value)
+            elif key.startswith("prediction_") and key[len("prediction_"):] in pred_names:
+                pred_vals[key[len("prediction_"):]] = value
+            else:
+                unknown.append(key)
+        if unknown:
+            raise ConfigError(f"{source}: unknown simulator keys {sorted(unknown)}")
+        try:
+            if "speed_model" in pred_vals:
+                pred_vals["speed_model"] = SpeedModel(str(pred_vals["speed_model"]))
+            return cls(**top_vals, controller=ControllerConfig(**ctrl_vals), prediction=PredictionConfig(**pred_vals))
+        except (ConfigError, ValueError, TypeError) as err:
+            raise ConfigError(f"{source}: {err}") from None
+
+
+def load_sim_config(path: str | Path | None = None) -> SimConfig:
+    """Load SimConfig from YAML (``path`` None: config/simulator.yaml); missing keys keep their defaults."""
+    file = Path(path) if path is not None else config_dir() / DEFAULT_SIM_FILE
+    try:
+        document = yaml.safe_load(file.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{file}: simulator file not found") from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{file}: not valid YAML: {err}") from None
+    if not isinstance(document, dict) or set(document) != {"simulator"}:
+        raise ConfigError(f"{file}: expected one top-level 'simulator:' mapping")
+    body = document["simulator"] or {}
+    if not isinstance(body, dict):
+        raise ConfigError(f"{file}: the simulator settings must be a mapping")
+    return SimConfig.from_mapping(body, source=str(file))

@@ -1,0 +1,60 @@
+"""Tracking controller: pure pursuit on the planned path, speed feed-forward plus P-control, vectorised.
+
+Steering (rear-axle pure pursuit): project the rear axle r onto the planned polyline (the nearest point of
+the nearest segment, arc position sigma_p), take the target point P at arc position sigma_p + L_d with
+    L_d = clip(t_la v, L_min, L_max)
+(extrapolated along the last segment beyond the end), and steer onto the circle through r tangent to the
+heading and through P:
+    alpha = atan2(P_y - r_y, P_x - r_x) - psi,   delta_cmd = atan(2 L sin(alpha) / |P - r|).
+Speed: a_cmd = a_plan(t + dt) + k_v (v_plan(t + dt) - v), t the time since the agent's plan.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hybrid_planner_ros.sim.config import ControllerConfig
+from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle, wrap_angle
+from hybrid_planner_ros.sim.trajectory import TrajectoryBatch
+
+FloatArray = NDArray[np.float64]
+
+
+def lookahead_points(px_m: FloatArray, py_m: FloatArray, x_m: FloatArray, y_m: FloatArray, lookahead_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Target points (n,) at arc distance ``lookahead_m`` (n,) past each point's projection on its polyline.
+
+    px, py: polylines (n, m) [m]; x, y: query points (n,) [m].
+    """
+    n, m = px_m.shape
+    sx, sy = np.diff(px_m, axis=1), np.diff(py_m, axis=1)              # (n, m-1) segment vectors
+    seg_len = np.hypot(sx, sy)
+    rx, ry = x_m[:, None] - px_m[:, :-1], y_m[:, None] - py_m[:, :-1]
+    u = np.clip((rx * sx + ry * sy) / np.maximum(seg_len * seg_len, 1e-12), 0.0, 1.0)
+    dist2 = (rx - u * sx) ** 2 + (ry - u * sy) ** 2
+    rows = np.arange(n)
+    k = np.argmin(dist2, axis=1)
+    cum = np.concatenate([np.zeros((n, 1)), np.cumsum(seg_len, axis=1)], axis=1)  # (n, m)
+    target = cum[rows, k] + u[rows, k] * seg_len[rows, k] + lookahead_m
+    j = np.clip(np.sum(cum <= target[:, None], axis=1) - 1, 0, m - 2)  # segment holding the target (or the last)
+    frac = (target - cum[rows, j]) / np.maximum(seg_len[rows, j], 1e-12)  # > 1 beyond the end: extrapolate
+    return px_m[rows, j] + frac * sx[rows, j], py_m[rows, j] + frac * sy[rows, j]
+
+
+def tracking_commands(
+    states: AgentStates, batch: TrajectoryBatch, elapsed_s: FloatArray, params: BicycleParams, config: ControllerConfig, dt_s: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Steering and acceleration commands (n,) [rad], [m/s^2] following each agent's planned trajectory.
+
+    elapsed_s (n,): time since each agent's plan started [s]. See the module docstring for the laws.
+    """
+    lookahead = np.clip(config.lookahead_time_s * states.v_mps, config.lookahead_min_m, config.lookahead_max_m)
+    rx, ry = rear_axle(states, params)
+    px, py = batch.map_values[0], batch.map_values[1]
+    tx, ty = lookahead_points(px, py, rx, ry, lookahead)
+    alpha = wrap_angle(np.arctan2(ty - ry, tx - rx) - states.yaw_rad)
+    distance = np.maximum(np.hypot(tx - rx, ty - ry), 1e-3)
+    steer = np.arctan(2.0 * params.wheelbase_m * np.sin(alpha) / distance)
+    x, y, yaw, v_plan, a_plan = batch.sample_map(elapsed_s + dt_s)
+    accel = a_plan + config.speed_gain_1ps * (v_plan - states.v_mps)
+    return steer, accel
