@@ -1,0 +1,104 @@
+"""What an agent sees (``Observation``), what drives it (``Policy``), and the standard sampling-planner policy.
+
+Every agent has its own policy. At each replanning instant the simulator builds one Observation of all
+agents (their Frenet and map states and a prediction of every car) and calls each due agent's policy with
+its index; the policy returns a ``PlanResult`` or a ``Trajectory``. Game-theoretic guidance plugs in through
+an ``IRPProvider`` that returns the IRP and p_vel for the agent (None, 1.0: the baseline planner).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hybrid_planner_ros.planning.planner import SamplingPlanner
+from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
+from hybrid_planner_ros.prediction import OpponentPrediction, predictions_for_agent
+from hybrid_planner_ros.sim.trajectory import Trajectory
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """All agents' states at ``time_s`` [s] (episode time), arrays (n_agents,).
+
+    Frenet (race-line frame): s [m] in [0, lap), s_dot [m/s], s_ddot [m/s^2], d [m] (left +), d_dot [m/s],
+    d_ddot [m/s^2]. Map: x, y [m], yaw [rad], v [m/s], a [m/s^2]. progress_m [m]: distance along s since the
+    start (laps included). prediction: every agent's predicted motion (row i is agent i).
+    """
+
+    time_s: float
+    agent_ids: tuple[str, ...]
+    s_m: FloatArray
+    s_dot_mps: FloatArray
+    s_ddot_mps2: FloatArray
+    d_m: FloatArray
+    d_dot_mps: FloatArray
+    d_ddot_mps2: FloatArray
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+    v_mps: FloatArray
+    a_mps2: FloatArray
+    progress_m: FloatArray
+    prediction: OpponentPrediction
+
+    @property
+    def n_agents(self) -> int:
+        return int(self.s_m.size)
+
+    def frenet_state(self, agent_index: int) -> FrenetState:
+        """The planner's start state of agent ``agent_index`` (s_dot floored at 0)."""
+        i = agent_index
+        return FrenetState(float(self.s_m[i]), max(float(self.s_dot_mps[i]), 0.0), float(self.s_ddot_mps2[i]),
+                           float(self.d_m[i]), float(self.d_dot_mps[i]), float(self.d_ddot_mps2[i]))
+
+    def predictions_of_others(self, agent_index: int) -> Predictions:
+        """The planner's Predictions of every other agent."""
+        return predictions_for_agent(self.prediction, agent_index)
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """Plans for one agent: (agent index, observation of all agents) -> its new trajectory.
+
+    A policy may also define ``reset(agent_index, rng)`` (called once per episode with the episode's
+    numpy Generator, e.g. to draw random parameters); the simulator calls it when present.
+    """
+
+    def __call__(self, agent_index: int, observation: Observation) -> PlanResult | Trajectory: ...
+
+
+@runtime_checkable
+class IRPProvider(Protocol):
+    """Game-theoretic guidance hook: (agent index, time [s], observation) -> (IRP or None, p_vel)."""
+
+    def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float]: ...
+
+
+@dataclass(frozen=True)
+class SamplingPolicy:
+    """The sampling planner as a policy: constant-velocity predictions of the others (from the observation),
+    the IRP and p_vel from ``irp_provider`` when given (else no IRP and ``p_vel``), weight ``w_strat``
+    (0: the baseline planner)."""
+
+    planner: SamplingPlanner
+    w_strat: float = 0.0
+    p_vel: float = 1.0
+    irp_provider: IRPProvider | None = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.w_strat) and self.w_strat >= 0.0):
+            raise ValueError(f"w_strat must be a finite number >= 0, got {self.w_strat}")
+        if not (np.isfinite(self.p_vel) and self.p_vel > 0.0):
+            raise ValueError(f"p_vel must be a finite number > 0, got {self.p_vel}")
+
+    def __call__(self, agent_index: int, observation: Observation) -> PlanResult:
+        state = observation.frenet_state(agent_index)
+        predictions = observation.predictions_of_others(agent_index)
+        irp, p_vel = (None, self.p_vel) if self.irp_provider is None else self.irp_provider(agent_index, observation.time_s, observation)
+        return self.planner.plan(state, predictions, irp=irp, p_vel=float(p_vel), w_strat=self.w_strat)
