@@ -24,6 +24,7 @@ TOOLS = {
     "hybrid-bench": "hybrid_planner_ros.tools.bench:main",
     "hybrid-race": "hybrid_planner_ros.tools.race:main",
     "hybrid-track": "hybrid_planner_ros.tools.track_cli:main",
+    "hybrid-bag": "hybrid_planner_ros.tools.bag_cli:main",
 }
 
 setup(

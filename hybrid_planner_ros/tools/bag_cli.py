@@ -1,0 +1,183 @@
+"""hybrid-bag: look into, export, plot and repair recorded races.
+
+  hybrid-bag info BAG                 topics, types, counts, duration, rates
+  hybrid-bag export BAG OUT_DIR       one CSV per topic (flattened fields)
+  hybrid-bag plot BAG OUT.png         driven paths with the race line, bounds and IRP
+  hybrid-bag repair BAG_OR_MCAP OUT   rewrite a killed recording (no summary/metadata) as a finished bag
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from hybrid_planner_ros.bag.reading import BagError, deserialize, open_reader, read_messages, repair_mcap
+
+
+def bag_info(path: str | Path) -> dict:
+    reader = open_reader(path)
+    try:
+        duration_s = reader.duration / 1e9 if reader.message_count else 0.0
+        topics = {}
+        for conn in reader.connections:
+            topics[conn.topic] = {
+                "type": conn.msgtype,
+                "count": conn.msgcount,
+                "rate_hz": round(conn.msgcount / duration_s, 3) if duration_s > 0 else None,
+            }
+        return {"path": str(path), "messages": reader.message_count, "duration_s": round(duration_s, 3),
+                "start_ns": reader.start_time if reader.message_count else None, "topics": topics}
+    finally:
+        reader.close()
+
+
+def flatten(value, prefix: str = "") -> dict:
+    """Nested message -> {dotted.name: scalar}; sequences become JSON text (numbers) or their length."""
+    out = {}
+    if hasattr(value, "__dataclass_fields__"):
+        for name in value.__dataclass_fields__:
+            if name == "__msgtype__":
+                continue
+            out.update(flatten(getattr(value, name), f"{prefix}{name}."))
+    elif isinstance(value, np.ndarray):
+        out[prefix[:-1]] = json.dumps(value.tolist())
+    elif isinstance(value, (list, tuple)):
+        out[prefix[:-1] + ".len"] = len(value)
+    else:
+        out[prefix[:-1]] = value
+    return out
+
+
+def export_csv(path: str | Path, out_dir: str | Path) -> dict:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files, writers, counts = {}, {}, defaultdict(int)
+    try:
+        for topic, msgtype, timestamp, raw in read_messages(path):
+            row = {"timestamp_ns": timestamp, **flatten(deserialize(raw, msgtype))}
+            if topic not in writers:
+                name = topic.strip("/").replace("/", "__") or "root"
+                files[topic] = open(out_dir / f"{name}.csv", "w", newline="")
+                writers[topic] = csv.DictWriter(files[topic], fieldnames=list(row), extrasaction="ignore")
+                writers[topic].writeheader()
+            writers[topic].writerow(row)
+            counts[topic] += 1
+    finally:
+        for f in files.values():
+            f.close()
+    return dict(counts)
+
+
+def race_paths(path: str | Path) -> dict:
+    """Driven paths per agent id (from VehicleState topics and VehicleStateArray), IRP samples and the Track."""
+    paths: dict[str, list] = defaultdict(list)
+    irps, track = [], None
+    for topic, msgtype, timestamp, raw in read_messages(path):
+        if msgtype == "hybrid_planner_msgs/msg/VehicleState":
+            msg = deserialize(raw, msgtype)
+            paths[msg.id].append((timestamp * 1e-9, msg.pose.position.x, msg.pose.position.y))
+        elif msgtype == "hybrid_planner_msgs/msg/VehicleStateArray" and topic.endswith("opponents"):
+            for state in deserialize(raw, msgtype).states:
+                paths[state.id].append((timestamp * 1e-9, state.pose.position.x, state.pose.position.y))
+        elif msgtype == "nav_msgs/msg/Path" and topic.endswith("irp"):
+            msg = deserialize(raw, msgtype)
+            irps.append((timestamp * 1e-9, [(p.pose.position.x, p.pose.position.y) for p in msg.poses]))
+        elif msgtype == "hybrid_planner_msgs/msg/Track" and track is None:
+            track = deserialize(raw, msgtype)
+    unique = {}
+    for agent, samples in paths.items():
+        samples = sorted(set(samples))
+        unique[agent] = np.array(samples)
+    return {"paths": unique, "irps": irps, "track": track}
+
+
+def plot_race(path: str | Path, out_png: str | Path, title: str | None = None, time_marks_s: float = 2.0) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    data = race_paths(path)
+    if not data["paths"]:
+        raise BagError(f"{path}: no vehicle states to plot")
+    fig, ax = plt.subplots(figsize=(10, 8))
+    track = data["track"]
+    all_xy = np.vstack([p[:, 1:3] for p in data["paths"].values()])
+    if track is not None:
+        x, y, yaw = np.asarray(track.x), np.asarray(track.y), np.asarray(track.yaw)
+        nx, ny = -np.sin(yaw), np.cos(yaw)
+        wl, wr = np.asarray(track.w_left), np.asarray(track.w_right)
+        ax.plot(x, y, "--", color="0.6", lw=1, label="race line")
+        ax.plot(x + wl * nx, y + wl * ny, color="0.3", lw=1)
+        ax.plot(x - wr * nx, y - wr * ny, color="0.3", lw=1)
+    for t_s, poses in data["irps"][:: max(1, len(data["irps"]) // 10)]:
+        if poses:
+            xy = np.array(poses)
+            ax.plot(xy[:, 0], xy[:, 1], color="tab:green", alpha=0.35, lw=2)
+    if data["irps"]:
+        ax.plot([], [], color="tab:green", alpha=0.5, lw=2, label="IRP (every ~10th)")
+    for agent, samples in sorted(data["paths"].items()):
+        line, = ax.plot(samples[:, 1], samples[:, 2], lw=2, label=agent)
+        t0 = samples[0, 0]
+        marks = np.searchsorted(samples[:, 0], np.arange(t0, samples[-1, 0] + 1e-9, time_marks_s))
+        marks = marks[marks < len(samples)]
+        ax.scatter(samples[marks, 1], samples[marks, 2], color=line.get_color(), s=18, zorder=3)
+        for k in marks:
+            ax.annotate(f"{samples[k, 0] - t0:.0f}", (samples[k, 1], samples[k, 2]), fontsize=7, color=line.get_color(),
+                        xytext=(3, 3), textcoords="offset points")
+    pad = 30.0
+    ax.set_xlim(all_xy[:, 0].min() - pad, all_xy[:, 0].max() + pad)
+    ax.set_ylim(all_xy[:, 1].min() - pad, all_xy[:, 1].max() + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title or f"{Path(path).name} (marks every {time_marks_s:g} s)")
+    ax.legend(loc="best", fontsize=8)
+    out_png = Path(out_png)
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return out_png
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="hybrid-bag", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("info", help="topics, types, counts, duration, rates (JSON)")
+    p.add_argument("bag")
+    p = sub.add_parser("export", help="one CSV per topic")
+    p.add_argument("bag")
+    p.add_argument("out_dir")
+    p = sub.add_parser("plot", help="PNG of the driven paths")
+    p.add_argument("bag")
+    p.add_argument("out_png")
+    p = sub.add_parser("repair", help="finish a killed recording")
+    p.add_argument("source", help="bag folder or .mcap file without summary")
+    p.add_argument("output", help="new bag folder")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "info":
+            print(json.dumps(bag_info(args.bag), indent=2))
+        elif args.command == "export":
+            counts = export_csv(args.bag, args.out_dir)
+            print(json.dumps({"out_dir": args.out_dir, "rows": counts}, indent=2))
+        elif args.command == "plot":
+            print(plot_race(args.bag, args.out_png))
+        elif args.command == "repair":
+            report = repair_mcap(args.source, args.output)
+            print(json.dumps({"source": str(report.source), "output": str(report.output), "messages": report.messages,
+                              "topics": report.topics, "stopped_early": report.stopped_early}, indent=2))
+    except (BagError, FileExistsError) as err:
+        print(f"hybrid-bag: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
