@@ -9,7 +9,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from hybrid_planner_msgs.msg import Trajectory, TrajectoryPoint
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
 
 from conftest import executable
@@ -90,3 +90,39 @@ def test_existing_output_is_refused(tmp_path):
     result = subprocess.run([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}"],
                             capture_output=True, text=True, timeout=30)
     assert result.returncode == 1 and "exists already" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_sigkill_then_repair_loses_at_most_the_open_chunk(tmp_path):
+    from hybrid_planner_ros.tools.bag_cli import main as bag_main
+
+    out = tmp_path / "bag"
+    proc = subprocess.Popen([executable("recorder"), "--ros-args", "-p", f"output:={out}", "-p", "topics:=[/traj]"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    try:
+        node = Node("recorder_kill_publisher")
+        pub = node.create_publisher(Trajectory, "/traj", LATEST_QOS)
+        deadline = time.monotonic() + 20
+        while pub.get_subscription_count() == 0:
+            assert time.monotonic() < deadline, "recorder never subscribed"
+            rclpy.spin_once(node, timeout_sec=0.1)
+        sent = []
+        for i in range(1600):  # ~2.4 kB each: about 3.7 MB, so several 1 MiB chunks are flushed
+            sent.append(trajectory(i))
+            pub.publish(sent[-1])
+            if i % 50 == 0:
+                time.sleep(0.05)
+        time.sleep(1.5)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    proc.kill()
+    proc.wait(timeout=10)
+    assert not (out / "metadata.yaml").exists()
+    # The unfinished bag is refused with a pointer to repair.
+    assert bag_main(["info", str(out)]) == 2
+    assert bag_main(["repair", str(out), str(tmp_path / "repaired")]) == 0
+    got = read_rosbags(tmp_path / "repaired")
+    chunk_messages = (2**20) // len(serialize_message(sent[0])) + 1
+    assert len(got) >= len(sent) - chunk_messages
+    assert got == sent[: len(got)]

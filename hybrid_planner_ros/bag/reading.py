@@ -87,7 +87,7 @@ def repair_mcap(source: str | Path, output: str | Path) -> RepairReport:
     try:
         with open(source, "rb") as stream:
             try:
-                for record in StreamReader(stream, skip_magic=False):
+                for record in StreamReader(stream, skip_magic=False).records:
                     if isinstance(record, Schema):
                         schemas[record.id] = record
                     elif isinstance(record, Channel):

@@ -1,0 +1,97 @@
+"""Many episodes, optionally over several processes, with deterministic per-episode seeds.
+
+Episode k of a set run with ``seed`` uses the k-th child of ``numpy.random.SeedSequence(seed)``, so the
+result of an episode does not depend on the number of workers or which worker ran it. Policies are built
+inside each worker by a picklable ``policy_factory(scenario) -> list[Policy]``; ``BaselinePolicyFactory``
+builds sampling-planner policies (one planner per process, cached).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
+from hybrid_planner_ros.planning.planner import SamplingPlanner
+from hybrid_planner_ros.sim.config import SimConfig
+from hybrid_planner_ros.sim.policies import IRPProvider, Policy, SamplingPolicy
+from hybrid_planner_ros.sim.scenarios import Scenario
+from hybrid_planner_ros.sim.simulator import EpisodeResult, Simulator
+from hybrid_planner_ros.track import Reference, load_track
+from hybrid_planner_ros.vehicle import VehicleParams, load_vehicle
+
+
+@lru_cache(maxsize=2)
+def cached_vehicle() -> VehicleParams:
+    """The default vehicle (config/vehicle_eav24.yaml), loaded once per process."""
+    return load_vehicle()
+
+
+@lru_cache(maxsize=4)
+def cached_reference(track_name: str) -> Reference:
+    """The vendored track ``track_name`` with the default vehicle, built once per process (it takes seconds)."""
+    return load_track(track_name, vehicle=cached_vehicle())
+
+
+@lru_cache(maxsize=4)
+def cached_planner(track_name: str, config: PlannerConfig) -> SamplingPlanner:
+    """A SamplingPlanner for the cached track, default vehicle and ``config``, built once per process."""
+    return SamplingPlanner.create(cached_reference(track_name), cached_vehicle(), config)
+
+
+@dataclass(frozen=True)
+class BaselinePolicyFactory:
+    """Sampling-planner policies for a scenario: agent k drives with p_vel = scenario.p_vel[k]; the ego
+    (``ego_index``) with weight ``ego_w_strat`` and ``ego_irp_provider`` (must be picklable for workers > 1);
+    the others with w_strat = 0 (the baseline planner). ``planner_config_path`` None: config/planner.yaml."""
+
+    ego_w_strat: float = 0.0
+    ego_index: int = 0
+    ego_irp_provider: IRPProvider | None = None
+    planner_config_path: str | None = None
+
+    def __call__(self, scenario: Scenario) -> list[Policy]:
+        config = load_planner_config(Path(self.planner_config_path) if self.planner_config_path else None)
+        planner = cached_planner(scenario.track_name, config)
+        return [
+            SamplingPolicy(planner, w_strat=self.ego_w_strat if k == self.ego_index else 0.0, p_vel=scenario.p_vel[k],
+                           irp_provider=self.ego_irp_provider if k == self.ego_index else None)
+            for k in range(scenario.n_agents)
+        ]
+
+
+def episode_seeds(n_episodes: int, seed: int) -> list[int]:
+    """Deterministic per-episode seeds: the first word of each child of SeedSequence(seed)."""
+    return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(n_episodes)]
+
+
+def _run_one(job: tuple[Scenario, Callable[[Scenario], Sequence[Policy]], SimConfig, int]) -> EpisodeResult:
+    scenario, factory, config, seed = job
+    policies = factory(scenario)
+    return Simulator(cached_reference(scenario.track_name), cached_vehicle(), scenario, policies, config, seed).run()
+
+
+def run_episodes(
+    scenarios: Sequence[Scenario], policy_factory: Callable[[Scenario], Sequence[Policy]], config: SimConfig | None = None,
+    workers: int = 2, seed: int = 0,
+) -> list[EpisodeResult]:
+    """Run every scenario (in order of the input) over ``workers`` processes (1: in this process).
+
+    Results are the same for any number of workers. Workers are forked where the platform allows it
+    (the parent's cached track and planner are then shared), else spawned.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    config = config if config is not None else SimConfig()
+    jobs = [(sc, policy_factory, config, s) for sc, s in zip(scenarios, episode_seeds(len(scenarios), seed))]
+    if workers == 1 or len(jobs) <= 1:
+        return [_run_one(job) for job in jobs]
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    with context.Pool(processes=min(workers, len(jobs))) as pool:
+        return pool.map(_run_one, jobs, chunksize=1)
