@@ -8,4 +8,5 @@ NODE_ENTRY_POINTS = {
     "sampling_planner": "hybrid_planner_ros.nodes.sampling_planner:main",
     "recorder": "hybrid_planner_ros.nodes.recorder:main",
     "opponent_prediction": "hybrid_planner_ros.nodes.opponent_prediction:main",
+    "bag_player": "hybrid_planner_ros.nodes.bag_player:main",
 }

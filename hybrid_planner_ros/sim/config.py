@@ -39,7 +39,7 @@ class ControllerConfig:
     """Pure pursuit on the planned path plus speed feed-forward and P-control.
 
     Look-ahead L_d = clip(lookahead_time_s * v, lookahead_min_m, lookahead_max_m) from the rear axle;
-    steer = atan(2 L sin(alpha) / L_d); a_cmd = a_plan(t + dt) + speed_gain_1ps (v_plan(t + dt) - v).
+    steer = atan(2 L sin(alpha) / L_d); a_cmd = a_plan(t + dt/2) + speed_gain_1ps (v_plan(t + dt) - v).
     """
 
     lookahead_time_s: float = 0.3

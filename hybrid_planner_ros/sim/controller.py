@@ -6,7 +6,8 @@ the nearest segment, arc position sigma_p), take the target point P at arc posit
 (extrapolated along the last segment beyond the end), and steer onto the circle through r tangent to the
 heading and through P:
     alpha = atan2(P_y - r_y, P_x - r_x) - psi,   delta_cmd = atan(2 L sin(alpha) / |P - r|).
-Speed: a_cmd = a_plan(t + dt) + k_v (v_plan(t + dt) - v), t the time since the agent's plan.
+Speed: a_cmd = a_plan(t + dt/2) + k_v (v_plan(t + dt) - v), t the time since the agent's plan; the
+acceleration held over the step is the plan's at mid-step, so that v(t + dt) = v_plan(t + dt) when on plan.
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ def tracking_commands(
     alpha = wrap_angle(np.arctan2(ty - ry, tx - rx) - states.yaw_rad)
     distance = np.maximum(np.hypot(tx - rx, ty - ry), 1e-3)
     steer = np.arctan(2.0 * params.wheelbase_m * np.sin(alpha) / distance)
-    x, y, yaw, v_plan, a_plan = batch.sample_map(elapsed_s + dt_s)
+    v_plan = batch.sample_map(elapsed_s + dt_s)[3]
+    a_plan = batch.sample_map(elapsed_s + 0.5 * dt_s)[4]
     accel = a_plan + config.speed_gain_1ps * (v_plan - states.v_mps)
     return steer, accel

@@ -1,0 +1,109 @@
+"""bag_player: replays a recorded bag by publishing its serialized messages, paced by the bag's clock.
+
+/clock follows the bag time (from the bag's own /clock if it has one, else each message's log time), so
+nodes with use_sim_time run on the recorded time. Options: rate factor, loop, topic include/exclude, start
+offset. A missing, foreign or corrupt bag stops the node with one clear line.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from hybrid_planner_ros.bag.reading import BagError, open_reader, read_messages
+from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.conversions import s_to_stamp
+from hybrid_planner_ros.nodes.recorder import message_class
+
+TICK_S = 0.005
+
+
+class BagPlayer(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("bag_player", **kwargs)
+        self.bag = declare(self, "bag", "", "bag folder to play (required)")
+        self.rate = declare(self, "rate", 1.0, "playback speed factor (2.0 = twice as fast) [-]")
+        self.loop = declare(self, "loop", False, "start over at the end")
+        include = declare(self, "include_topics", [""], "only these topics; [''] = all")
+        exclude = declare(self, "exclude_topics", [""], "never these topics")
+        self.start_offset_s = declare(self, "start_offset_s", 0.0, "skip this much bag time from the start [s]")
+        self.publish_clock = declare(self, "publish_clock", True, "publish /clock from the bag time")
+        if not self.bag:
+            raise NodeStartupError("parameter 'bag' is required (a rosbag2 folder)")
+        if not self.rate > 0:
+            raise NodeStartupError(f"rate must be > 0, got {self.rate}")
+        try:
+            reader = open_reader(self.bag)
+            connections = list(reader.connections)
+            self.bag_start_ns = reader.start_time
+            reader.close()
+        except BagError as err:
+            raise NodeStartupError(str(err)) from None
+        self.include = {t for t in include if t}
+        self.exclude = {t for t in exclude if t}
+        self.topics = [c for c in connections if (not self.include or c.topic in self.include) and c.topic not in self.exclude]
+        self.has_clock = any(c.topic == "/clock" for c in self.topics)
+        self.publishers_by_topic = {}
+        for conn in self.topics:
+            try:
+                cls = message_class(conn.msgtype)
+            except (ImportError, AttributeError, ValueError):
+                raise NodeStartupError(f"{self.bag}: topic {conn.topic} has type {conn.msgtype}, which is not installed") from None
+            qos_list = conn.ext.offered_qos_profiles
+            latched = bool(qos_list) and qos_list[0].durability.name == "TRANSIENT_LOCAL"
+            qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            self.publishers_by_topic[conn.topic] = self.create_publisher(cls, conn.topic, qos)
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.publish_clock and not self.has_clock else None
+        self.published = 0
+        self.restart()
+        self.create_timer(TICK_S, self.tick)
+        self.get_logger().info(f"playing {self.bag}: {len(self.topics)} topics at rate {self.rate:g}{' (loop)' if self.loop else ''}")
+
+    def restart(self) -> None:
+        self.messages = read_messages(self.bag, [c.topic for c in self.topics])
+        self.pending = None
+        self.start_ns = self.bag_start_ns + int(self.start_offset_s * 1e9)
+        self.wall_start = time.monotonic()
+
+    def tick(self) -> None:
+        bag_now_ns = self.start_ns + int((time.monotonic() - self.wall_start) * self.rate * 1e9)
+        try:
+            while True:
+                if self.pending is None:
+                    self.pending = next(self.messages)
+                topic, _, timestamp, raw = self.pending
+                if timestamp < self.start_ns:
+                    self.pending = None
+                    continue
+                if timestamp > bag_now_ns:
+                    break
+                if self.clock_pub is not None:
+                    self.clock_pub.publish(Clock(clock=s_to_stamp(timestamp * 1e-9)))
+                self.publishers_by_topic[topic].publish(raw)
+                self.published += 1
+                self.pending = None
+        except StopIteration:
+            if self.loop:
+                self.restart()
+            else:
+                self.get_logger().info(f"end of bag: {self.published} messages published")
+                raise SystemExit(0) from None
+        except BagError as err:
+            self.get_logger().error(str(err))
+            raise SystemExit(1) from None
+
+
+def main(args: list[str] | None = None) -> int:
+    try:
+        return run_node("bag_player", BagPlayer, args)
+    except SystemExit as done:
+        return int(done.code or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
