@@ -185,13 +185,15 @@ def _torch_ascent(model: GameModel, z0: FloatArray, u0: FloatArray, agents: NDAr
         (grad,) = torch.autograd.grad(out, u_t)
         return float(out.detach()), grad.double().numpy()
 
-    for p in model.potential.parameters():
+    params = list(model.potential.parameters())
+    flags = [p.requires_grad for p in params]
+    for p in params:
         p.requires_grad_(False)
     try:
         u_best, steps = _projected_ascent(evaluate, u_start, config)
     finally:
-        for p in model.potential.parameters():
-            p.requires_grad_(True)
+        for p, flag in zip(params, flags):
+            p.requires_grad_(flag)
     u_out = u0.copy().ravel()
     u_out[cols] = u_best[0]
     return u_out.reshape(N_AGENTS, N_THETA), u_best[1], steps

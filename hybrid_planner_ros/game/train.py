@@ -210,7 +210,9 @@ def train_potential(
     generator = torch.Generator().manual_seed(seed)
     potential = block_diagonal_potential(list(model.values))
     z = model.normalised_tensor(dataset.features())
-    for p in model.values.parameters():
+    value_params = list(model.values.parameters())
+    flags = [p.requires_grad for p in value_params]
+    for p in value_params:
         p.requires_grad_(False)
     try:
         start = model.layout.theta_start
@@ -240,8 +242,8 @@ def train_potential(
             if log is not None and (k + 1) % log_every == 0:
                 log(k + 1, _smoothed(history, k, window))
     finally:
-        for p in model.values.parameters():
-            p.requires_grad_(True)
+        for p, flag in zip(value_params, flags):
+            p.requires_grad_(flag)
     info = {"potential": {"method": method, "iterations": iterations, "lr": lr, "batch": batch, "seed": seed,
                           "optimizer": optimizer, "momentum": momentum, "rows": len(dataset),
                           "loss_reduction_pct": loss_reduction_pct(history)}}

@@ -1,12 +1,12 @@
 """ROS-free multi-agent racing simulator: kinematic single-track cars tracking their planners' trajectories,
 separating-axis collisions, seeded scenarios and episode metrics (see docs/simulator.md)."""
 
-from hybrid_planner_ros.sim.config import CollisionMode, ControllerConfig, SimConfig, TrackingMode, load_sim_config
+from hybrid_planner_ros.sim.config import CollisionMode, ControllerConfig, SimConfig, StartAcceleration, TrackingMode, load_sim_config
 from hybrid_planner_ros.sim.controller import lookahead_points, tracking_commands
-from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle, step_bicycle, wrap_angle
+from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle, slip_angle, step_bicycle, wrap_angle
 from hybrid_planner_ros.sim.geometry import pair_indices, penetration_depth, rectangle_clearance, rectangle_corners, separating_axis_overlap
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks, summarize, wrap_distance
-from hybrid_planner_ros.sim.policies import IRPProvider, Observation, Policy, SamplingPolicy
+from hybrid_planner_ros.sim.policies import ConstantSpeedPolicy, IRPProvider, Observation, Policy, SamplingPolicy
 from hybrid_planner_ros.sim.runner import BaselinePolicyFactory, cached_planner, cached_reference, cached_vehicle, episode_seeds, run_episodes
 from hybrid_planner_ros.sim.scenarios import (
     Hairpin, RandomSettings, Scenario, ScenarioSettings, T1Settings, T5Settings, balanced_grid_positions, find_hairpin,
@@ -16,12 +16,12 @@ from hybrid_planner_ros.sim.simulator import EpisodeLog, EpisodeResult, Simulato
 from hybrid_planner_ros.sim.trajectory import Trajectory, TrajectoryBatch, interp_rows
 
 __all__ = [
-    "AgentStates", "BaselinePolicyFactory", "BicycleParams", "CollisionMode", "ControllerConfig", "EpisodeLog", "EpisodeMetrics",
+    "AgentStates", "BaselinePolicyFactory", "BicycleParams", "CollisionMode", "ConstantSpeedPolicy", "ControllerConfig", "EpisodeLog", "EpisodeMetrics",
     "EpisodeResult", "Hairpin", "IRPProvider", "Observation", "Policy", "RandomSettings", "SamplingPolicy", "Scenario",
-    "ScenarioSettings", "SimConfig", "Simulator", "T1Settings", "T5Settings", "TrackingMode", "Trajectory", "TrajectoryBatch",
+    "ScenarioSettings", "SimConfig", "Simulator", "StartAcceleration", "T1Settings", "T5Settings", "TrackingMode", "Trajectory", "TrajectoryBatch",
     "balanced_grid_positions", "cached_planner", "cached_reference", "cached_vehicle", "episode_seeds", "find_hairpin",
     "find_main_straight", "frenet_derivatives", "initial_agent_states", "interp_rows", "load_scenario_settings", "load_sim_config",
     "lookahead_points", "low_curvature_stretches", "pair_indices", "penetration_depth", "randomized_scenarios", "ranks",
-    "rear_axle", "rectangle_clearance", "rectangle_corners", "run_episode", "run_episodes", "separating_axis_overlap",
+    "rear_axle", "rectangle_clearance", "slip_angle", "rectangle_corners", "run_episode", "run_episodes", "separating_axis_overlap",
     "step_bicycle", "summarize", "t1_defence", "t5_defence", "tracking_commands", "wrap_angle", "wrap_distance",
 ]

@@ -34,6 +34,13 @@ class CollisionMode(str, Enum):
     DATA_GENERATION = "data_generation"  # scale speeds by exp(-k c) per step of overlap c: rear k = 20, front k = 5
 
 
+class StartAcceleration(str, Enum):
+    """Where a replanning agent's start accelerations (s_ddot, d_ddot) come from in KINEMATIC mode."""
+
+    PLANNED = "planned"    # its current plan at the current time (position, speed and course are measured)
+    MEASURED = "measured"  # the car's applied acceleration over the last step (lags; feeds back into braking)
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
     """Pure pursuit on the planned path plus speed feed-forward and P-control.
@@ -56,6 +63,7 @@ class SimConfig:
     replan_period_s: float = 0.1           # every agent replans this often (a multiple of dt_s)
     tracking: TrackingMode = TrackingMode.KINEMATIC
     collision_mode: CollisionMode = CollisionMode.EVALUATION
+    start_acceleration: StartAcceleration = StartAcceleration.PLANNED
     ego_index: int = 0                     # agent whose collisions, gaps and position change are the metrics
     rear_penalty_1pm: float = 20.0         # DATA_GENERATION: rear car's speed *= exp(-rear_penalty * c)
     front_penalty_1pm: float = 5.0         # DATA_GENERATION: front car's speed *= exp(-front_penalty * c)
@@ -67,7 +75,7 @@ class SimConfig:
     prediction: PredictionConfig = field(default_factory=PredictionConfig)
 
     def __post_init__(self) -> None:
-        for name, enum in (("tracking", TrackingMode), ("collision_mode", CollisionMode)):
+        for name, enum in (("tracking", TrackingMode), ("collision_mode", CollisionMode), ("start_acceleration", StartAcceleration)):
             value = getattr(self, name)
             if not isinstance(value, enum):
                 try:

@@ -87,6 +87,11 @@ def wrap_angle(angle_rad: FloatArray) -> FloatArray:
     return np.mod(np.asarray(angle_rad) + np.pi, 2.0 * np.pi) - np.pi
 
 
+def slip_angle(steer_rad: FloatArray, params: BicycleParams) -> FloatArray:
+    """Slip angle beta = atan(l_r tan(delta) / L) [rad] at the centre: its velocity points along psi + beta."""
+    return np.arctan(params.rear_axle_to_centre_m * np.tan(steer_rad) / params.wheelbase_m)
+
+
 def rear_axle(states: AgentStates, params: BicycleParams) -> tuple[FloatArray, FloatArray]:
     """Rear axle positions (n,) [m]: centre - l_r (cos psi, sin psi)."""
     lr = params.rear_axle_to_centre_m
@@ -111,7 +116,7 @@ def step_bicycle(states: AgentStates, steer_cmd_rad: FloatArray, accel_cmd_mps2:
     v_next = np.clip(states.v_mps + accel * dt_s, 0.0, params.v_max_mps)
     distance = 0.5 * (states.v_mps + v_next) * dt_s
     tan_delta = np.tan(steer)
-    beta = np.arctan(params.rear_axle_to_centre_m * tan_delta / params.wheelbase_m)
+    beta = slip_angle(steer, params)
     curvature = np.cos(beta) * tan_delta / params.wheelbase_m
     dpsi = curvature * distance
     chi_mid = states.yaw_rad + beta + 0.5 * dpsi

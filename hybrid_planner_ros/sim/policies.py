@@ -18,6 +18,7 @@ from hybrid_planner_ros.planning.planner import SamplingPlanner
 from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.prediction import OpponentPrediction, predictions_for_agent
 from hybrid_planner_ros.sim.trajectory import Trajectory
+from hybrid_planner_ros.track import Reference
 
 FloatArray = NDArray[np.float64]
 
@@ -102,3 +103,29 @@ class SamplingPolicy:
         predictions = observation.predictions_of_others(agent_index)
         irp, p_vel = (None, self.p_vel) if self.irp_provider is None else self.irp_provider(agent_index, observation.time_s, observation)
         return self.planner.plan(state, predictions, irp=irp, p_vel=float(p_vel), w_strat=self.w_strat)
+
+
+@dataclass(frozen=True)
+class ConstantSpeedPolicy:
+    """A car that holds its Frenet speed and lateral offset: s(t) = s0 + s_dot0 t, d(t) = d0, sampled at
+    t = 0, dt, ..., T (dt = horizon_s / n_steps); yaw = psi_ref(s) (the offset curve runs parallel to the
+    race line), v = s_dot (1 - kappa d), a = 0. For tests and as a scripted opponent."""
+
+    reference: Reference
+    horizon_s: float = 3.0
+    n_steps: int = 30
+
+    def __post_init__(self) -> None:
+        if not (self.horizon_s > 0.0 and isinstance(self.n_steps, int) and self.n_steps >= 1):
+            raise ValueError(f"horizon_s must be > 0 and n_steps an integer >= 1, got {self.horizon_s}, {self.n_steps}")
+
+    def __call__(self, agent_index: int, observation: Observation) -> Trajectory:
+        ref = self.reference
+        t = np.linspace(0.0, self.horizon_s, self.n_steps + 1)
+        s_dot = max(float(observation.s_dot_mps[agent_index]), 0.0)
+        s = float(observation.s_m[agent_index]) + s_dot * t
+        d = np.full_like(t, float(observation.d_m[agent_index]))
+        x, y = ref.to_cartesian(s, d)
+        zeros = np.zeros_like(t)
+        return Trajectory(t_s=t, x_m=x, y_m=y, yaw_rad=np.unwrap(ref.heading(s)), v_mps=s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d),
+                          a_mps2=zeros, s_m=s, s_dot_mps=np.full_like(t, s_dot), s_ddot_mps2=zeros, d_m=d, d_dot_mps=zeros, d_ddot_mps2=zeros)

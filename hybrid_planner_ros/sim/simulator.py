@@ -25,9 +25,9 @@ from numpy.typing import NDArray
 
 from hybrid_planner_ros.planning.types import PlanResult
 from hybrid_planner_ros.prediction import predict_opponents
-from hybrid_planner_ros.sim.config import CollisionMode, SimConfig, TrackingMode
+from hybrid_planner_ros.sim.config import CollisionMode, SimConfig, StartAcceleration, TrackingMode
 from hybrid_planner_ros.sim.controller import tracking_commands
-from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, step_bicycle, wrap_angle
+from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, slip_angle, step_bicycle, wrap_angle
 from hybrid_planner_ros.sim.geometry import pair_indices, rectangle_clearance, separating_axis_overlap
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks, wrap_distance
 from hybrid_planner_ros.sim.policies import Observation, Policy
@@ -39,14 +39,15 @@ from hybrid_planner_ros.vehicle import VehicleParams
 FloatArray = NDArray[np.float64]
 
 
-def frenet_derivatives(ref: Reference, s_m: FloatArray, d_m: FloatArray, yaw_rad: FloatArray, v_mps: FloatArray, a_mps2: FloatArray) -> FloatArray:
-    """(s_dot, s_ddot, d_dot, d_ddot) (4, n) of cars at Frenet (s, d) with heading yaw, speed v, acceleration a.
+def frenet_derivatives(ref: Reference, s_m: FloatArray, d_m: FloatArray, course_rad: FloatArray, v_mps: FloatArray, a_mps2: FloatArray) -> FloatArray:
+    """(s_dot, s_ddot, d_dot, d_ddot) (4, n) of cars at Frenet (s, d) moving along ``course_rad`` (the direction
+    of the centre's velocity, yaw + slip angle) with speed v and tangential acceleration a.
 
-    With dpsi = yaw - psi_ref(s): s_dot = v cos(dpsi) / (1 - kappa d), d_dot = v sin(dpsi),
+    With dpsi = course - psi_ref(s): s_dot = v cos(dpsi) / (1 - kappa d), d_dot = v sin(dpsi),
     s_ddot = a cos(dpsi) / (1 - kappa d), d_ddot = a sin(dpsi) (curvature-rate terms neglected);
     1 - kappa d is floored at 0.1 and s_dot at 0.
     """
-    dpsi = wrap_angle(yaw_rad - ref.heading(s_m))
+    dpsi = wrap_angle(course_rad - ref.heading(s_m))
     scale = np.maximum(1.0 - ref.interp(ref.kappa_1pm, s_m) * d_m, 0.1)
     c, s = np.cos(dpsi), np.sin(dpsi)
     return np.stack([np.maximum(v_mps * c / scale, 0.0), a_mps2 * c / scale, v_mps * s, a_mps2 * s])
@@ -144,9 +145,20 @@ class Simulator:
 
     # -- observation and planning ---------------------------------------------------------------------
     def _frenet_now(self) -> FloatArray:
-        """(s_dot, s_ddot, d_dot, d_ddot) (4, n) for the planner: the plan's where valid, else from the pose."""
+        """(s_dot, s_ddot, d_dot, d_ddot) (4, n) for the planner.
+
+        IDEAL: the plan's values where valid (no penalty since), else from the pose. KINEMATIC: from the
+        measured pose, speed and course; with StartAcceleration.PLANNED s_ddot and d_ddot from the current plan.
+        """
         st = self.states
-        derived = frenet_derivatives(self.ref, self.s_m, self.d_m, st.yaw_rad, st.v_mps, st.a_mps2)
+        course = st.yaw_rad + slip_angle(st.steer_rad, self.params) if self.config.tracking is TrackingMode.KINEMATIC else st.yaw_rad
+        derived = frenet_derivatives(self.ref, self.s_m, self.d_m, course, st.v_mps, st.a_mps2)
+        if (self.config.tracking is TrackingMode.KINEMATIC and self.config.start_acceleration is StartAcceleration.PLANNED
+                and self._batch is not None):
+            planned = self._batch.sample_frenet(self.time_s - self._plan_time_s)
+            has = self._batch.has_frenet
+            derived[1] = np.where(has, np.nan_to_num(planned[2]), derived[1])
+            derived[3] = np.where(has, np.nan_to_num(planned[5]), derived[3])
         return np.where(self._frenet_from_plan[None, :], self._plan_frenet, derived)
 
     def observation(self) -> Observation:
@@ -275,8 +287,13 @@ class Simulator:
         if not mine.any():
             return
         xa, ya, ta, xb, yb, tb = (v[mine] for v in self._pair_poses())
-        self.min_centre_distance_m = min(self.min_centre_distance_m, float(np.min(np.hypot(xb - xa, yb - ya))))
-        self.min_clearance_m = min(self.min_clearance_m, float(np.min(rectangle_clearance(xa, ya, ta, xb, yb, tb, self.vehicle.length_m, self.vehicle.width_m))))
+        centre = np.hypot(xb - xa, yb - ya)
+        self.min_centre_distance_m = min(self.min_centre_distance_m, float(np.min(centre)))
+        # clearance >= centre distance - diagonal: only pairs that could beat the minimum are measured exactly
+        near = centre - np.hypot(self.vehicle.length_m, self.vehicle.width_m) < self.min_clearance_m
+        if near.any():
+            clearance = rectangle_clearance(xa[near], ya[near], ta[near], xb[near], yb[near], tb[near], self.vehicle.length_m, self.vehicle.width_m)
+            self.min_clearance_m = min(self.min_clearance_m, float(np.min(clearance)))
         self.max_penetration_m = max(self.max_penetration_m, float(np.max(np.maximum(overlap[mine], 0.0))))
 
     def _record(self) -> None:

@@ -1,0 +1,63 @@
+"""hybrid-bench sim: episodes per minute of the core simulator, an ego and 2 opponents on the sampling planner.
+
+Workload (fixed by --seed): the first ``--episodes`` scenarios of the randomized set (RandomSettings with
+that seed and ``--duration`` seconds per episode), KINEMATIC tracking, EVALUATION collisions, every agent
+replanning at 10 Hz with the sampling planner (the ego with w_strat = 0 until the game module plugs in).
+The track and planner tables are built before timing. With --workers > 1 the episodes run through
+``run_episodes`` over that many processes and the figure is the wall time of the whole set.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import time
+
+from hybrid_planner_ros.tools.bench import time_it
+
+
+def bench_sim(args: argparse.Namespace) -> dict:
+    """Time whole episodes; args (all optional): episodes (3), duration (10 s), workers (1), seed (0), track."""
+    from hybrid_planner_ros.planning.config import load_planner_config
+    from hybrid_planner_ros.sim import (BaselinePolicyFactory, RandomSettings, SimConfig, Simulator, cached_planner,
+                                        cached_reference, cached_vehicle, randomized_scenarios, run_episodes, summarize)
+
+    episodes = int(getattr(args, "episodes", 3) or 3)
+    duration = float(getattr(args, "duration", 10.0) or 10.0)
+    workers = int(getattr(args, "workers", 1) or 1)
+    seed = int(getattr(args, "seed", 0) or 0)
+    track = getattr(args, "track", "YasMarina") or "YasMarina"
+    if episodes < 1 or duration <= 0.0 or workers < 1:
+        raise ValueError(f"episodes and workers must be >= 1 and duration > 0, got {episodes}, {workers}, {duration}")
+
+    ref, vehicle = cached_reference(track), cached_vehicle()
+    cached_planner(track, load_planner_config())
+    scenarios = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=episodes, duration_s=duration, seed=seed))
+    factory = BaselinePolicyFactory()
+    config = SimConfig()
+    n_agents = scenarios[0].n_agents
+    out = {"name": "sim", "track": track, "episodes": episodes, "agents": n_agents, "duration_s": duration,
+           "workers": workers, "dt_s": config.dt_s, "replan_period_s": config.replan_period_s, "tracking": config.tracking.value}
+    if workers == 1:
+        results = []
+        queue = itertools.cycle(scenarios)
+
+        def one_episode() -> None:
+            scenario = next(queue)
+            results.append(Simulator(ref, vehicle, scenario, factory(scenario), config, scenario.seed).run())
+
+        start = time.perf_counter()
+        out.update(time_it(one_episode, repeat=episodes, warmup=0))  # per-episode median / p95 / min [ms]
+        wall_ms = (time.perf_counter() - start) * 1e3
+        out.update({"wall_ms": round(wall_ms, 1), "episodes_per_minute": round(60_000.0 * episodes / wall_ms, 2)})
+    else:
+        start = time.perf_counter()
+        results = run_episodes(scenarios, factory, config, workers=workers, seed=seed)
+        wall_ms = (time.perf_counter() - start) * 1e3
+        out.update({"n": episodes, "wall_ms": round(wall_ms, 1), "per_episode_ms": round(wall_ms / episodes, 1)})
+        out["episodes_per_minute"] = round(60_000.0 * episodes / wall_ms, 2)
+    planner_calls = episodes * n_agents * int(round(duration / config.replan_period_s))
+    out["planner_calls"] = planner_calls
+    out["sim_s_per_wall_s"] = round(out["episodes_per_minute"] * duration / 60.0, 2)
+    out["metrics"] = summarize([r.metrics for r in results])
+    return out

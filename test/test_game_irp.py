@@ -1,0 +1,179 @@
+"""IRP construction (hybrid_planner_ros.game.irp) against hand-computed values, on Yas Marina.
+
+The scenarios sit around s = 2000 m, where both half-widths exceed 6.5 m over the whole horizon, so the
+clip (margin 1.15 m) is inactive unless a test asks for it.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from hybrid_planner_ros.game import (
+    THETA_HIGH, THETA_LOW, AgentState, IRPConfig, Theta, build_irp, clip_bounds, irp_grid, wrap_gap)
+from hybrid_planner_ros.planning.types import IRP
+
+S0 = 2000.0
+THETA = Theta(p_vel=1.0, p_amp=0.3, p_decay=0.1, p_block=0.5)
+
+
+def gauss(s, s_i, p_decay, length=10.0):
+    return np.exp(-p_decay * ((np.asarray(s) - s_i) / length) ** 2)
+
+
+def test_theta_ranges_are_table_one():
+    np.testing.assert_allclose(THETA_LOW, [0.85, 0.1, 0.01, 0.0])
+    np.testing.assert_allclose(THETA_HIGH, [1.1, 1.2, 0.5, 1.0])
+    mid = Theta.middle()
+    np.testing.assert_allclose(mid.normalised(), 0.5)
+    np.testing.assert_allclose(Theta.from_normalised(THETA.normalised()).as_array(), THETA.as_array())
+    np.testing.assert_allclose(Theta.from_array([2.0, -1.0, 0.3, 0.5], clip=True).as_array(), [1.1, 0.1, 0.3, 0.5])
+
+
+@pytest.mark.parametrize("values, name", [((0.8, 0.5, 0.1, 0.5), "p_vel"), ((1.0, 1.3, 0.1, 0.5), "p_amp"),
+                                          ((1.0, 0.5, 0.0, 0.5), "p_decay"), ((1.0, 0.5, 0.1, -0.1), "p_block")])
+def test_theta_out_of_range_is_rejected(values, name):
+    with pytest.raises(ValueError, match=name):
+        Theta(*values)
+
+
+def test_bad_inputs_are_rejected():
+    with pytest.raises(ValueError, match="v_mps"):
+        AgentState(0.0, 0.0, -1.0)
+    with pytest.raises(ValueError, match="finite"):
+        AgentState(float("nan"), 0.0, 1.0)
+    with pytest.raises(ValueError, match="horizon_m"):
+        IRPConfig(horizon_m=0.0)
+    with pytest.raises(ValueError, match="block_range_m"):
+        IRPConfig(block_range_m=-1.0)
+    with pytest.raises(ValueError, match="4 values"):
+        Theta.from_array([1.0, 0.5])
+
+
+def test_no_opponent_gives_the_race_line(yas):
+    ego = AgentState(S0, 1.0, 50.0)
+    path = build_irp(yas, ego, [], THETA)
+    assert isinstance(path.irp, IRP)
+    np.testing.assert_allclose(path.irp.s_m, S0 + 2.0 * np.arange(126))
+    np.testing.assert_array_equal(path.irp.d_m, 0.0)
+    x, y = yas.to_cartesian(path.irp.s_m, 0.0 * path.irp.s_m)
+    np.testing.assert_allclose(path.x_m, x)
+    np.testing.assert_allclose(path.y_m, y)
+    np.testing.assert_allclose(np.cos(path.yaw_rad - yas.heading(path.irp.s_m)), 1.0, atol=1e-12)
+
+
+def test_opponents_out_of_range_give_the_race_line(yas):
+    ego = AgentState(S0, 0.0, 50.0)
+    far_behind = AgentState(S0 - 61.0, 1.0, 60.0)
+    slower_behind = AgentState(S0 - 20.0, 1.0, 45.0)
+    far_ahead = AgentState(S0 + 61.0, 1.0, 40.0)
+    path = build_irp(yas, ego, [far_behind, slower_behind, far_ahead], THETA)
+    np.testing.assert_array_equal(path.irp.d_m, 0.0)
+
+
+def test_blocking_shift_towards_an_approaching_opponent(yas):
+    ego = AgentState(S0, 0.0, 45.0)
+    opp = AgentState(S0 - 20.0, 1.0, 50.0)  # 20 m behind, 5 m/s faster
+    path = build_irp(yas, ego, [opp], THETA)
+    # At the ego: d_i (1 - exp(-p_block dv)) exp(-p_decay ((s - s_i) / 10)^2) = 1 * (1 - e^-2.5) * e^-0.4.
+    expected_at_ego = 1.0 * (1.0 - math.exp(-0.5 * 5.0)) * math.exp(-0.1 * 2.0**2)
+    assert path.irp.d_m[0] == pytest.approx(expected_at_ego, rel=1e-12)
+    assert expected_at_ego == pytest.approx(0.615297, abs=1e-6)
+    s = path.irp.s_m
+    np.testing.assert_allclose(path.irp.d_m, (1.0 - math.exp(-2.5)) * gauss(s, S0 - 20.0, 0.1), rtol=1e-12)
+    np.testing.assert_allclose(path.d_raw_m, path.irp.d_m)
+    # Towards the opponent: an opponent on the right pulls the path to the right.
+    right = build_irp(yas, ego, [AgentState(S0 - 20.0, -1.0, 50.0)], THETA)
+    np.testing.assert_allclose(right.irp.d_m, -path.irp.d_m)
+
+
+def test_blocking_in_metres_literally(yas):
+    """decay_length_m = 1 is the paper's formula with s in metres: the shift is gone a few metres on."""
+    ego = AgentState(S0, 0.0, 45.0)
+    opp = AgentState(S0 - 2.0, 1.0, 50.0)
+    path = build_irp(yas, ego, [opp], THETA, IRPConfig(decay_length_m=1.0))
+    expected = (1.0 - math.exp(-2.5)) * np.exp(-0.1 * (path.irp.s_m - (S0 - 2.0)) ** 2)
+    np.testing.assert_allclose(path.irp.d_m, expected, rtol=1e-12)
+    assert path.irp.d_m[5] < 1e-5
+
+
+def test_overtaking_shift_away_from_the_opponent(yas):
+    ego = AgentState(S0, 0.0, 50.0)
+    opp = AgentState(S0 + 30.0, 1.0, 45.0)  # ahead, 1 m to the left of the ego: pass on the right
+    path = build_irp(yas, ego, [opp], THETA)
+    s = path.irp.s_m
+    w_right = yas.interp(yas.w_right_m, s)
+    expected = -0.3 * w_right * gauss(s, S0 + 30.0, 0.1)
+    np.testing.assert_allclose(path.irp.d_m, expected, rtol=1e-12)
+    k = int(np.argmin(np.abs(s - (S0 + 30.0))))  # at the opponent: G = 1
+    assert path.irp.d_m[k] == pytest.approx(-0.3 * float(yas.interp(yas.w_right_m, np.array(S0 + 30.0))), rel=1e-12)
+    # The ego already left of the opponent passes on the left.
+    left = build_irp(yas, AgentState(S0, 2.0, 50.0), [opp], THETA)
+    np.testing.assert_allclose(left.irp.d_m, 0.3 * yas.interp(yas.w_left_m, s) * gauss(s, S0 + 30.0, 0.1), rtol=1e-12)
+
+
+def test_overtaking_level_with_the_opponent_takes_the_roomier_side(yas):
+    s_opp = S0 + 30.0
+    w_l = float(yas.interp(yas.w_left_m, np.array(s_opp)))
+    w_r = float(yas.interp(yas.w_right_m, np.array(s_opp)))
+    d_opp = 0.2  # within the 0.5 m dead band of the ego at d = 0
+    side = 1.0 if w_l - d_opp >= w_r + d_opp else -1.0
+    path = build_irp(yas, AgentState(S0, 0.0, 50.0), [AgentState(s_opp, d_opp, 45.0)], THETA)
+    k = int(np.argmin(np.abs(path.irp.s_m - s_opp)))
+    assert np.sign(path.irp.d_m[k]) == side
+
+
+def test_clipping_at_both_bounds(yas):
+    theta = Theta(1.0, 1.2, 0.01, 1.0)
+    s = irp_grid(S0)
+    low, high = clip_bounds(yas, s, 1.15)
+    np.testing.assert_allclose(high, yas.interp(yas.w_left_m, s) - 1.15)
+    # Pass on the right with p_amp = 1.2: the raw shift exceeds the right bound near the opponent.
+    path = build_irp(yas, AgentState(S0, 0.0, 50.0), [AgentState(S0 + 30.0, 1.0, 45.0)], theta)
+    clipped = path.d_raw_m < low
+    assert clipped.any()
+    np.testing.assert_allclose(path.irp.d_m[clipped], low[clipped])
+    np.testing.assert_allclose(path.irp.d_m[~clipped], path.d_raw_m[~clipped])
+    # Block an opponent 3 m outside the left edge: clipped at the left bound at the ego.
+    w_l0 = float(yas.interp(yas.w_left_m, np.array(S0 - 5.0)))
+    path = build_irp(yas, AgentState(S0, 0.0, 45.0), [AgentState(S0 - 5.0, w_l0 + 3.0, 60.0)], theta)
+    assert path.d_raw_m[0] > high[0]
+    assert path.irp.d_m[0] == pytest.approx(high[0])
+    assert np.all(path.irp.d_m <= high + 1e-12) and np.all(path.irp.d_m >= low - 1e-12)
+    # Margin 0: the paper's clip at the track edges.
+    edge = build_irp(yas, AgentState(S0, 0.0, 45.0), [AgentState(S0 - 5.0, w_l0 + 3.0, 60.0)], theta, IRPConfig(clip_margin_m=0.0))
+    assert edge.irp.d_m[0] == pytest.approx(float(yas.interp(yas.w_left_m, np.array(S0))))
+
+
+def test_shifts_of_several_opponents_add_up(yas):
+    ego = AgentState(S0, 0.0, 45.0)
+    behind = AgentState(S0 - 15.0, 0.8, 52.0)
+    ahead = AgentState(S0 + 40.0, -0.9, 40.0)
+    both = build_irp(yas, ego, [behind, ahead], THETA)
+    one = build_irp(yas, ego, [behind], THETA)
+    two = build_irp(yas, ego, [ahead], THETA)
+    np.testing.assert_allclose(both.d_raw_m, one.d_raw_m + two.d_raw_m, atol=1e-12)
+
+
+def test_gaps_wrap_over_the_start_line(yas):
+    length = yas.length_m
+    assert float(wrap_gap(6.0 - (length - 10.0), length)) == pytest.approx(16.0)
+    ego = AgentState(length - 10.0, 0.0, 50.0)
+    opp = AgentState(6.0, 1.0, 45.0)  # 16 m ahead, across the line (on the 2 m grid)
+    path = build_irp(yas, ego, [opp], THETA)
+    assert path.irp.s_m[-1] > length  # the IRP runs on past the lap length
+    k = int(np.argmin(np.abs(path.irp.s_m - (length + 6.0))))  # at the opponent's lap copy: G = 1
+    assert path.irp.s_m[k] == pytest.approx(length + 6.0)
+    assert path.irp.d_m[k] == pytest.approx(-0.3 * float(yas.interp(yas.w_right_m, np.array(6.0))), rel=1e-9)
+    expected = -0.3 * yas.interp(yas.w_right_m, path.irp.s_m) * gauss(path.irp.s_m, length + 6.0, 0.1)
+    np.testing.assert_allclose(path.irp.d_m, expected, rtol=1e-9)
+
+
+def test_poses_follow_the_shifted_path(yas):
+    path = build_irp(yas, AgentState(S0, 0.0, 45.0), [AgentState(S0 - 20.0, 1.0, 50.0)], THETA)
+    x, y = yas.to_cartesian(path.irp.s_m, path.irp.d_m)
+    np.testing.assert_allclose(path.x_m, x)
+    np.testing.assert_allclose(path.y_m, y)
+    chord = np.arctan2(np.diff(path.y_m), np.diff(path.x_m))
+    mid = 0.5 * (path.yaw_rad[1:] + path.yaw_rad[:-1])
+    assert np.max(np.abs(np.angle(np.exp(1j * (chord - mid))))) < 0.01

@@ -1,0 +1,89 @@
+"""Opponent prediction: constant speed and offset in the Frenet frame, the race-line speed model, conversions."""
+
+import numpy as np
+import pytest
+
+from hybrid_planner_ros.planning.types import Predictions
+from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel, predict_opponents, predictions_for_agent
+
+
+@pytest.fixture(scope="module")
+def ref():
+    from hybrid_planner_ros.sim import cached_reference
+
+    return cached_reference("YasMarina")
+
+
+def test_constant_speed_matches_hand_values(ref):
+    pred = predict_opponents(ref, [100.0, 2000.0], [1.5, -2.0], [20.0, 50.0])
+    assert pred.t_s.shape == (30,)
+    np.testing.assert_allclose(pred.t_s[[0, 9, 29]], [0.1, 1.0, 3.0])
+    assert pred.s_m.shape == pred.d_m.shape == pred.x_m.shape == pred.v_mps.shape == (2, 30)
+    np.testing.assert_allclose(pred.s_m[0, [0, 9, 29]], [102.0, 120.0, 160.0])
+    np.testing.assert_allclose(pred.s_m[1, [0, 9, 29]], [2005.0, 2050.0, 2150.0])
+    np.testing.assert_allclose(pred.d_m[0], 1.5)
+    np.testing.assert_allclose(pred.d_m[1], -2.0)
+    np.testing.assert_allclose(pred.s_dot_mps, [[20.0] * 30, [50.0] * 30])
+    x, y = ref.to_cartesian(np.array([120.0]), np.array([1.5]))
+    np.testing.assert_allclose([pred.x_m[0, 9], pred.y_m[0, 9]], [x[0], y[0]])
+    kappa = ref.interp(ref.kappa_1pm, np.array([160.0]))[0]
+    assert pred.v_mps[0, 29] == pytest.approx(20.0 * (1.0 - kappa * 1.5))
+
+
+def test_wraps_at_the_lap_length(ref):
+    length = ref.length_m
+    pred = predict_opponents(ref, [length - 10.0], [0.0], [20.0], PredictionConfig(include_start=True))
+    assert pred.t_s[0] == 0.0 and pred.t_s.size == 31
+    np.testing.assert_allclose(pred.s_m[0, [0, 2, 10, 30]], [length - 10.0, length - 6.0, 10.0, 50.0], atol=1e-9)
+    assert np.all((pred.s_m >= 0.0) & (pred.s_m < length))
+    # the planner's Predictions unwraps it: the positions stay continuous
+    predictions = pred.to_predictions()
+    assert isinstance(predictions, Predictions) and predictions.s_m.shape == (1, 31)
+
+
+def test_raceline_model_follows_the_speed_profile(ref):
+    s0 = np.array([1300.0, 2600.0])
+    v_ref0 = ref.interp(ref.v_ref_mps, s0)
+    cfg = PredictionConfig(speed_model=SpeedModel.RACELINE, substeps=8)
+    pred = predict_opponents(ref, s0, [0.0, 0.0], 0.8 * v_ref0, cfg)
+    np.testing.assert_allclose(pred.s_dot_mps, 0.8 * ref.interp(ref.v_ref_mps, pred.s_m), rtol=1e-9)
+    # against a fine explicit Euler integration of ds/dt = 0.8 v_ref(s)
+    s = s0.copy()
+    h = 1e-3
+    for _ in range(3000):
+        s = s + h * 0.8 * ref.interp(ref.v_ref_mps, s)
+    np.testing.assert_allclose(pred.s_m[:, -1], np.mod(s, ref.length_m), atol=0.2)
+    constant = predict_opponents(ref, s0, [0.0, 0.0], 0.8 * v_ref0)
+    assert not np.allclose(constant.s_m, pred.s_m)  # the profile matters (braking / accelerating zones)
+
+
+def test_predictions_for_agent_excludes_itself(ref):
+    pred = predict_opponents(ref, [10.0, 20.0, 30.0], [0.0, 1.0, 2.0], [30.0, 30.0, 30.0])
+    others = predictions_for_agent(pred, 1)
+    assert others.n_opponents == 2
+    np.testing.assert_allclose(others.d_m[:, 0], [0.0, 2.0])
+    assert predictions_for_agent(predict_opponents(ref, [10.0], [0.0], [3.0]), 0).n_opponents == 0
+    with pytest.raises(ValueError):
+        predictions_for_agent(pred, 3)
+
+
+def test_negative_speed_is_floored(ref):
+    pred = predict_opponents(ref, [500.0], [0.0], [-5.0])
+    np.testing.assert_allclose(pred.s_m, 500.0)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [([1.0, 2.0], [0.0], [1.0, 1.0]), ([np.nan], [0.0], [1.0]), ([[1.0]], [[0.0]], [[1.0]])],
+)
+def test_bad_input_raises(ref, args):
+    with pytest.raises(ValueError):
+        predict_opponents(ref, *args)
+
+
+def test_bad_config_raises():
+    with pytest.raises(ValueError):
+        PredictionConfig(n_steps=0)
+    with pytest.raises(ValueError):
+        PredictionConfig(speed_model="ballistic")
+    assert PredictionConfig(speed_model="raceline").speed_model is SpeedModel.RACELINE

@@ -1,0 +1,349 @@
+"""Core simulator: rectangle geometry, single-track model, tracking, collision modes, scenarios, episodes."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hybrid_planner_ros.planning.types import FrenetState
+from hybrid_planner_ros.sim import (
+    AgentStates, BaselinePolicyFactory, BicycleParams, CollisionMode, ConstantSpeedPolicy, ControllerConfig, RandomSettings,
+    Scenario, SimConfig, Simulator, TrackingMode, Trajectory, TrajectoryBatch, cached_reference, cached_vehicle,
+    find_hairpin, find_main_straight, initial_agent_states, penetration_depth, randomized_scenarios, ranks, rear_axle,
+    rectangle_clearance, rectangle_corners, run_episodes, separating_axis_overlap, step_bicycle, t1_defence, t5_defence,
+    tracking_commands,
+)
+from hybrid_planner_ros.sim.metrics import wrap_distance
+from hybrid_planner_ros.vehicle import ConfigError
+
+L, W = 5.2, 1.9
+
+
+@pytest.fixture(scope="module")
+def ref():
+    return cached_reference("YasMarina")
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return cached_vehicle()
+
+
+def overlap(xb, yb, yawb, xa=0.0, ya=0.0, yawa=0.0):
+    return float(separating_axis_overlap(xa, ya, yawa, xb, yb, yawb, L, W)[0])
+
+
+# -- geometry ---------------------------------------------------------------------------------------------
+
+
+def test_axis_aligned_overlap_is_the_penetration_depth():
+    assert overlap(4.0, 0.0, 0.0) == pytest.approx(1.2)        # 5.2 - 4.0 along x
+    assert overlap(0.0, 1.5, 0.0) == pytest.approx(0.4)        # 1.9 - 1.5 along y
+    assert overlap(4.0, 1.0, 0.0) == pytest.approx(0.9)        # the smaller of 1.2 and 0.9
+    assert float(penetration_depth(0, 0, 0, 4.0, 0, 0, L, W)[0]) == pytest.approx(1.2)
+
+
+def test_touching_is_not_a_collision():
+    assert overlap(5.2, 0.0, 0.0) == pytest.approx(0.0, abs=1e-12)
+    assert not overlap(5.2, 0.0, 0.0) > 1e-12
+    assert float(rectangle_clearance(0, 0, 0, 5.2, 0, 0, L, W)[0]) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_separated_gap_and_clearance():
+    assert overlap(10.0, 0.0, 0.0) == pytest.approx(-4.8)
+    assert float(rectangle_clearance(0, 0, 0, 10.0, 0, 0, L, W)[0]) == pytest.approx(4.8)
+    # diagonal offset: the nearest features are two corners
+    assert float(rectangle_clearance(0, 0, 0, 8.2, 4.9, 0, L, W)[0]) == pytest.approx(math.hypot(3.0, 3.0))
+
+
+def test_identical_rectangles_overlap_by_the_width():
+    assert overlap(0.0, 0.0, 0.0) == pytest.approx(W)
+    assert overlap(0.0, 0.0, math.pi) == pytest.approx(W)
+
+
+def test_rotated_45_degrees_needs_the_other_cars_axes():
+    # B rotated 45 deg at (x, 0): on A's x-axis the projections overlap up to x = 2.6 + 3.55 / sqrt(2) = 5.11,
+    # but B's own y-axis separates them beyond x = (3.55 / sqrt(2) + 0.95) * sqrt(2) = 4.894.
+    q = math.pi / 4.0
+    assert overlap(5.0, 0.0, q) < 0.0
+    assert float(rectangle_clearance(0, 0, 0, 5.0, 0, q, L, W)[0]) > 0.0
+    depth = overlap(4.8, 0.0, q)
+    assert depth == pytest.approx((3.55 / math.sqrt(2) + 0.95) - 4.8 / math.sqrt(2))
+    assert float(rectangle_clearance(0, 0, 0, 4.8, 0, q, L, W)[0]) == 0.0
+
+
+def _intersection_area(subject, clip):
+    """Area of the intersection of two convex counter-clockwise polygons (Sutherland-Hodgman clipping)."""
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    poly = [tuple(p) for p in subject]
+    for k in range(len(clip)):
+        a, b = clip[k], clip[(k + 1) % len(clip)]
+        out = []
+        for m in range(len(poly)):
+            p, q = poly[m], poly[(m + 1) % len(poly)]
+            inside_p, inside_q = cross(a, b, p) >= 0, cross(a, b, q) >= 0
+            if inside_p:
+                out.append(p)
+            if inside_p != inside_q:
+                cp, cq = cross(a, b, p), cross(a, b, q)
+                u = cp / (cp - cq)
+                out.append((p[0] + u * (q[0] - p[0]), p[1] + u * (q[1] - p[1])))
+        poly = out
+        if not poly:
+            return 0.0
+    xs, ys = np.array(poly).T
+    return 0.5 * abs(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1)))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.floats(-8, 8), st.floats(-8, 8), st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi))
+def test_separating_axis_agrees_with_polygon_intersection(x, y, yaw_a, yaw_b):
+    ca = rectangle_corners(0.0, 0.0, yaw_a, L, W)[0]
+    cb = rectangle_corners(x, y, yaw_b, L, W)[0]
+    value = overlap(x, y, yaw_b, yawa=yaw_a)
+    if abs(value) < 1e-6:
+        return  # touching within rounding: either answer is fine
+    assert (value > 0) == (_intersection_area(ca, cb) > 1e-9)
+    if value < 0:  # exact clearance equals the distance of densely sampled boundaries (within the sampling)
+        u = np.linspace(0.0, 1.0, 200)[:, None]
+        pa = np.concatenate([ca[k] + u * (ca[(k + 1) % 4] - ca[k]) for k in range(4)])
+        pb = np.concatenate([cb[k] + u * (cb[(k + 1) % 4] - cb[k]) for k in range(4)])
+        brute = np.min(np.hypot(*(pa[:, None, :] - pb[None, :, :]).transpose(2, 0, 1)))
+        exact = float(rectangle_clearance(0.0, 0.0, yaw_a, x, y, yaw_b, L, W)[0])
+        assert exact <= brute + 1e-9 and brute - exact < 0.03
+        assert exact >= -value - 1e-9  # the SAT gap is a lower bound
+
+
+def test_geometry_is_vectorised_over_pairs():
+    xb = np.array([4.0, 10.0, 0.0])
+    out = separating_axis_overlap(0.0, 0.0, 0.0, xb, 0.0, 0.0, L, W)
+    np.testing.assert_allclose(out, [1.2, -4.8, 1.9])
+    assert rectangle_corners(xb, 0.0, 0.0, L, W).shape == (3, 4, 2)
+
+
+# -- single-track model -----------------------------------------------------------------------------------
+
+
+def params():
+    return BicycleParams(wheelbase_m=3.1, rear_axle_to_centre_m=1.55, max_steer_rad=0.35, max_steer_rate_radps=1.0,
+                         ax_max_mps2=12.0, ax_min_mps2=-18.0, v_max_mps=80.0)
+
+
+def states(x=0.0, y=0.0, yaw=0.0, v=20.0, steer=0.0):
+    one = lambda value: np.array([value], dtype=float)  # noqa: E731
+    return AgentStates(one(x), one(y), one(yaw), one(v), one(0.0), one(steer))
+
+
+def test_straight_line_at_constant_speed():
+    s = states(x=1.0, y=2.0, yaw=math.radians(30.0), v=20.0)
+    for _ in range(100):
+        s = step_bicycle(s, 0.0, 0.0, params(), 0.05)
+    assert s.x_m[0] == pytest.approx(1.0 + 100.0 * math.cos(math.radians(30.0)))
+    assert s.y_m[0] == pytest.approx(2.0 + 100.0 * math.sin(math.radians(30.0)))
+    assert s.yaw_rad[0] == pytest.approx(math.radians(30.0)) and s.v_mps[0] == 20.0
+
+
+def test_constant_steering_circle_radius():
+    p, delta = params(), 0.1
+    radius = p.wheelbase_m / math.tan(delta)
+    s = states(v=10.0, steer=delta)
+    rx0, ry0 = rear_axle(s, p)
+    centre = np.array([rx0[0], ry0[0] + radius])  # left turn: centre to the left of the rear axle
+    rear_r, centre_r = [], []
+    for _ in range(400):  # 200 m, more than one lap of the 31 m circle
+        s = step_bicycle(s, delta, 0.0, p, 0.05)
+        rx, ry = rear_axle(s, p)
+        rear_r.append(math.hypot(rx[0] - centre[0], ry[0] - centre[1]))
+        centre_r.append(math.hypot(s.x_m[0] - centre[0], s.y_m[0] - centre[1]))
+    np.testing.assert_allclose(rear_r, radius, rtol=1e-9)
+    np.testing.assert_allclose(centre_r, math.hypot(radius, p.rear_axle_to_centre_m), rtol=1e-9)
+    # yaw rate v cos(beta) tan(delta) / L (v at the centre; v cos(beta) is the rear axle's speed)
+    beta = math.atan(p.rear_axle_to_centre_m * math.tan(delta) / p.wheelbase_m)
+    yaw_rate = 10.0 * math.cos(beta) * math.tan(delta) / p.wheelbase_m
+    assert step_bicycle(states(v=10.0, steer=delta), delta, 0.0, p, 0.05).yaw_rad[0] == pytest.approx(0.05 * yaw_rate)
+
+
+def test_steering_and_acceleration_limits():
+    p = params()
+    s = step_bicycle(states(), 0.3, 100.0, p, 0.05)
+    assert s.steer_rad[0] == pytest.approx(0.05) and s.a_mps2[0] == pytest.approx(12.0)
+    for _ in range(20):
+        s = step_bicycle(s, 1.0, -100.0, p, 0.05)
+    assert s.steer_rad[0] == pytest.approx(0.35)
+    slow = step_bicycle(states(v=0.5), 0.0, -100.0, p, 0.05)
+    assert slow.v_mps[0] == 0.0 and slow.a_mps2[0] == pytest.approx(-10.0)
+    with pytest.raises(ValueError):
+        step_bicycle(states(), np.nan, 0.0, p, 0.05)
+
+
+# -- tracking controller ----------------------------------------------------------------------------------
+
+
+def _track(trajectory: Trajectory, s: AgentStates, seconds: float, dt: float = 0.05):
+    p, cfg = params(), ControllerConfig()
+    batch = TrajectoryBatch.stack([trajectory])
+    out = []
+    for k in range(int(round(seconds / dt))):
+        steer, accel = tracking_commands(s, batch, np.array([k * dt]), p, cfg, dt)
+        s = step_bicycle(s, steer, accel, p, dt)
+        out.append(s)
+    return out
+
+
+def test_tracks_a_straight_path():
+    t = np.linspace(0.0, 10.0, 101)
+    v = 30.0 + 1.0 * t
+    x = 30.0 * t + 0.5 * t**2
+    traj = Trajectory(t, x, np.zeros_like(t), np.zeros_like(t), v, np.ones_like(t))
+    hist = _track(traj, states(x=0.0, y=0.5, yaw=0.02, v=30.0), 8.0)
+    final = hist[-1]
+    assert abs(final.y_m[0]) < 0.02 and abs(final.yaw_rad[0]) < 0.005
+    assert final.v_mps[0] == pytest.approx(38.0, abs=0.05)
+    assert final.x_m[0] == pytest.approx(30.0 * 8.0 + 0.5 * 64.0, abs=0.5)
+    assert max(abs(h.y_m[0]) for h in hist) <= 0.5 + 1e-9  # no overshoot beyond the start offset
+
+
+def test_tracks_a_curve():
+    radius, v = 100.0, 20.0
+    t = np.linspace(0.0, 12.0, 241)
+    phi = v * t / radius
+    traj = Trajectory(t, radius * np.sin(phi), radius * (1.0 - np.cos(phi)), phi, np.full_like(t, v), np.zeros_like(t))
+    steer0 = math.atan(3.1 / radius)
+    hist = _track(traj, states(v=v, steer=steer0), 10.0)
+    errors = [abs(math.hypot(h.x_m[0], h.y_m[0] - radius) - radius) for h in hist]
+    assert max(errors) < 0.1
+    assert hist[-1].v_mps[0] == pytest.approx(v, abs=1e-6)
+
+
+# -- simulator: collision modes, off-track, determinism -----------------------------------------------------
+
+
+def _two_cars(ref, gap_m, speed_rear, speed_front, d_front=0.0, duration_s=1.0):
+    start, _ = find_main_straight(ref)
+    s0 = start + 100.0
+    return Scenario("pair", ref.name, ("ego", "front"), (FrenetState(s0, speed_rear, 0, 0, 0, 0), FrenetState(s0 + gap_m, speed_front, 0, d_front, 0, 0)),
+                    duration_s, (1.0, 1.0))
+
+
+def test_data_generation_penalty_slows_the_rear_car_more(ref, vehicle):
+    scenario = _two_cars(ref, 4.0, 30.0, 30.0)
+    policies = [ConstantSpeedPolicy(ref), ConstantSpeedPolicy(ref)]
+    cfg = SimConfig(tracking=TrackingMode.IDEAL, collision_mode=CollisionMode.DATA_GENERATION)
+    sim = Simulator(ref, vehicle, scenario, policies, cfg)
+    sim.step()
+    c = float(separating_axis_overlap(*sim._pair_poses(), L, W)[0])
+    assert c == pytest.approx(1.2, abs=0.02)
+    v_rear, v_front = sim.states.v_mps
+    assert v_rear == pytest.approx(30.0 * math.exp(-20.0 * c), rel=1e-6)
+    assert v_front == pytest.approx(30.0 * math.exp(-5.0 * c), rel=1e-6)
+    assert v_rear < v_front
+    assert sim.ego_collision_events == 1
+
+
+def test_evaluation_mode_records_and_keeps_going(ref, vehicle):
+    scenario = _two_cars(ref, 4.0, 30.0, 30.0, duration_s=1.0)
+    res = Simulator(ref, vehicle, scenario, [ConstantSpeedPolicy(ref)] * 2, SimConfig(tracking=TrackingMode.IDEAL)).run()
+    m = res.metrics
+    assert m.ego_collided and m.ego_collision_events == 1 and m.collision_events == (1, 1)  # one contact, held
+    assert m.progress_m[0] == pytest.approx(30.0, abs=0.5) and m.progress_m[1] == pytest.approx(30.0, abs=0.5)
+    assert m.min_clearance_m == 0.0 and m.max_penetration_m == pytest.approx(1.2, abs=0.05)
+    assert m.delta_position == 0 and m.start_rank == 1
+
+
+def test_offtrack_car_is_clamped_and_counted(ref, vehicle):
+    start, _ = find_main_straight(ref)
+    s0 = start + 100.0
+    left = float(ref.interp(ref.w_left_m, np.array([s0]))[0])
+    # drifting outwards at 3 m/s from 0.5 m inside the left edge
+    scenario = Scenario("drift", ref.name, ("ego",), (FrenetState(s0, 30.0, 0, left - 0.5, 3.0, 0),), 1.0, (1.0,))
+
+    def straight_ahead(i, obs):  # keep the current heading and speed
+        t = np.linspace(0.0, 3.0, 31)
+        x = obs.x_m[i] + obs.v_mps[i] * t * math.cos(obs.yaw_rad[i])
+        y = obs.y_m[i] + obs.v_mps[i] * t * math.sin(obs.yaw_rad[i])
+        return Trajectory(t, x, y, np.full_like(t, obs.yaw_rad[i]), np.full_like(t, obs.v_mps[i]), np.zeros_like(t))
+
+    sim = Simulator(ref, vehicle, scenario, [straight_ahead], SimConfig(tracking=TrackingMode.IDEAL, record_log=True))
+    res = sim.run()
+    assert res.metrics.offtrack_events == (1,)
+    w_left = ref.interp(ref.w_left_m, res.log.s_m[:, 0])
+    assert np.all(res.log.d_m[:, 0] <= w_left + 1e-9)
+    assert res.log.v_mps[-1, 0] < 30.0
+
+
+def test_same_seed_same_metrics_different_seed_differs(vehicle, ref):
+    cfg = SimConfig()
+    a = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=2, duration_s=1.0, seed=3))
+    b = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=2, duration_s=1.0, seed=3))
+    c = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=2, duration_s=1.0, seed=4))
+    assert a == b and a != c
+    factory = BaselinePolicyFactory()
+    first = [r.metrics for r in run_episodes(a, factory, cfg, workers=1, seed=3)]
+    again = [r.metrics for r in run_episodes(b, factory, cfg, workers=2, seed=3)]  # and any worker count
+    other = [r.metrics for r in run_episodes(c, factory, cfg, workers=1, seed=4)]
+    assert first == again
+    assert first != other
+
+
+def test_config_validation():
+    with pytest.raises(ConfigError):
+        SimConfig(dt_s=0.05, replan_period_s=0.12)
+    with pytest.raises(ConfigError):
+        SimConfig(tracking="teleport")
+    assert SimConfig(tracking="ideal").tracking is TrackingMode.IDEAL and SimConfig().replan_steps == 2
+
+
+# -- scenarios and episodes ---------------------------------------------------------------------------------
+
+
+def test_randomized_set_is_balanced_inside_and_apart(ref, vehicle):
+    scenarios = randomized_scenarios(ref, vehicle)
+    assert len(scenarios) == 200 and all(sc.n_agents == 3 and sc.agent_ids[0] == "ego" for sc in scenarios)
+    start_ranks = []
+    for sc in scenarios:
+        s = np.array([x.s_m for x in sc.initial_states])
+        d = np.array([x.d_m for x in sc.initial_states])
+        start_ranks.append(int(ranks(wrap_distance(s - s[0], ref.length_m))[0]))
+        half = 0.5 * vehicle.width_m
+        assert np.all(d <= ref.interp(ref.w_left_m, s) - half) and np.all(-d <= ref.interp(ref.w_right_m, s) - half)
+        gaps = np.sort(np.abs(wrap_distance(s[:, None] - s[None, :], ref.length_m))[np.triu_indices(3, 1)])
+        assert gaps[0] >= 15.0 - 1e-9
+        init = initial_agent_states(ref, sc, vehicle.wheelbase_m)
+        i, j = np.triu_indices(3, 1)
+        assert np.all(separating_axis_overlap(init.x_m[i], init.y_m[i], init.yaw_rad[i], init.x_m[j], init.y_m[j], init.yaw_rad[j], L, W) < 0)
+        v_ref = ref.interp(ref.v_ref_mps, s)
+        speeds = np.array([x.s_dot_mps for x in sc.initial_states])
+        assert np.all((speeds >= 0.6 * v_ref - 1e-9) & (speeds <= v_ref + 1e-9))
+    counts = np.bincount(start_ranks, minlength=3)
+    assert sorted(counts.tolist()) == [66, 67, 67]
+
+
+def test_t1_and_t5_scenarios(ref, vehicle):
+    t1 = t1_defence(ref)
+    ego, opp = t1.initial_states
+    assert (ego.s_dot_mps, opp.s_dot_mps) == (45.0, 50.0) and ego.s_m - opp.s_m == pytest.approx(40.0) and ego.d_m == 0.0
+    start, length = find_main_straight(ref)
+    assert length > 800.0 and 0.0 <= opp.s_m - start < ego.s_m - start < length
+    t5 = t5_defence(ref, vehicle)
+    hairpin = find_hairpin(ref)
+    ego, opp = t5.initial_states
+    assert hairpin.peak_kappa_1pm > 0.05
+    assert ego.s_m == pytest.approx(hairpin.braking_m - 25.0) and ego.d_m == 0.0 and ego.s_m > opp.s_m
+    assert opp.s_dot_mps > ego.s_dot_mps and np.sign(opp.d_m) == hairpin.direction
+
+
+def test_short_t1_episode_with_baseline_planners(ref, vehicle):
+    scenario = t1_defence(ref)
+    scenario = Scenario(scenario.name, scenario.track_name, scenario.agent_ids, scenario.initial_states, 2.0, scenario.p_vel)
+    res = Simulator(ref, vehicle, scenario, BaselinePolicyFactory()(scenario), SimConfig(record_log=True)).run()
+    m = res.metrics
+    assert m.steps == 40 and m.duration_s == pytest.approx(2.0)
+    assert 80.0 < m.progress_m[0] < m.progress_m[1] < 130.0  # 45 -> ~55 and 50 -> ~60 m/s over 2 s
+    assert m.start_rank == 0 and m.offtrack_events == (0, 0) and not m.ego_collided
+    assert 0.0 < m.min_clearance_m < m.min_centre_distance_m <= 40.0 + 1e-9
+    assert res.log.x_m.shape == (41, 2)
