@@ -36,7 +36,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", ["launch/race.launch.py"]),
     ]
-    + tree("config"),
+    + tree("config")
+    + tree("models"),
     install_requires=["setuptools", "numpy", "scipy", "PyYAML", "osqp"],
     zip_safe=True,
     maintainer="hybrid_planner_ros maintainers",

@@ -27,3 +27,8 @@ def config_dir() -> Path:
         if (path / "tracks").is_dir():
             return path
     raise FileNotFoundError("config directory not found; looked in: " + ", ".join(str(p) for p in candidates))
+
+
+def default_model_path() -> Path:
+    """models/game_model.pt next to config/ (source tree) or in share/<pkg>/models (installs)."""
+    return config_dir().parent / "models" / "game_model.pt"

@@ -177,3 +177,25 @@ def test_poses_follow_the_shifted_path(yas):
     chord = np.arctan2(np.diff(path.y_m), np.diff(path.x_m))
     mid = 0.5 * (path.yaw_rad[1:] + path.yaw_rad[:-1])
     assert np.max(np.abs(np.angle(np.exp(1j * (chord - mid))))) < 0.01
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_unit = st.floats(0.0, 1.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(s_ego=st.floats(0.0, 5400.0), gaps=st.lists(st.floats(-80.0, 80.0), min_size=0, max_size=3),
+       d=st.lists(st.floats(-12.0, 12.0), min_size=4, max_size=4), dv=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
+       u=st.lists(_unit, min_size=4, max_size=4))
+def test_irp_stays_inside_the_clip_bounds(yas, s_ego, gaps, d, dv, u):
+    theta = Theta.from_normalised(u)
+    ego = AgentState(s_ego, d[0], 50.0)
+    opponents = [AgentState(s_ego + g, d[k + 1], 50.0 + dv[k]) for k, g in enumerate(gaps)]
+    path = build_irp(yas, ego, opponents, theta)
+    low, high = clip_bounds(yas, path.irp.s_m, IRPConfig().clip_margin_m)
+    assert np.all(path.irp.d_m >= low - 1e-12) and np.all(path.irp.d_m <= high + 1e-12)
+    assert np.all(np.isfinite(path.x_m)) and np.all(np.isfinite(path.yaw_rad))
+    # Clearly out of range (1e-6 m from the 60 m edges, where s_ego + g - s_ego may round across them).
+    if not any(0.0 < g <= 60.0 + 1e-6 or (-60.0 - 1e-6 <= g < 0.0 and dv[k] > 0.0) for k, g in enumerate(gaps)):
+        np.testing.assert_array_equal(path.irp.d_m, 0.0)

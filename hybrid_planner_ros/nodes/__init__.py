@@ -9,4 +9,6 @@ NODE_ENTRY_POINTS = {
     "recorder": "hybrid_planner_ros.nodes.recorder:main",
     "opponent_prediction": "hybrid_planner_ros.nodes.opponent_prediction:main",
     "bag_player": "hybrid_planner_ros.nodes.bag_player:main",
+    "simulator": "hybrid_planner_ros.nodes.simulator:main",
+    "irp_inference": "hybrid_planner_ros.nodes.irp_inference:main",
 }

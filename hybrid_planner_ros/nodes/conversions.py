@@ -12,7 +12,7 @@ from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-from hybrid_planner_ros.planning.types import IRP, PlanResult, Predictions
+from hybrid_planner_ros.planning.types import IRP, CheckCounts, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.prediction import OpponentPrediction
 from hybrid_planner_ros.track import Reference
 
@@ -30,15 +30,22 @@ def pose_from_odometry(msg: Odometry) -> dict:
     """Stamp [s], x, y [m], yaw [rad], speed [m/s] (twist is in the body frame: forward + sideways)."""
     p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
     return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(q),
-            "v_mps": math.hypot(v.x, v.y), "a_mps2": 0.0, "s_hint_m": None}
+            "v_mps": math.hypot(v.x, v.y), "a_mps2": 0.0, "s_hint_m": None, "frenet": None}
 
 
 def pose_from_vehicle_state(msg: VehicleState) -> dict:
-    """Like pose_from_odometry, plus the acceleration and the state's own s as a hint for the projection."""
+    """Like pose_from_odometry, plus the acceleration, the state's own s as a projection hint, and with
+    ``frenet_valid`` its exact Frenet state under "frenet" (None when invalid or not finite)."""
     p = msg.pose.position
     hint = msg.s if math.isfinite(msg.s) and msg.s != 0.0 else None
+    frenet = None
+    if msg.frenet_valid:
+        try:
+            frenet = FrenetState(msg.s, max(msg.s_dot, 0.0), msg.s_ddot, msg.d, msg.d_dot, msg.d_ddot)
+        except ValueError:
+            frenet = None
     return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(msg.pose.orientation),
-            "v_mps": msg.v, "a_mps2": msg.a, "s_hint_m": hint}
+            "v_mps": msg.v, "a_mps2": msg.a, "s_hint_m": hint, "frenet": frenet}
 
 
 def path_to_irp(msg: Path, ref: Reference) -> IRP:
@@ -76,10 +83,12 @@ def predictions_from_msg(msg: PredictionArray, ego_time_s: float) -> Predictions
 
 def plan_to_trajectory_msg(result: PlanResult, agent_id: str, frame_id: str, stamp: Time, planning_time_ms: float) -> Trajectory:
     counts = result.counts
+    columns = zip(result.t_s, result.s_m, result.d_m, result.x_m, result.y_m, result.yaw_rad, result.kappa_1pm, result.v_mps,
+                  result.ax_mps2, result.s_dot_mps, result.s_ddot_mps2, result.d_dot_mps, result.d_ddot_mps2)
     points = [
-        TrajectoryPoint(t=float(t), s=float(s), d=float(d), x=float(x), y=float(y), yaw=float(yaw), kappa=float(k), v=float(v), a=float(a))
-        for t, s, d, x, y, yaw, k, v, a in zip(result.t_s, result.s_m, result.d_m, result.x_m, result.y_m, result.yaw_rad,
-                                               result.kappa_1pm, result.v_mps, result.ax_mps2)
+        TrajectoryPoint(t=float(t), s=float(s), d=float(d), x=float(x), y=float(y), yaw=float(yaw), kappa=float(k), v=float(v), a=float(a),
+                        s_dot=float(sd), s_ddot=float(sdd), d_dot=float(dd), d_ddot=float(ddd))
+        for t, s, d, x, y, yaw, k, v, a, sd, sdd, dd, ddd in columns
     ]
     return Trajectory(
         header=Header(frame_id=frame_id, stamp=stamp), agent_id=agent_id, points=points, cost=float(result.cost),
@@ -171,3 +180,42 @@ def prediction_to_msg(prediction: OpponentPrediction, ids: list[str], frame_id: 
             for i in range(prediction.n_opponents)
         ],
     )
+
+
+def trajectory_msg_to_plan(msg: Trajectory) -> PlanResult:
+    """The PlanResult a Trajectory message was made from (lateral acceleration from v^2 kappa).
+
+    Raises ValueError for fewer than two points or non-finite values.
+    """
+    if len(msg.points) < 2:
+        raise ValueError(f"trajectory needs at least 2 points, got {len(msg.points)}")
+    names = ("t", "s", "s_dot", "s_ddot", "d", "d_dot", "d_ddot", "x", "y", "yaw", "kappa", "v", "a")
+    cols = {n: np.array([getattr(p, n) for p in msg.points], dtype=np.float64) for n in names}
+    if not all(np.all(np.isfinite(c)) for c in cols.values()):
+        raise ValueError("trajectory has non-finite values")
+    counts = CheckCounts(int(msg.n_candidates), int(msg.n_removed_curvature), int(msg.n_removed_bounds),
+                         int(msg.n_removed_acceleration), int(msg.n_feasible))
+    return PlanResult(
+        t_s=cols["t"], s_m=cols["s"], s_dot_mps=cols["s_dot"], s_ddot_mps2=cols["s_ddot"], d_m=cols["d"], d_dot_mps=cols["d_dot"],
+        d_ddot_mps2=cols["d_ddot"], x_m=cols["x"], y_m=cols["y"], yaw_rad=cols["yaw"], kappa_1pm=cols["kappa"], v_mps=cols["v"],
+        ax_mps2=cols["a"], ay_mps2=cols["v"] ** 2 * cols["kappa"], cost=float(msg.cost), strategy_cost=float(msg.strategy_cost),
+        counts=counts, fallback=bool(msg.fallback), braking=False, index=-1,
+    )
+
+
+def vehicle_state_msg(agent_id: str, frame_id: str, stamp: Time, x: float, y: float, yaw: float, v: float, a: float,
+                      frenet: FrenetState) -> VehicleState:
+    """A VehicleState with the exact Frenet state (frenet_valid = True)."""
+    return VehicleState(
+        header=Header(frame_id=frame_id, stamp=stamp), id=agent_id,
+        pose=Pose(position=Point(x=float(x), y=float(y), z=0.0), orientation=yaw_to_quaternion(float(yaw))),
+        v=float(v), a=float(a), s=frenet.s_m, d=frenet.d_m, s_dot=frenet.s_dot_mps, s_ddot=frenet.s_ddot_mps2,
+        d_dot=frenet.d_dot_mps, d_ddot=frenet.d_ddot_mps2, frenet_valid=True,
+    )
+
+
+def odometry_msg(agent_id: str, frame_id: str, stamp: Time, x: float, y: float, yaw: float, v: float) -> Odometry:
+    msg = Odometry(header=Header(frame_id=frame_id, stamp=stamp), child_frame_id=agent_id)
+    msg.pose.pose = Pose(position=Point(x=float(x), y=float(y), z=0.0), orientation=yaw_to_quaternion(float(yaw)))
+    msg.twist.twist.linear.x = float(v)
+    return msg

@@ -51,7 +51,7 @@ class OpponentPredictionNode(Node):
         for state in msg.states:
             pose = pose_from_vehicle_state(state)
             try:
-                frenet = frenet_state_from_pose(self.reference, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], 0.0, pose["s_hint_m"])
+                frenet = pose["frenet"] or frenet_state_from_pose(self.reference, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], 0.0, pose["s_hint_m"])
             except ValueError as err:
                 self.get_logger().warn(f"skipping opponent '{state.id}': {err}", throttle_duration_sec=THROTTLE_S)
                 continue

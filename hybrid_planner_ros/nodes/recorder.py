@@ -11,6 +11,7 @@ import importlib
 import sys
 import time
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -43,7 +44,8 @@ class Recorder(Node):
             raise NodeStartupError(str(err)) from None
         self.subscriptions_by_topic = {}
         self.discover()
-        self.create_timer(self.discovery_period_s, self.discover)
+        # Wall clock: under use_sim_time the sim clock may not run yet while topics appear.
+        self.create_timer(self.discovery_period_s, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {'all topics' if not self.wanted else sorted(self.wanted)} to {path}")
 
     def discover(self) -> None:

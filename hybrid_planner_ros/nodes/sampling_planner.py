@@ -15,6 +15,7 @@ import time
 
 from hybrid_planner_msgs.msg import PredictionArray, StrategyParams, Track, Trajectory, VehicleState
 from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeStartupError, declare, run_node
@@ -54,10 +55,17 @@ class SamplingPlannerNode(Node):
         if not (math.isfinite(self.w_strat) and self.w_strat >= 0):
             raise NodeStartupError(f"w_strat must be a finite number >= 0, got {self.w_strat}")
         self.use_strategy_speed = declare(self, "use_strategy_speed", True, "scale the target speed by p_vel from StrategyParams")
+        self.p_vel = declare(self, "p_vel", 1.0, "target speed scale when no fresh StrategyParams is there [-]")
+        if not (math.isfinite(self.p_vel) and self.p_vel > 0):
+            raise NodeStartupError(f"p_vel must be a finite number > 0, got {self.p_vel}")
         self.irp_timeout_s = declare(self, "irp_timeout_s", 0.5, "IRP and strategy older than this (vs the ego state) are stale [s]")
         self.prediction_timeout_s = declare(self, "prediction_timeout_s", 0.5, "predictions older than this are ignored [s]")
         self.offtrack_tolerance_m = declare(self, "offtrack_tolerance_m", 1.0, "car centre this far beyond an edge counts as off track [m]")
         rate_hz = declare(self, "plan_rate_hz", 0.0, "0 = plan on each new ego state (lockstep); > 0 = plan at this rate on the newest state [Hz]")
+        self.wait_for_predictions_s = declare(self, "wait_for_predictions_s", 0.0,
+                                              "lockstep: hold a state until predictions as new as it arrive, at most this long (wall time); 0 = never wait [s]")
+        self.wait_for_irp_s = declare(self, "wait_for_irp_s", 0.0,
+                                      "lockstep, w_strat > 0: hold a state until an IRP as new as it arrives, at most this long (wall time); 0 = never wait [s]")
 
         self.planner: SamplingPlanner | None = None
         self.irp_msg: Path | None = None
@@ -77,8 +85,12 @@ class SamplingPlannerNode(Node):
         self.traj_pub = self.create_publisher(Trajectory, "trajectory", LATEST_QOS)
         self.path_pub = self.create_publisher(Path, "trajectory_path", LATEST_QOS)
         self.lockstep = rate_hz <= 0.0
+        self.held_since = 0.0
         if not self.lockstep:
             self.create_timer(1.0 / rate_hz, self.on_timer)
+        elif self.wait_for_predictions_s > 0.0 or self.wait_for_irp_s > 0.0:
+            # Wall clock: with use_sim_time the sim clock stands still while the simulator waits for us.
+            self.create_timer(0.005, self.plan_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # -- inputs ---------------------------------------------------------------------------------------
     def on_track(self, msg: Track) -> None:
@@ -93,18 +105,42 @@ class SamplingPlannerNode(Node):
 
     def on_irp(self, msg: Path) -> None:
         self.irp_msg, self.irp = msg, None  # converted lazily, once per message, when a plan needs it
+        self.plan_when_ready()
 
     def on_strategy(self, msg: StrategyParams) -> None:
         self.strategy = msg
 
     def on_predictions(self, msg: PredictionArray) -> None:
         self.predictions = msg
+        self.plan_when_ready()
 
     def on_pose(self, pose: dict) -> None:
+        self.pending_pose = pose
+        self.held_since = time.monotonic()
         if self.lockstep:
-            self.plan_and_publish(pose)
-        else:
-            self.pending_pose = pose
+            self.plan_when_ready()
+
+    def missing_inputs(self, t_s: float) -> list[str]:
+        """Inputs a held lockstep state still waits for (none when waiting is off)."""
+        missing = []
+        if self.wait_for_predictions_s > 0.0 and (self.predictions is None or stamp_to_s(self.predictions.header.stamp) < t_s - 1e-9):
+            missing.append("predictions")
+        if self.wait_for_irp_s > 0.0 and self.w_strat > 0.0 and (self.irp_msg is None or stamp_to_s(self.irp_msg.header.stamp) < t_s - 1e-9):
+            missing.append("IRP")
+        return missing
+
+    def plan_when_ready(self) -> None:
+        pose = self.pending_pose
+        if not self.lockstep or pose is None:
+            return
+        missing = self.missing_inputs(pose["t_s"])
+        if missing:
+            waited = time.monotonic() - self.held_since
+            if waited < max(self.wait_for_predictions_s, self.wait_for_irp_s):
+                return
+            self.get_logger().warn(f"planning without up-to-date {' and '.join(missing)} after {waited:.2f} s", throttle_duration_sec=THROTTLE_S)
+        self.pending_pose = None
+        self.plan_and_publish(pose)
 
     def on_timer(self) -> None:
         if self.pending_pose is not None:
@@ -120,7 +156,8 @@ class SamplingPlannerNode(Node):
         ref = self.planner.reference
         hint = pose["s_hint_m"] if pose["s_hint_m"] is not None else self.last_s
         try:
-            state = frenet_state_from_pose(ref, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["a_mps2"], hint)
+            # A source that knows the exact Frenet state (the simulator) sends it; otherwise project the pose.
+            state = pose["frenet"] or frenet_state_from_pose(ref, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["a_mps2"], hint)
         except ValueError as err:
             self.get_logger().error(f"invalid ego state ({err}): braking")
             self.publish_braking(self.last_good_state, pose["t_s"], started)
@@ -164,10 +201,11 @@ class SamplingPlannerNode(Node):
 
     def current_p_vel(self, now_s: float) -> float:
         if not self.use_strategy_speed or self.strategy is None:
-            return 1.0
+            return self.p_vel
         fresh = now_s - stamp_to_s(self.strategy.header.stamp) <= self.irp_timeout_s
-        valid = math.isfinite(self.strategy.p_vel) and self.strategy.p_vel > 0.0
-        return self.strategy.p_vel if fresh and valid else 1.0
+        # A race-line-only IRP carries no speed strategy: keep this node's own p_vel.
+        valid = math.isfinite(self.strategy.p_vel) and self.strategy.p_vel > 0.0 and not self.strategy.raceline_only
+        return self.strategy.p_vel if fresh and valid else self.p_vel
 
     def current_predictions(self, now_s: float):
         msg = self.predictions

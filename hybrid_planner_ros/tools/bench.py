@@ -70,7 +70,19 @@ def bench_planner(args: argparse.Namespace) -> dict:
     return run(args)
 
 
-BENCHES = {"track": bench_track, "planner": bench_planner}
+def bench_sim(args: argparse.Namespace) -> dict:
+    from hybrid_planner_ros.tools.bench_sim import bench_sim as run
+
+    return run(args)
+
+
+def bench_irp(args: argparse.Namespace) -> dict:
+    from hybrid_planner_ros.tools.bench_irp import bench_irp as run
+
+    return run(args)
+
+
+BENCHES = {"track": bench_track, "planner": bench_planner, "sim": bench_sim, "irp": bench_irp}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--track", default="YasMarina")
     parser.add_argument("--points", type=int, default=100_000, help="track: points converted per run")
     parser.add_argument("--hint", action="store_true", help="track: pass a hint s within 5 m of the truth")
+    parser.add_argument("--episodes", type=int, default=3, help="sim: episodes to run")
+    parser.add_argument("--duration", type=float, default=10.0, help="sim: episode length [s]")
+    parser.add_argument("--workers", type=int, default=1, help="sim: parallel processes")
     args = parser.parse_args(argv)
     if args.repeat < 1 or args.warmup < 0:
         parser.error("--repeat must be >= 1 and --warmup >= 0")

@@ -17,6 +17,7 @@ class NodeProcess:
 
     executable: str
     parameters: dict = field(default_factory=dict)
+    remaps: dict = field(default_factory=dict)
 
     def command(self) -> list[str]:
         exe = Path(sys.executable).parent / self.executable
@@ -26,6 +27,8 @@ class NodeProcess:
         for key, value in self.parameters.items():
             text = str(value).lower() if isinstance(value, bool) else str(value)
             args += ["-p", f"{key}:={text}"]
+        for source, target in self.remaps.items():
+            args += ["-r", f"{source}:={target}"]
         return args
 
 
@@ -62,6 +65,20 @@ class ProcessGroup:
                 lines = (self.log_dir / f"{node.executable}.log").read_text().strip().splitlines() or ["(no output)"]
                 out.append(f"{node.executable} exited with {code}: {lines[-1]}")
         return out
+
+    def wait_for(self, executable: str, timeout_s: float) -> int | None:
+        """Exit code of the node ``executable`` once it ends, None if it is still running after timeout_s,
+        or as soon as another node fails."""
+        proc = next(p for n, p in self.procs if n.executable == executable)
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            code = proc.poll()
+            if code is not None:
+                return code
+            if self.failed():
+                return None
+            time.sleep(0.1)
+        return None
 
     def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
         """SIGINT every node, wait, then SIGKILL stragglers; returns exit codes."""

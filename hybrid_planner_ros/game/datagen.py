@@ -1,0 +1,441 @@
+"""Training data for the value networks: simulated 3-car episodes of hybrid planners with fixed random thetas.
+
+Episode k (k = 0 .. n-1) of a dataset:
+
+* start states: scenario k of ``randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=n,
+  duration_s, seed=scenario_seed))`` (leader uniform on the lap, the others 15-40 m behind, 0.6-1.0 v_ref,
+  random lateral offsets);
+* every agent a drives the hybrid planner, ``SamplingPolicy(planner, w_strat, irp_provider=
+  FixedThetaIRP(ref, theta_k,a))``, so its p_vel and IRP come from its own theta;
+* collisions penalise speed (``CollisionMode.DATA_GENERATION``: rear car exp(-20 c), front exp(-5 c) per
+  step of overlap c), with the episode log recorded;
+* thetas from ``theta_chain(n, theta_seed)``: episode 0 draws all three uniformly in the Table I ranges;
+  every later episode copies the previous one and redraws the theta of ONE agent (drawn uniformly), as
+  alpha-RACER does, so consecutive episodes are unilateral deviations. The chain is drawn up front from
+  the seed: episode k's thetas depend only on (seed, k) (the chain for n episodes is a prefix of the chain
+  for more), whatever the sharding, the number of workers or where a run resumed.
+
+Rows (one per sample time t = warmup_s, warmup_s + sample_period_s, ... while t + horizon_s <= duration):
+the agents' s, d, speed and heading error at t (the log's states), the episode's thetas, and the target
+
+    progress_m[a] = P_a(t + H) - P_a(t)        P_a: progress along s since the start (laps counted) [m]
+
+i.e. the progress over H = horizon_s (5 s, alpha-RACER's 50 steps of 0.1 s), which already carries the
+collision and off-track speed penalties. ``features.make_rows`` builds them (kappa looked up there).
+
+Output folder: ``shard_XXXX.npz`` (``GameDataset``, ``shard_size`` consecutive episodes each), ``manifest.json``
+(settings, seeds, counts, wall times) and ``progress.log``. A run skips shards that already load as valid
+shards of the expected episodes, so an interrupted run resumes and gives the same data. Workers: local
+processes (``workers``) or a Ray cluster (``ray_address``; ray imported only then); the per-episode work is
+a pure function of (settings, k), so both give identical shards.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hybrid_planner_ros.game.dataset import GameDataset
+from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, make_rows
+from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, IRPConfig, Theta
+from hybrid_planner_ros.game.providers import FixedThetaIRP, wrap_angle
+
+FloatArray = NDArray[np.float64]
+MANIFEST = "manifest.json"
+PROGRESS_LOG = "progress.log"
+SHARD_PATTERN = "shard_{:04d}.npz"
+_CHAIN_TAG = 0x7E7A  # mixed into the theta chain's SeedSequence so it differs from the scenario draws
+
+
+@dataclass(frozen=True)
+class DatagenSettings:
+    """Everything that determines a dataset (units in the names).
+
+    episodes: number of episodes; seed: master seed (theta chain and episode seeds); scenario_seed: seed of
+    the randomized start states (None: seed); duration_s: simulated time per episode; warmup_s: first
+    sample time; sample_period_s: time between rows; horizon_s: progress horizon H of the targets;
+    w_strat: weight of J_strat for every agent (the hybrid planner); shard_size: episodes per shard file;
+    lookahead_m: kappa_ahead distance of the features; track: vendored track name; planner_config /
+    sim_config: YAML paths (None: config/planner.yaml, config/simulator.yaml; the collision mode is set to
+    data_generation and the log is recorded whatever the file says).
+    """
+
+    episodes: int = 2247
+    seed: int = 0
+    scenario_seed: int | None = None
+    duration_s: float = 15.0
+    warmup_s: float = 1.0
+    sample_period_s: float = 0.5
+    horizon_s: float = 5.0
+    w_strat: float = 1.0
+    shard_size: int = 50
+    lookahead_m: float = 50.0
+    track: str = "YasMarina"
+    planner_config: str | None = None
+    sim_config: str | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("episodes", "seed", "shard_size"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "seed" else 1):
+                raise ValueError(f"DatagenSettings.{name} must be an integer >= {0 if name == 'seed' else 1}, got {value!r}")
+        if self.scenario_seed is not None and (not isinstance(self.scenario_seed, int) or self.scenario_seed < 0):
+            raise ValueError(f"DatagenSettings.scenario_seed must be an integer >= 0 or None, got {self.scenario_seed!r}")
+        for name in ("duration_s", "sample_period_s", "horizon_s"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f"DatagenSettings.{name} must be > 0, got {getattr(self, name)}")
+        if not (np.isfinite(self.warmup_s) and self.warmup_s >= 0.0):
+            raise ValueError(f"DatagenSettings.warmup_s must be >= 0, got {self.warmup_s}")
+        if not (np.isfinite(self.w_strat) and self.w_strat >= 0.0):
+            raise ValueError(f"DatagenSettings.w_strat must be >= 0, got {self.w_strat}")
+        if self.warmup_s + self.horizon_s > self.duration_s + 1e-9:
+            raise ValueError(f"duration_s ({self.duration_s}) must be at least warmup_s + horizon_s "
+                             f"({self.warmup_s} + {self.horizon_s}) to give one row per episode")
+
+    @property
+    def n_shards(self) -> int:
+        return -(-self.episodes // self.shard_size)
+
+    def shard_episodes(self, shard: int) -> range:
+        """Episode indices of shard ``shard``."""
+        return range(shard * self.shard_size, min((shard + 1) * self.shard_size, self.episodes))
+
+    def sample_times_s(self) -> FloatArray:
+        """Sample times t [s] of every episode: warmup_s + k sample_period_s while t + horizon_s <= duration_s."""
+        n = int(np.floor((self.duration_s - self.horizon_s - self.warmup_s) / self.sample_period_s + 1e-9)) + 1
+        return self.warmup_s + self.sample_period_s * np.arange(n)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "DatagenSettings":
+        known = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in known})
+
+
+def theta_chain(n_episodes: int, seed: int) -> FloatArray:
+    """(n_episodes, 3, 4) thetas per episode and agent (module doc: one agent redrawn per episode).
+
+    Draws from numpy's Generator on SeedSequence([seed, tag]): episode 0 all of u ~ U[0, 1]^(3x4); episode
+    k > 0 the agent a_k ~ U{0, 1, 2} and its u ~ U[0, 1]^4; theta = THETA_LOW + u THETA_RANGE. Draws are
+    sequential, so theta_chain(m, seed) is the first m episodes of theta_chain(n, seed) for m <= n.
+    """
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be an integer >= 1, got {n_episodes!r}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), _CHAIN_TAG]))
+    u = np.empty((n_episodes, N_AGENTS, N_THETA))
+    u[0] = rng.uniform(0.0, 1.0, (N_AGENTS, N_THETA))
+    for k in range(1, n_episodes):
+        u[k] = u[k - 1]
+        agent = int(rng.integers(N_AGENTS))
+        u[k, agent] = rng.uniform(0.0, 1.0, N_THETA)
+    return THETA_LOW + u * THETA_RANGE
+
+
+def deviating_agent(chain: FloatArray) -> NDArray[np.int64]:
+    """(n,) the agent whose theta changed from episode k-1 to k (-1 for episode 0)."""
+    changed = np.any(chain[1:] != chain[:-1], axis=2)
+    out = np.full(chain.shape[0], -1, dtype=np.int64)
+    out[1:] = np.where(changed.any(axis=1), np.argmax(changed, axis=1), -1)
+    return out
+
+
+# -- one episode (pure function of the settings and the episode index) ------------------------------------
+
+
+def _episode_inputs(settings: DatagenSettings):
+    """Per-process cached (ref, vehicle, scenarios, thetas, episode seeds, planner, sim config)."""
+    key = tuple(sorted(settings.to_dict().items()))
+    cached = _INPUTS.get(key)
+    if cached is None:
+        from hybrid_planner_ros.planning.config import load_planner_config
+        from hybrid_planner_ros.sim import (CollisionMode, RandomSettings, cached_planner, cached_reference, cached_vehicle,
+                                            episode_seeds, load_sim_config, randomized_scenarios)
+
+        ref, vehicle = cached_reference(settings.track), cached_vehicle()
+        scenario_seed = settings.seed if settings.scenario_seed is None else settings.scenario_seed
+        scenarios = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=settings.episodes, n_opponents=N_AGENTS - 1,
+                                                                      duration_s=settings.duration_s, seed=scenario_seed))
+        planner = cached_planner(settings.track, load_planner_config(Path(settings.planner_config) if settings.planner_config else None))
+        sim = load_sim_config(settings.sim_config)
+        sim = replace(sim, collision_mode=CollisionMode.DATA_GENERATION, record_log=True)
+        cached = (ref, vehicle, scenarios, theta_chain(settings.episodes, settings.seed), episode_seeds(settings.episodes, settings.seed), planner, sim)
+        _INPUTS.clear()
+        _INPUTS[key] = cached
+    return cached
+
+
+_INPUTS: dict = {}
+
+
+@dataclass(frozen=True)
+class EpisodeRows:
+    """Rows of one episode (make_rows dict) and its summary: collision events, off-track events, fallbacks."""
+
+    episode: int
+    rows: dict
+    collision_events: int
+    offtrack_events: int
+    fallbacks: int
+
+
+def simulate_episode(settings: DatagenSettings, episode: int) -> EpisodeRows:
+    """Run episode ``episode`` (module doc) and turn its log into rows."""
+    from hybrid_planner_ros.sim import SamplingPolicy, Simulator
+
+    if not 0 <= episode < settings.episodes:
+        raise ValueError(f"episode {episode} out of range for {settings.episodes} episodes")
+    ref, vehicle, scenarios, chain, seeds, planner, sim = _episode_inputs(settings)
+    scenario, thetas = scenarios[episode], chain[episode]
+    policies = [SamplingPolicy(planner, w_strat=settings.w_strat, p_vel=float(thetas[a, 0]),
+                               irp_provider=FixedThetaIRP(ref, Theta.from_array(thetas[a], clip=True), IRPConfig()))
+                for a in range(scenario.n_agents)]
+    result = Simulator(ref, vehicle, scenario, policies, sim, seeds[episode]).run()
+    log = result.log
+    assert log is not None
+    times = settings.sample_times_s()
+    start = np.rint(times / sim.dt_s).astype(np.int64)
+    end = np.rint((times + settings.horizon_s) / sim.dt_s).astype(np.int64)
+    if end[-1] >= log.t_s.size:
+        raise RuntimeError(f"episode {episode}: log of {log.t_s.size} steps is shorter than the last sample")
+    psi = wrap_angle(log.yaw_rad[start] - ref.heading(log.s_m[start]))
+    progress = log.progress_m[end] - log.progress_m[start]
+    rows = make_rows(ref, log.s_m[start], log.d_m[start], np.maximum(log.v_mps[start], 0.0), psi,
+                     np.broadcast_to(thetas, (start.size, N_AGENTS, N_THETA)), progress, settings.lookahead_m,
+                     np.full(start.size, episode, dtype=np.int64))
+    m = result.metrics
+    return EpisodeRows(episode, rows, int(sum(m.collision_events)) // 2, int(sum(m.offtrack_events)), int(sum(m.planner_fallbacks)))
+
+
+def _simulate_job(job: tuple[DatagenSettings, int]) -> EpisodeRows:
+    return simulate_episode(*job)
+
+
+# -- shards, manifest, progress ---------------------------------------------------------------------------
+
+
+def shard_path(out_dir: str | Path, shard: int) -> Path:
+    return Path(out_dir) / SHARD_PATTERN.format(shard)
+
+
+def shard_is_valid(path: Path, settings: DatagenSettings, shard: int) -> bool:
+    """True when ``path`` loads as a GameDataset of the settings' track and lookahead whose episode ids are
+    exactly the shard's episodes."""
+    if not path.is_file():
+        return False
+    try:
+        data = GameDataset.load(path)
+    except (OSError, ValueError):
+        return False
+    expected = set(settings.shard_episodes(shard))
+    return (data.track == settings.track and abs(data.lookahead_m - settings.lookahead_m) < 1e-9
+            and set(np.unique(data.rows["episode"]).tolist()) == expected
+            and len(data) == len(expected) * settings.sample_times_s().size)
+
+
+def _check_manifest(out_dir: Path, settings: DatagenSettings) -> dict | None:
+    file = out_dir / MANIFEST
+    if not file.is_file():
+        return None
+    try:
+        manifest = json.loads(file.read_text())
+        old = manifest["settings"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{file}: not a readable dataset manifest ({err}); remove it or use another --out") from None
+    if old != settings.to_dict():
+        diff = sorted(k for k in set(old) | set(settings.to_dict()) if old.get(k) != settings.to_dict().get(k))
+        raise ValueError(f"{out_dir} holds a dataset made with other settings ({', '.join(diff)} differ); "
+                         f"use another --out or the same settings to resume")
+    return manifest
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+    os.replace(tmp, path)
+
+
+class Progress:
+    """Progress on stderr (tqdm when installed, else one updating line: done/total, rate, ETA) and in a log file."""
+
+    def __init__(self, total: int, done: int, log_file: Path, enabled: bool = True) -> None:
+        self.total, self.done, self.start_done = total, done, done
+        self.start = time.perf_counter()
+        self.log_file = log_file
+        self.enabled = enabled
+        self._bar = None
+        self._last_line = 0.0
+        if enabled:
+            try:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=total, initial=done, unit="episode", file=sys.stderr)
+            except ImportError:
+                self._bar = None
+
+    def rate_per_min(self) -> float:
+        elapsed = time.perf_counter() - self.start
+        return 60.0 * (self.done - self.start_done) / elapsed if elapsed > 0 else 0.0
+
+    def line(self) -> str:
+        rate = self.rate_per_min()
+        left = self.total - self.done
+        eta = f"{left / rate:.1f} min" if rate > 0 else "?"
+        return (f"{self.done}/{self.total} episodes, {rate:.1f} episodes/min, elapsed {(time.perf_counter() - self.start) / 60.0:.1f} min, "
+                f"ETA {eta}")
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.update(n)
+        elif time.perf_counter() - self._last_line > 2.0 or self.done == self.total:
+            self._last_line = time.perf_counter()
+            print("\r" + self.line(), end="", file=sys.stderr, flush=True)
+
+    def log(self, message: str) -> None:
+        with self.log_file.open("a") as handle:
+            handle.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {message}\n")
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+        elif self.enabled:
+            print(file=sys.stderr)
+
+
+def _local_results(jobs: list[tuple[DatagenSettings, int]], workers: int) -> Iterator[EpisodeRows]:
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            yield _simulate_job(job)
+        return
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    with context.Pool(processes=min(workers, len(jobs))) as pool:
+        yield from pool.imap_unordered(_simulate_job, jobs, chunksize=1)
+
+
+def _ray_results(jobs: list[tuple[DatagenSettings, int]], address: str) -> Iterator[EpisodeRows]:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("--ray needs the 'ray' package (pip install 'ray[default]'), which is not installed") from None
+    if not ray.is_initialized():
+        ray.init(address=address, ignore_reinit_error=True)
+    remote = ray.remote(_simulate_job)
+    pending = [remote.remote(job) for job in jobs]
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        for ref in ready:
+            yield ray.get(ref)
+
+
+def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, ray_address: str | None = None,
+             progress: bool = True, log: Callable[[str], None] | None = None) -> dict:
+    """Generate (or resume) the dataset of ``settings`` into ``out_dir`` (module doc); returns the manifest.
+
+    workers: local processes (1: this process); ray_address: run the episodes on that Ray cluster instead;
+    progress: a progress bar / line on stderr. Shards that exist and are valid are skipped.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    previous = _check_manifest(out, settings)
+    done_shards = [k for k in range(settings.n_shards) if shard_is_valid(shard_path(out, k), settings, k)]
+    todo = [k for k in range(settings.n_shards) if k not in set(done_shards)]
+    episodes_done = sum(len(settings.shard_episodes(k)) for k in done_shards)
+    tracker = Progress(settings.episodes, episodes_done, out / PROGRESS_LOG, progress)
+    say = log or (lambda msg: None)
+    backend = f"ray {ray_address}" if ray_address else f"{workers} local worker(s)"
+    tracker.log(f"start: {settings.episodes} episodes in {settings.n_shards} shards, {len(done_shards)} shard(s) valid already "
+                f"({episodes_done} episodes), {len(todo)} to run on {backend}")
+    say(f"{len(done_shards)} of {settings.n_shards} shards exist and are valid; running {len(todo)} on {backend}")
+    manifest = {
+        "format": "hybrid_planner_ros.game.datagen", "version": 1, "settings": settings.to_dict(), "status": "running",
+        "scenario_seed": settings.seed if settings.scenario_seed is None else settings.scenario_seed,
+        "sample_times_s": settings.sample_times_s().tolist(), "n_shards": settings.n_shards,
+        "runs": list(previous.get("runs", [])) if previous else [],
+    }
+    _write_json(out / MANIFEST, manifest)
+    jobs = [(settings, e) for k in todo for e in settings.shard_episodes(k)]
+    pending: dict[int, dict[int, EpisodeRows]] = {k: {} for k in todo}
+    summary = {"collision_events": 0, "offtrack_events": 0, "fallbacks": 0}
+    start = time.perf_counter()
+    results = _ray_results(jobs, ray_address) if ray_address else _local_results(jobs, workers)
+    try:
+        for item in results:
+            shard = item.episode // settings.shard_size
+            pending[shard][item.episode] = item
+            for key in summary:
+                summary[key] += getattr(item, key)
+            tracker.update()
+            if len(pending[shard]) == len(settings.shard_episodes(shard)):
+                _write_shard(out, settings, shard, pending.pop(shard))
+                tracker.log(f"shard {shard:04d} written; {tracker.line()}")
+    finally:
+        tracker.close()
+    wall = time.perf_counter() - start
+    shards = [shard_path(out, k) for k in range(settings.n_shards)]
+    rows = sum(len(GameDataset.load(p)) for p in shards)
+    run = {"started": time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(time.time() - wall)), "wall_time_s": round(wall, 2),
+           "episodes_run": len(jobs), "backend": backend, **summary,
+           "episodes_per_min": round(60.0 * len(jobs) / wall, 2) if jobs and wall > 0 else None}
+    manifest.update({"status": "complete", "rows": rows, "episodes": settings.episodes,
+                     "shards": [p.name for p in shards], "runs": manifest["runs"] + [run],
+                     "wall_time_s_total": round(sum(r["wall_time_s"] for r in manifest["runs"] + [run]), 2)})
+    _write_json(out / MANIFEST, manifest)
+    tracker.log(f"done: {rows} rows, this run {wall:.1f} s for {len(jobs)} episodes")
+    return manifest
+
+
+def _write_shard(out: Path, settings: DatagenSettings, shard: int, items: dict[int, EpisodeRows]) -> Path:
+    from hybrid_planner_ros.sim import cached_reference
+
+    ref = cached_reference(settings.track)
+    parts = [GameDataset.from_rows(items[e].rows, settings.track, ref.length_m, settings.lookahead_m) for e in sorted(items)]
+    data = GameDataset.concatenate(parts)
+    final = shard_path(out, shard)
+    tmp = final.with_name(final.stem + ".tmp.npz")
+    data.save(tmp)
+    os.replace(tmp, final)
+    return final
+
+
+def dataset_shards(folder: str | Path) -> list[Path]:
+    """The shard files of a dataset folder (sorted); FileNotFoundError / ValueError with a clear message."""
+    path = Path(folder)
+    if not path.is_dir():
+        raise FileNotFoundError(f"dataset folder not found: {path}")
+    shards = sorted(path.glob("shard_*.npz"))
+    shards = [p for p in shards if ".tmp" not in p.name]
+    if not shards:
+        raise ValueError(f"dataset folder {path} holds no shard_*.npz files (run `hybrid-train data` first)")
+    return shards
+
+
+def load_dataset(folder: str | Path) -> GameDataset:
+    """All shards of a dataset folder as one GameDataset."""
+    return GameDataset.load_many(dataset_shards(folder))
+
+
+def iter_chunks(values: Iterable, size: int) -> Iterator[list]:
+    chunk: list = []
+    for v in values:
+        chunk.append(v)
+        if len(chunk) == size:
+            yield chunk
+            chunk = []
+    if chunk:
+        yield chunk

@@ -1,0 +1,192 @@
+"""simulator: owns time. Runs one episode of the core Simulator in lockstep with the planner nodes.
+
+Each step of dt (sim time t): publish /clock t; publish every agent's <id>/odom and <id>/state and the
+opponents array (every agent but the ego); at a replanning step wait for the ego's Trajectory stamped t
+(on <ego>/trajectory; after ``trajectory_timeout_s`` of wall time the last one is reused and a warning
+logged); then step the core Simulator. The other cars drive the baseline planner inside the simulator
+(w_strat = 0), exactly as in a core run. At the end the episode's metrics go to ``race_summary``
+(std_msgs/String, JSON, latched) and to ``summary_file``. The same seed gives the same result as the
+core run of the same scenario (see docs/simulator.md for the one caveat).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import rclpy
+from hybrid_planner_msgs.msg import Trajectory, VehicleStateArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header, String
+from nav_msgs.msg import Odometry
+from hybrid_planner_msgs.msg import VehicleState
+
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeStartupError, declare
+from hybrid_planner_ros.nodes.conversions import odometry_msg, s_to_stamp, stamp_to_s, trajectory_msg_to_plan, vehicle_state_msg
+from hybrid_planner_ros.sim.config import CollisionMode, load_sim_config
+from hybrid_planner_ros.sim.episodes import ExternalPolicy, build_scenario, scenario_policies
+from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+from hybrid_planner_ros.sim.simulator import Simulator
+
+
+class SimulatorNode(Node):
+    """``executor``: the executor ``run`` spins while it waits (e.g. one shared with the other nodes in a
+    test); None = an executor of its own."""
+
+    def __init__(self, executor=None, **kwargs) -> None:
+        super().__init__("simulator", **kwargs)
+        self.executor_ = executor
+        scenario_name = declare(self, "scenario", "T1", "'T1', 'T5' or 'random' (then episode_index picks one of the set)")
+        episode_index = declare(self, "episode_index", 0, "index into the randomized set (scenario 'random')")
+        track_name = declare(self, "track_name", "YasMarina", "vendored track")
+        self.seed = declare(self, "seed", 0, "episode seed")
+        duration_s = declare(self, "duration_s", 0.0, "episode length; 0 = the scenario's own [s]")
+        self.ego_id = declare(self, "ego_id", "ego", "id of the externally planned car (its trajectory comes over the graph)")
+        self.frame_id = declare(self, "frame_id", "map", "frame of the published poses")
+        self.timeout_s = declare(self, "trajectory_timeout_s", 2.0, "wall time to wait for the ego's trajectory before reusing the last [s]")
+        self.wait_every_step = declare(self, "wait_every_step", True,
+                                       "wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning steps")
+        self.summary_file = declare(self, "summary_file", "", "write the episode's metrics as JSON here ('' = do not)")
+        self.startup_timeout_s = declare(self, "startup_timeout_s", 60.0, "wall time to wait for the ego planner to appear [s]")
+        self.settle_s = declare(self, "settle_s", 1.5, "wall time between the planner appearing and the first step (lets a recorder subscribe) [s]")
+        sim_config_file = declare(self, "sim_config", "", "simulator YAML; '' = config/simulator.yaml")
+        collision_mode = declare(self, "collision_mode", "evaluation", "'evaluation' (count) or 'data_generation' (penalise speeds)")
+        try:
+            config = load_sim_config(sim_config_file or None)
+            config = replace(config, collision_mode=CollisionMode(collision_mode))
+            self.ref, self.vehicle = cached_reference(track_name), cached_vehicle()
+            self.scenario = build_scenario(scenario_name, self.ref, self.vehicle, episode_index, duration_s)
+        except (ValueError, FileNotFoundError) as err:
+            raise NodeStartupError(str(err)) from None
+        if self.ego_id != self.scenario.agent_ids[config.ego_index]:
+            raise NodeStartupError(f"ego_id '{self.ego_id}' is not the scenario's ego '{self.scenario.agent_ids[config.ego_index]}'")
+        self.external = ExternalPolicy()
+        policies = scenario_policies(self.scenario, ego_policy=self.external, ego_index=config.ego_index)
+        self.sim = Simulator(self.ref, self.vehicle, self.scenario, policies, config, self.seed)
+        self.config = config
+        self.clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=10))
+        self.odom_pubs = {a: self.create_publisher(Odometry, f"{a}/odom", LATEST_QOS) for a in self.scenario.agent_ids}
+        self.state_pubs = {a: self.create_publisher(VehicleState, f"{a}/state", LATEST_QOS) for a in self.scenario.agent_ids}
+        self.opponents_pub = self.create_publisher(VehicleStateArray, "opponents", LATEST_QOS)
+        self.summary_pub = self.create_publisher(String, "race_summary", LATCHED_QOS)
+        self.trajectory = None
+        self.create_subscription(Trajectory, f"{self.ego_id}/trajectory", self.on_trajectory, LATEST_QOS)
+        self.timeouts = 0
+        self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.n_agents} cars, {self.scenario.duration_s:.1f} s, seed {self.seed}")
+
+    def spin(self, timeout_s: float) -> None:
+        if self.executor_ is None:
+            self.executor_ = SingleThreadedExecutor()
+            self.executor_.add_node(self)
+        self.executor_.spin_once(timeout_sec=timeout_s)
+
+    def on_trajectory(self, msg: Trajectory) -> None:
+        self.trajectory = msg
+
+    def publish_states(self, t_s: float) -> None:
+        stamp = s_to_stamp(t_s)
+        obs = self.sim.observation()
+        opponents = VehicleStateArray(header=Header(frame_id=self.frame_id, stamp=stamp))
+        for i, agent in enumerate(self.scenario.agent_ids):
+            state = vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i],
+                                      obs.frenet_state(i))
+            if i != self.config.ego_index:
+                opponents.states.append(state)
+        # The opponents first: prediction and IRP nodes react to them before the ego state triggers the plan.
+        self.opponents_pub.publish(opponents)
+        for i, agent in enumerate(self.scenario.agent_ids):
+            self.odom_pubs[agent].publish(odometry_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i]))
+            self.state_pubs[agent].publish(vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i],
+                                                             obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)))
+
+    def wait_for_trajectory(self, t_s: float, use: bool) -> None:
+        """Wait for the ego's trajectory stamped t; ``use`` hands it to the simulator (a replanning step)."""
+        deadline = time.monotonic() + self.timeout_s
+        while time.monotonic() < deadline:
+            msg = self.trajectory
+            if msg is not None and abs(stamp_to_s(msg.header.stamp) - t_s) < 1e-6:
+                try:
+                    plan = trajectory_msg_to_plan(msg)
+                    if use:
+                        self.external.set_plan(plan)
+                    return
+                except ValueError as err:
+                    self.get_logger().error(f"unusable ego trajectory ({err}); reusing the last one")
+                    break
+            self.spin(0.01)
+        self.timeouts += 1
+        self.get_logger().warn(f"no ego trajectory for t = {t_s:.2f} s after {self.timeout_s:.1f} s: reusing the last one")
+        if use and not self.external.has_plan():
+            raise NodeStartupError("the ego planner never answered: is sampling_planner running on this graph?")
+
+    def wait_for_graph(self) -> None:
+        """Until the ego planner subscribes to the ego state and publishes trajectories, then ``settle_s``."""
+        deadline = time.monotonic() + self.startup_timeout_s
+        topic_state, topic_traj = f"{self.ego_id}/state", f"{self.ego_id}/trajectory"
+        while not (self.count_subscribers(topic_state) > 0 and self.count_publishers(topic_traj) > 0):
+            if time.monotonic() > deadline:
+                raise NodeStartupError(f"no planner on the graph after {self.startup_timeout_s:.0f} s "
+                                       f"(nobody subscribes to {topic_state} and publishes {topic_traj})")
+            self.spin(0.05)
+        end = time.monotonic() + self.settle_s
+        while time.monotonic() < end:
+            self.spin(0.05)
+
+    def run(self) -> dict:
+        self.wait_for_graph()
+        n_steps = int(round(self.scenario.duration_s / self.config.dt_s))
+        replan_every = self.config.replan_steps
+        wall_start = time.monotonic()
+        while self.sim.step_count < n_steps and rclpy.ok():
+            t_s = self.sim.time_s
+            self.clock_pub.publish(Clock(clock=s_to_stamp(t_s)))
+            self.publish_states(t_s)
+            replan = self.sim.step_count % replan_every == 0
+            if replan or self.wait_every_step:
+                self.wait_for_trajectory(t_s, use=replan)
+            self.spin(0.0)
+            self.sim.step()
+        self.clock_pub.publish(Clock(clock=s_to_stamp(self.sim.time_s)))
+        self.publish_states(self.sim.time_s)
+        summary = {"scenario": self.scenario.name, "seed": self.seed, "wall_s": round(time.monotonic() - wall_start, 2),
+                   "trajectory_timeouts": self.timeouts, "agent_ids": list(self.scenario.agent_ids),
+                   "metrics": asdict(self.sim.metrics())}
+        text = json.dumps(summary)
+        self.summary_pub.publish(String(data=text))
+        if self.summary_file:
+            Path(self.summary_file).parent.mkdir(parents=True, exist_ok=True)
+            Path(self.summary_file).write_text(json.dumps(summary, indent=2) + "\n")
+        self.get_logger().info(f"episode done: {text}")
+        return summary
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimulatorNode()
+        node.run()
+        # Keep the latched summary available a moment for late subscribers.
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            node.spin(0.05)
+    except NodeStartupError as err:
+        print(f"simulator: error: {err}", file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
