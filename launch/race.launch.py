@@ -1,7 +1,9 @@
 """ros2 launch hybrid_planner_ros race.launch.py [track:=YasMarina] [use_sim_time:=true]
 
 For teams that have the ros2 launch system: starts the project's nodes with their config/<node>.yaml.
-Nodes are added here as they land; hybrid-race is the launcher that works from pip alone.
+The same graph as hybrid-race (which works from pip alone, without ros2 launch): track_server, recorder,
+opponent_prediction, irp_inference, sampling_planner (the ego, remapped to ego/trajectory) and the
+simulator, which owns /clock.
 """
 
 import os
@@ -12,7 +14,8 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-NODES = ["track_server"]
+NODES = ["track_server", "recorder", "opponent_prediction", "irp_inference", "sampling_planner", "simulator"]
+REMAPS = {"sampling_planner": [("trajectory", "ego/trajectory"), ("trajectory_path", "ego/trajectory_path")]}
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -25,15 +28,17 @@ def generate_launch_description() -> LaunchDescription:
             executable=name,
             name=name,
             output="screen",
-            parameters=[os.path.join(share, "config", f"{name}.yaml"), {"use_sim_time": use_sim_time}]
-            + ([{"track_name": track}] if name == "track_server" else []),
+            parameters=[os.path.join(share, "config", f"{name}.yaml")]
+            + ([{"use_sim_time": use_sim_time}] if name not in ("simulator", "track_server") else [])
+            + ([{"track_name": track}] if name in ("track_server", "simulator") else []),
+            remappings=REMAPS.get(name, []),
         )
         for name in NODES
     ]
     return LaunchDescription(
         [
             DeclareLaunchArgument("track", default_value="YasMarina", description="vendored track name"),
-            DeclareLaunchArgument("use_sim_time", default_value="false", description="follow /clock"),
+            DeclareLaunchArgument("use_sim_time", default_value="true", description="follow the simulator's /clock"),
             *nodes,
         ]
     )

@@ -55,7 +55,7 @@ class SimulatorNode(Node):
         self.summary_file = declare(self, "summary_file", "", "write the episode's metrics as JSON here ('' = do not)")
         self.startup_timeout_s = declare(self, "startup_timeout_s", 60.0, "wall time to wait for the ego planner to appear [s]")
         self.settle_s = declare(self, "settle_s", 1.5, "wall time between the planner appearing and the first step (lets a recorder subscribe) [s]")
-        sim_config_file = declare(self, "sim_config", "", "simulator YAML; '' = config/simulator.yaml")
+        sim_config_file = declare(self, "sim_config", "", "core simulator settings YAML; '' = config/sim.yaml")
         collision_mode = declare(self, "collision_mode", "evaluation", "'evaluation' (count) or 'data_generation' (penalise speeds)")
         try:
             config = load_sim_config(sim_config_file or None)

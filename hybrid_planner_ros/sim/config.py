@@ -1,4 +1,4 @@
-"""Simulator settings: the frozen SimConfig, its Enums and the YAML loader (config/simulator.yaml).
+"""Simulator settings: the frozen SimConfig, its Enums and the YAML loader (config/sim.yaml).
 
 The file holds a top-level ``simulator:`` mapping; every key is optional (the dataclass defaults apply) and
 unknown keys raise ConfigError naming the file. ``prediction_*`` keys fill the opponent PredictionConfig.
@@ -17,7 +17,7 @@ from hybrid_planner_ros.paths import config_dir
 from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel
 from hybrid_planner_ros.vehicle import ConfigError
 
-DEFAULT_SIM_FILE = "simulator.yaml"
+DEFAULT_SIM_FILE = "sim.yaml"
 
 
 class TrackingMode(str, Enum):
@@ -139,7 +139,7 @@ class SimConfig:
 
 
 def load_sim_config(path: str | Path | None = None) -> SimConfig:
-    """Load SimConfig from YAML (``path`` None: config/simulator.yaml); missing keys keep their defaults."""
+    """Load SimConfig from YAML (``path`` None: config/sim.yaml); missing keys keep their defaults."""
     file = Path(path) if path is not None else config_dir() / DEFAULT_SIM_FILE
     try:
         document = yaml.safe_load(file.read_text())

@@ -1,0 +1,22 @@
+# ROS-free multi-agent simulator (hybrid_planner_ros.sim.SimConfig). Every key is optional; the values below
+# are the defaults. Units are in the key names. controller_* and prediction_* fill the nested settings.
+simulator:
+  dt_s: 0.05                     # integration step [s]
+  replan_period_s: 0.1           # each agent replans this often; a multiple of dt_s [s]
+  tracking: kinematic            # 'kinematic' (pure pursuit + single-track model) or 'ideal' (placed on the plan)
+  collision_mode: evaluation     # 'evaluation' (record, cars keep going) or 'data_generation' (speed penalties)
+  start_acceleration: planned    # kinematic: replan from the plan's accelerations ('planned') or the measured ('measured')
+  ego_index: 0                   # agent whose collisions, gaps and position change are the episode's metrics
+  rear_penalty_1pm: 20.0         # data_generation: rear car's speed *= exp(-20 c) per step of overlap c [1/m]
+  front_penalty_1pm: 5.0         # data_generation: front car's speed *= exp(-5 c) per step of overlap c [1/m]
+  offtrack_speed_factor: 0.97    # speed *= this per step while a car's centre is clamped at a track edge [-]
+  rear_axle_to_centre_m: null    # distance rear axle -> car centre [m]; null: wheelbase / 2
+  trajectory_points: 31          # trajectories of unequal length are resampled to this many points
+  record_log: false              # keep per-step states in the episode result
+  controller_lookahead_time_s: 0.3   # pure pursuit look-ahead L_d = clip(t * v, min, max) [s]
+  controller_lookahead_min_m: 4.0    # [m]
+  controller_lookahead_max_m: 30.0   # [m]
+  controller_speed_gain_1ps: 2.0     # a_cmd = a_plan + k (v_plan - v) [1/s]
+  prediction_horizon_s: 3.0          # opponent prediction horizon [s] (the planner's)
+  prediction_n_steps: 30             # samples at dt .. T (dt = 0.1 s)
+  prediction_speed_model: constant   # 'constant' (Frenet speed held) or 'raceline' (ratio to v_ref(s) held)

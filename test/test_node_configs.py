@@ -1,0 +1,33 @@
+"""Every node parameter is in config/<node>.yaml, with a comment, and the files load as ROS parameter files."""
+
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import REPO
+from hybrid_planner_ros.nodes import NODE_ENTRY_POINTS
+
+DECLARE = re.compile(r'declare\(self,\s*"(\w+)"')
+
+
+@pytest.mark.parametrize("node", sorted(NODE_ENTRY_POINTS))
+def test_config_file_lists_every_declared_parameter(node):
+    source = (REPO / "hybrid_planner_ros" / "nodes" / f"{node}.py").read_text()
+    declared = set(DECLARE.findall(source))
+    assert declared, f"{node} declares no parameters?"
+    path = REPO / "config" / f"{node}.yaml"
+    document = yaml.safe_load(path.read_text())
+    params = document[node]["ros__parameters"]
+    assert set(params) == declared, f"{path}: missing {declared - set(params)}, extra {set(params) - declared}"
+    lines = path.read_text().splitlines()
+    for name in declared:
+        line = next(l for l in lines if l.strip().startswith(f"{name}:"))
+        assert "#" in line, f"{path}: {name} has no description"
+
+
+def test_launch_file_starts_every_graph_node():
+    text = (REPO / "launch" / "race.launch.py").read_text()
+    for node in ("track_server", "opponent_prediction", "irp_inference", "sampling_planner", "simulator", "recorder"):
+        assert f'"{node}"' in text
