@@ -87,8 +87,8 @@ def test_fixed_theta_irp_inside_bounds_and_picklable(observation):
 
 
 @pytest.fixture(scope="module")
-def small_model():
-    data = synthetic_dataset(n_rows=512, seed=0)
+def small_model(observation):
+    data = synthetic_dataset(observation[0], n_rows=512, seed=0)
     norm = Normaliser.fit(data.features(), data.targets_m)
     return GameModel.create(FeatureLayout(), norm, seed=0)
 
@@ -119,6 +119,19 @@ def test_game_irp_solves_warm_starts_resets_and_pickles(observation, small_model
     assert pickle.loads(pickle.dumps(provider)).stats()["calls"] == 4
     with pytest.raises(ValueError, match="GameModel"):
         GameIRP(42, ref)
+
+
+def test_game_irp_drives_the_ego_through_run_episodes(small_model, tmp_path):
+    from hybrid_planner_ros.sim import BaselinePolicyFactory, RandomSettings, SimConfig, cached_reference, cached_vehicle, randomized_scenarios, run_episodes
+
+    ref = cached_reference("YasMarina")
+    scenarios = randomized_scenarios(ref, cached_vehicle(), RandomSettings(n_episodes=2, duration_s=1.0, seed=5))
+    provider = GameIRP(small_model.save(tmp_path / "m.pt"), ref)
+    factory = BaselinePolicyFactory(ego_w_strat=1.0, ego_irp_provider=provider)
+    two = run_episodes(scenarios, factory, SimConfig(), workers=2, seed=0)  # the provider crosses processes
+    one = run_episodes(scenarios, factory, SimConfig(), workers=1, seed=0)
+    assert [r.metrics.progress_m for r in two] == [r.metrics.progress_m for r in one]
+    assert provider.stats()["calls"] == 2 * 10  # workers=1 ran here: 10 replans per 1 s episode
 
 
 # -- data generation and training -------------------------------------------------------------------------------

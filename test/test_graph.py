@@ -90,3 +90,10 @@ def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_ste
     assert summary["trajectory_timeouts"] == 0
     assert next(tmp_path.glob("race_T1_hybrid_*/race.png")).stat().st_size > 10_000
     assert "IRP rate" in result.stdout and "positions: ego P1" in result.stdout
+    # Replay determinism: the recorded race fed into fresh nodes gives the recorded trajectories back.
+    bag = next(tmp_path.glob("race_T1_hybrid_*/bag"))
+    replan = subprocess.run([executable("hybrid-bag"), "replan", str(bag)], capture_output=True, text=True, timeout=300,
+                            env={**os.environ, "ROS_DOMAIN_ID": domain})
+    assert replan.returncode == 0, replan.stdout + replan.stderr
+    report = json.loads(replan.stdout)
+    assert report["compared"] == 61 and report["missing"] == 0 and report["max_position_diff_m"] <= 1e-6

@@ -39,7 +39,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Callable, Iterable, Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 from numpy.typing import NDArray
@@ -429,13 +429,3 @@ def load_dataset(folder: str | Path) -> GameDataset:
     """All shards of a dataset folder as one GameDataset."""
     return GameDataset.load_many(dataset_shards(folder))
 
-
-def iter_chunks(values: Iterable, size: int) -> Iterator[list]:
-    chunk: list = []
-    for v in values:
-        chunk.append(v)
-        if len(chunk) == size:
-            yield chunk
-            chunk = []
-    if chunk:
-        yield chunk

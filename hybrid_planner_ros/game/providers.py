@@ -12,9 +12,10 @@ returns ``(IRP | None, p_vel)``. Two are here:
   feed back into the result.
 
 Agent states come from the observation: s [m], d [m], speed v [m/s] and the heading error
-psi = wrap(yaw - heading_ref(s)) [rad]. Both providers pickle (run_episodes uses multiprocessing): the
-reference and the model travel as plain arrays / tensors, or a GameIRP built from a model *path* loads the
-model lazily in each process.
+psi = wrap(yaw - heading_ref(s)) [rad]. Both providers pickle (run_episodes uses multiprocessing): a
+reference that is the process cache's ``sim.cached_reference(name)`` travels as its name (the receiver uses
+its own cached copy), any other as its arrays; a GameIRP built from a model *path* pickles only the path and
+loads the model lazily in each process, one built from a GameModel pickles the model's tensors.
 """
 
 from __future__ import annotations
@@ -46,6 +47,36 @@ def observation_agents(ref: Reference, observation: Observation) -> list[AgentSt
             for k in range(observation.n_agents)]
 
 
+class _CachedReference:
+    """Pickled stand-in for a reference that is the process cache's ``cached_reference(name)``: only the
+    name travels, the receiving process takes (or builds) its own cached copy."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def resolve(self) -> Reference:
+        from hybrid_planner_ros.sim.runner import cached_reference
+
+        return cached_reference(self.name)
+
+
+def _pack_reference(ref: Reference) -> Reference | _CachedReference:
+    from hybrid_planner_ros.sim.runner import cached_reference
+
+    try:
+        if cached_reference.cache_info().currsize and cached_reference(ref.name) is ref:
+            return _CachedReference(ref.name)
+    except (FileNotFoundError, ValueError, KeyError):
+        pass
+    return ref  # a reference of its own travels whole (about 1 MB for Yas Marina)
+
+
+def _unpack_state(state: dict) -> dict:
+    if isinstance(state.get("ref"), _CachedReference):
+        state["ref"] = state["ref"].resolve()
+    return state
+
+
 def _split(agents: Sequence[AgentState], agent_index: int) -> tuple[AgentState, list[AgentState]]:
     if not 0 <= agent_index < len(agents):
         raise ValueError(f"agent_index {agent_index} out of range for {len(agents)} agents")
@@ -69,6 +100,12 @@ class FixedThetaIRP:
     def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float]:
         ego, others = _split(observation_agents(self.ref, observation), agent_index)
         return build_irp(self.ref, ego, others, self.theta, self.config).irp, self.theta.p_vel
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "ref": _pack_reference(self.ref)}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(_unpack_state(state))
 
     def __repr__(self) -> str:
         return f"FixedThetaIRP({self.ref.name}, {self.theta})"
@@ -153,10 +190,13 @@ class GameIRP:
                 "max_iterations": int(it.max())}
 
     def __getstate__(self) -> dict:
-        state = dict(self.__dict__)
+        state = {**self.__dict__, "ref": _pack_reference(self.ref)}
         if self._model_path is not None:
             state["_model"] = None  # reloaded lazily in the receiving process
         return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(_unpack_state(state))
 
     def __repr__(self) -> str:
         source = str(self._model_path) if self._model_path is not None else "in-memory model"

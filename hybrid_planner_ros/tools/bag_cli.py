@@ -4,6 +4,7 @@
   hybrid-bag export BAG OUT_DIR       one CSV per topic (flattened fields)
   hybrid-bag plot BAG OUT.png         driven paths with the race line, bounds and IRP
   hybrid-bag repair BAG_OR_MCAP OUT   rewrite a killed recording (no summary/metadata) as a finished bag
+  hybrid-bag replan BAG               replan the recorded race with fresh nodes; compare with the recorded plans
 """
 
 from __future__ import annotations
@@ -146,6 +147,21 @@ def plot_race(path: str | Path, out_png: str | Path, title: str | None = None, t
     return out_png
 
 
+def race_settings(bag: Path, settings: str | None, model: str | None) -> tuple[dict, dict]:
+    """The planner and IRP node parameters the race ran with (hybrid-race's summary.json next to the bag)."""
+    file = Path(settings) if settings else bag.parent / "summary.json"
+    if not file.is_file():
+        raise BagError(f"{file}: no race settings; pass --settings SUMMARY.json of the race")
+    nodes = json.loads(file.read_text()).get("race", {}).get("nodes")
+    if not nodes:
+        raise BagError(f"{file}: has no node settings (written by an older hybrid-race?)")
+    planner = {k: v for k, v in nodes["sampling_planner"].items() if k != "use_sim_time"}
+    irp = {k: v for k, v in nodes["irp_inference"].items() if k not in ("use_sim_time", "sync_state")}
+    if model:
+        irp.update({"model_file": model, "raceline_only": False})
+    return planner, irp
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="hybrid-bag", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -160,6 +176,11 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("repair", help="finish a killed recording")
     p.add_argument("source", help="bag folder or .mcap file without summary")
     p.add_argument("output", help="new bag folder")
+    p = sub.add_parser("replan", help="replan a recorded race and compare the trajectories")
+    p.add_argument("bag")
+    p.add_argument("--settings", help="race summary.json with the planner settings (default: next to the bag)")
+    p.add_argument("--model", help="game model for the IRP (default: the race's)")
+    p.add_argument("--tolerance", type=float, default=1e-6, help="largest position difference counted as equal [m]")
     args = parser.parse_args(argv)
     try:
         if args.command == "info":
@@ -173,6 +194,13 @@ def main(argv: list[str] | None = None) -> int:
             report = repair_mcap(args.source, args.output)
             print(json.dumps({"source": str(report.source), "output": str(report.output), "messages": report.messages,
                               "topics": report.topics, "stopped_early": report.stopped_early}, indent=2))
+        elif args.command == "replan":
+            from hybrid_planner_ros.tools.replan import replan_bag
+
+            planner_params, irp_params = race_settings(Path(args.bag), args.settings, args.model)
+            report = replan_bag(args.bag, planner_params, irp_params, args.tolerance)
+            print(json.dumps({**report, "planner": planner_params, "irp": irp_params}, indent=2))
+            return 0 if report["identical_within_tolerance"] else 1
     except (BagError, FileExistsError) as err:
         print(f"hybrid-bag: error: {err}", file=sys.stderr)
         return 2

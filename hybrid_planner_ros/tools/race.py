@@ -123,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = json.loads((run_dir / "summary.json").read_text())
     metrics = summary["metrics"]
     report = {"run_dir": str(run_dir), "scenario": summary["scenario"], "planner": args.planner, "seed": args.seed,
+              "nodes": {n.executable: n.parameters for n in nodes if n.executable in ("sampling_planner", "irp_inference")},
               "wall_s": round(time.monotonic() - start, 1), "episode_wall_s": summary["wall_s"], "metrics": metrics}
     if args.record:
         from hybrid_planner_ros.tools.bag_cli import plot_race

@@ -1,0 +1,69 @@
+"""Wrappers that watch a run without changing it: planner-cycle timing and IRP recording.
+
+* ``TimedPlanner(planner)``: ``plan`` is the planner's, timed with time.perf_counter into ``plan_times_s``;
+  every other attribute is the wrapped planner's. Timing only reads the clock, it never feeds back.
+* ``RecordingIRP(provider, record_period_s, fixed_p_vel)``: calls the provider, times the call
+  (``call_times_s``), keeps the p_vel and whether the IRP was non-zero at every call, and every
+  ``record_period_s`` (0: never) a copy of the IRP with the time and the provider's theta when it has one
+  (``GameIRP.last_theta``). ``fixed_p_vel`` not None replaces the provider's p_vel by that value (the
+  IRP-only variant: the strategy shapes the path but not the speed).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from hybrid_planner_ros.planning.types import IRP
+from hybrid_planner_ros.sim.policies import IRPProvider, Observation
+
+
+class TimedPlanner:
+    """A planner whose ``plan`` calls are timed (module doc)."""
+
+    def __init__(self, planner) -> None:
+        self._planner = planner
+        self.plan_times_s: list[float] = []
+
+    def plan(self, *args, **kwargs):
+        start = time.perf_counter()
+        result = self._planner.plan(*args, **kwargs)
+        self.plan_times_s.append(time.perf_counter() - start)
+        return result
+
+    def __getattr__(self, name: str):
+        return getattr(self._planner, name)
+
+
+class RecordingIRP:
+    """An IRP provider that records what the wrapped provider returns (module doc)."""
+
+    def __init__(self, provider: IRPProvider, record_period_s: float = 0.0, fixed_p_vel: float | None = None) -> None:
+        if record_period_s < 0.0:
+            raise ValueError(f"record_period_s must be >= 0, got {record_period_s}")
+        self.provider = provider
+        self.record_period_s = float(record_period_s)
+        self.fixed_p_vel = fixed_p_vel
+        self.call_times_s: list[float] = []
+        self.p_vel: list[float] = []
+        self.active: list[bool] = []
+        self.records: list[dict] = []
+        self._next_record_s = 0.0
+
+    def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float]:
+        start = time.perf_counter()
+        irp, p_vel = self.provider(agent_index, time_s, observation)
+        self.call_times_s.append(time.perf_counter() - start)
+        if self.fixed_p_vel is not None:
+            p_vel = self.fixed_p_vel
+        self.p_vel.append(float(p_vel))
+        self.active.append(bool(irp is not None and np.any(np.abs(irp.d_m) > 1e-6)))
+        if self.record_period_s > 0.0 and irp is not None and time_s >= self._next_record_s - 1e-9:
+            self._next_record_s = time_s + self.record_period_s
+            theta = getattr(self.provider, "last_theta", None)
+            theta = theta(agent_index) if callable(theta) else getattr(self.provider, "theta", None)
+            self.records.append({"t_s": round(float(time_s), 4), "s_m": [round(float(v), 3) for v in irp.s_m],
+                                 "d_m": [round(float(v), 4) for v in irp.d_m], "p_vel": float(p_vel),
+                                 "theta": None if theta is None else [round(float(v), 5) for v in theta.as_array()]})
+        return irp, p_vel

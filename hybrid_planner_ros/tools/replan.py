@@ -1,0 +1,115 @@
+"""hybrid-bag replan: feed a recorded race into fresh irp_inference, opponent_prediction and sampling_planner
+nodes and compare their trajectories with the recorded ones.
+
+The recorded /track, and for every recorded ego state its /clock, /opponents and /ego/state, are published
+in lockstep to the nodes (real rclpy nodes on one executor, sim time): for each state the driver waits for
+the planner's answer stamped with it before publishing the next. Same code, same model and same
+parameters give the same trajectories; the report says by how much they differ.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hybrid_planner_ros.bag.reading import BagError, read_messages
+
+TRAJECTORY_TOPIC = "/ego/trajectory"
+
+
+def recorded_inputs(bag: Path) -> dict:
+    """The bag's raw messages needed for replanning, grouped: track, ego states and opponents by stamp."""
+    track, states, opponents, trajectories = None, [], {}, {}
+    from hybrid_planner_ros.bag.reading import deserialize
+
+    for topic, msgtype, _, raw in read_messages(bag):
+        if topic == "/track" and track is None:
+            track = raw
+        elif topic == "/ego/state":
+            msg = deserialize(raw, msgtype)
+            states.append((msg.header.stamp.sec, msg.header.stamp.nanosec, raw))
+        elif topic == "/opponents":
+            msg = deserialize(raw, msgtype)
+            opponents[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = raw
+        elif topic == TRAJECTORY_TOPIC:
+            msg = deserialize(raw, msgtype)
+            trajectories[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = msg
+    if track is None or not states:
+        raise BagError(f"{bag}: needs /track and /ego/state to replan (recorded by hybrid-race)")
+    return {"track": track, "states": states, "opponents": opponents, "trajectories": trajectories}
+
+
+def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, tolerance_m: float = 1e-6, timeout_s: float = 5.0) -> dict:
+    """Replan every recorded ego state; returns counts and the largest differences to the recorded plans."""
+    import rclpy
+    from hybrid_planner_msgs.msg import Trajectory, Track, VehicleState, VehicleStateArray
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS
+    from hybrid_planner_ros.nodes.irp_inference import IRPInference
+    from hybrid_planner_ros.nodes.opponent_prediction import OpponentPredictionNode
+    from hybrid_planner_ros.nodes.sampling_planner import SamplingPlannerNode
+
+    bag = Path(bag)
+    data = recorded_inputs(bag)
+    sim_time = {"use_sim_time": True}
+    rclpy.init()
+    try:
+        executor = SingleThreadedExecutor()
+        to_params = lambda d: [Parameter(k, value=v) for k, v in d.items()]  # noqa: E731
+        nodes = [
+            OpponentPredictionNode(parameter_overrides=to_params(sim_time)),
+            IRPInference(parameter_overrides=to_params({**sim_time, "sync_state": True, **irp_params})),
+            SamplingPlannerNode(parameter_overrides=to_params({**sim_time, "wait_for_predictions_s": timeout_s, **planner_params}),
+                                cli_args=["--ros-args", "-r", f"trajectory:={TRAJECTORY_TOPIC}", "-r", "trajectory_path:=/ego/trajectory_path"]),
+        ]
+        driver = Node("replan_driver")
+        clock_pub = driver.create_publisher(Clock, "/clock", QoSProfile(depth=10))
+        track_pub = driver.create_publisher(Track, "/track", LATCHED_QOS)
+        state_pub = driver.create_publisher(VehicleState, "/ego/state", LATEST_QOS)
+        opp_pub = driver.create_publisher(VehicleStateArray, "/opponents", LATEST_QOS)
+        answers = {}
+        driver.create_subscription(Trajectory, TRAJECTORY_TOPIC, lambda m: answers.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec), m), LATEST_QOS)
+        for node in nodes + [driver]:
+            executor.add_node(node)
+        track_pub.publish(data["track"])
+        deadline = time.monotonic() + 10.0
+        while nodes[2].planner is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        compared, missing, worst_xy, worst_v, over = 0, 0, 0.0, 0.0, 0
+        for sec, nanosec, raw in data["states"]:
+            key = (sec, nanosec)
+            clock_pub.publish(Clock(clock=deserialize_message(raw, VehicleState).header.stamp))
+            if key in data["opponents"]:
+                opp_pub.publish(data["opponents"][key])
+            state_pub.publish(raw)
+            deadline = time.monotonic() + timeout_s
+            while key not in answers and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.01)
+            recorded = data["trajectories"].get(key)
+            if key not in answers or recorded is None:
+                missing += 1
+                continue
+            new = answers[key]
+            xy = max((np.hypot(a.x - b.x, a.y - b.y) for a, b in zip(new.points, recorded.points)), default=np.inf)
+            dv = max((abs(a.v - b.v) for a, b in zip(new.points, recorded.points)), default=np.inf)
+            if len(new.points) != len(recorded.points):
+                xy = dv = np.inf
+            worst_xy, worst_v = max(worst_xy, float(xy)), max(worst_v, float(dv))
+            over += int(xy > tolerance_m)
+            compared += 1
+        executor.shutdown()
+        for node in nodes + [driver]:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return {"bag": str(bag), "states": len(data["states"]), "compared": compared, "missing": missing,
+            "max_position_diff_m": worst_xy, "max_speed_diff_mps": worst_v, "tolerance_m": tolerance_m,
+            "over_tolerance": over, "identical_within_tolerance": compared > 0 and over == 0 and missing == 0}
