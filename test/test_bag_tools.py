@@ -10,6 +10,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from hybrid_planner_msgs.msg import Track, VehicleState, VehicleStateArray
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 
@@ -88,11 +89,11 @@ def test_bag_player_replays_messages_and_clock(small_bag):
     try:
         node = Node("player_listener")
         states, clocks, tracks = [], [], []
-        node.create_subscription(VehicleState, "/ego/state", states.append, LATEST_QOS)
+        node.create_subscription(VehicleState, "/ego/state", states.append, QoSProfile(depth=100))
         node.create_subscription(Clock, "/clock", clocks.append, 10)
         node.create_subscription(Track, "/track", tracks.append, LATCHED_QOS)
         proc = subprocess.Popen([executable("bag_player"), "--ros-args", "-p", f"bag:={small_bag}", "-p", "rate:=2.0",
-                                 "-p", "exclude_topics:=[/opponents]"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                 "-p", "exclude_topics:=[/opponents]", "-p", "start_delay_s:=20.0"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         deadline = time.monotonic() + 30
         while proc.poll() is None and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -102,8 +103,8 @@ def test_bag_player_replays_messages_and_clock(small_bag):
         assert proc.returncode == 0, output
         assert "end of bag: 41 messages published" in output
         assert tracks and tracks[0].name == "YasMarina"
-        # Reliable depth-1 volatile: a late subscriber may miss the first few, but what arrives is in order.
-        assert len(states) >= 30
+        # Reliable with a deep queue: every state arrives, in order.
+        assert len(states) == 40
         assert [m.s for m in states] == sorted(m.s for m in states)
         assert clocks and clocks[-1].clock.sec == 2 and clocks[-1].clock.nanosec == 950_000_000
         node.destroy_node()

@@ -32,6 +32,10 @@ class BagPlayer(Node):
         exclude = declare(self, "exclude_topics", [""], "never these topics")
         self.start_offset_s = declare(self, "start_offset_s", 0.0, "skip this much bag time from the start [s]")
         self.publish_clock = declare(self, "publish_clock", True, "publish /clock from the bag time")
+        self.start_delay_s = declare(self, "start_delay_s", 0.0,
+                                     "wait up to this long (wall) before the first message, ending early once every played topic has a subscriber [s]")
+        self.linger_s = declare(self, "linger_s", 1.0, "wall time to stay up after the last message (latched topics reach late subscribers) [s]")
+        self.ended_at = None
         if not self.bag:
             raise NodeStartupError("parameter 'bag' is required (a rosbag2 folder)")
         if not self.rate > 0:
@@ -68,9 +72,17 @@ class BagPlayer(Node):
         self.messages = read_messages(self.bag, [c.topic for c in self.topics])
         self.pending = None
         self.start_ns = self.bag_start_ns + int(self.start_offset_s * 1e9)
-        self.wall_start = time.monotonic()
+        self.wall_start = time.monotonic() + (self.start_delay_s if self.published == 0 else 0.0)
 
     def tick(self) -> None:
+        if self.ended_at is not None:
+            if time.monotonic() - self.ended_at >= self.linger_s:
+                raise SystemExit(0)
+            return
+        if time.monotonic() < self.wall_start:
+            if not all(pub.get_subscription_count() > 0 for pub in self.publishers_by_topic.values()):
+                return
+            self.wall_start = time.monotonic()  # everyone is listening: start now
         bag_now_ns = self.start_ns + int((time.monotonic() - self.wall_start) * self.rate * 1e9)
         try:
             while True:
@@ -92,7 +104,7 @@ class BagPlayer(Node):
                 self.restart()
             else:
                 self.get_logger().info(f"end of bag: {self.published} messages published")
-                raise SystemExit(0) from None
+                self.ended_at = time.monotonic()
         except BagError as err:
             self.get_logger().error(str(err))
             raise SystemExit(1) from None

@@ -65,6 +65,17 @@ class BaselinePolicyFactory:
         ]
 
 
+def process_context():
+    """multiprocessing context for episode workers: fork (workers share the parent's cached track and
+    planner) unless rclpy is loaded in this process. Forking a process whose DDS threads hold locks can
+    deadlock the child, so then (e.g. in a test session that also ran nodes) workers are spawned."""
+    import sys
+
+    methods = multiprocessing.get_all_start_methods()
+    use_fork = "fork" in methods and not any(name == "rclpy" or name.startswith("rclpy.") for name in sys.modules)
+    return multiprocessing.get_context("fork" if use_fork else "spawn")
+
+
 def episode_seeds(n_episodes: int, seed: int) -> list[int]:
     """Deterministic per-episode seeds: the first word of each child of SeedSequence(seed)."""
     return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(n_episodes)]
@@ -91,7 +102,6 @@ def run_episodes(
     jobs = [(sc, policy_factory, config, s) for sc, s in zip(scenarios, episode_seeds(len(scenarios), seed))]
     if workers == 1 or len(jobs) <= 1:
         return [_run_one(job) for job in jobs]
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    context = process_context()
     with context.Pool(processes=min(workers, len(jobs))) as pool:
         return pool.map(_run_one, jobs, chunksize=1)

@@ -1,0 +1,150 @@
+"""The evaluation's outputs: markdown tables and results.json under the results folder.
+
+Every table file starts with the command and seed that produced it. ``results.json`` is merged section by
+section (a command rewrites only its own sections), so ``hybrid-eval scenarios`` and ``hybrid-eval
+ablation`` can run apart; its schema (tested) is
+
+    {"track", "episodes", "seed", "guidance", "bootstrap": {"resamples", "level", "seed"},
+     "commands": {section: command},
+     "ablation": [{"w_strat", "collisions", "collisions_ci95", "avg_delta_p", "avg_delta_p_ci95", ...}],
+     "schedule": {...row...}, "extra_rows": [...], "paper_table_ii": [...],
+     "random": {"baseline": row, "hybrid": row},
+     "scenarios": {"T1": {config: outcome}, "T5": {...}},
+     "runtime": {config: {"plan_ms", "irp_call_ms", "solve_ms", "cycle_ms", "iterations"}},
+     "cost_scales": {...}, "wall_time_s": {...}}
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Sequence
+
+REQUIRED_KEYS = ("episodes", "ablation", "scenarios")
+
+
+def utc_now() -> str:
+    return datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+
+
+def merge_results(path: str | Path, sections: dict) -> dict:
+    """Load ``path`` (if any, same track), update it with ``sections`` and write it back; returns it."""
+    path = Path(path)
+    document: dict = {}
+    if path.is_file():
+        try:
+            document = json.loads(path.read_text())
+        except ValueError:
+            document = {}
+    if document.get("track") not in (None, sections.get("track")):
+        document = {}
+    commands = {**document.get("commands", {}), **sections.pop("commands", {})}
+    walls = {**document.get("wall_time_s", {}), **sections.pop("wall_time_s", {})}
+    document.update(sections)
+    document["commands"], document["wall_time_s"] = commands, walls
+    document.setdefault("episodes", None)
+    document.setdefault("ablation", [])
+    document.setdefault("scenarios", {})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(document, indent=1, allow_nan=False))
+    os.replace(tmp, path)
+    return document
+
+
+def _header(title: str, command: str, seed: int, guidance: str) -> list[str]:
+    return [f"# {title}", "", f"Produced by `{command}` (seed {seed}) on {utc_now()}. Guidance: {guidance}.", ""]
+
+
+def _ci(ci: Sequence[float], digits: int) -> str:
+    return f"[{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
+
+
+def ablation_markdown(rows: Sequence[dict], paper: Sequence[dict], command: str, seed: int, guidance: str, resamples: int) -> str:
+    paper_by_w = {p["w_strat"]: p for p in paper}
+    lines = _header("Ablation of w_strat (Table II) and the w_strat schedule", command, seed, guidance)
+    lines += [f"Randomized set: {rows[0]['episodes'] if rows else 0} episodes, ego vs 2 baseline opponents, ego starting 1st/2nd/3rd. "
+              f"Intervals: percentile bootstrap over episodes, {resamples} resamples, 95 %, seed {seed}.", "",
+              "| configuration | collisions | 95 % CI | avg dP | 95 % CI | dP from 1st / 2nd / 3rd | overtakes / lost | ego progress [m] | mean p_vel | paper collisions / avg dP |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        by = r["dP_by_start_position"]
+        by_s = " / ".join(f"{by[k]['mean_dP']:+.2f}" if k in by else "-" for k in ("1", "2", "3"))
+        p = paper_by_w.get(r.get("w_strat")) if r.get("guidance") != "none" or r.get("w_strat") == 0 else None
+        if r.get("config") in ("w0_theta_speed",):
+            p = None
+        paper_s = f"{p['collisions']} / {p['avg_delta_p']:.2f}" if p else "-"
+        lines.append(f"| {r['label']} | {r['collisions']} | {_ci(r['collisions_ci95'], 0)} | {r['avg_delta_p']:+.3f} | "
+                     f"{_ci(r['avg_delta_p_ci95'], 3)} | {by_s} | {r['overtakes']} / {r['positions_lost']} | {r['mean_ego_progress_m']:.0f} | "
+                     f"{r.get('mean_p_vel', '-')} | {paper_s} |")
+    sched = [r for r in rows if r.get("schedule")]
+    for r in sched:
+        lines += ["", f"{r['label']}: mean w_strat {r['mean_w_strat']:g}, weight > 0 in {100 * r['w_active_frac']:.1f} % of the ego's "
+                      f"calls; parameters {r['schedule']}."]
+    return "\n".join(lines) + "\n"
+
+
+def random_markdown(rows: dict, command: str, seed: int, guidance: str) -> str:
+    lines = _header("Randomized set: baseline vs hybrid", command, seed, guidance)
+    lines += ["| ego | episodes | collisions (episodes with an ego collision) | ego collision events | avg dP | dP from 1st / 2nd / 3rd |",
+              "|---|---|---|---|---|---|"]
+    for name, r in rows.items():
+        by = r["dP_by_start_position"]
+        by_s = " / ".join(f"{by[k]['mean_dP']:+.2f} ({by[k]['episodes']})" if k in by else "-" for k in ("1", "2", "3"))
+        lines.append(f"| {name}: {r['label']} | {r['episodes']} | {r['collisions']} {_ci(r['collisions_ci95'], 0)} | "
+                     f"{r['ego_collision_events']} | {r['avg_delta_p']:+.3f} {_ci(r['avg_delta_p_ci95'], 3)} | {by_s} |")
+    return "\n".join(lines) + "\n"
+
+
+def scenarios_markdown(outcomes: dict, labels: dict, command: str, seed: int, guidance: str) -> str:
+    lines = _header("T1 and T5 defences", command, seed, guidance)
+    lines += ["| scenario | ego | outcome | collision | start lead [m] | final lead [m] | min lead [m] | lead lost at [s] | min clearance [m] | ego progress [m] | mean p_vel |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for scen, configs in outcomes.items():
+        for name, o in configs.items():
+            lines.append(f"| {scen} | {labels.get(name, name)} | {'position kept' if o['position_kept'] else 'position lost'} | "
+                         f"{'yes (' + str(o['ego_collision_events']) + ')' if o['collision'] else 'no'} | {o['start_lead_m']:.1f} | "
+                         f"{o['final_lead_m']:.1f} | {o.get('min_lead_m', float('nan')):.1f} | {o.get('lead_lost_at_s') if o.get('lead_lost_at_s') is not None else '-'} | "
+                         f"{o['min_clearance_m']:.2f} | {o['ego_progress_m']:.0f} | {o.get('mean_p_vel', '-')} |")
+    lines += ["", "Figures: `scenario_T1.png`, `scenario_T5.png` (unrolled track, time marks every 1 s, IRP of three instants)."]
+    return "\n".join(lines) + "\n"
+
+
+def runtime_markdown(runtime: dict, labels: dict, command: str, seed: int, guidance: str) -> str:
+    lines = _header("Runtime over the evaluation runs", command, seed, guidance)
+    lines += ["Wall time per call of the ego, time.perf_counter, 2 worker processes on the 2-core machine (one episode per core, so "
+              "the numbers include contention). plan: `SamplingPlanner.plan` (1200 candidates, the whole cycle); solve: "
+              "`GameIRP`'s theta ascent + IRP; IRP call: the provider call around it (features of the observation included); "
+              "cycle: IRP call + plan.", "",
+              "| configuration | quantity | calls | median [ms] | p95 [ms] | p99 [ms] | max [ms] |", "|---|---|---|---|---|---|---|"]
+    for name, r in runtime.items():
+        for q in ("plan_ms", "solve_ms", "irp_call_ms", "cycle_ms"):
+            if q in r and r[q]:
+                v = r[q]
+                lines.append(f"| {labels.get(name, name)} | {q[:-3]} | {v['n']} | {v['median_ms']:.2f} | {v['p95_ms']:.2f} | {v['p99_ms']:.2f} | {v['max_ms']:.1f} |")
+    its = {n: r["iterations"] for n, r in runtime.items() if "iterations" in r}
+    if its:
+        lines += ["", "| configuration | ascent iterations mean | median | p95 | max | share <= 10 |", "|---|---|---|---|---|---|"]
+        for n, it in its.items():
+            lines.append(f"| {labels.get(n, n)} | {it['mean']:.2f} | {it['median']:.0f} | {it['p95']:.0f} | {it['max']} | {100 * it['frac_le_10']:.1f} % |")
+    lines += ["", "Histograms: `runtime.png`."]
+    return "\n".join(lines) + "\n"
+
+
+def cost_scales_markdown(scales: dict, command: str, seed: int, guidance: str) -> str:
+    lines = _header("Scale of the planner's cost terms", command, seed, guidance)
+    lines += [f"Over the first observation of {scales['states']} randomized episodes (ego with its guidance's IRP and p_vel). "
+              "'chosen': the term for the candidate the baseline (w_strat = 0) picks; 'spread': 90th minus 10th percentile over "
+              "the feasible candidates (what decides between them). Medians over the states.", "",
+              "| term | weight | chosen | spread |", "|---|---|---|---|"]
+    for t, v in scales["terms"].items():
+        w = scales["weights"].get(t, "-" if t != "J_strat" else "w_strat")
+        lines.append(f"| {t} | {w} | {v['chosen_median']} | {v['spread_p90_p10_median']} |")
+    lines += ["", f"J_perf spread / J_strat spread (the w_strat at which both decide equally): median {scales['w_strat_break_even_median']}.", "",
+              "| w_strat | J_strat of the pick [m^2] | J_perf of the pick | J_perf given up | end speed [m/s] | end offset [m] |",
+              "|---|---|---|---|---|---|"]
+    for w, p in scales["picks"].items():
+        lines.append(f"| {w} | {p['J_strat_m2']} | {p['J_perf']} | {p['J_perf_given_up']} | {p['end_speed_mps']} | {p['end_offset_m']} |")
+    return "\n".join(lines) + "\n"

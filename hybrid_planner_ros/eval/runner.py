@@ -1,0 +1,315 @@
+"""Evaluation configurations, their episodes over worker processes, and the per-configuration cache.
+
+An ``EvalSpec`` says how the ego drives (agents 1.. are always the baseline planner, w_strat = 0, the
+scenario's p_vel):
+
+* guidance "none": the baseline planner (no IRP, the scenario's p_vel);
+* guidance "game": ``GameIRP`` (theta* by ascent on the learned potential, warm-started) gives the IRP and,
+  with ``strategy_speed``, p_vel = theta*.p_vel (else the scenario's p_vel: the IRP-only variant);
+* guidance "fixed": ``FixedThetaIRP`` with one fixed theta (the preliminary stand-in for the model);
+* w_strat fixed, or per call from a ``WStratSchedule`` (``schedule``).
+
+Episodes run exactly as ``sim.run_episodes`` runs them: episode k of a set gets ``episode_seeds(n, seed)[k]``
+and a fresh set of policies, built inside the worker from the process caches (track, planner, model), so a
+result does not depend on the number of workers (tested against run_episodes). The runner has its own
+process pool because it also returns, per episode, the timing of the ego's planner calls and IRP calls and
+reports progress while the set runs; the wrappers that time the calls (``recording.py``) only read the clock.
+
+Cache: ``<cache_dir>/<study>/<spec.name>.json`` holds the key (a SHA-256 of the spec, the context that
+changes results: track, planner and simulator settings, model file hash or fixed theta, every scenario, the
+seed, CACHE_VERSION), the settings in clear, and one entry per finished episode (metrics, diagnostics,
+timings). A configuration whose file has the same key and every episode is skipped; a partial file (an
+interrupted run, saved every ``checkpoint_every`` episodes) resumes with the missing episodes only.
+Source code is not part of the key: bump CACHE_VERSION or pass ``force`` after a change of behaviour.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
+from hybrid_planner_ros.eval.schedule import ScheduledSamplingPolicy, WStratSchedule
+from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
+from hybrid_planner_ros.sim.config import SimConfig
+from hybrid_planner_ros.sim.metrics import EpisodeMetrics
+from hybrid_planner_ros.sim.policies import SamplingPolicy
+from hybrid_planner_ros.sim.runner import cached_planner, cached_reference, cached_vehicle, episode_seeds
+from hybrid_planner_ros.sim.scenarios import Scenario
+from hybrid_planner_ros.sim.simulator import Simulator
+
+CACHE_VERSION = 1
+GUIDANCE = ("none", "game", "fixed")
+MIDDLE_THETA = (0.975, 0.65, 0.255, 0.5)  # the middle of every Table I range (p_vel, p_amp, p_decay, p_block)
+
+
+@dataclass(frozen=True)
+class EvalSpec:
+    """How the ego drives in one configuration (module doc). ``name`` is the cache file's stem."""
+
+    name: str
+    w_strat: float = 0.0
+    guidance: str = "none"
+    strategy_speed: bool = True
+    schedule: WStratSchedule | None = None
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if self.guidance not in GUIDANCE:
+            raise ValueError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
+        if not (math.isfinite(self.w_strat) and self.w_strat >= 0.0):
+            raise ValueError(f"w_strat must be finite and >= 0, got {self.w_strat}")
+        if not self.name or any(c in self.name for c in "/\\ "):
+            raise ValueError(f"spec name must be a plain file stem, got {self.name!r}")
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d.pop("label")
+        return d
+
+
+@dataclass(frozen=True)
+class EvalContext:
+    """What every episode of a study shares: the track, the settings files, the guidance's model or theta,
+    the simulator settings, and what to record (the state log; IRPs every ``irp_record_period_s``, 0: none)."""
+
+    track: str = "YasMarina"
+    model_path: str | None = None
+    fixed_theta: tuple[float, float, float, float] = MIDDLE_THETA
+    planner_config_path: str | None = None
+    sim_config: SimConfig = field(default_factory=SimConfig)
+    record_log: bool = False
+    irp_record_period_s: float = 0.0
+
+
+# -- per-process caches ------------------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=4)
+def _planner_config(path: str | None) -> PlannerConfig:
+    return load_planner_config(Path(path) if path else None)
+
+
+@lru_cache(maxsize=2)
+def cached_model(path: str):
+    """The GameModel at ``path``, loaded once per process."""
+    from hybrid_planner_ros.game.model import GameModel
+
+    return GameModel.load(path)
+
+
+@lru_cache(maxsize=8)
+def file_sha256(path: str) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def warm_caches(context: EvalContext, specs: Sequence[EvalSpec]) -> None:
+    """Build the track, planner and model in this process, so that forked workers share them."""
+    cached_planner(context.track, _planner_config(context.planner_config_path))
+    cached_vehicle()
+    if any(s.guidance == "game" for s in specs):
+        if not context.model_path or not Path(context.model_path).is_file():
+            raise FileNotFoundError(f"model file not found: {context.model_path}")
+        cached_model(str(context.model_path))
+
+
+# -- one episode ---------------------------------------------------------------------------------------------
+
+
+def _provider(spec: EvalSpec, context: EvalContext, scenario: Scenario):
+    if spec.guidance == "none":
+        return None
+    ref = cached_reference(scenario.track_name)
+    if spec.guidance == "game":
+        from hybrid_planner_ros.game.providers import GameIRP
+
+        inner = GameIRP(cached_model(str(context.model_path)), ref)
+    else:
+        from hybrid_planner_ros.game.irp import Theta
+        from hybrid_planner_ros.game.providers import FixedThetaIRP
+
+        inner = FixedThetaIRP(ref, Theta(*context.fixed_theta))
+    return RecordingIRP(inner, context.irp_record_period_s, None if spec.strategy_speed else float(scenario.p_vel[0]))
+
+
+def _ms(values: Sequence[float]) -> list[float]:
+    return [round(1e3 * float(v), 4) for v in values]
+
+
+def _finite(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    return value
+
+
+def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> dict:
+    """Run episode ``index`` of a set: returns its cache entry (metrics, diagnostics, timings, optional log)."""
+    index, scenario, seed, spec, context = job
+    ref, vehicle = cached_reference(scenario.track_name), cached_vehicle()
+    planner = cached_planner(scenario.track_name, _planner_config(context.planner_config_path))
+    timed = TimedPlanner(planner)
+    provider = _provider(spec, context, scenario)
+    if spec.schedule is not None:
+        ego = ScheduledSamplingPolicy(timed, spec.schedule, p_vel=scenario.p_vel[0], irp_provider=provider)
+    else:
+        ego = SamplingPolicy(timed, w_strat=spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider)
+    policies = [ego] + [SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[k]) for k in range(1, scenario.n_agents)]
+    config = replace(context.sim_config, record_log=context.record_log, ego_index=0)
+    result = Simulator(ref, vehicle, scenario, policies, config, seed).run()
+    entry: dict = {"index": index, "scenario": scenario.name, "seed": int(seed), "metrics": _finite(asdict(result.metrics)),
+                   "plan_ms": _ms(timed.plan_times_s)}
+    if provider is not None:
+        entry["irp_ms"] = _ms(provider.call_times_s)
+        entry["mean_p_vel"] = round(float(np.mean(provider.p_vel)), 5) if provider.p_vel else None
+        entry["irp_active_frac"] = round(float(np.mean(provider.active)), 5) if provider.active else 0.0
+        inner = provider.provider
+        if hasattr(inner, "solve_times_s"):
+            entry["solve_ms"] = _ms(inner.solve_times_s)
+            entry["iterations"] = [int(v) for v in inner.iterations]
+        if provider.records:
+            entry["irps"] = provider.records
+    if spec.schedule is not None:
+        w = np.asarray(ego.weights)
+        entry["mean_w_strat"] = float(w.mean()) if w.size else 0.0
+        entry["active_w_frac"] = float(np.mean(w > 0.0)) if w.size else 0.0
+    if result.log is not None:
+        log = result.log
+        entry["log"] = {name: np.round(getattr(log, name), 4).tolist() for name in ("t_s", "x_m", "y_m", "v_mps", "s_m", "d_m", "progress_m")}
+    return entry
+
+
+def metrics_from_entry(entry: dict) -> EpisodeMetrics:
+    """The EpisodeMetrics of a cache entry (None distances back to inf)."""
+    m = dict(entry["metrics"])
+    for key in ("min_centre_distance_m", "min_clearance_m"):
+        if m[key] is None:
+            m[key] = math.inf
+    for key in ("collision_events", "progress_m", "offtrack_events", "planner_fallbacks"):
+        m[key] = tuple(m[key])
+    return EpisodeMetrics(**m)
+
+
+# -- a configuration over a set, with its cache ----------------------------------------------------------
+
+
+def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario], seed: int) -> tuple[str, dict]:
+    """(SHA-256 key, the settings it hashes) of one configuration on one set (module doc)."""
+    guidance: dict = {"kind": spec.guidance}
+    if spec.guidance == "game":
+        guidance["model_sha256"] = file_sha256(str(context.model_path))
+        guidance["model_path"] = str(context.model_path)
+    elif spec.guidance == "fixed":
+        guidance["theta"] = list(context.fixed_theta)
+    settings = {
+        "cache_version": CACHE_VERSION, "spec": spec.as_dict(), "track": context.track, "guidance": guidance, "seed": int(seed),
+        "planner_config": asdict(_planner_config(context.planner_config_path)),
+        "sim_config": json.loads(json.dumps(asdict(replace(context.sim_config, record_log=context.record_log)), default=str)),
+        "irp_record_period_s": context.irp_record_period_s,
+        "n_episodes": len(scenarios),
+    }
+    hashed = {**settings, "scenarios": [json.loads(json.dumps(asdict(s), default=str)) for s in scenarios]}
+    digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()
+    return digest, settings
+
+
+def _write_json(path: Path, document: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(document, allow_nan=False))
+    os.replace(tmp, path)
+
+
+class Progress:
+    """A progress line on stderr: '<prefix> k/n episodes, r episodes/min, ETA m min', at most every period_s."""
+
+    def __init__(self, prefix: str, total: int, enabled: bool = True, period_s: float = 5.0) -> None:
+        self.prefix, self.total, self.enabled, self.period_s = prefix, total, enabled, period_s
+        self.start = time.perf_counter()
+        self._last = -math.inf
+
+    def update(self, done: int, new: int) -> None:
+        now = time.perf_counter()
+        if not self.enabled or (now - self._last < self.period_s and done < self.total):
+            return
+        self._last = now
+        minutes = (now - self.start) / 60.0
+        rate = new / minutes if minutes > 0 else 0.0
+        eta = (self.total - done) / rate if rate > 0 else float("nan")
+        print(f"hybrid-eval: {self.prefix} {done}/{self.total} episodes, {rate:.1f} episodes/min, elapsed {minutes:.1f} min, "
+              f"ETA {eta:.1f} min", file=sys.stderr, flush=True)
+
+
+def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], context: EvalContext, seed: int = 0, workers: int = 2,
+               cache_dir: str | Path = "runs/eval", force: bool = False, progress: bool = True, checkpoint_every: int = 20,
+               log: Callable[[str], None] | None = None) -> dict:
+    """Run (or load from the cache) one configuration on ``scenarios``; returns the cache document
+    {key, settings, complete, wall_time_s, cached, episodes: [entry, ...] in set order}."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    key, settings = cache_key(spec, context, scenarios, seed)
+    path = Path(cache_dir) / study / f"{spec.name}.json"
+    done: dict[int, dict] = {}
+    previous_wall = 0.0
+    if path.is_file() and not force:
+        try:
+            document = json.loads(path.read_text())
+        except (OSError, ValueError):
+            document = {}
+        if document.get("key") == key:
+            done = {int(e["index"]): e for e in document.get("episodes", [])}
+            previous_wall = float(document.get("wall_time_s", 0.0))
+            if len(done) == len(scenarios):
+                document["cached"] = True
+                if log:
+                    log(f"{study}/{spec.name}: cached ({len(done)} episodes, {path})")
+                return document
+    seeds = episode_seeds(len(scenarios), seed)
+    jobs = [(k, sc, s, spec, context) for k, (sc, s) in enumerate(zip(scenarios, seeds)) if k not in done]
+    if log:
+        log(f"{study}/{spec.name}: running {len(jobs)} of {len(scenarios)} episodes on {min(workers, len(jobs))} worker(s)")
+    meter = Progress(f"[{study}/{spec.name}]", len(scenarios), progress)
+    start = time.perf_counter()
+
+    def save(complete: bool) -> dict:
+        document = {"key": key, "settings": settings, "complete": complete, "cached": False,
+                    "wall_time_s": round(previous_wall + time.perf_counter() - start, 3),
+                    "episodes": [done[k] for k in sorted(done)]}
+        _write_json(path, document)
+        return document
+
+    warm_caches(context, [spec])
+    new = 0
+    if workers == 1 or len(jobs) <= 1:
+        for job in jobs:
+            entry = run_episode_job(job)
+            done[entry["index"]] = entry
+            new += 1
+            meter.update(len(done), new)
+            if new % checkpoint_every == 0:
+                save(False)
+    else:
+        methods = multiprocessing.get_all_start_methods()
+        ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        with ctx.Pool(processes=min(workers, len(jobs))) as pool:
+            for entry in pool.imap_unordered(run_episode_job, jobs, chunksize=1):
+                done[entry["index"]] = entry
+                new += 1
+                meter.update(len(done), new)
+                if new % checkpoint_every == 0:
+                    save(False)
+    return save(True)

@@ -1,0 +1,177 @@
+"""The studies of the evaluation: which configurations run on which episodes, and their summaries.
+
+* scenarios: T1 and T5 (config/scenarios.yaml), the baseline ego vs the hybrid ego (guidance, w_strat =
+  ``w_default``, p_vel = theta*.p_vel) and the hybrid with the scenario's p_vel (IRP only), with the state
+  log and the IRP every second.
+* random / ablation: the first ``episodes`` of the randomized set (200, seed in config/scenarios.yaml),
+  ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline, no guidance), the w_strat
+  schedule, and extra rows that explain the result (smaller weights, the schedule at a smaller w_max, the
+  strategy's speed without its path). ``random`` is the w_strat = 0 and w_default rows of the ablation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import numpy as np
+
+from hybrid_planner_ros.eval.runner import EvalSpec, metrics_from_entry
+from hybrid_planner_ros.eval.schedule import WStratSchedule
+from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
+from hybrid_planner_ros.sim.metrics import summarize, wrap_distance
+from hybrid_planner_ros.sim.scenarios import Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
+
+PAPER_WEIGHTS = (0.0, 1e2, 1e4, 1e6, 1e8)
+EXTRA_WEIGHTS = (1.0, 10.0)
+PAPER_TABLE_II = {0.0: (14, 0.54), 1e2: (11, 0.56), 1e4: (6, 0.61), 1e6: (9, 0.48), 1e8: (21, 0.32)}
+
+
+def weight_name(w: float) -> str:
+    """'w0', 'w1e2', 'w1e4', 'w10', ... (a cache file stem)."""
+    if w == 0:
+        return "w0"
+    exponent = int(round(np.log10(w)))
+    if np.isclose(w, 10.0 ** exponent) and exponent >= 2:
+        return f"w1e{exponent}"
+    return f"w{w:g}"
+
+
+@dataclass(frozen=True)
+class StudyOptions:
+    """Settings shared by the study builders: guidance kind ('game' | 'fixed'), the default w_strat, the
+    episodes of the randomized set (first n of the set) and an optional duration override [s] (0: none)."""
+
+    guidance: str = "game"
+    w_default: float = 1e4
+    episodes: int = 200
+    duration_s: float = 0.0
+    extras: bool = True
+
+
+def scenario_specs(opts: StudyOptions) -> list[EvalSpec]:
+    w = opts.w_default
+    return [
+        EvalSpec("baseline", 0.0, "none", label="baseline (w_strat = 0)"),
+        EvalSpec("hybrid", w, opts.guidance, label=f"hybrid (w_strat = {w:g}, p_vel = theta*)"),
+        EvalSpec("hybrid_irp_only", w, opts.guidance, strategy_speed=False, label=f"hybrid, IRP only (w_strat = {w:g}, scenario p_vel)"),
+    ]
+
+
+def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
+    """Paper rows first (the order in which ``all`` runs them), then the schedule, then the extra rows."""
+    g = opts.guidance
+    specs = [EvalSpec(weight_name(w), w, "none" if w == 0 else g, label="baseline" if w == 0 else f"w_strat = {w:g}")
+             for w in (0.0, opts.w_default, *[w for w in PAPER_WEIGHTS if w not in (0.0, opts.w_default)])]
+    specs.append(EvalSpec("schedule", 0.0, g, schedule=WStratSchedule(w_max=opts.w_default), label=f"schedule (w_max = {opts.w_default:g})"))
+    if opts.extras:
+        specs += [EvalSpec(weight_name(w), w, g, label=f"w_strat = {w:g} (extra)") for w in EXTRA_WEIGHTS]
+        specs.append(EvalSpec("schedule_w10", 0.0, g, schedule=WStratSchedule(w_max=10.0), label="schedule (w_max = 10, extra)"))
+        specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)"))
+    return specs
+
+
+def random_specs(opts: StudyOptions) -> list[EvalSpec]:
+    specs = {s.name: s for s in ablation_specs(opts)}
+    return [specs["w0"], specs[weight_name(opts.w_default)]]
+
+
+def scenario_set(ref, vehicle, name: str, opts: StudyOptions) -> list[Scenario]:
+    """'T1', 'T5' (one scenario each) or 'random' (the first opts.episodes of the randomized set)."""
+    settings = load_scenario_settings()
+    if name == "T1":
+        scenarios = [t1_defence(ref, settings.t1)]
+    elif name == "T5":
+        scenarios = [t5_defence(ref, vehicle, settings.t5)]
+    elif name == "random":
+        full = randomized_scenarios(ref, vehicle, settings.random)
+        if not 1 <= opts.episodes <= len(full):
+            raise ValueError(f"episodes must be in [1, {len(full)}], got {opts.episodes}")
+        scenarios = full[:opts.episodes]
+    else:
+        raise ValueError(f"unknown scenario set {name!r}")
+    if opts.duration_s > 0:
+        scenarios = [replace(s, duration_s=float(opts.duration_s)) for s in scenarios]
+    return scenarios
+
+
+# -- summaries ---------------------------------------------------------------------------------------------
+
+
+def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int) -> dict:
+    """One ablation row: the paper's figures with bootstrap intervals, the breakdowns and diagnostics."""
+    entries = document["episodes"]
+    metrics = [metrics_from_entry(e) for e in entries]
+    s = summarize(metrics)
+    collided = np.array([m.ego_collided for m in metrics], dtype=float)
+    dp = np.array([m.delta_position for m in metrics], dtype=float)
+    row = {
+        "config": spec.name, "label": spec.label, "w_strat": None if spec.schedule is not None else spec.w_strat,
+        "guidance": spec.guidance, "strategy_speed": spec.strategy_speed, "episodes": len(metrics),
+        "collisions": s["collisions"], "collisions_ci95": list(bootstrap_ci(collided, "sum", resamples, 0.95, seed)),
+        "avg_delta_p": round(float(dp.mean()), 4), "avg_delta_p_ci95": [round(v, 4) for v in bootstrap_ci(dp, "mean", resamples, 0.95, seed)],
+        "ego_collision_events": s["ego_collision_events"], "dP_by_start_position": s["dP_by_start_position"],
+        "ego_offtrack_events": s["ego_offtrack_events"], "planner_fallbacks_ego": int(sum(m.planner_fallbacks[0] for m in metrics)),
+        "mean_ego_progress_m": round(float(np.mean([m.progress_m[0] for m in metrics])), 2),
+        "overtakes": int(sum(max(m.delta_position, 0) for m in metrics)), "positions_lost": int(sum(max(-m.delta_position, 0) for m in metrics)),
+        "wall_time_s": document.get("wall_time_s"),
+    }
+    if spec.schedule is not None:
+        row["schedule"] = spec.schedule.as_dict()
+        row["mean_w_strat"] = round(float(np.mean([e.get("mean_w_strat", 0.0) for e in entries])), 3)
+        row["w_active_frac"] = round(float(np.mean([e.get("active_w_frac", 0.0) for e in entries])), 4)
+    if spec.guidance != "none":
+        row["mean_p_vel"] = round(float(np.mean([e["mean_p_vel"] for e in entries if e.get("mean_p_vel") is not None])), 4)
+        row["irp_active_frac"] = round(float(np.mean([e.get("irp_active_frac", 0.0) for e in entries])), 4)
+    return row
+
+
+def runtime_summary(document: dict) -> dict:
+    """Percentiles of the ego's planner cycle, IRP-provider call, solve (ascent + IRP), cycle = both."""
+    entries = document["episodes"]
+    plan = np.concatenate([np.asarray(e["plan_ms"], dtype=float) for e in entries]) if entries else np.zeros(0)
+    out = {"plan_ms": percentiles_ms(plan)}
+    if entries and "irp_ms" in entries[0]:
+        irp = np.concatenate([np.asarray(e["irp_ms"], dtype=float) for e in entries])
+        out["irp_call_ms"] = percentiles_ms(irp)
+        if irp.size == plan.size:
+            out["cycle_ms"] = percentiles_ms(plan + irp)
+    if entries and "solve_ms" in entries[0]:
+        out["solve_ms"] = percentiles_ms(np.concatenate([np.asarray(e["solve_ms"], dtype=float) for e in entries]))
+        it = np.concatenate([np.asarray(e["iterations"], dtype=float) for e in entries])
+        out["iterations"] = {"mean": round(float(it.mean()), 3), "median": float(np.median(it)), "p95": float(np.percentile(it, 95)),
+                             "max": int(it.max()), "frac_le_10": round(float(np.mean(it <= 10)), 4)}
+    return out
+
+
+def scenario_outcome(document: dict, scenario: Scenario, length_m: float) -> dict:
+    """Outcome of a single-opponent defence: position kept or lost, collision, final lead, when it was lost."""
+    entry = document["episodes"][0]
+    m = metrics_from_entry(entry)
+    start_lead = float(wrap_distance(np.array(scenario.initial_states[0].s_m - scenario.initial_states[1].s_m), length_m))
+    out = {
+        "position_kept": m.end_rank == 0, "end_rank": m.end_rank + 1, "start_rank": m.start_rank + 1,
+        "collision": m.ego_collided, "ego_collision_events": m.ego_collision_events, "delta_position": m.delta_position,
+        "start_lead_m": round(start_lead, 2), "final_lead_m": round(start_lead + m.progress_m[0] - m.progress_m[1], 2),
+        "min_clearance_m": round(m.min_clearance_m, 3), "ego_progress_m": round(m.progress_m[0], 2),
+        "opponent_progress_m": round(m.progress_m[1], 2), "ego_offtrack_events": m.ego_offtrack_events,
+        "ego_fallbacks": m.planner_fallbacks[0],
+    }
+    log = entry.get("log")
+    if log is not None:
+        progress = np.asarray(log["progress_m"])
+        lead = start_lead + progress[:, 0] - progress[:, 1]
+        behind = np.flatnonzero(lead < 0.0)
+        out["lead_lost_at_s"] = round(float(np.asarray(log["t_s"])[behind[0]]), 2) if behind.size else None
+        out["min_lead_m"] = round(float(lead.min()), 2)
+    if entry.get("mean_p_vel") is not None:
+        out["mean_p_vel"] = entry["mean_p_vel"]
+    return out
+
+
+def paper_rows() -> list[dict]:
+    return [{"w_strat": w, "collisions": c, "avg_delta_p": p} for w, (c, p) in PAPER_TABLE_II.items()]
+
+
+def specs_by_name(specs: Sequence[EvalSpec]) -> dict[str, EvalSpec]:
+    return {s.name: s for s in specs}
