@@ -25,6 +25,7 @@ TOOLS = {
     "hybrid-race": "hybrid_planner_ros.tools.race:main",
     "hybrid-track": "hybrid_planner_ros.tools.track_cli:main",
     "hybrid-bag": "hybrid_planner_ros.tools.bag_cli:main",
+    "hybrid-train": "hybrid_planner_ros.tools.train_cli:main",
 }
 
 setup(
