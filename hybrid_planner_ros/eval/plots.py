@@ -35,15 +35,13 @@ def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, d
     fig, axes = plt.subplots(len(runs) + 1, 1, figsize=(12, 2.6 * len(runs) + 2.6), squeeze=False)
     axes = axes[:, 0]
     length = ref.length_m
-    s0 = None
-    for ax, (label, entry, outcome) in zip(axes, runs):
+    s0 = float(np.min(np.asarray(runs[0][1]["log"]["s_m"])[0])) - 20.0
+    unwrapped = [s0 + np.mod(np.asarray(entry["log"]["s_m"]) - s0, length) for _, entry, _ in runs]  # within one lap of s0
+    s_grid = np.linspace(min(u.min() for u in unwrapped) - 10.0, max(u.max() for u in unwrapped) + 10.0, 600)
+    for ax, (label, entry, outcome), s_unwrapped in zip(axes, runs, unwrapped):
         log = entry["log"]
         t = np.asarray(log["t_s"])
-        s, d = np.asarray(log["s_m"]), np.asarray(log["d_m"])
-        if s0 is None:
-            s0 = float(np.min(s[0])) - 20.0
-        s_unwrapped = s0 + np.mod(s - s0, length)  # the run stays within one lap of s0
-        s_grid = np.linspace(s_unwrapped.min() - 10.0, s_unwrapped.max() + 10.0, 600)
+        d = np.asarray(log["d_m"])
         ax.fill_between(s_grid, -ref.interp(ref.w_right_m, np.mod(s_grid, length)), ref.interp(ref.w_left_m, np.mod(s_grid, length)),
                         color="0.92", zorder=0)
         ax.plot(s_grid, ref.interp(ref.w_left_m, np.mod(s_grid, length)), color="0.4", lw=0.8)
@@ -64,10 +62,14 @@ def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, d
             for j, k in enumerate(pick):
                 rec = irps[k]
                 s_irp = s0 + np.mod(np.asarray(rec["s_m"]) - s0, length)
-                ax.plot(s_irp, rec["d_m"], ls="--", color=COLOURS["irp"], lw=1.0, alpha=0.9, label="IRP" if j == 0 else None)
+                inside = s_irp <= s_grid[-1]
+                ax.plot(s_irp[inside], np.asarray(rec["d_m"])[inside], ls="--", color=COLOURS["irp"], lw=1.0, alpha=0.9, label="IRP" if j == 0 else None)
                 ax.annotate(f"IRP t={rec['t_s']:.0f}", (s_irp[0], rec["d_m"][0]), fontsize=6, color=COLOURS["irp"],
                             textcoords="offset points", xytext=(2, -9))
-        verdict = ("kept the lead" if outcome["position_kept"] else "lost the lead") + (", collision" if outcome["collision"] else ", no collision")
+        ax.set_xlim(s_grid[0], s_grid[-1])
+        from hybrid_planner_ros.eval.studies import outcome_text
+
+        verdict = outcome_text(outcome) + (", collision" if outcome["collision"] else ", no collision")
         ax.set_title(f"{label}: {verdict}", fontsize=9)
         ax.set_ylabel("d [m]")
         ax.legend(loc="upper right", fontsize=7)
@@ -112,23 +114,24 @@ def plot_runtime(path: str | Path, series: Sequence[tuple[str, np.ndarray]], tit
     return path
 
 
-def plot_ablation(path: str | Path, rows: Sequence[dict], title: str, paper: Sequence[dict] = ()) -> Path:
-    """Collisions and avg dP against w_strat (rows with a w_strat; w = 0 drawn at 10^-0.5 on the log axis)."""
+def plot_ablation(path: str | Path, line_rows: Sequence[dict], level_rows: Sequence[dict], title: str, paper: Sequence[dict] = ()) -> Path:
+    """Collisions and avg dP against w_strat for ``line_rows`` (fixed weights; w = 0 drawn at 10^-0.5 on the
+    log axis) with their bootstrap 95 % intervals; ``level_rows`` (schedules, variants) as horizontal lines."""
     plt = _pyplot()
-    fixed = sorted((r for r in rows if r.get("w_strat") is not None), key=lambda r: r["w_strat"])
+    fixed = sorted(line_rows, key=lambda r: r["w_strat"])
     x = np.array([r["w_strat"] if r["w_strat"] > 0 else 10 ** -0.5 for r in fixed])
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    styles = ["-.", "--", ":", (0, (5, 1)), (0, (3, 1, 1, 1))]
     for ax, key, ci in ((axes[0], "collisions", "collisions_ci95"), (axes[1], "avg_delta_p", "avg_delta_p_ci95")):
         y = np.array([r[key] for r in fixed], dtype=float)
         lo = np.array([r[ci][0] for r in fixed])
         hi = np.array([r[ci][1] for r in fixed])
-        ax.errorbar(x, y, yerr=[y - lo, hi - y], fmt="o-", capsize=3, label="ours (95 % bootstrap)")
+        ax.errorbar(x, y, yerr=[y - lo, hi - y], fmt="o-", capsize=3, label="ours, fixed w_strat (95 % bootstrap)")
         if paper:
             px = np.array([p["w_strat"] if p["w_strat"] > 0 else 10 ** -0.5 for p in paper])
             ax.plot(px, [p[key] for p in paper], "s--", color="0.5", label="paper Table II")
-        for r in rows:
-            if r.get("w_strat") is None:
-                ax.axhline(r[key], color="tab:green", lw=0.8, ls="-.", label=r["label"])
+        for k, r in enumerate(level_rows):
+            ax.axhline(r[key], color=f"C{k + 2}", lw=1.0, ls=styles[k % len(styles)], label=r["label"])
         ax.set_xscale("log")
         ax.set_xlabel("w_strat (w = 0 drawn at 0.3)")
         ax.set_ylabel(key)

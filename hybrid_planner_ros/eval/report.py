@@ -22,6 +22,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Sequence
 
+from hybrid_planner_ros.eval.studies import outcome_text
+
 REQUIRED_KEYS = ("episodes", "ablation", "scenarios")
 
 
@@ -104,7 +106,7 @@ def scenarios_markdown(outcomes: dict, labels: dict, command: str, seed: int, gu
               "|---|---|---|---|---|---|---|---|---|---|---|"]
     for scen, configs in outcomes.items():
         for name, o in configs.items():
-            lines.append(f"| {scen} | {labels.get(name, name)} | {'position kept' if o['position_kept'] else 'position lost'} | "
+            lines.append(f"| {scen} | {labels.get(name, name)} | {outcome_text(o)} | "
                          f"{'yes (' + str(o['ego_collision_events']) + ')' if o['collision'] else 'no'} | {o['start_lead_m']:.1f} | "
                          f"{o['final_lead_m']:.1f} | {o.get('min_lead_m', float('nan')):.1f} | {o.get('lead_lost_at_s') if o.get('lead_lost_at_s') is not None else '-'} | "
                          f"{o['min_clearance_m']:.2f} | {o['ego_progress_m']:.0f} | {o.get('mean_p_vel', '-')} |")

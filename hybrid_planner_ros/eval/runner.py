@@ -7,7 +7,9 @@ scenario's p_vel):
 * guidance "game": ``GameIRP`` (theta* by ascent on the learned potential, warm-started) gives the IRP and,
   with ``strategy_speed``, p_vel = theta*.p_vel (else the scenario's p_vel: the IRP-only variant);
 * guidance "fixed": ``FixedThetaIRP`` with one fixed theta (the preliminary stand-in for the model);
-* w_strat fixed, or per call from a ``WStratSchedule`` (``schedule``).
+* w_strat fixed, or per call from a ``WStratSchedule`` (``schedule``);
+* ``strategy_form`` "paper" (J_strat as the planner computes it) or "per_metre" (J_strat divided by the
+  candidate's length, ``per_metre.py``).
 
 Episodes run exactly as ``sim.run_episodes`` runs them: episode k of a set gets ``episode_seeds(n, seed)[k]``
 and a fresh set of policies, built inside the worker from the process caches (track, planner, model), so a
@@ -39,6 +41,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.eval.per_metre import PerMetreStrategyPolicy
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
 from hybrid_planner_ros.eval.schedule import ScheduledSamplingPolicy, WStratSchedule
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
@@ -51,6 +54,7 @@ from hybrid_planner_ros.sim.simulator import Simulator
 
 CACHE_VERSION = 1
 GUIDANCE = ("none", "game", "fixed")
+STRATEGY_FORMS = ("paper", "per_metre")  # J_strat = int |d - d_IRP| ds, or that divided by the candidate's length
 MIDDLE_THETA = (0.975, 0.65, 0.255, 0.5)  # the middle of every Table I range (p_vel, p_amp, p_decay, p_block)
 
 
@@ -63,9 +67,12 @@ class EvalSpec:
     guidance: str = "none"
     strategy_speed: bool = True
     schedule: WStratSchedule | None = None
+    strategy_form: str = "paper"
     label: str = ""
 
     def __post_init__(self) -> None:
+        if self.strategy_form not in STRATEGY_FORMS:
+            raise ValueError(f"strategy_form must be one of {STRATEGY_FORMS}, got {self.strategy_form!r}")
         if self.guidance not in GUIDANCE:
             raise ValueError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
         if not (math.isfinite(self.w_strat) and self.w_strat >= 0.0):
@@ -164,7 +171,9 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
     planner = cached_planner(scenario.track_name, _planner_config(context.planner_config_path))
     timed = TimedPlanner(planner)
     provider = _provider(spec, context, scenario)
-    if spec.schedule is not None:
+    if spec.strategy_form == "per_metre":
+        ego = PerMetreStrategyPolicy(timed, spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider, schedule=spec.schedule)
+    elif spec.schedule is not None:
         ego = ScheduledSamplingPolicy(timed, spec.schedule, p_vel=scenario.p_vel[0], irp_provider=provider)
     else:
         ego = SamplingPolicy(timed, w_strat=spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider)
@@ -256,9 +265,10 @@ class Progress:
 
 def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], context: EvalContext, seed: int = 0, workers: int = 2,
                cache_dir: str | Path = "runs/eval", force: bool = False, progress: bool = True, checkpoint_every: int = 20,
-               log: Callable[[str], None] | None = None) -> dict:
+               log: Callable[[str], None] | None = None, cached_only: bool = False) -> dict | None:
     """Run (or load from the cache) one configuration on ``scenarios``; returns the cache document
-    {key, settings, complete, wall_time_s, cached, episodes: [entry, ...] in set order}."""
+    {key, settings, complete, wall_time_s, cached, episodes: [entry, ...] in set order}. With ``cached_only``
+    nothing runs: the document if the cache is complete, else None."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     key, settings = cache_key(spec, context, scenarios, seed)
@@ -278,6 +288,8 @@ def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], contex
                 if log:
                     log(f"{study}/{spec.name}: cached ({len(done)} episodes, {path})")
                 return document
+    if cached_only:
+        return None
     seeds = episode_seeds(len(scenarios), seed)
     jobs = [(k, sc, s, spec, context) for k, (sc, s) in enumerate(zip(scenarios, seeds)) if k not in done]
     if log:
@@ -303,8 +315,9 @@ def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], contex
             if new % checkpoint_every == 0:
                 save(False)
     else:
-        methods = multiprocessing.get_all_start_methods()
-        ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        from hybrid_planner_ros.sim.runner import process_context  # fork unless rclpy is loaded
+
+        ctx = process_context()
         with ctx.Pool(processes=min(workers, len(jobs))) as pool:
             for entry in pool.imap_unordered(run_episode_job, jobs, chunksize=1):
                 done[entry["index"]] = entry

@@ -6,7 +6,7 @@
 * random / ablation: the first ``episodes`` of the randomized set (200, seed in config/scenarios.yaml),
   ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline, no guidance), the w_strat
   schedule, and extra rows that explain the result (smaller weights, the schedule at a smaller w_max, the
-  strategy's speed without its path). ``random`` is the w_strat = 0 and w_default rows of the ablation.
+  strategy's speed without its path, the per-metre strategic term of per_metre.py). ``random`` is the w_strat = 0 and w_default rows of the ablation.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ from hybrid_planner_ros.sim.metrics import summarize, wrap_distance
 from hybrid_planner_ros.sim.scenarios import Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
 
 PAPER_WEIGHTS = (0.0, 1e2, 1e4, 1e6, 1e8)
-EXTRA_WEIGHTS = (1.0, 10.0)
+EXTRA_WEIGHTS = (10.0,)
+PER_METRE_WEIGHT = 1e3  # nearest power of ten to the measured break-even weight of J_strat / L (406, cost_scales.md)
 PAPER_TABLE_II = {0.0: (14, 0.54), 1e2: (11, 0.56), 1e4: (6, 0.61), 1e6: (9, 0.48), 1e8: (21, 0.32)}
 
 
@@ -65,9 +66,13 @@ def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
              for w in (0.0, opts.w_default, *[w for w in PAPER_WEIGHTS if w not in (0.0, opts.w_default)])]
     specs.append(EvalSpec("schedule", 0.0, g, schedule=WStratSchedule(w_max=opts.w_default), label=f"schedule (w_max = {opts.w_default:g})"))
     if opts.extras:
+        specs.append(EvalSpec("pm1e3", PER_METRE_WEIGHT, g, strategy_form="per_metre",
+                              label=f"per-metre J_strat, w = {PER_METRE_WEIGHT:g} (extra, beyond the paper)"))
+        specs.append(EvalSpec("schedule_pm1e3", 0.0, g, schedule=WStratSchedule(w_max=PER_METRE_WEIGHT), strategy_form="per_metre",
+                              label=f"schedule with per-metre J_strat, w_max = {PER_METRE_WEIGHT:g} (extra, beyond the paper)"))
+        specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)"))
         specs += [EvalSpec(weight_name(w), w, g, label=f"w_strat = {w:g} (extra)") for w in EXTRA_WEIGHTS]
         specs.append(EvalSpec("schedule_w10", 0.0, g, schedule=WStratSchedule(w_max=10.0), label="schedule (w_max = 10, extra)"))
-        specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)"))
     return specs
 
 
@@ -107,7 +112,7 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int) -> di
     dp = np.array([m.delta_position for m in metrics], dtype=float)
     row = {
         "config": spec.name, "label": spec.label, "w_strat": None if spec.schedule is not None else spec.w_strat,
-        "guidance": spec.guidance, "strategy_speed": spec.strategy_speed, "episodes": len(metrics),
+        "guidance": spec.guidance, "strategy_speed": spec.strategy_speed, "strategy_form": spec.strategy_form, "episodes": len(metrics),
         "collisions": s["collisions"], "collisions_ci95": list(bootstrap_ci(collided, "sum", resamples, 0.95, seed)),
         "avg_delta_p": round(float(dp.mean()), 4), "avg_delta_p_ci95": [round(v, 4) for v in bootstrap_ci(dp, "mean", resamples, 0.95, seed)],
         "ego_collision_events": s["ego_collision_events"], "dP_by_start_position": s["dP_by_start_position"],
@@ -145,7 +150,8 @@ def runtime_summary(document: dict) -> dict:
 
 
 def scenario_outcome(document: dict, scenario: Scenario, length_m: float) -> dict:
-    """Outcome of a single-opponent defence: position kept or lost, collision, final lead, when it was lost."""
+    """Outcome of a single-opponent defence: position kept or lost at the end (and whether the lead was held
+    throughout or lost and regained), collision, final and smallest lead [m], when it was first lost [s]."""
     entry = document["episodes"][0]
     m = metrics_from_entry(entry)
     start_lead = float(wrap_distance(np.array(scenario.initial_states[0].s_m - scenario.initial_states[1].s_m), length_m))
@@ -164,9 +170,20 @@ def scenario_outcome(document: dict, scenario: Scenario, length_m: float) -> dic
         behind = np.flatnonzero(lead < 0.0)
         out["lead_lost_at_s"] = round(float(np.asarray(log["t_s"])[behind[0]]), 2) if behind.size else None
         out["min_lead_m"] = round(float(lead.min()), 2)
+        out["lead_held_throughout"] = bool(behind.size == 0)
     if entry.get("mean_p_vel") is not None:
         out["mean_p_vel"] = entry["mean_p_vel"]
     return out
+
+
+def outcome_text(outcome: dict) -> str:
+    """'kept the lead throughout', 'overtaken at 9.4 s, ahead again at the end' or 'lost the lead at 4.4 s'."""
+    if outcome["position_kept"]:
+        if outcome.get("lead_held_throughout", True):
+            return "kept the lead throughout"
+        return f"overtaken at {outcome['lead_lost_at_s']:.1f} s, ahead again at the end"
+    lost = outcome.get("lead_lost_at_s")
+    return "lost the lead" + (f" at {lost:.1f} s" if lost is not None else "")
 
 
 def paper_rows() -> list[dict]:

@@ -320,8 +320,9 @@ def _local_results(jobs: list[tuple[DatagenSettings, int]], workers: int) -> Ite
         for job in jobs:
             yield _simulate_job(job)
         return
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    from hybrid_planner_ros.sim.runner import process_context  # fork unless rclpy is loaded
+
+    context = process_context()
     with context.Pool(processes=min(workers, len(jobs))) as pool:
         yield from pool.imap_unordered(_simulate_job, jobs, chunksize=1)
 

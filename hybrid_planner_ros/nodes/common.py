@@ -40,7 +40,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         node = factory()
         rclpy.spin(node)
     except NodeStartupError as err:
-        print(f"{name}: error: {err}", file=sys.stderr)
+        print(f"{name}: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, whatever the cause
         return 1
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass

@@ -1,0 +1,334 @@
+"""hybrid-eval: reproduce the paper's evaluation (T1/T5 defences, Table II ablation, runtime) and the w_strat schedule.
+
+    hybrid-eval scenarios   T1 and T5: baseline vs hybrid (and hybrid with the scenario's p_vel); Fig. 4-like PNGs
+    hybrid-eval random      the randomized set: baseline vs hybrid (collisions, avg dP)
+    hybrid-eval ablation    w_strat in {0, 1e2, 1e4, 1e6, 1e8}, the schedule and extra rows; bootstrap CIs; runtime;
+                            the scale of the cost terms
+    hybrid-eval runtime     the runtime tables and histograms of the cached runs (runs what is missing)
+    hybrid-eval all         scenarios + ablation (everything above)
+    hybrid-eval estimate    time a few episodes and project the wall time of `all`
+
+Episodes run over --workers processes; every configuration's episodes are cached in
+runs/eval/<track>-<set>/<config>.json and skipped when the settings match (see hybrid_planner_ros/eval/runner.py).
+Outputs go to --out (docs/results; other tracks: docs/results/<track>), with the command and seed in
+every file. See docs/evaluation.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_MODEL = "models/game_model.pt"
+
+
+class CliError(Exception):
+    """A user error: printed as 'hybrid-eval: error: ...' with exit status 2."""
+
+
+def _say(message: str) -> None:
+    print(f"hybrid-eval: {message}", file=sys.stderr, flush=True)
+
+
+def _pin_threads() -> None:
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+
+
+class Session:
+    """What one invocation shares: options, reference, context, output folder and the command line."""
+
+    def __init__(self, args: argparse.Namespace, argv: list[str]) -> None:
+        from hybrid_planner_ros.eval.runner import EvalContext
+        from hybrid_planner_ros.eval.studies import StudyOptions
+        from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+        from hybrid_planner_ros.track.io import vendored_track_names
+
+        if args.track not in vendored_track_names():
+            raise CliError(f"unknown track {args.track!r}; vendored tracks: {', '.join(vendored_track_names())}")
+        if args.workers < 1:
+            raise CliError(f"--workers must be >= 1, got {args.workers}")
+        self.model_ok = args.guidance != "game" or Path(args.model).is_file()
+        if not self.model_ok and not args.only:
+            raise CliError(f"model file not found: {args.model} (train it with hybrid-train, or use --guidance fixed)")
+        self.args = args
+        self.command = "hybrid-eval " + " ".join(argv)
+        self.opts = StudyOptions(guidance=args.guidance, w_default=args.w_default, episodes=args.episodes, duration_s=args.duration,
+                                 extras=True)
+        self.ref, self.vehicle = cached_reference(args.track), cached_vehicle()
+        self.context = EvalContext(track=args.track, model_path=args.model if args.guidance == "game" else None,
+                                   fixed_theta=tuple(args.fixed_theta))
+        default_out = Path(args.out) if args.track == "YasMarina" else Path(args.out) / args.track
+        self.out = default_out
+        self.out.mkdir(parents=True, exist_ok=True)
+        suffix = "" if (args.episodes == 200 and args.duration == 0) else f"-n{args.episodes}-d{args.duration:g}"
+        self.random_study = f"{args.track}-random{suffix}"
+        self.scenario_study = f"{args.track}-scenarios" + ("" if args.duration == 0 else f"-d{args.duration:g}")
+        if args.guidance == "game" and self.model_ok:
+            from hybrid_planner_ros.eval.runner import file_sha256
+
+            self.guidance = f"GameIRP, model {args.model} (sha256 {file_sha256(args.model)[:12]})"
+        elif args.guidance == "game":
+            self.guidance = f"GameIRP, model {args.model} (missing)"
+        else:
+            self.guidance = f"FixedThetaIRP theta = {tuple(args.fixed_theta)} (PRELIMINARY stand-in for the trained model)"
+        self.walls: dict[str, float] = {}
+
+    def base_sections(self) -> dict:
+        a = self.args
+        return {"track": a.track, "seed": a.seed, "guidance": self.guidance, "w_default": a.w_default,
+                "bootstrap": {"resamples": a.bootstrap, "level": 0.95, "seed": a.seed}}
+
+    def run(self, study: str, spec, scenarios, cached_only: bool = False, **context_changes) -> dict | None:
+        from dataclasses import replace
+
+        from hybrid_planner_ros.eval.runner import run_config
+
+        context = replace(self.context, **context_changes) if context_changes else self.context
+        doc = run_config(study, spec, scenarios, context, seed=self.args.seed, workers=self.args.workers, cache_dir=self.args.cache,
+                         force=self.args.force and not cached_only, progress=not self.args.quiet, log=_say, cached_only=cached_only)
+        if doc is not None:
+            self.walls[f"{study}/{spec.name}"] = doc["wall_time_s"]
+        return doc
+
+
+# -- studies ----------------------------------------------------------------------------------------------
+
+
+def cmd_scenarios(session: Session) -> dict:
+    from hybrid_planner_ros.eval import plots, report
+    from hybrid_planner_ros.eval.studies import scenario_outcome, scenario_set, scenario_specs
+
+    specs = scenario_specs(session.opts)
+    outcomes, labels = {}, {s.name: s.label for s in specs}
+    for name in ("T1", "T5"):
+        scenario = scenario_set(session.ref, session.vehicle, name, session.opts)[0]
+        runs = []
+        outcomes[name] = {}
+        for spec in specs:
+            doc = session.run(f"{session.scenario_study}-{name}", spec, [scenario], record_log=True, irp_record_period_s=1.0)
+            outcome = scenario_outcome(doc, scenario, session.ref.length_m)
+            outcomes[name][spec.name] = outcome
+            runs.append((spec.label, doc["episodes"][0], outcome))
+        plots.plot_scenario(session.out / f"scenario_{name}.png", f"{name} on {session.args.track} ({session.command}, seed {session.args.seed})",
+                            session.ref, runs, runs[0][2]["start_lead_m"])
+    (session.out / "scenarios.md").write_text(report.scenarios_markdown(outcomes, labels, session.command, session.args.seed, session.guidance))
+    sections = {**session.base_sections(), "scenarios": outcomes, "scenario_labels": labels,
+                "commands": {"scenarios": session.command}, "wall_time_s": dict(session.walls)}
+    report.merge_results(session.out / "results.json", sections)
+    return outcomes
+
+
+def _random_docs(session: Session, specs) -> dict:
+    """The documents of ``specs`` on the randomized set: extra rows run only with --extras (else they are
+    taken when their cache is complete and left out when not); --only runs just the named ones."""
+    from hybrid_planner_ros.eval.studies import scenario_set
+
+    scenarios = scenario_set(session.ref, session.vehicle, "random", session.opts)
+    only = set(session.args.only.split(",")) if session.args.only else None
+    docs = {}
+    for spec in specs:
+        extra = _is_extra(spec)
+        skip = (only is not None and spec.name not in only) or (only is None and extra and not session.args.extras)
+        doc = session.run(session.random_study, spec, scenarios, cached_only=skip)
+        if doc is not None:
+            docs[spec.name] = doc
+    return docs
+
+
+def cmd_random(session: Session) -> dict:
+    from hybrid_planner_ros.eval import report
+    from hybrid_planner_ros.eval.studies import random_specs, set_summary
+
+    specs = random_specs(session.opts)
+    docs = _random_docs(session, specs)
+    a = session.args
+    rows = {"baseline": set_summary(docs[specs[0].name], specs[0], a.bootstrap, a.seed),
+            "hybrid": set_summary(docs[specs[1].name], specs[1], a.bootstrap, a.seed)}
+    (session.out / "random.md").write_text(report.random_markdown(rows, session.command, a.seed, session.guidance))
+    report.merge_results(session.out / "results.json", {**session.base_sections(), "episodes": a.episodes, "random": rows,
+                                                         "commands": {"random": session.command}, "wall_time_s": dict(session.walls)})
+    return rows
+
+
+def _runtime(session: Session, docs: dict, specs) -> dict:
+    import numpy as np
+
+    from hybrid_planner_ros.eval import plots, report
+    from hybrid_planner_ros.eval.studies import runtime_summary, weight_name
+
+    runtime = {name: runtime_summary(doc) for name, doc in docs.items()}
+    labels = {s.name: s.label for s in specs}
+    (session.out / "runtime.md").write_text(report.runtime_markdown(runtime, labels, session.command, session.args.seed, session.guidance))
+    series = [("planner cycle, baseline ego", np.concatenate([e["plan_ms"] for e in docs["w0"]["episodes"]]))]
+    hybrid = docs.get(weight_name(session.args.w_default))
+    if hybrid is not None:
+        series.append((f"planner cycle, hybrid ego (w_strat {session.args.w_default:g})", np.concatenate([e["plan_ms"] for e in hybrid["episodes"]])))
+        if "solve_ms" in hybrid["episodes"][0]:
+            series.append(("theta optimisation + IRP (GameIRP solve)", np.concatenate([e["solve_ms"] for e in hybrid["episodes"]])))
+        else:
+            series.append(("IRP provider call", np.concatenate([e["irp_ms"] for e in hybrid["episodes"]])))
+    plots.plot_runtime(session.out / "runtime.png", series, f"{session.command}, seed {session.args.seed}")
+    return runtime
+
+
+def cmd_ablation(session: Session) -> dict:
+    from hybrid_planner_ros.eval import plots, report
+    from hybrid_planner_ros.eval.costscale import cost_scales
+    from hybrid_planner_ros.eval.runner import _planner_config, _provider, warm_caches
+    from hybrid_planner_ros.eval.studies import PAPER_WEIGHTS, ablation_specs, paper_rows, random_specs, scenario_set, set_summary
+    from hybrid_planner_ros.sim.runner import cached_planner
+
+    a = session.args
+    specs = ablation_specs(session.opts)
+    docs = _random_docs(session, specs)
+    if a.only:
+        return {"ran": sorted(docs)}
+    specs = [s for s in specs if s.name in docs]
+    rows = [set_summary(docs[s.name], s, a.bootstrap, a.seed) for s in specs]
+    paper_names = {s.name for s in specs if s.schedule is None and s.w_strat in PAPER_WEIGHTS and s.strategy_speed
+                   and not s.label.endswith("(extra)")}
+    main = sorted((r for r in rows if r["config"] in paper_names), key=lambda r: r["w_strat"])
+    schedule = next(r for r in rows if r["config"] == "schedule")
+    extra = [r for r in rows if r["config"] not in paper_names and r["config"] != "schedule"]
+    table = main + [schedule] + extra
+    (session.out / "ablation.md").write_text(report.ablation_markdown(table, paper_rows(), session.command, a.seed, session.guidance, a.bootstrap))
+    line = main + [r for r in extra if r["w_strat"] is not None and r["strategy_form"] == "paper" and r["strategy_speed"]
+                   and r["config"] != "w0_theta_speed"]
+    levels = [schedule] + [r for r in extra if r not in line]
+    plots.plot_ablation(session.out / "ablation.png", line, levels, f"{session.command}, seed {a.seed}", paper_rows())
+    rspecs = random_specs(session.opts)
+    random_rows = {"baseline": next(r for r in rows if r["config"] == rspecs[0].name), "hybrid": next(r for r in rows if r["config"] == rspecs[1].name)}
+    (session.out / "random.md").write_text(report.random_markdown(random_rows, session.command, a.seed, session.guidance))
+    runtime = _runtime(session, docs, specs)
+    # scale of the cost terms at the first observation of the first 30 episodes
+    warm_caches(session.context, [s for s in specs if s.guidance != "none"][:1] or specs[:1])
+    planner = cached_planner(a.track, _planner_config(None))
+    guided = next((s for s in specs if s.guidance != "none"), None)
+    scen = scenario_set(session.ref, session.vehicle, "random", session.opts)[:30]
+    provider = _provider(guided, session.context, scen[0]) if guided is not None else None
+    scales = cost_scales(planner, scen, None if provider is None else provider.provider, PAPER_WEIGHTS + (1.0, 10.0))
+    (session.out / "cost_scales.md").write_text(report.cost_scales_markdown(scales, session.command, a.seed, session.guidance))
+    sections = {**session.base_sections(), "episodes": a.episodes, "ablation": main, "schedule": schedule, "extra_rows": extra,
+                "paper_table_ii": paper_rows(), "random": random_rows, "runtime": runtime, "cost_scales": scales,
+                "labels": {s.name: s.label for s in specs},
+                "commands": {"ablation": session.command, "random": session.command, "runtime": session.command},
+                "wall_time_s": dict(session.walls)}
+    report.merge_results(session.out / "results.json", sections)
+    return {"ablation": main, "schedule": schedule, "extra_rows": extra}
+
+
+def cmd_runtime(session: Session) -> dict:
+    from hybrid_planner_ros.eval.studies import ablation_specs
+
+    specs = ablation_specs(session.opts)
+    return _runtime(session, _random_docs(session, specs), specs)
+
+
+def cmd_all(session: Session) -> dict:
+    start = time.perf_counter()
+    out = {"scenarios": cmd_scenarios(session), **cmd_ablation(session)}
+    from hybrid_planner_ros.eval import report
+
+    elapsed = round(time.perf_counter() - start, 1)
+    fresh = round(sum(session.walls.values()), 1)
+    report.merge_results(session.out / "results.json", {**session.base_sections(), "commands": {"all": session.command},
+                                                         "wall_time_s": {"all_this_call": elapsed, "all_fresh_sum_of_configs": fresh}})
+    _say(f"all: {elapsed:.0f} s this call; {fresh:.0f} s summed over the configurations' own runs")
+    return {"wall_time_s": elapsed, "fresh_wall_time_s": fresh}
+
+
+def cmd_estimate(session: Session) -> dict:
+    """Time --estimate-episodes episodes of the baseline and the hybrid; project `all` (every configuration fresh)."""
+    from hybrid_planner_ros.eval.studies import ablation_specs, random_specs, scenario_set, scenario_specs
+
+    a = session.args
+    k = a.estimate_episodes
+    scenarios = scenario_set(session.ref, session.vehicle, "random", session.opts)[:k]
+    base, hyb = random_specs(session.opts)
+    per = {}
+    for spec in (base, hyb):
+        t0 = time.perf_counter()
+        from hybrid_planner_ros.eval.runner import run_config
+
+        run_config(f"{a.track}-estimate", spec, scenarios, session.context, seed=a.seed, workers=a.workers, cache_dir=a.cache, force=True,
+                   progress=False)
+        per[spec.guidance] = (time.perf_counter() - t0) / k
+    specs = ablation_specs(session.opts)
+    duration = scenarios[0].duration_s
+    scen = scenario_set(session.ref, session.vehicle, "T1", session.opts)[0].duration_s / duration
+    # scenario configurations have one episode each and run in this process: one core, no parallelism
+    scenario_s = 2 * scen * sum(per["none"] if s.guidance == "none" else per[hyb.guidance] for s in scenario_specs(session.opts)) * a.workers
+
+    def projected(chosen) -> float:
+        return a.episodes * sum(per["none"] if s.guidance == "none" else per[hyb.guidance] for s in chosen) + scenario_s
+
+    required = [s for s in specs if not _is_extra(s)]
+    return {"episodes_timed": k, "wall_s_per_episode": {g: round(v, 3) for g, v in per.items()},
+            "configs_all": len(required), "projected_all_min": round(projected(required) / 60.0, 1),
+            "configs_with_extras": len(specs), "projected_all_with_extras_min": round(projected(specs) / 60.0, 1)}
+
+
+def _is_extra(spec) -> bool:
+    return "extra" in spec.label
+
+
+COMMANDS = {"scenarios": cmd_scenarios, "random": cmd_random, "ablation": cmd_ablation, "runtime": cmd_runtime, "all": cmd_all,
+            "estimate": cmd_estimate}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hybrid-eval", description=__doc__.split("\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n", 2)[2])
+    parser.add_argument("command", choices=sorted(COMMANDS))
+    parser.add_argument("--track", default="YasMarina", help="vendored track (default YasMarina)")
+    parser.add_argument("--seed", type=int, default=0, help="episode seeds (SeedSequence children) and bootstrap seed (default 0)")
+    parser.add_argument("--episodes", type=int, default=200, help="first N episodes of the randomized set (default 200)")
+    parser.add_argument("--duration", type=float, default=0.0, help="override every episode's duration [s] (0: the scenario's)")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument("--guidance", choices=("game", "fixed"), default="game",
+                        help="game: GameIRP with --model; fixed: FixedThetaIRP with --fixed-theta (preliminary)")
+    parser.add_argument("--model", default=DEFAULT_MODEL, help=f"game model file (default {DEFAULT_MODEL})")
+    parser.add_argument("--fixed-theta", type=float, nargs=4, default=[0.975, 0.65, 0.255, 0.5], metavar=("P_VEL", "P_AMP", "P_DECAY", "P_BLOCK"),
+                        help="theta of --guidance fixed (default: the middle of the Table I ranges)")
+    parser.add_argument("--w-default", type=float, default=1e4, help="w_strat of the hybrid and w_max of the schedule (default 1e4)")
+    parser.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples (default 2000)")
+    parser.add_argument("--extras", action="store_true",
+                        help="also run the extra ablation rows (without it they are reported only when already cached)")
+    parser.add_argument("--only", default="", help="ablation/random: run only these comma-separated configurations, no report")
+    parser.add_argument("--estimate-episodes", type=int, default=4, help="episodes per configuration timed by `estimate` (default 4)")
+    parser.add_argument("--cache", default="runs/eval", help="cache folder (default runs/eval)")
+    parser.add_argument("--out", default="docs/results", help="results folder (default docs/results; other tracks: <out>/<track>)")
+    parser.add_argument("--force", action="store_true", help="rerun configurations even when cached")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    _pin_threads()
+    try:
+        session = Session(args, argv)
+        start = time.perf_counter()
+        result = COMMANDS[args.command](session)
+        _say(f"{args.command}: done in {time.perf_counter() - start:.1f} s; results in {session.out}")
+        print(json.dumps(result, default=str)[:4000])
+    except (CliError, FileNotFoundError) as err:
+        print(f"hybrid-eval: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

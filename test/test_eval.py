@@ -1,0 +1,209 @@
+"""Tests of the evaluation (hybrid_planner_ros.eval, hybrid-eval): bootstrap intervals, the w_strat schedule,
+the result file's schema, the cache (resume and skip), determinism and equality with sim.run_episodes.
+Tiny sets only: 2 episodes of 2 s."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hybrid_planner_ros.eval.runner import EvalContext, EvalSpec, cache_key, run_config
+from hybrid_planner_ros.eval.schedule import WStratSchedule
+from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
+from hybrid_planner_ros.sim import BaselinePolicyFactory, cached_reference, cached_vehicle, randomized_scenarios, run_episodes
+
+
+@pytest.fixture(scope="module")
+def tiny_set():
+    ref = cached_reference("YasMarina")
+    return [replace(s, duration_s=2.0) for s in randomized_scenarios(ref, cached_vehicle())[:2]]
+
+
+# -- bootstrap -----------------------------------------------------------------------------------------------
+
+
+def test_bootstrap_constant_data_gives_a_point():
+    assert bootstrap_ci(np.full(50, 3.0), "mean", 500, seed=1) == (3.0, 3.0)
+    assert bootstrap_ci(np.ones(20), "sum", 500, seed=1) == (20.0, 20.0)
+
+
+def test_bootstrap_matches_the_normal_approximation_on_a_known_case():
+    # 100 zeros and 100 ones: mean 0.5, standard error sqrt(0.25 / 200) = 0.0354, 95 % half-width 0.0693
+    x = np.r_[np.zeros(100), np.ones(100)]
+    low, high = bootstrap_ci(x, "mean", 4000, 0.95, seed=0)
+    assert low == pytest.approx(0.5 - 0.0693, abs=0.012) and high == pytest.approx(0.5 + 0.0693, abs=0.012)
+    # the count of ones: 100 +- 1.96 * sqrt(200 * 0.25) = 100 +- 13.9
+    low, high = bootstrap_ci(x, "sum", 4000, 0.95, seed=0)
+    assert low == pytest.approx(86.1, abs=2.5) and high == pytest.approx(113.9, abs=2.5)
+    assert bootstrap_ci(x, "mean", 1000, seed=7) == bootstrap_ci(x, "mean", 1000, seed=7)
+
+
+def test_bootstrap_rejects_bad_input():
+    for bad in ([], [np.nan, 1.0], np.ones((2, 2))):
+        with pytest.raises(ValueError):
+            bootstrap_ci(bad)
+    with pytest.raises(ValueError):
+        bootstrap_ci([1.0], "median")
+    with pytest.raises(ValueError):
+        bootstrap_ci([1.0], level=1.0)
+
+
+def test_percentiles_ms():
+    p = percentiles_ms(np.arange(1, 101, dtype=float))
+    assert p["n"] == 100 and p["median_ms"] == 50.5 and p["max_ms"] == 100.0 and p["p99_ms"] == pytest.approx(99.01)
+    assert percentiles_ms([]) == {}
+
+
+# -- schedule ------------------------------------------------------------------------------------------------
+
+
+def test_schedule_is_high_when_close_behind_and_closing_or_close_ahead_and_low_otherwise():
+    sch = WStratSchedule(w_max=1e4, behind_range_m=40.0, ahead_range_m=30.0, closing_ref_mps=5.0, closing_offset_mps=1.0)
+    # close behind and closing fast: full weight
+    assert sch.weight_from_factor(sch.factor([-1.0], [10.0])) == pytest.approx(1e4 * (1 - 1 / 40))
+    # behind and closing: more weight the closer and the faster
+    assert sch.factor([-10.0], [4.0]) > sch.factor([-30.0], [4.0]) > 0.0
+    assert sch.factor([-10.0], [4.0]) > sch.factor([-10.0], [1.0]) > 0.0
+    # behind but dropping back faster than the offset: nothing
+    assert sch.factor([-5.0], [-2.0]) == 0.0
+    # close ahead: weight regardless of speeds; far away either side: nothing
+    assert sch.factor([5.0], [-20.0]) == pytest.approx(1 - 5 / 30)
+    assert sch.factor([45.0], [0.0]) == 0.0 and sch.factor([-45.0], [20.0]) == 0.0
+    # several opponents: the most pressing one; no opponent: w_min
+    assert sch.factor([-30.0, 3.0], [2.0, 0.0]) == pytest.approx(0.9)
+    assert WStratSchedule(w_max=10.0, w_min=2.0).weight_from_factor(sch.factor([], [])) == 2.0
+    with pytest.raises(ValueError):
+        WStratSchedule(w_max=1.0, w_min=2.0)
+
+
+def test_schedule_weight_from_an_observation_wraps_the_gap(tiny_set):
+    from hybrid_planner_ros.sim import ConstantSpeedPolicy, Simulator
+
+    ref = cached_reference("YasMarina")
+    sim = Simulator(ref, cached_vehicle(), tiny_set[0], [ConstantSpeedPolicy(ref)] * 3)
+    obs = sim.observation()
+    sch = WStratSchedule()
+    half = 0.5 * ref.length_m
+    gaps = np.mod(obs.s_m[1:] - obs.s_m[0] + half, ref.length_m) - half
+    expected = sch.weight_from_factor(sch.factor(gaps, obs.s_dot_mps[1:] - obs.s_dot_mps[0]))
+    assert sch.weight(0, obs, ref.length_m) == pytest.approx(expected)
+    assert 0.0 <= expected <= sch.w_max
+
+
+# -- runner: equality with run_episodes, determinism, cache ---------------------------------------------------
+
+
+def test_baseline_config_equals_run_episodes_and_is_deterministic(tiny_set, tmp_path):
+    spec = EvalSpec("w0")
+    a = run_config("t", spec, tiny_set, EvalContext(), seed=3, workers=2, cache_dir=tmp_path / "a", progress=False)
+    b = run_config("t", spec, tiny_set, EvalContext(), seed=3, workers=1, cache_dir=tmp_path / "b", progress=False)
+    reference = run_episodes(tiny_set, BaselinePolicyFactory(), None, workers=1, seed=3)
+    for ea, eb, r in zip(a["episodes"], b["episodes"], reference):
+        assert ea["metrics"] == eb["metrics"]
+        assert tuple(ea["metrics"]["progress_m"]) == r.metrics.progress_m and ea["seed"] == r.seed
+        assert len(ea["plan_ms"]) == 20  # 2 s at 10 Hz, timed
+
+
+def test_guided_config_is_deterministic_and_records_timing(tiny_set, tmp_path):
+    spec = EvalSpec("sched", guidance="fixed", schedule=WStratSchedule(w_max=10.0))
+    runs = [run_config("t", spec, tiny_set, EvalContext(), seed=0, workers=1, cache_dir=tmp_path / str(k), progress=False) for k in range(2)]
+    assert [e["metrics"] for e in runs[0]["episodes"]] == [e["metrics"] for e in runs[1]["episodes"]]
+    entry = runs[0]["episodes"][0]
+    assert len(entry["irp_ms"]) == len(entry["plan_ms"]) == 20 and 0.0 <= entry["mean_w_strat"] <= 10.0
+
+
+def test_second_call_skips_a_cached_config_and_a_partial_one_resumes(tiny_set, tmp_path, monkeypatch):
+    import hybrid_planner_ros.eval.runner as runner
+
+    spec = EvalSpec("w0")
+    first = run_config("t", spec, tiny_set, EvalContext(), seed=0, workers=1, cache_dir=tmp_path, progress=False)
+    assert not first["cached"] and first["complete"]
+    calls = []
+    original = runner.run_episode_job
+    monkeypatch.setattr(runner, "run_episode_job", lambda job: calls.append(job[0]) or original(job))
+    second = run_config("t", spec, tiny_set, EvalContext(), seed=0, workers=1, cache_dir=tmp_path, progress=False)
+    assert second["cached"] and calls == [] and second["episodes"] == first["episodes"]
+    # another seed is another key: rerun
+    run_config("t", spec, tiny_set, EvalContext(), seed=1, workers=1, cache_dir=tmp_path, progress=False)
+    assert calls == [0, 1]
+    # a partial file with the right key resumes with the missing episode only
+    path = tmp_path / "t" / "w0.json"
+    doc = json.loads(path.read_text())
+    doc["episodes"], doc["complete"] = doc["episodes"][:1], False
+    path.write_text(json.dumps(doc))
+    calls.clear()
+    third = run_config("t", spec, tiny_set, EvalContext(), seed=1, workers=1, cache_dir=tmp_path, progress=False)
+    assert calls == [1] and third["complete"] and len(third["episodes"]) == 2
+
+
+def test_cache_key_covers_spec_seed_scenarios_and_guidance(tiny_set):
+    ctx = EvalContext()
+    key = cache_key(EvalSpec("a", 1.0, "fixed"), ctx, tiny_set, 0)[0]
+    assert key == cache_key(EvalSpec("a", 1.0, "fixed"), ctx, tiny_set, 0)[0]
+    assert key != cache_key(EvalSpec("a", 2.0, "fixed"), ctx, tiny_set, 0)[0]
+    assert key != cache_key(EvalSpec("a", 1.0, "fixed"), ctx, tiny_set, 1)[0]
+    assert key != cache_key(EvalSpec("a", 1.0, "fixed"), ctx, tiny_set[:1], 0)[0]
+    assert key != cache_key(EvalSpec("a", 1.0, "fixed"), replace(ctx, fixed_theta=(1.0, 0.5, 0.1, 0.2)), tiny_set, 0)[0]
+
+
+# -- the command and its result file ----------------------------------------------------------------------------
+
+
+def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path, capsys):
+    from hybrid_planner_ros.tools.eval_cli import main
+
+    args = ["all", "--episodes", "2", "--duration", "2", "--guidance", "fixed", "--bootstrap", "200", "--quiet",
+            "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "out")]
+    assert main(args) == 0
+    out = tmp_path / "out"
+    for name in ("results.json", "ablation.md", "random.md", "scenarios.md", "runtime.md", "cost_scales.md", "scenario_T1.png",
+                 "scenario_T5.png", "runtime.png", "ablation.png"):
+        assert (out / name).is_file(), name
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["episodes"] == 2 and doc["seed"] == 0 and "hybrid-eval all" in doc["commands"]["ablation"]
+    assert [r["w_strat"] for r in doc["ablation"]] == [0.0, 1e2, 1e4, 1e6, 1e8]
+    for row in doc["ablation"] + [doc["schedule"]]:
+        assert set(row) >= {"w_strat", "collisions", "avg_delta_p", "collisions_ci95", "avg_delta_p_ci95"}
+        assert row["collisions_ci95"][0] <= row["collisions"] <= row["collisions_ci95"][1]
+    assert doc["schedule"]["w_strat"] is None and "schedule" in doc["schedule"]
+    assert doc["extra_rows"] == []  # extras run only with --extras
+    for scen in ("T1", "T5"):
+        assert set(doc["scenarios"][scen]) == {"baseline", "hybrid", "hybrid_irp_only"}
+        assert {"position_kept", "collision"} <= set(doc["scenarios"][scen]["hybrid"])
+    assert "plan_ms" in doc["runtime"]["w0"] and "cycle_ms" in doc["runtime"]["w1e4"]
+    assert doc["bootstrap"] == {"resamples": 200, "level": 0.95, "seed": 0}
+    assert "Produced by `hybrid-eval all" in (out / "ablation.md").read_text()
+    capsys.readouterr()
+    assert main(args) == 0
+    assert json.loads(capsys.readouterr().out)["wall_time_s"] < 15.0  # everything cached: only the report is rebuilt
+
+
+def test_cli_rejects_a_missing_model(tmp_path):
+    from hybrid_planner_ros.tools.eval_cli import main
+
+    assert main(["random", "--model", str(tmp_path / "none.pt"), "--out", str(tmp_path)]) == 2
+
+
+def test_per_metre_plan_equals_the_planner_at_zero_weight_and_divides_j_strat_by_the_length(tiny_set):
+    from hybrid_planner_ros.eval.per_metre import per_metre_plan
+    from hybrid_planner_ros.eval.runner import _planner_config
+    from hybrid_planner_ros.game.irp import Theta
+    from hybrid_planner_ros.game.providers import FixedThetaIRP
+    from hybrid_planner_ros.sim import ConstantSpeedPolicy, Simulator, cached_planner
+
+    ref = cached_reference("YasMarina")
+    planner = cached_planner("YasMarina", _planner_config(None))
+    obs = Simulator(ref, cached_vehicle(), tiny_set[1], [ConstantSpeedPolicy(ref)] * 3).observation()
+    state, predictions = obs.frenet_state(0), obs.predictions_of_others(0)
+    irp, _ = FixedThetaIRP(ref, Theta(0.975, 0.65, 0.255, 0.5))(0, 0.0, obs)
+    base = planner.plan(state, predictions, irp=irp, w_strat=0.0)
+    mine = per_metre_plan(planner, state, predictions, irp, 1.0, 0.0)
+    assert mine.index == base.index and mine.cost == pytest.approx(base.cost)
+    guided = per_metre_plan(planner, state, predictions, irp, 1.0, 1e3)
+    base_length = max(float(np.mod(base.s_m[-1] - state.s_m, ref.length_m)), 1.0)
+    # raising the weight cannot raise the chosen candidate's mean distance to the IRP (argmin argument)
+    assert guided.strategy_cost <= base.strategy_cost / base_length + 1e-9
+    assert 0.0 <= guided.strategy_cost < 10.0  # a mean distance to the IRP [m], not m^2
