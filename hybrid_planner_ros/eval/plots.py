@@ -3,7 +3,7 @@
 * ``plot_scenario``: like the paper's Fig. 4, on the unrolled track (s along the race line, d across it,
   lateral scale exaggerated): the driven paths of the ego and the opponent for each configuration, time
   marks every ``mark_every_s`` (labelled every second mark), the track edges, and for guided runs the IRP
-  of a few instants (dashed, starting at the ego's position then); a last panel shows the ego's lead over
+  of a few instants (dashed, starting at the ego's position then; instants with a non-zero IRP are preferred); a last panel shows the ego's lead over
   the opponent [m] against time for every configuration.
 * ``plot_runtime``: histograms of the planner cycle and of the theta optimisation + IRP per call.
 * ``plot_ablation``: collisions and average dP against w_strat with their bootstrap 95 % intervals.
@@ -58,7 +58,9 @@ def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, d
                                 xytext=(0, 5 if k == 0 else -10), fontsize=6, color=COLOURS[name], ha="center")
         irps = entry.get("irps") or []
         if irps:
-            pick = np.unique(np.linspace(0, len(irps) - 1, min(irp_instants, len(irps))).round().astype(int))
+            shaped = [k for k, rec in enumerate(irps) if np.max(np.abs(rec["d_m"])) > 0.05]  # instants with a non-zero IRP
+            pool = shaped if shaped else list(range(len(irps)))
+            pick = [pool[k] for k in np.unique(np.linspace(0, len(pool) - 1, min(irp_instants, len(pool))).round().astype(int))]
             for j, k in enumerate(pick):
                 rec = irps[k]
                 s_irp = s0 + np.mod(np.asarray(rec["s_m"]) - s0, length)

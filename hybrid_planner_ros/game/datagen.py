@@ -72,7 +72,7 @@ class DatagenSettings:
     episodes: int = 2247
     seed: int = 0
     scenario_seed: int | None = None
-    duration_s: float = 15.0
+    duration_s: float = 12.0
     warmup_s: float = 1.0
     sample_period_s: float = 0.5
     horizon_s: float = 5.0

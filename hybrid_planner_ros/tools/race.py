@@ -29,7 +29,8 @@ def race_nodes(args: argparse.Namespace, run_dir: Path) -> list[NodeProcess]:
     sim_time = {"use_sim_time": True}
     nodes = [NodeProcess("track_server", {"track_name": args.track})]
     if args.record:
-        nodes.append(NodeProcess("recorder", {**sim_time, "output": str(run_dir / "bag")}))
+        topics = {"topics": "[" + ", ".join(args.topics) + "]"} if args.topics else {}
+        nodes.append(NodeProcess("recorder", {**sim_time, "output": str(run_dir / "bag"), **topics}))
     nodes += [
         NodeProcess("opponent_prediction", sim_time),
         NodeProcess("irp_inference", {**sim_time, "sync_state": True, "raceline_only": raceline_only,
@@ -92,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--model", default=str(default_model_path()), help="game model for the hybrid ego")
     parser.add_argument("--raceline-irp", action="store_true", help="hybrid ego with the race line as IRP (no model)")
     parser.add_argument("--no-record", dest="record", action="store_false", help="do not record a bag")
+    parser.add_argument("--topics", nargs="+", help="record only these topics (default: all)")
     parser.add_argument("--domain-id", type=int, default=57, help="ROS_DOMAIN_ID of the private graph")
     parser.add_argument("--out", default="bags", help="folder for the run")
     parser.add_argument("--timeout", type=float, default=600.0, help="wall seconds to wait for the episode")
