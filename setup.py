@@ -26,6 +26,7 @@ TOOLS = {
     "hybrid-track": "hybrid_planner_ros.tools.track_cli:main",
     "hybrid-bag": "hybrid_planner_ros.tools.bag_cli:main",
     "hybrid-train": "hybrid_planner_ros.tools.train_cli:main",
+    "hybrid-eval": "hybrid_planner_ros.tools.eval_cli:main",
 }
 
 setup(

@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     with ProcessGroup(nodes, args.domain_id, run_dir / "logs") as group:
         code = group.wait_for("simulator", args.timeout)
         failures = group.failed()
-        group.stop()
+        exit_codes = group.stop()
     if code != 0 or failures:
         for line in failures or [f"simulator did not finish (exit {code})"]:
             print(f"hybrid-race: error: {line}", file=sys.stderr)
@@ -126,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     metrics = summary["metrics"]
     report = {"run_dir": str(run_dir), "scenario": summary["scenario"], "planner": args.planner, "seed": args.seed,
               "nodes": {n.executable: n.parameters for n in nodes if n.executable in ("sampling_planner", "irp_inference")},
-              "wall_s": round(time.monotonic() - start, 1), "episode_wall_s": summary["wall_s"], "metrics": metrics}
+              "wall_s": round(time.monotonic() - start, 1), "episode_wall_s": summary["wall_s"], "metrics": metrics,
+              "node_exit_codes": exit_codes}
     if args.record:
         from hybrid_planner_ros.tools.bag_cli import plot_race
 
@@ -135,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
                                        title=f"{summary['scenario']}, {args.planner} ego (seed {args.seed})"))
     (run_dir / "summary.json").write_text(json.dumps({**summary, "race": report}, indent=2) + "\n")
     ranks = f"ego P{metrics['start_rank'] + 1} -> P{metrics['end_rank'] + 1} (dP {metrics['delta_position']:+d})"
-    print(f"hybrid-race: {summary['scenario']}, {args.planner} ego, {metrics['duration_s']:.1f} s sim in {report['wall_s']:.1f} s wall")
+    print(f"hybrid-race: {summary['scenario']}, {args.planner} ego, track: {args.track}, {metrics['duration_s']:.1f} s sim in {report['wall_s']:.1f} s wall")
     print(f"  positions: {ranks}; progress {', '.join(f'{a} {p:.0f} m' for a, p in zip(summary['agent_ids'], metrics['progress_m']))}")
     print(f"  collisions (ego): {metrics['ego_collision_events']}; min clearance {metrics['min_clearance_m']:.2f} m; "
           f"trajectory timeouts {summary['trajectory_timeouts']}")
@@ -144,6 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  IRP rate {bag['irp_rate_hz']:.2f} Hz (sim time); trajectories for {bag['steps_with_trajectory']}/{bag['steps']} steps; "
               f"planner {bag['planner_ms_median']} ms median, {bag['planner_ms_p95']} ms p95 (wall), 0 s in sim time")
         print(f"  bag: {run_dir / 'bag'}; plot: {report['plot']}")
+    print(f"  node exit codes (after SIGINT): {exit_codes}")
     print(f"  summary: {run_dir / 'summary.json'}")
     return 0
 
