@@ -196,6 +196,14 @@ def test_cli_value_and_potential_end_to_end(tiny_dataset, tmp_path, capsys):
     model = GameModel.load(out / "game_model.pt")
     assert model.info["potential"]["iterations"] == 100 and model.info["value"]["iterations"] == 200
     assert (out / "game_model.pt").stat().st_size < 5_000_000
+    release = tmp_path / "models"
+    assert train_cli.main(["release", "--run", str(out), "--data", str(data_dir), "--out", str(release),
+                           "--command", "hybrid-train value ..."]) == 0
+    card = (release / "MODEL_CARD.md").read_text()
+    assert GameModel.load(release / "game_model.pt").info["potential"]["iterations"] == 100
+    assert f"{potential['alpha_m']['max']:.2f} m" in card and "hybrid-train value ..." in card and "4 x" in card
+    (out / "potential_summary.json").unlink()
+    assert "potential file not found" in _error(capsys, ["release", "--run", str(out), "--data", str(data_dir), "--out", str(release)])
 
 
 # -- CLI errors ---------------------------------------------------------------------------------------------------

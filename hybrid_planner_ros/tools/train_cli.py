@@ -4,6 +4,7 @@
     hybrid-train value      V_i by MSE to the penalised progress (SGD, 50k iterations) -> value model, loss PNG
     hybrid-train potential  Phi from the V_i (gradient objective, or finite differences) -> game model, alpha
     hybrid-train all        data -> value -> potential
+    hybrid-train release    copy a trained game model into models/ with a model card built from the run's summaries
 
 Every stage is seeded (--seed) and writes into --out. See docs/training.md for the dataset design, the
 commands behind the shipped model and the measured figures.
@@ -222,6 +223,110 @@ def cmd_all(args: argparse.Namespace) -> dict:
     return {"value": value, "potential": potential}
 
 
+def _fmt_pct(value: float) -> str:
+    return f"{value:.2f} %"
+
+
+def model_card(manifest: dict, value: dict, potential: dict, sha256: str, size_bytes: int, commands: list[str]) -> str:
+    """The model card's markdown; every figure comes from the dataset manifest and the two stage summaries."""
+    settings = manifest["settings"]
+    runs = manifest.get("runs", [])
+    collisions = sum(r.get("collision_events", 0) for r in runs)
+    offtrack = sum(r.get("offtrack_events", 0) for r in runs)
+    rate = [r["episodes_per_min"] for r in runs if r.get("episodes_per_min")]
+    alpha, warm = potential["alpha_m"], potential["alpha_warm_start_m"]
+    lines = [
+        "# Game model card (`models/game_model.pt`)",
+        "",
+        "Written by `hybrid-train release` from the dataset manifest and the value / potential summaries of the run;",
+        "no figure here is typed by hand.",
+        "",
+        "## What it is",
+        "",
+        "Three value networks V_i (one per seat) and the alpha-potential Phi of the paper's section III-B, on the",
+        "joint 3-car state features of `hybrid_planner_ros.game.features` and every agent's theta = (p_vel, p_amp,",
+        "p_decay, p_block). Online, `irp_inference` and `GameIRP` ascend Phi over the ego's theta (20 steps at most).",
+        f"File: {size_bytes / 1e6:.2f} MB, sha256 `{sha256}`. Loading checks the format version and every shape.",
+        "",
+        "## Data",
+        "",
+        "| item | value |",
+        "|---|---|",
+        f"| track | {settings['track']} |",
+        f"| episodes | {manifest['episodes']} x {settings['duration_s']:g} s, 3 cars, every car the hybrid planner (w_strat {settings['w_strat']:g}) with its own theta |",
+        f"| theta resampling | one agent per episode (unilateral deviations), seed {settings['seed']} |",
+        f"| start states | randomized set, seed {manifest['scenario_seed']} |",
+        f"| rows | {manifest['rows']} (every {settings['sample_period_s']:g} s from t = {settings['warmup_s']:g} s; target: progress over {settings['horizon_s']:g} s with collision penalties) |",
+        f"| collision events / off-track events | {collisions} / {offtrack} |",
+        f"| generation wall time | {manifest['wall_time_s_total'] / 60.0:.1f} min ({', '.join(f'{r:.1f}' for r in rate)} episodes/min; {runs[-1]['backend'] if runs else '?'}) |",
+        "",
+        "## Training",
+        "",
+        "| stage | setting | loss reduction (paper) | held out |",
+        "|---|---|---|---|",
+        f"| V_i | {value['iterations']} it, {value['optimizer']} lr {value['lr']:g} momentum {value['momentum']:g}, batch {value['batch']}, "
+        f"{value['train_rows']} rows{' (6 agent orders)' if value['augment_permutations'] else ''}, {value['wall_time_s'] / 60.0:.1f} min | "
+        f"{_fmt_pct(value['loss_reduction_pct'])} ({value['paper_loss_reduction_pct']} %) | RMSE {value['held_out_rmse_m']:.1f} m "
+        f"(target std {value['held_out_target_std_m']:.1f} m), {value['held_out_rows']} rows |",
+        f"| Phi ({potential['method']}) | {potential['iterations']} it, {potential['optimizer']} lr {potential['lr']:g}, batch {potential['batch']}, "
+        f"{potential['wall_time_s'] / 60.0:.1f} min | {_fmt_pct(potential['loss_reduction_pct'])} ({potential['paper_loss_reduction_pct']} %) | "
+        f"alpha max {alpha['max']:.2f} m, mean {alpha['mean']:.3f} m, p95 {alpha['p95']:.3f} m over {alpha['pairs']} deviations |",
+        f"| warm start Phi = sum V_i | - | - | alpha max {warm['max']:.2f} m, mean {warm['mean']:.3f} m, p95 {warm['p95']:.3f} m |",
+        "",
+        "alpha: the largest |(Phi(x,theta) - Phi(x,theta')) - (V_i(x,theta) - V_i(x,theta'))| over random unilateral",
+        f"deviations on held-out episodes (holdout {value['holdout']:g}, split seed {value['seed']}), in metres of progress.",
+        "",
+        "## Commands that produced it",
+        "",
+        *[f"    {c}" for c in commands],
+        "",
+        "## Limits",
+        "",
+        f"- Trained on {settings['track']} only; the features are track-relative (curvature, offsets, progress gaps), so",
+        "  other tracks run, but their results are out of distribution (docs/results/ has a Monza study).",
+        "- The value targets come from our kinematic simulator, not from the paper's; the absolute scale of Phi is ours.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def cmd_release(args: argparse.Namespace) -> dict:
+    import hashlib
+    import shutil
+
+    from hybrid_planner_ros.game.model import GameModel
+
+    run = Path(args.run)
+    model_file = run / GAME_MODEL
+    files = {"manifest": Path(args.data) / "manifest.json", "value": run / "value_summary.json", "potential": run / "potential_summary.json"}
+    for name, file in [("model", model_file), *files.items()]:
+        if not file.is_file():
+            raise CliError(f"{name} file not found: {file} (run the earlier hybrid-train stages first)")
+    try:
+        GameModel.load(model_file)
+    except ValueError as err:
+        raise CliError(str(err)) from None
+    docs = {k: json.loads(v.read_text()) for k, v in files.items()}
+    if docs["manifest"].get("status") != "complete":
+        raise CliError(f"dataset {args.data} is not complete (status {docs['manifest'].get('status')!r}); finish `hybrid-train data` first")
+    for stage in ("value", "potential"):
+        if Path(docs[stage]["data"]).resolve() != Path(args.data).resolve():
+            raise CliError(f"the {stage} stage in {run} was trained on {docs[stage]['data']}, not on --data {args.data}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(model_file, out / GAME_MODEL)
+    for png in ("value_loss.png", "potential_loss.png"):
+        if (run / png).is_file():
+            shutil.copyfile(run / png, out / png)
+    data = bytes((out / GAME_MODEL).read_bytes())
+    sha = hashlib.sha256(data).hexdigest()
+    card = model_card(docs["manifest"], docs["value"], docs["potential"], sha, len(data), args.commands or [])
+    (out / "MODEL_CARD.md").write_text(card)
+    _write_summary(out, "training_summary.json", {"model_sha256": sha, **docs})
+    print(f"release: {out / GAME_MODEL} ({len(data) / 1e6:.2f} MB, sha256 {sha[:12]}), {out / 'MODEL_CARD.md'}")
+    return {"sha256": sha}
+
+
 # -- argument parsing -------------------------------------------------------------------------------------
 
 
@@ -286,6 +391,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--potential-lr", type=float, default=1e-3)
     _data_options(p)
     _train_options(p, "all")
+    p = sub.add_parser("release", help="copy the trained model into models/ and write its model card")
+    p.add_argument("--run", default="runs/game", help="training output folder (game_model.pt and the summaries)")
+    p.add_argument("--data", default="data/game", help="dataset folder (its manifest.json)")
+    p.add_argument("--out", default="models", help="release folder")
+    p.add_argument("--command", dest="commands", action="append", help="a command that produced the model (repeat; listed in the card)")
     return parser
 
 
@@ -297,7 +407,8 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, name, 1) is not None and getattr(args, name, 1) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
     try:
-        {"data": cmd_data, "value": cmd_value, "potential": cmd_potential, "all": cmd_all}[args.command](args)
+        {"data": cmd_data, "value": cmd_value, "potential": cmd_potential, "all": cmd_all,
+         "release": cmd_release}[args.command](args)
     except CliError as err:
         print(f"hybrid-train: error: {err}", file=sys.stderr)
         return 2
