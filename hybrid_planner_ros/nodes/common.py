@@ -32,13 +32,15 @@ class NodeStartupError(RuntimeError):
     """Raised in a node's constructor for a bad configuration; main() prints it as one line and exits 1."""
 
 
-def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None) -> int:
-    """Jazzy idiom: init, construct, spin until shutdown, destroy; startup errors become one line + exit 1."""
+def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None,
+             body: Callable[[Node], None] | None = None) -> int:
+    """Jazzy idiom: init, construct, spin until shutdown (or run ``body(node)``), destroy; startup errors
+    become one line + exit 1."""
     rclpy.init(args=args)
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
+        (body or rclpy.spin)(node)
     except NodeStartupError as err:
         print(f"{name}: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, whatever the cause
         return 1

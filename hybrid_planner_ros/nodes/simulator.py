@@ -18,16 +18,15 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 import rclpy
-from hybrid_planner_msgs.msg import Trajectory, VehicleStateArray
+from hybrid_planner_msgs.msg import Trajectory, VehicleState, VehicleStateArray
+from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
-from nav_msgs.msg import Odometry
-from hybrid_planner_msgs.msg import VehicleState
 
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeStartupError, declare
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeStartupError, declare, run_node
 from hybrid_planner_ros.nodes.conversions import odometry_msg, s_to_stamp, stamp_to_s, trajectory_msg_to_plan, vehicle_state_msg
 from hybrid_planner_ros.sim.config import CollisionMode, load_sim_config
 from hybrid_planner_ros.sim.episodes import ExternalPolicy, build_scenario, scenario_policies
@@ -166,26 +165,16 @@ class SimulatorNode(Node):
         return summary
 
 
+def _run_episode(node: SimulatorNode) -> None:
+    node.run()
+    # Keep the latched summary available a moment for late subscribers.
+    end = time.monotonic() + 1.0
+    while time.monotonic() < end:
+        node.spin(0.05)
+
+
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimulatorNode()
-        node.run()
-        # Keep the latched summary available a moment for late subscribers.
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            node.spin(0.05)
-    except NodeStartupError as err:
-        print(f"simulator: error: {err}", file=sys.stderr)
-        return 1
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node("simulator", SimulatorNode, args, body=_run_episode)
 
 
 if __name__ == "__main__":
