@@ -19,4 +19,4 @@ simulator:
   controller_speed_gain_1ps: 2.0     # a_cmd = a_plan + k (v_plan - v) [1/s]
   prediction_horizon_s: 3.0          # opponent prediction horizon [s] (the planner's)
   prediction_n_steps: 30             # samples at dt .. T (dt = 0.1 s)
-  prediction_speed_model: constant   # 'constant' (Frenet speed held) or 'raceline' (ratio to v_ref(s) held)
+  prediction_speed_model: raceline   # 'constant' (Frenet speed held) or 'raceline' (ratio to v_ref(s) held)

@@ -39,7 +39,7 @@ class PredictionConfig:
 
     horizon_s: float = 3.0
     n_steps: int = 30
-    speed_model: SpeedModel = SpeedModel.CONSTANT
+    speed_model: SpeedModel = SpeedModel.RACELINE
     include_start: bool = False  # prepend the sample at t = 0 (the current state)
     substeps: int = 4            # RK2 steps per sample for the RACELINE model
     min_v_ref_mps: float = 1.0   # floor of v_ref in the ratio r (avoids a division by ~0)

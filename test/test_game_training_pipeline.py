@@ -180,6 +180,17 @@ def test_resume_skips_valid_shards_and_regenerates_identically(tiny_dataset):
     assert again["runs"][-1]["episodes_run"] == 0
 
 
+def test_resume_refuses_a_dataset_of_other_planner_or_sim_settings(tiny_dataset, tmp_path):
+    settings, out, _ = tiny_dataset
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["effective_configs"]["sim"]["dt_s"] = 0.1  # as if config/sim.yaml had changed since
+    (copy / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(ValueError, match=r"other planner/simulator settings \(sim.dt_s differ\)"):
+        generate(settings, copy, workers=1, progress=False)
+
+
 def test_cli_value_and_potential_end_to_end(tiny_dataset, tmp_path, capsys):
     _, data_dir, _ = tiny_dataset
     out = tmp_path / "run"

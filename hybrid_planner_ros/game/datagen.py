@@ -243,6 +243,17 @@ def shard_is_valid(path: Path, settings: DatagenSettings, shard: int) -> bool:
             and len(data) == len(expected) * settings.sample_times_s().size)
 
 
+def effective_configs(settings: DatagenSettings) -> dict:
+    """The planner and simulator settings the episodes actually run with (the YAML files' contents, not
+    their paths), so that a changed default in config/ is caught on resume like a changed option."""
+    from hybrid_planner_ros.planning.config import load_planner_config
+    from hybrid_planner_ros.sim import load_sim_config
+
+    planner = load_planner_config(Path(settings.planner_config) if settings.planner_config else None)
+    sim = load_sim_config(settings.sim_config)
+    return json.loads(json.dumps({"planner": asdict(planner), "sim": asdict(sim)}, default=str))
+
+
 def _check_manifest(out_dir: Path, settings: DatagenSettings) -> dict | None:
     file = out_dir / MANIFEST
     if not file.is_file():
@@ -256,6 +267,12 @@ def _check_manifest(out_dir: Path, settings: DatagenSettings) -> dict | None:
         diff = sorted(k for k in set(old) | set(settings.to_dict()) if old.get(k) != settings.to_dict().get(k))
         raise ValueError(f"{out_dir} holds a dataset made with other settings ({', '.join(diff)} differ); "
                          f"use another --out or the same settings to resume")
+    old_configs = manifest.get("effective_configs")
+    if old_configs is not None and old_configs != effective_configs(settings):
+        diff = sorted(f"{part}.{k}" for part in ("planner", "sim") for k in set(old_configs[part]) | set(effective_configs(settings)[part])
+                      if old_configs[part].get(k) != effective_configs(settings)[part].get(k))
+        raise ValueError(f"{out_dir} holds a dataset made with other planner/simulator settings ({', '.join(diff)} differ); "
+                         f"use another --out or restore those settings to resume")
     return manifest
 
 
@@ -367,6 +384,7 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
         "format": "hybrid_planner_ros.game.datagen", "version": 1, "settings": settings.to_dict(), "status": "running",
         "scenario_seed": settings.seed if settings.scenario_seed is None else settings.scenario_seed,
         "sample_times_s": settings.sample_times_s().tolist(), "n_shards": settings.n_shards,
+        "effective_configs": effective_configs(settings),
         "runs": list(previous.get("runs", [])) if previous else [],
     }
     _write_json(out / MANIFEST, manifest)

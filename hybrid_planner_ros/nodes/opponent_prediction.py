@@ -1,4 +1,4 @@
-"""opponent_prediction: predicts every opponent over the planning horizon (constant Frenet speed and offset).
+"""opponent_prediction: predicts every opponent over the planning horizon (Frenet offset held; speed along the race-line profile by default, or constant).
 
 Inputs: track (latched Track), opponents (VehicleStateArray, e.g. from the simulator or a perception
 stack: only pose, speed and stamp are needed; s is used as a projection hint when non-zero). Output:
@@ -27,7 +27,7 @@ class OpponentPredictionNode(Node):
         self.frame_id = declare(self, "frame_id", "map", "frame of the predicted x, y")
         horizon_s = declare(self, "horizon_s", 3.0, "prediction horizon [s]")
         n_steps = declare(self, "n_steps", 30, "samples over the horizon, at dt .. T [-]")
-        speed_model = declare(self, "speed_model", "constant", "'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)")
+        speed_model = declare(self, "speed_model", "raceline", "'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)")
         try:
             self.config = PredictionConfig(horizon_s=horizon_s, n_steps=n_steps, speed_model=SpeedModel(speed_model))
         except ValueError as err:
