@@ -14,8 +14,15 @@ def ref():
     return cached_reference("YasMarina")
 
 
+CONSTANT = PredictionConfig(speed_model=SpeedModel.CONSTANT)
+
+
+def test_default_is_the_raceline_speed_model():
+    assert PredictionConfig().speed_model is SpeedModel.RACELINE
+
+
 def test_constant_speed_matches_hand_values(ref):
-    pred = predict_opponents(ref, [100.0, 2000.0], [1.5, -2.0], [20.0, 50.0])
+    pred = predict_opponents(ref, [100.0, 2000.0], [1.5, -2.0], [20.0, 50.0], CONSTANT)
     assert pred.t_s.shape == (30,)
     np.testing.assert_allclose(pred.t_s[[0, 9, 29]], [0.1, 1.0, 3.0])
     assert pred.s_m.shape == pred.d_m.shape == pred.x_m.shape == pred.v_mps.shape == (2, 30)
@@ -32,7 +39,7 @@ def test_constant_speed_matches_hand_values(ref):
 
 def test_wraps_at_the_lap_length(ref):
     length = ref.length_m
-    pred = predict_opponents(ref, [length - 10.0], [0.0], [20.0], PredictionConfig(include_start=True))
+    pred = predict_opponents(ref, [length - 10.0], [0.0], [20.0], PredictionConfig(speed_model=SpeedModel.CONSTANT, include_start=True))
     assert pred.t_s[0] == 0.0 and pred.t_s.size == 31
     np.testing.assert_allclose(pred.s_m[0, [0, 2, 10, 30]], [length - 10.0, length - 6.0, 10.0, 50.0], atol=1e-9)
     assert np.all((pred.s_m >= 0.0) & (pred.s_m < length))
@@ -53,7 +60,7 @@ def test_raceline_model_follows_the_speed_profile(ref):
     for _ in range(3000):
         s = s + h * 0.8 * ref.interp(ref.v_ref_mps, s)
     np.testing.assert_allclose(pred.s_m[:, -1], np.mod(s, ref.length_m), atol=0.2)
-    constant = predict_opponents(ref, s0, [0.0, 0.0], 0.8 * v_ref0)
+    constant = predict_opponents(ref, s0, [0.0, 0.0], 0.8 * v_ref0, CONSTANT)
     assert not np.allclose(constant.s_m, pred.s_m)  # the profile matters (braking / accelerating zones)
 
 
