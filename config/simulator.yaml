@@ -13,5 +13,6 @@ simulator:
     summary_file: ""             # write the episode's metrics as JSON here ("" = do not)
     startup_timeout_s: 60.0      # wall time to wait for the ego planner to appear [s]
     settle_s: 1.5                # wall time between the planner appearing and the first step [s]
+    wait_for_topics: ""          # comma-separated topics that need a publisher before the first step, e.g. "irp,predictions"
     sim_config: ""               # core simulator settings; "" = config/sim.yaml
     collision_mode: evaluation   # 'evaluation' (count) or 'data_generation' (penalise speeds)

@@ -54,6 +54,9 @@ class SimulatorNode(Node):
         self.summary_file = declare(self, "summary_file", "", "write the episode's metrics as JSON here ('' = do not)")
         self.startup_timeout_s = declare(self, "startup_timeout_s", 60.0, "wall time to wait for the ego planner to appear [s]")
         self.settle_s = declare(self, "settle_s", 1.5, "wall time between the planner appearing and the first step (lets a recorder subscribe) [s]")
+        waits = declare(self, "wait_for_topics", "", "comma-separated topics that must have a publisher before the first step "
+                        "(e.g. 'irp,predictions': nodes that load a model publish only once it is loaded); empty: none")
+        self.wait_for_topics = [t.strip() for t in waits.split(",") if t.strip()]
         sim_config_file = declare(self, "sim_config", "", "core simulator settings YAML; '' = config/sim.yaml")
         collision_mode = declare(self, "collision_mode", "evaluation", "'evaluation' (count) or 'data_generation' (penalise speeds)")
         try:
@@ -125,13 +128,19 @@ class SimulatorNode(Node):
             raise NodeStartupError("the ego planner never answered: is sampling_planner running on this graph?")
 
     def wait_for_graph(self) -> None:
-        """Until the ego planner subscribes to the ego state and publishes trajectories, then ``settle_s``."""
+        """Until the ego planner subscribes to the ego state and publishes trajectories and every topic of
+        ``wait_for_topics`` has a publisher, then ``settle_s``."""
         deadline = time.monotonic() + self.startup_timeout_s
         topic_state, topic_traj = f"{self.ego_id}/state", f"{self.ego_id}/trajectory"
         while not (self.count_subscribers(topic_state) > 0 and self.count_publishers(topic_traj) > 0):
             if time.monotonic() > deadline:
                 raise NodeStartupError(f"no planner on the graph after {self.startup_timeout_s:.0f} s "
                                        f"(nobody subscribes to {topic_state} and publishes {topic_traj})")
+            self.spin(0.05)
+        while missing := [t for t in self.wait_for_topics if self.count_publishers(t) == 0]:
+            if time.monotonic() > deadline:
+                raise NodeStartupError(f"no publisher of {', '.join(missing)} after {self.startup_timeout_s:.0f} s "
+                                       f"(wait_for_topics); is that node running on this graph?")
             self.spin(0.05)
         end = time.monotonic() + self.settle_s
         while time.monotonic() < end:

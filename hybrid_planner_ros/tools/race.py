@@ -39,7 +39,8 @@ def race_nodes(args: argparse.Namespace, run_dir: Path) -> list[NodeProcess]:
                                          "use_strategy_speed": hybrid, "wait_for_predictions_s": 1.0, "wait_for_irp_s": 1.0 if hybrid else 0.0},
                     remaps={"trajectory": "ego/trajectory", "trajectory_path": "ego/trajectory_path"}),
         NodeProcess("simulator", {"scenario": args.scenario, "episode_index": args.episode_index, "track_name": args.track,
-                                  "seed": args.seed, "duration_s": args.duration, "summary_file": str(run_dir / "summary.json")}),
+                                  "seed": args.seed, "duration_s": args.duration, "summary_file": str(run_dir / "summary.json"),
+                                  "wait_for_topics": "irp,strategy,predictions"}),
     ]
     return nodes
 
