@@ -148,8 +148,13 @@ def plot_race(path: str | Path, out_png: str | Path, title: str | None = None, t
 
 
 def race_settings(bag: Path, settings: str | None, model: str | None) -> tuple[dict, dict]:
-    """The planner and IRP node parameters the race ran with (hybrid-race's summary.json next to the bag)."""
-    file = Path(settings) if settings else bag.parent / "summary.json"
+    """The planner and IRP node parameters the race ran with: hybrid-race's summary.json next to the bag
+    (a run folder), else ``<bag>.summary.json`` beside it (the committed examples)."""
+    if settings:
+        file = Path(settings)
+    else:
+        beside = bag.parent / "summary.json"
+        file = beside if beside.is_file() else bag.with_name(bag.name + ".summary.json")
     if not file.is_file():
         raise BagError(f"{file}: no race settings; pass --settings SUMMARY.json of the race")
     nodes = json.loads(file.read_text()).get("race", {}).get("nodes")
@@ -178,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("output", help="new bag folder")
     p = sub.add_parser("replan", help="replan a recorded race and compare the trajectories")
     p.add_argument("bag")
-    p.add_argument("--settings", help="race summary.json with the planner settings (default: next to the bag)")
+    p.add_argument("--settings", help="race summary.json with the planner settings (default: summary.json next to the bag, else <bag>.summary.json)")
     p.add_argument("--model", help="game model for the IRP (default: the race's)")
     p.add_argument("--tolerance", type=float, default=1e-6, help="largest position difference counted as equal [m]")
     args = parser.parse_args(argv)
