@@ -179,6 +179,9 @@ def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path,
     capsys.readouterr()
     assert main(args) == 0
     assert json.loads(capsys.readouterr().out)["wall_time_s"] < 15.0  # everything cached: only the report is rebuilt
+    only = ["random", "--only", "w0"] + args[1:]
+    assert main(only) == 0  # --only runs the named configurations and writes no report
+    assert json.loads(capsys.readouterr().out) == {"ran": ["w0"]}
 
 
 def test_cli_rejects_a_missing_model(tmp_path):

@@ -153,6 +153,8 @@ def cmd_random(session: Session) -> dict:
     specs = random_specs(session.opts)
     docs = _random_docs(session, specs)
     a = session.args
+    if a.only:
+        return {"ran": sorted(docs)}
     rows = {"baseline": set_summary(docs[specs[0].name], specs[0], a.bootstrap, a.seed),
             "hybrid": set_summary(docs[specs[1].name], specs[1], a.bootstrap, a.seed)}
     (session.out / "random.md").write_text(report.random_markdown(rows, session.command, a.seed, session.guidance))
