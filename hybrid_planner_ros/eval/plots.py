@@ -28,6 +28,16 @@ def _pyplot():
     return plt
 
 
+def _finish(fig, plt, title: str, path: str | Path) -> Path:
+    """Title, layout, save as PNG (110 dpi), close; returns the path."""
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, dict, dict]], start_lead_m: float,
                   mark_every_s: float = 1.0, irp_instants: int = 3) -> Path:
     """runs: (label, cache entry with 'log' and optional 'irps', outcome dict) per configuration."""
@@ -108,12 +118,7 @@ def plot_runtime(path: str | Path, series: Sequence[tuple[str, np.ndarray]], tit
             ax.legend(fontsize=7)
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("ms")
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, plt, title, path)
 
 
 def plot_ablation(path: str | Path, line_rows: Sequence[dict], level_rows: Sequence[dict], title: str, paper: Sequence[dict] = ()) -> Path:
@@ -138,9 +143,4 @@ def plot_ablation(path: str | Path, line_rows: Sequence[dict], level_rows: Seque
         ax.set_xlabel("w_strat (w = 0 drawn at 0.3)")
         ax.set_ylabel(key)
         ax.legend(fontsize=6)
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _finish(fig, plt, title, path)
