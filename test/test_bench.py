@@ -32,3 +32,14 @@ def test_bench_planner_reports_candidates_and_feasible_count():
     report = json.loads(result.stdout)
     assert report["name"] == "planner" and report["candidates"] == 1200 and report["opponents"] == 2
     assert 0 < report["feasible"] <= 1200 and report["median_ms"] > 0
+
+
+def test_bench_sim_reports_episode_timings_and_metrics():
+    for workers in ("1", "2"):
+        result = subprocess.run([executable("hybrid-bench"), "sim", "--episodes", "2", "--duration", "1", "--workers", workers],
+                                capture_output=True, text=True, timeout=180)
+        assert result.returncode == 0, result.stderr
+        report = json.loads(result.stdout)
+        assert report["name"] == "sim" and report["n"] == 2 and report["agents"] == 3 and report["workers"] == int(workers)
+        assert report["p99_ms"] >= report["p95_ms"] >= report["median_ms"] > 0 and report["episodes_per_minute"] > 0
+        assert report["planner_calls"] == 2 * 3 * 10 and report["metrics"]["episodes"] == 2

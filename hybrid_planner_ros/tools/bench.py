@@ -35,9 +35,14 @@ def time_it(func: Callable[[], object], repeat: int, warmup: int) -> dict:
         start = time.perf_counter()
         func()
         samples.append((time.perf_counter() - start) * 1e3)
-    arr = np.asarray(samples)
+    return summarize_ms(samples)
+
+
+def summarize_ms(samples) -> dict:
+    """n, median, p95, p99 and min of timings [ms] (the fields every entry reports)."""
+    arr = np.asarray(samples, dtype=float)
     return {
-        "n": repeat,
+        "n": int(arr.size),
         "median_ms": round(float(np.median(arr)), 4),
         "p95_ms": round(float(np.percentile(arr, 95)), 4),
         "p99_ms": round(float(np.percentile(arr, 99)), 4),
