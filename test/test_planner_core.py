@@ -200,7 +200,19 @@ def test_strategy_cost_of_the_choice_never_grows_with_w_strat(planner, ref):
     feasible = check_feasibility(cands, planner.vehicle, planner.config).feasible
     strategy = candidate_costs(cands, planner.config, ref.length_m, predictions, irp).strategy
     assert distances[-1] <= 1.01 * strategy[feasible].min()
-    assert distances[-1] < 0.6 * distances[0]
+    assert distances[-1] < 0.75 * distances[0]
+
+
+def test_a_dominant_strategy_weight_does_not_pay_the_planner_to_slow_down(planner, ref):
+    # J_strat's arc-length element is taken at the current speed, so covering less track is not cheaper
+    irp = IRP(ref.s_m.copy(), np.full(ref.n, 3.0))
+    state = FrenetState(STRAIGHT_S_M, 50.0, 0.0, 0.0, 0.0, 0.0)
+    free = planner.plan(state, irp=irp, w_strat=0.0)
+    guided = planner.plan(state, irp=irp, w_strat=1e6)
+    assert guided.d_m[-1] > 2.0  # it does follow the IRP ...
+    # ... at speed: with each candidate's own ds it braked towards a stop here. What is left (61 -> 40 m/s at
+    # w_strat >= 100) comes from the race-line-relative set, whose d(s) depends on how far it gets.
+    assert guided.v_mps[-1] > 0.6 * free.v_mps[-1]
 
 
 def test_p_vel_below_one_lowers_the_chosen_speed(planner, ref):

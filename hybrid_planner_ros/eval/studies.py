@@ -66,10 +66,6 @@ def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
              for w in (0.0, opts.w_default, *[w for w in PAPER_WEIGHTS if w not in (0.0, opts.w_default)])]
     specs.append(EvalSpec("schedule", 0.0, g, schedule=WStratSchedule(w_max=opts.w_default), label=f"schedule (w_max = {opts.w_default:g})"))
     if opts.extras:
-        specs.append(EvalSpec("pm1e3", PER_METRE_WEIGHT, g, strategy_form="per_metre",
-                              label=f"per-metre J_strat, w = {PER_METRE_WEIGHT:g} (extra, beyond the paper)"))
-        specs.append(EvalSpec("schedule_pm1e3", 0.0, g, schedule=WStratSchedule(w_max=PER_METRE_WEIGHT), strategy_form="per_metre",
-                              label=f"schedule with per-metre J_strat, w_max = {PER_METRE_WEIGHT:g} (extra, beyond the paper)"))
         specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)"))
         specs += [EvalSpec(weight_name(w), w, g, label=f"w_strat = {w:g} (extra)") for w in EXTRA_WEIGHTS]
         specs.append(EvalSpec("schedule_w10", 0.0, g, schedule=WStratSchedule(w_max=10.0), label="schedule (w_max = 10, extra)"))

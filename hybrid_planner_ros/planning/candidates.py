@@ -103,7 +103,8 @@ class PlannerTables:
 class Candidates:
     """A pool of candidate trajectories (layout in the module doc) and their path kinematics.
 
-    Longitudinal (n_lon, n_t): s_m, s_dot_mps, s_ddot_mps2 and the reference at s: kappa_ref_1pm,
+    The start state (t = 0) is s0_m, s_dot0_mps. Longitudinal (n_lon, n_t): s_m, s_dot_mps, s_ddot_mps2 and
+    the reference at s: kappa_ref_1pm,
     w_left_m, w_right_m, v_ref_mps. Lateral (n_sets, n_lat, n_lon, n_t): d_m, d_dot_mps, d_ddot_mps2 and
     kin (PathKinematics of the same shape). end_speeds_mps (n_lon,), end_offsets_m (n_lat, n_lon).
     """
@@ -122,6 +123,8 @@ class Candidates:
     kin: PathKinematics
     end_speeds_mps: FloatArray
     end_offsets_m: FloatArray
+    s0_m: float = 0.0          # the start state's s (t = 0, not sampled) [m]
+    s_dot0_mps: float = 0.0    # the start state's s_dot [m/s]
 
     @property
     def grid_shape(self) -> tuple[int, int, int]:
@@ -205,7 +208,7 @@ def generate_candidates(tables: PlannerTables, vehicle: VehicleParams, config: P
     return Candidates(
         t_s=tables.t_s, s_m=s, s_dot_mps=s_dot, s_ddot_mps2=s_ddot, kappa_ref_1pm=kappa_ref, w_left_m=w_left,
         w_right_m=w_right, v_ref_mps=ref_at[..., _COL["v_ref"]], d_m=d, d_dot_mps=d_dot, d_ddot_mps2=d_ddot,
-        kin=kin, end_speeds_mps=speeds, end_offsets_m=offsets,
+        kin=kin, end_speeds_mps=speeds, end_offsets_m=offsets, s0_m=s0, s_dot0_mps=float(state.s_dot_mps),
     )
 
 
@@ -236,5 +239,6 @@ def braking_candidate(tables: PlannerTables, config: PlannerConfig, state: Frene
     return Candidates(
         t_s=t, s_m=s, s_dot_mps=s_dot, s_ddot_mps2=s_ddot, kappa_ref_1pm=kappa_ref, w_left_m=ref_at[..., _COL["w_left"]],
         w_right_m=ref_at[..., _COL["w_right"]], v_ref_mps=ref_at[..., _COL["v_ref"]], d_m=d, d_dot_mps=d_dot,
-        d_ddot_mps2=d_ddot, kin=kin, end_speeds_mps=np.array([0.0]), end_offsets_m=np.array([[hold]]),
+        d_ddot_mps2=d_ddot, kin=kin, end_speeds_mps=np.array([0.0]), end_offsets_m=np.array([[hold]]), s0_m=s0,
+        s_dot0_mps=float(v0),
     )

@@ -5,9 +5,14 @@
     c_drl  = int d^2 dt                                      (d is the offset from the race line)
     c_pr,i = int exp(-a ds_i^2 - b dd_i^2) dt,  ds_i = s - s_i(t) wrapped to [-L/2, L/2), dd_i = d - d_i(t)
     J_perf = w_dv c_dv + w_dk c_dk + w_drl c_drl + w_pr sum_i c_pr,i
-    J_strat = int |d - d_IRP(s)| ds = sum_t |d - d_IRP(s(t))| s_dot dt
-Opponent predictions are interpolated at the candidate times (shared by all candidates); every reference or
-IRP lookup is per longitudinal profile (n_lon x n_t points).
+    J_strat = int |d - d_IRP(s)| ds  with ds = v0 dt:  v0 sum_t |d(t) - d_IRP(s(t))| dt,  v0 = max(s_dot0, min_s_dot)
+
+The arc-length element of J_strat is taken at the current speed v0, the same for every candidate, while
+d_IRP is read where each candidate actually is, s(t). With each candidate's own ds = s_dot dt (the literal
+reading of the paper's formula) a slower candidate is cheaper merely because it covers less track, and the
+time-parametrised lateral transient d(t) is squeezed into fewer metres: with w_strat >> w_dv the car brakes
+to a stop rather than follow the IRP (seen in T1 at w_strat = 1e4: 134 m in 20 s). With ds = v0 dt the same
+lateral motion costs the same at every end speed.
 """
 
 from __future__ import annotations
@@ -72,9 +77,14 @@ def candidate_costs(
             integrand = integrand + along[i] * np.exp(-config.proximity_dd_coeff_1pm2 * (dd * dd))
     performance = integrand.sum(axis=-1).ravel() * dt
     if irp is not None:
-        d_irp = irp.offset_at(cands.s_m, lap_length_m)  # (n_lon, n_t)
-        strategy = (np.abs(d - d_irp) * (np.maximum(cands.s_dot_mps, 0.0) * dt)).sum(axis=-1).ravel()
+        strategy = strategy_costs(cands, irp, lap_length_m, dt, config.min_s_dot_mps)
     else:
         strategy = np.zeros_like(performance)
     total = performance + w_strat * strategy if w_strat else performance
     return Costs(total, performance, strategy)
+
+
+def strategy_costs(cands: Candidates, irp: IRP, lap_length_m: float, dt_s: float, min_s_dot_mps: float) -> FloatArray:
+    """J_strat of every candidate (n_candidates,) [m^2] (module doc)."""
+    v0 = max(cands.s_dot0_mps, min_s_dot_mps)
+    return (np.abs(cands.d_m - irp.offset_at(cands.s_m, lap_length_m)).sum(axis=-1) * (v0 * dt_s)).ravel()
