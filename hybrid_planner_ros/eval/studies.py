@@ -6,7 +6,7 @@
 * random / ablation: the first ``episodes`` of the randomized set (200, seed in config/scenarios.yaml),
   ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline, no guidance), the w_strat
   schedule, and extra rows that explain the result (smaller weights, the schedule at a smaller w_max, the
-  strategy's speed without its path, the per-metre strategic term of per_metre.py). ``random`` is the w_strat = 0 and w_default rows of the ablation.
+  strategy's speed without its path,). ``random`` is the w_strat = 0 and w_default rows of the ablation.
 """
 
 from __future__ import annotations
@@ -23,8 +23,7 @@ from hybrid_planner_ros.sim.metrics import summarize, wrap_distance
 from hybrid_planner_ros.sim.scenarios import Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
 
 PAPER_WEIGHTS = (0.0, 1e2, 1e4, 1e6, 1e8)
-EXTRA_WEIGHTS = (10.0,)
-PER_METRE_WEIGHT = 1e3  # nearest power of ten to the measured break-even weight of J_strat / L (406, cost_scales.md)
+EXTRA_WEIGHTS = (1.0, 10.0)  # the weights where J_strat and the velocity term are of one size (docs/planner.md, Scale)
 PAPER_TABLE_II = {0.0: (14, 0.54), 1e2: (11, 0.56), 1e4: (6, 0.61), 1e6: (9, 0.48), 1e8: (21, 0.32)}
 
 
