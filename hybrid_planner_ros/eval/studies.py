@@ -6,7 +6,7 @@
 * random / ablation: the first ``episodes`` of the randomized set (200, seed in config/scenarios.yaml),
   ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline, no guidance), the w_strat
   schedule, and extra rows that explain the result (smaller weights, the schedule at a smaller w_max, the
-  strategy's speed without its path,). ``random`` is the w_strat = 0 and w_default rows of the ablation.
+  strategy's speed without its path). ``random`` is the w_strat = 0 and w_default rows of the ablation.
 """
 
 from __future__ import annotations

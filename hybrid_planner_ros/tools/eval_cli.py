@@ -129,6 +129,11 @@ def cmd_scenarios(session: Session) -> dict:
     return outcomes
 
 
+def _only_names(only: str, docs: dict) -> list[str]:
+    """The --only configurations that have a complete document now (others were only read from the cache)."""
+    return sorted(name for name in docs if name in set(only.split(",")))
+
+
 def _random_docs(session: Session, specs) -> dict:
     """The documents of ``specs`` on the randomized set: extra rows run only with --extras (else they are
     taken when their cache is complete and left out when not); --only runs just the named ones."""
@@ -154,7 +159,7 @@ def cmd_random(session: Session) -> dict:
     docs = _random_docs(session, specs)
     a = session.args
     if a.only:
-        return {"ran": sorted(docs)}
+        return {"ran": _only_names(a.only, docs)}
     rows = {"baseline": set_summary(docs[specs[0].name], specs[0], a.bootstrap, a.seed),
             "hybrid": set_summary(docs[specs[1].name], specs[1], a.bootstrap, a.seed)}
     (session.out / "random.md").write_text(report.random_markdown(rows, session.command, a.seed, session.guidance))
@@ -195,7 +200,7 @@ def cmd_ablation(session: Session) -> dict:
     specs = ablation_specs(session.opts)
     docs = _random_docs(session, specs)
     if a.only:
-        return {"ran": sorted(docs)}
+        return {"ran": _only_names(a.only, docs)}
     specs = [s for s in specs if s.name in docs]
     rows = [set_summary(docs[s.name], s, a.bootstrap, a.seed) for s in specs]
     paper_names = {s.name for s in specs if s.schedule is None and s.w_strat in PAPER_WEIGHTS and s.strategy_speed
