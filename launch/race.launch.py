@@ -16,6 +16,8 @@ from launch_ros.actions import Node
 
 NODES = ["track_server", "recorder", "opponent_prediction", "irp_inference", "sampling_planner", "simulator"]
 REMAPS = {"sampling_planner": [("trajectory", "ego/trajectory"), ("trajectory_path", "ego/trajectory_path")]}
+# The simulator takes its first step once the game and prediction nodes publish (they load a model first).
+EXTRA = {"simulator": {"wait_for_topics": "irp,strategy,predictions"}}
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -30,7 +32,8 @@ def generate_launch_description() -> LaunchDescription:
             output="screen",
             parameters=[os.path.join(share, "config", f"{name}.yaml")]
             + ([{"use_sim_time": use_sim_time}] if name not in ("simulator", "track_server") else [])
-            + ([{"track_name": track}] if name in ("track_server", "simulator") else []),
+            + ([{"track_name": track}] if name in ("track_server", "simulator") else [])
+            + ([EXTRA[name]] if name in EXTRA else []),
             remappings=REMAPS.get(name, []),
         )
         for name in NODES
