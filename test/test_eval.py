@@ -182,6 +182,12 @@ def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path,
     only = ["random", "--only", "w0"] + args[1:]
     assert main(only) == 0  # --only runs the named configurations and writes no report
     assert json.loads(capsys.readouterr().out) == {"ran": ["w0"]}
+    (cache_file,) = (tmp_path / "cache").glob("*-random-*/w1e8.json")
+    cache_file.unlink()  # as if that configuration had not finished yet
+    assert main(["ablation", "--cached"] + args[1:]) == 0  # reports what is complete, runs nothing
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["not_run"] == ["w1e8"] and [r["w_strat"] for r in doc["ablation"]] == [0.0, 1e2, 1e4, 1e6]
+    assert "Not run yet" in (out / "ablation.md").read_text() and not cache_file.exists()
 
 
 def test_cli_rejects_a_missing_model(tmp_path):

@@ -144,7 +144,8 @@ def _random_docs(session: Session, specs) -> dict:
     docs = {}
     for spec in specs:
         extra = _is_extra(spec)
-        skip = (only is not None and spec.name not in only) or (only is None and extra and not session.args.extras)
+        skip = ((only is not None and spec.name not in only) or (only is None and extra and not session.args.extras)
+                or session.args.cached)
         doc = session.run(session.random_study, spec, scenarios, cached_only=skip)
         if doc is not None:
             docs[spec.name] = doc
@@ -201,21 +202,29 @@ def cmd_ablation(session: Session) -> dict:
     docs = _random_docs(session, specs)
     if a.only:
         return {"ran": _only_names(a.only, docs)}
+    not_run = [s.name for s in specs if s.name not in docs and not (_is_extra(s) and not a.extras)]
+    if "w0" not in docs:
+        raise CliError("the baseline configuration w0 has no complete run yet; run `hybrid-eval ablation` (or --only w0) first")
+    if not_run:
+        _say(f"ablation: no complete run of {', '.join(not_run)}: reported as not run")
     specs = [s for s in specs if s.name in docs]
     rows = [set_summary(docs[s.name], s, a.bootstrap, a.seed) for s in specs]
     paper_names = {s.name for s in specs if s.schedule is None and s.w_strat in PAPER_WEIGHTS and s.strategy_speed
                    and not s.label.endswith("(extra)")}
     main = sorted((r for r in rows if r["config"] in paper_names), key=lambda r: r["w_strat"])
-    schedule = next(r for r in rows if r["config"] == "schedule")
+    schedule = next((r for r in rows if r["config"] == "schedule"), None)
     extra = [r for r in rows if r["config"] not in paper_names and r["config"] != "schedule"]
-    table = main + [schedule] + extra
-    (session.out / "ablation.md").write_text(report.ablation_markdown(table, paper_rows(), session.command, a.seed, session.guidance, a.bootstrap))
+    table = main + ([schedule] if schedule else []) + extra
+    text = report.ablation_markdown(table, paper_rows(), session.command, a.seed, session.guidance, a.bootstrap)
+    if not_run:
+        text += f"\nNot run yet (no complete cached run when this table was written): {', '.join(not_run)}.\n"
+    (session.out / "ablation.md").write_text(text)
     line = main + [r for r in extra if r["w_strat"] is not None and r["strategy_form"] == "paper" and r["strategy_speed"]
                    and r["config"] != "w0_theta_speed"]
-    levels = [schedule] + [r for r in extra if r not in line]
+    levels = ([schedule] if schedule else []) + [r for r in extra if r not in line]
     plots.plot_ablation(session.out / "ablation.png", line, levels, f"{session.command}, seed {a.seed}", paper_rows())
     rspecs = random_specs(session.opts)
-    random_rows = {"baseline": next(r for r in rows if r["config"] == rspecs[0].name), "hybrid": next(r for r in rows if r["config"] == rspecs[1].name)}
+    random_rows = {k: r for k, spec in (("baseline", rspecs[0]), ("hybrid", rspecs[1])) for r in rows if r["config"] == spec.name}
     (session.out / "random.md").write_text(report.random_markdown(random_rows, session.command, a.seed, session.guidance))
     runtime = _runtime(session, docs, specs)
     # scale of the cost terms at the first observation of the first 30 episodes
@@ -228,7 +237,7 @@ def cmd_ablation(session: Session) -> dict:
     (session.out / "cost_scales.md").write_text(report.cost_scales_markdown(scales, session.command, a.seed, session.guidance))
     sections = {**session.base_sections(), "episodes": a.episodes, "ablation": main, "schedule": schedule, "extra_rows": extra,
                 "paper_table_ii": paper_rows(), "random": random_rows, "runtime": runtime, "cost_scales": scales,
-                "labels": {s.name: s.label for s in specs},
+                "labels": {s.name: s.label for s in specs}, "not_run": not_run,
                 "commands": {"ablation": session.command, "random": session.command, "runtime": session.command},
                 "wall_time_s": dict(session.walls)}
     report.merge_results(session.out / "results.json", sections)
@@ -317,6 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--cache", default="runs/eval", help="cache folder (default runs/eval)")
     parser.add_argument("--out", default="docs/results", help="results folder (default docs/results; other tracks: <out>/<track>)")
     parser.add_argument("--force", action="store_true", help="rerun configurations even when cached")
+    parser.add_argument("--cached", action="store_true",
+                        help="ablation/random: run nothing, report the configurations whose cache is complete (the rest as not run)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 
