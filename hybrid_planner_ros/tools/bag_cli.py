@@ -164,6 +164,13 @@ def race_settings(bag: Path, settings: str | None, model: str | None) -> tuple[d
     irp = {k: v for k, v in nodes["irp_inference"].items() if k not in ("use_sim_time", "sync_state")}
     if model:
         irp.update({"model_file": model, "raceline_only": False})
+    elif irp.get("model_file") and not Path(irp["model_file"]).is_file():
+        from hybrid_planner_ros.paths import default_model_path
+
+        # a race recorded on another machine or checkout: its absolute model path is not here
+        print(f"hybrid-bag: the race's model {irp['model_file']} is not here; using {default_model_path()} "
+              f"(pass --model to choose)", file=sys.stderr)
+        irp["model_file"] = str(default_model_path())
     return planner, irp
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from hybrid_planner_ros.paths import default_model_path
 from hybrid_planner_ros.tools.launcher import NodeProcess, ProcessGroup
 
-DEFAULT_W_STRAT = 1e4
+DEFAULT_W_STRAT = 10.0  # J_strat and the velocity term are of one size here (docs/planner.md, "Scale"; docs/evaluation.md)
 
 
 def race_nodes(args: argparse.Namespace, run_dir: Path) -> list[NodeProcess]:
