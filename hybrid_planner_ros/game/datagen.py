@@ -267,10 +267,10 @@ def _check_manifest(out_dir: Path, settings: DatagenSettings) -> dict | None:
         diff = sorted(k for k in set(old) | set(settings.to_dict()) if old.get(k) != settings.to_dict().get(k))
         raise ValueError(f"{out_dir} holds a dataset made with other settings ({', '.join(diff)} differ); "
                          f"use another --out or the same settings to resume")
-    old_configs = manifest.get("effective_configs")
-    if old_configs is not None and old_configs != effective_configs(settings):
-        diff = sorted(f"{part}.{k}" for part in ("planner", "sim") for k in set(old_configs[part]) | set(effective_configs(settings)[part])
-                      if old_configs[part].get(k) != effective_configs(settings)[part].get(k))
+    old_configs, configs = manifest.get("effective_configs"), effective_configs(settings)
+    if old_configs is not None and old_configs != configs:
+        diff = sorted(f"{part}.{k}" for part in ("planner", "sim") for k in set(old_configs[part]) | set(configs[part])
+                      if old_configs[part].get(k) != configs[part].get(k))
         raise ValueError(f"{out_dir} holds a dataset made with other planner/simulator settings ({', '.join(diff)} differ); "
                          f"use another --out or restore those settings to resume")
     return manifest
