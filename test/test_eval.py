@@ -169,7 +169,9 @@ def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path,
         assert set(row) >= {"w_strat", "collisions", "avg_delta_p", "collisions_ci95", "avg_delta_p_ci95"}
         assert row["collisions_ci95"][0] <= row["collisions"] <= row["collisions_ci95"][1]
     assert doc["schedule"]["w_strat"] is None and "schedule" in doc["schedule"]
-    assert doc["extra_rows"] == []  # extras run only with --extras
+    # the weights of our cost scale run with `all`; the extra rows only with --extras
+    assert [r["config"] for r in doc["extra_rows"]] == ["w1", "w10"] and doc["w_default"] == 10.0
+    assert doc["schedule"]["schedule"]["w_max"] == 10.0
     for scen in ("T1", "T5"):
         assert set(doc["scenarios"][scen]) == {"baseline", "hybrid", "hybrid_irp_only"}
         assert {"position_kept", "collision"} <= set(doc["scenarios"][scen]["hybrid"])
@@ -194,25 +196,3 @@ def test_cli_rejects_a_missing_model(tmp_path):
     from hybrid_planner_ros.tools.eval_cli import main
 
     assert main(["random", "--model", str(tmp_path / "none.pt"), "--out", str(tmp_path)]) == 2
-
-
-def test_per_metre_plan_equals_the_planner_at_zero_weight_and_divides_j_strat_by_the_length(tiny_set):
-    from hybrid_planner_ros.eval.per_metre import per_metre_plan
-    from hybrid_planner_ros.eval.runner import _planner_config
-    from hybrid_planner_ros.game.irp import Theta
-    from hybrid_planner_ros.game.providers import FixedThetaIRP
-    from hybrid_planner_ros.sim import ConstantSpeedPolicy, Simulator, cached_planner
-
-    ref = cached_reference("YasMarina")
-    planner = cached_planner("YasMarina", _planner_config(None))
-    obs = Simulator(ref, cached_vehicle(), tiny_set[1], [ConstantSpeedPolicy(ref)] * 3).observation()
-    state, predictions = obs.frenet_state(0), obs.predictions_of_others(0)
-    irp, _ = FixedThetaIRP(ref, Theta(0.975, 0.65, 0.255, 0.5))(0, 0.0, obs)
-    base = planner.plan(state, predictions, irp=irp, w_strat=0.0)
-    mine = per_metre_plan(planner, state, predictions, irp, 1.0, 0.0)
-    assert mine.index == base.index and mine.cost == pytest.approx(base.cost)
-    guided = per_metre_plan(planner, state, predictions, irp, 1.0, 1e3)
-    base_length = max(float(np.mod(base.s_m[-1] - state.s_m, ref.length_m)), 1.0)
-    # raising the weight cannot raise the chosen candidate's mean distance to the IRP (argmin argument)
-    assert guided.strategy_cost <= base.strategy_cost / base_length + 1e-9
-    assert 0.0 <= guided.strategy_cost < 10.0  # a mean distance to the IRP [m], not m^2

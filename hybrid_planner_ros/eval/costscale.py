@@ -5,7 +5,6 @@ IRP and p_vel of the ego's guidance there) the whole candidate pool is generated
 term is evaluated for every candidate:
 
     c_dv, c_dk, c_drl, sum_i c_pr,i  (each times its weight: the terms of J_perf),   J_strat [m^2] (unweighted)
-    and J_strat / L [m] (the per-metre variant of per_metre.py, unweighted)
 
 Reported per term, as the median over the states: its value for the candidate the baseline picks
 (w_strat = 0), and its spread over the feasible candidates (90th minus 10th percentile), which is what
@@ -43,8 +42,7 @@ def cost_scales(planner, scenarios: Sequence[Scenario], provider, weights: Seque
     FixedThetaIRP) or None (then J_strat is 0); weights: the w_strat values to compare.
     """
     ref, vehicle, config = planner.reference, planner.vehicle, planner.config
-    per_term = {t: {"chosen": [], "spread": []} for t in (*TERMS, "J_perf", "J_strat", "J_strat_per_metre")}
-    ratio_pm = []
+    per_term = {t: {"chosen": [], "spread": []} for t in (*TERMS, "J_perf", "J_strat")}
     picks = {float(w): {"J_strat_m2": [], "J_perf": [], "J_perf_given_up": [], "end_speed_mps": [], "end_offset_m": []} for w in weights}
     ratio = []
     for scenario in scenarios:
@@ -62,9 +60,6 @@ def cost_scales(planner, scenarios: Sequence[Scenario], provider, weights: Seque
         terms = {t: candidate_costs(cands, _term_config(config, t), length, predictions, None, float(p_vel)).performance for t in TERMS}
         full = candidate_costs(cands, config, length, predictions, irp, float(p_vel), 0.0)
         terms["J_perf"], terms["J_strat"] = full.performance, full.strategy
-        n_sets, n_lat, n_lon = cands.grid_shape
-        length = np.maximum(cands.s_m[:, -1] - float(state.s_m), 1.0)
-        terms["J_strat_per_metre"] = full.strategy / np.broadcast_to(length, (n_sets, n_lat, n_lon)).ravel()
         base = int(np.argmin(np.where(feasible, full.performance, np.inf)))
         for t, values in terms.items():
             f = values[feasible]
@@ -72,7 +67,6 @@ def cost_scales(planner, scenarios: Sequence[Scenario], provider, weights: Seque
             per_term[t]["spread"].append(float(np.percentile(f, 90) - np.percentile(f, 10)))
         if per_term["J_strat"]["spread"][-1] > 0:
             ratio.append(per_term["J_perf"]["spread"][-1] / per_term["J_strat"]["spread"][-1])
-            ratio_pm.append(per_term["J_perf"]["spread"][-1] / per_term["J_strat_per_metre"]["spread"][-1])
         grid = cands.grid_shape
         for w in picks:
             k = int(np.argmin(np.where(feasible, full.performance + w * full.strategy, np.inf)))
@@ -88,6 +82,5 @@ def cost_scales(planner, scenarios: Sequence[Scenario], provider, weights: Seque
         "weights": {t: float(getattr(config, _WEIGHT[t])) for t in TERMS},
         "terms": {t: {"chosen_median": med(v["chosen"]), "spread_p90_p10_median": med(v["spread"])} for t, v in per_term.items()},
         "w_strat_break_even_median": med(ratio),
-        "w_per_metre_break_even_median": med(ratio_pm),
         "picks": {f"{w:g}": {k: med(v) for k, v in d.items()} for w, d in picks.items()},
     }

@@ -7,9 +7,7 @@ scenario's p_vel):
 * guidance "game": ``GameIRP`` (theta* by ascent on the learned potential, warm-started) gives the IRP and,
   with ``strategy_speed``, p_vel = theta*.p_vel (else the scenario's p_vel: the IRP-only variant);
 * guidance "fixed": ``FixedThetaIRP`` with one fixed theta (the preliminary stand-in for the model);
-* w_strat fixed, or per call from a ``WStratSchedule`` (``schedule``);
-* ``strategy_form`` "paper" (J_strat as the planner computes it) or "per_metre" (J_strat divided by the
-  candidate's length, ``per_metre.py``).
+* w_strat fixed, or per call from a ``WStratSchedule`` (``schedule``).
 
 Episodes run exactly as ``sim.run_episodes`` runs them: episode k of a set gets ``episode_seeds(n, seed)[k]``
 and a fresh set of policies, built inside the worker from the process caches (track, planner, model), so a
@@ -41,7 +39,6 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from hybrid_planner_ros.eval.per_metre import PerMetreStrategyPolicy
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
 from hybrid_planner_ros.eval.schedule import ScheduledSamplingPolicy, WStratSchedule
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
@@ -54,7 +51,6 @@ from hybrid_planner_ros.sim.simulator import Simulator
 
 CACHE_VERSION = 1
 GUIDANCE = ("none", "game", "fixed")
-STRATEGY_FORMS = ("paper", "per_metre")  # J_strat = int |d - d_IRP| ds, or that divided by the candidate's length
 MIDDLE_THETA = (0.975, 0.65, 0.255, 0.5)  # the middle of every Table I range (p_vel, p_amp, p_decay, p_block)
 
 
@@ -67,12 +63,9 @@ class EvalSpec:
     guidance: str = "none"
     strategy_speed: bool = True
     schedule: WStratSchedule | None = None
-    strategy_form: str = "paper"
     label: str = ""
 
     def __post_init__(self) -> None:
-        if self.strategy_form not in STRATEGY_FORMS:
-            raise ValueError(f"strategy_form must be one of {STRATEGY_FORMS}, got {self.strategy_form!r}")
         if self.guidance not in GUIDANCE:
             raise ValueError(f"guidance must be one of {GUIDANCE}, got {self.guidance!r}")
         if not (math.isfinite(self.w_strat) and self.w_strat >= 0.0):
@@ -171,9 +164,7 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
     planner = cached_planner(scenario.track_name, _planner_config(context.planner_config_path))
     timed = TimedPlanner(planner)
     provider = _provider(spec, context, scenario)
-    if spec.strategy_form == "per_metre":
-        ego = PerMetreStrategyPolicy(timed, spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider, schedule=spec.schedule)
-    elif spec.schedule is not None:
+    if spec.schedule is not None:
         ego = ScheduledSamplingPolicy(timed, spec.schedule, p_vel=scenario.p_vel[0], irp_provider=provider)
     else:
         ego = SamplingPolicy(timed, w_strat=spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider)

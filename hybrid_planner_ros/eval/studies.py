@@ -4,9 +4,10 @@
   ``w_default``, p_vel = theta*.p_vel) and the hybrid with the scenario's p_vel (IRP only), with the state
   log and the IRP every second.
 * random / ablation: the first ``episodes`` of the randomized set (200, seed in config/scenarios.yaml),
-  ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline, no guidance), the w_strat
-  schedule, and extra rows that explain the result (smaller weights, the schedule at a smaller w_max, the
-  strategy's speed without its path). ``random`` is the w_strat = 0 and w_default rows of the ablation.
+  ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline, no guidance) and in
+  ``SCALE_WEIGHTS`` (where J_strat and the velocity term are of one size on our cost scale), the w_strat
+  schedule at w_max = ``w_default``, and extra rows that explain the result (the strategy's speed without
+  its path, the schedule at the paper's w_max). ``random`` is the w_strat = 0 and w_default rows.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from hybrid_planner_ros.sim.metrics import summarize, wrap_distance
 from hybrid_planner_ros.sim.scenarios import Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
 
 PAPER_WEIGHTS = (0.0, 1e2, 1e4, 1e6, 1e8)
-EXTRA_WEIGHTS = (1.0, 10.0)  # the weights where J_strat and the velocity term are of one size (docs/planner.md, Scale)
+SCALE_WEIGHTS = (1.0, 10.0)  # the weights where J_strat and the velocity term are of one size (docs/planner.md, Scale)
+PAPER_SCALE_W_MAX = 1e4  # the paper's hybrid weight, as the extra schedule row's w_max
 PAPER_TABLE_II = {0.0: (14, 0.54), 1e2: (11, 0.56), 1e4: (6, 0.61), 1e6: (9, 0.48), 1e8: (21, 0.32)}
 
 
@@ -43,7 +45,7 @@ class StudyOptions:
     episodes of the randomized set (first n of the set) and an optional duration override [s] (0: none)."""
 
     guidance: str = "game"
-    w_default: float = 1e4
+    w_default: float = 10.0
     episodes: int = 200
     duration_s: float = 0.0
     extras: bool = True
@@ -59,16 +61,24 @@ def scenario_specs(opts: StudyOptions) -> list[EvalSpec]:
 
 
 def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
-    """Paper rows first (the order in which ``all`` runs them), then the schedule, then the extra rows."""
+    """The baseline and w_default first, then the other paper weights, the scale weights and the schedule (the
+    rows ``all`` runs), then the extra rows (run with --extras)."""
     g = opts.guidance
-    specs = [EvalSpec(weight_name(w), w, "none" if w == 0 else g, label="baseline" if w == 0 else f"w_strat = {w:g}")
-             for w in (0.0, opts.w_default, *[w for w in PAPER_WEIGHTS if w not in (0.0, opts.w_default)])]
+    weights = list(dict.fromkeys((0.0, opts.w_default, *PAPER_WEIGHTS, *SCALE_WEIGHTS)))
+    specs = [EvalSpec(weight_name(w), w, "none" if w == 0 else g, label=_weight_label(w)) for w in weights]
     specs.append(EvalSpec("schedule", 0.0, g, schedule=WStratSchedule(w_max=opts.w_default), label=f"schedule (w_max = {opts.w_default:g})"))
     if opts.extras:
         specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)"))
-        specs += [EvalSpec(weight_name(w), w, g, label=f"w_strat = {w:g} (extra)") for w in EXTRA_WEIGHTS]
-        specs.append(EvalSpec("schedule_w10", 0.0, g, schedule=WStratSchedule(w_max=10.0), label="schedule (w_max = 10, extra)"))
+        if opts.w_default != PAPER_SCALE_W_MAX:
+            specs.append(EvalSpec(f"schedule_{weight_name(PAPER_SCALE_W_MAX)}", 0.0, g, schedule=WStratSchedule(w_max=PAPER_SCALE_W_MAX),
+                                  label=f"schedule (w_max = {PAPER_SCALE_W_MAX:g}, extra)"))
     return specs
+
+
+def _weight_label(w: float) -> str:
+    if w == 0:
+        return "baseline"
+    return f"w_strat = {w:g}" + ("" if w in PAPER_WEIGHTS else " (our scale)")
 
 
 def random_specs(opts: StudyOptions) -> list[EvalSpec]:
@@ -107,7 +117,7 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int) -> di
     dp = np.array([m.delta_position for m in metrics], dtype=float)
     row = {
         "config": spec.name, "label": spec.label, "w_strat": None if spec.schedule is not None else spec.w_strat,
-        "guidance": spec.guidance, "strategy_speed": spec.strategy_speed, "strategy_form": spec.strategy_form, "episodes": len(metrics),
+        "guidance": spec.guidance, "strategy_speed": spec.strategy_speed, "episodes": len(metrics),
         "collisions": s["collisions"], "collisions_ci95": list(bootstrap_ci(collided, "sum", resamples, 0.95, seed)),
         "avg_delta_p": round(float(dp.mean()), 4), "avg_delta_p_ci95": [round(v, 4) for v in bootstrap_ci(dp, "mean", resamples, 0.95, seed)],
         "ego_collision_events": s["ego_collision_events"], "dP_by_start_position": s["dP_by_start_position"],

@@ -2,7 +2,7 @@
 
     hybrid-eval scenarios   T1 and T5: baseline vs hybrid (and hybrid with the scenario's p_vel); Fig. 4-like PNGs
     hybrid-eval random      the randomized set: baseline vs hybrid (collisions, avg dP)
-    hybrid-eval ablation    w_strat in {0, 1e2, 1e4, 1e6, 1e8}, the schedule and extra rows; bootstrap CIs; runtime;
+    hybrid-eval ablation    w_strat in {0, 1e2, 1e4, 1e6, 1e8} and {1, 10}, the schedule (and --extras); bootstrap CIs; runtime;
                             the scale of the cost terms
     hybrid-eval runtime     the runtime tables and histograms of the cached runs (runs what is missing)
     hybrid-eval all         scenarios + ablation (everything above)
@@ -194,7 +194,7 @@ def cmd_ablation(session: Session) -> dict:
     from hybrid_planner_ros.eval import plots, report
     from hybrid_planner_ros.eval.costscale import cost_scales
     from hybrid_planner_ros.eval.runner import _planner_config, _provider, warm_caches
-    from hybrid_planner_ros.eval.studies import PAPER_WEIGHTS, ablation_specs, paper_rows, random_specs, scenario_set, set_summary
+    from hybrid_planner_ros.eval.studies import PAPER_WEIGHTS, SCALE_WEIGHTS, ablation_specs, paper_rows, random_specs, scenario_set, set_summary
     from hybrid_planner_ros.sim.runner import cached_planner
 
     a = session.args
@@ -213,13 +213,14 @@ def cmd_ablation(session: Session) -> dict:
                    and not s.label.endswith("(extra)")}
     main = sorted((r for r in rows if r["config"] in paper_names), key=lambda r: r["w_strat"])
     schedule = next((r for r in rows if r["config"] == "schedule"), None)
-    extra = [r for r in rows if r["config"] not in paper_names and r["config"] != "schedule"]
+    extra = sorted((r for r in rows if r["config"] not in paper_names and r["config"] != "schedule"),
+                   key=lambda r: (r["w_strat"] is None, r["config"] == "w0_theta_speed", r["w_strat"] or 0.0))
     table = main + ([schedule] if schedule else []) + extra
     text = report.ablation_markdown(table, paper_rows(), session.command, a.seed, session.guidance, a.bootstrap)
     if not_run:
         text += f"\nNot run yet (no complete cached run when this table was written): {', '.join(not_run)}.\n"
     (session.out / "ablation.md").write_text(text)
-    line = main + [r for r in extra if r["w_strat"] is not None and r["strategy_form"] == "paper" and r["strategy_speed"]
+    line = main + [r for r in extra if r["w_strat"] is not None and r["strategy_speed"]
                    and r["config"] != "w0_theta_speed"]
     levels = ([schedule] if schedule else []) + [r for r in extra if r not in line]
     plots.plot_ablation(session.out / "ablation.png", line, levels, f"{session.command}, seed {a.seed}", paper_rows())
@@ -233,7 +234,7 @@ def cmd_ablation(session: Session) -> dict:
     guided = next((s for s in specs if s.guidance != "none"), None)
     scen = scenario_set(session.ref, session.vehicle, "random", session.opts)[:30]
     provider = _provider(guided, session.context, scen[0]) if guided is not None else None
-    scales = cost_scales(planner, scen, None if provider is None else provider.provider, PAPER_WEIGHTS + (1.0, 10.0))
+    scales = cost_scales(planner, scen, None if provider is None else provider.provider, PAPER_WEIGHTS + SCALE_WEIGHTS)
     (session.out / "cost_scales.md").write_text(report.cost_scales_markdown(scales, session.command, a.seed, session.guidance))
     sections = {**session.base_sections(), "episodes": a.episodes, "ablation": main, "schedule": schedule, "extra_rows": extra,
                 "paper_table_ii": paper_rows(), "random": random_rows, "runtime": runtime, "cost_scales": scales,
@@ -317,7 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--model", default=DEFAULT_MODEL, help=f"game model file (default {DEFAULT_MODEL})")
     parser.add_argument("--fixed-theta", type=float, nargs=4, default=[0.975, 0.65, 0.255, 0.5], metavar=("P_VEL", "P_AMP", "P_DECAY", "P_BLOCK"),
                         help="theta of --guidance fixed (default: the middle of the Table I ranges)")
-    parser.add_argument("--w-default", type=float, default=1e4, help="w_strat of the hybrid and w_max of the schedule (default 1e4)")
+    parser.add_argument("--w-default", type=float, default=10.0,
+                        help="w_strat of the hybrid (T1/T5, random) and w_max of the schedule (default 10: our cost scale, docs/planner.md)")
     parser.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples (default 2000)")
     parser.add_argument("--extras", action="store_true",
                         help="also run the extra ablation rows (without it they are reported only when already cached)")
