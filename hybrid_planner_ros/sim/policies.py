@@ -83,7 +83,7 @@ class IRPProvider(Protocol):
 
 @dataclass(frozen=True)
 class SamplingPolicy:
-    """The sampling planner as a policy: constant-velocity predictions of the others (from the observation),
+    """The sampling planner as a policy: the observation's predictions of the others (SimConfig.prediction),
     the IRP and p_vel from ``irp_provider`` when given (else no IRP and ``p_vel``), weight ``w_strat``
     (0: the baseline planner)."""
 

@@ -9,6 +9,7 @@ builds sampling-planner policies (one planner per process, cached).
 from __future__ import annotations
 
 import multiprocessing
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -87,6 +88,28 @@ def _run_one(job: tuple[Scenario, Callable[[Scenario], Sequence[Policy]], SimCon
     return Simulator(cached_reference(scenario.track_name), cached_vehicle(), scenario, policies, config, seed).run()
 
 
+def _run_one_timed(job) -> tuple[EpisodeResult, float]:
+    start = time.perf_counter()
+    result = _run_one(job)
+    return result, (time.perf_counter() - start) * 1e3
+
+
+def run_timed_episodes(
+    scenarios: Sequence[Scenario], policy_factory: Callable[[Scenario], Sequence[Policy]], config: SimConfig | None = None,
+    workers: int = 2, seed: int = 0,
+) -> list[tuple[EpisodeResult, float]]:
+    """``run_episodes`` with each episode's own wall time in its worker [ms] (the results are the same)."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    config = config if config is not None else SimConfig()
+    jobs = [(sc, policy_factory, config, s) for sc, s in zip(scenarios, episode_seeds(len(scenarios), seed))]
+    if workers == 1 or len(jobs) <= 1:
+        return [_run_one_timed(job) for job in jobs]
+    context = process_context()
+    with context.Pool(processes=min(workers, len(jobs))) as pool:
+        return pool.map(_run_one_timed, jobs, chunksize=1)
+
+
 def run_episodes(
     scenarios: Sequence[Scenario], policy_factory: Callable[[Scenario], Sequence[Policy]], config: SimConfig | None = None,
     workers: int = 2, seed: int = 0,
@@ -96,12 +119,4 @@ def run_episodes(
     Results are the same for any number of workers. Workers are forked where the platform allows it
     (the parent's cached track and planner are then shared), else spawned.
     """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    config = config if config is not None else SimConfig()
-    jobs = [(sc, policy_factory, config, s) for sc, s in zip(scenarios, episode_seeds(len(scenarios), seed))]
-    if workers == 1 or len(jobs) <= 1:
-        return [_run_one(job) for job in jobs]
-    context = process_context()
-    with context.Pool(processes=min(workers, len(jobs))) as pool:
-        return pool.map(_run_one, jobs, chunksize=1)
+    return [result for result, _ in run_timed_episodes(scenarios, policy_factory, config, workers, seed)]

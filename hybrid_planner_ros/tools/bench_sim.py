@@ -3,34 +3,25 @@
 Workload (fixed by --seed): the first ``--episodes`` scenarios of the randomized set (RandomSettings with
 that seed and ``--duration`` seconds per episode), KINEMATIC tracking, EVALUATION collisions, every agent
 replanning at 10 Hz with the sampling planner (the ego with w_strat = 0 until the game module plugs in).
-The track and planner tables are built before timing. With --workers > 1 the episodes run through
-the same pool as ``run_episodes`` (same results) over that many processes; episodes per minute is then
-the wall time of the whole set, and median / p95 / p99 are of each episode's own wall time in its worker.
+The track and planner tables are built before timing. The episodes run as ``run_episodes`` runs them (same
+seeds and results) over --workers processes: episodes per minute is of the wall time of the whole set, and
+median / p95 / p99 are of each episode's own wall time in its worker.
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import time
 
-from hybrid_planner_ros.tools.bench import summarize_ms, time_it
-
-
-def _timed_episode(job) -> tuple[object, float]:
-    """One ``run_episodes`` job and its wall time in the worker [ms]."""
-    from hybrid_planner_ros.sim.runner import _run_one
-
-    start = time.perf_counter()
-    result = _run_one(job)
-    return result, (time.perf_counter() - start) * 1e3
+from hybrid_planner_ros.tools.bench import summarize_ms
 
 
 def bench_sim(args: argparse.Namespace) -> dict:
     """Time whole episodes; args (all optional): episodes (3), duration (10 s), workers (1), seed (0), track."""
     from hybrid_planner_ros.planning.config import load_planner_config
-    from hybrid_planner_ros.sim import (BaselinePolicyFactory, RandomSettings, SimConfig, Simulator, cached_planner,
-                                        cached_reference, cached_vehicle, randomized_scenarios, summarize)
+    from hybrid_planner_ros.sim import (BaselinePolicyFactory, RandomSettings, SimConfig, cached_planner, cached_reference,
+                                        cached_vehicle, randomized_scenarios, summarize)
+    from hybrid_planner_ros.sim.runner import run_timed_episodes
 
     episodes = int(getattr(args, "episodes", 3) or 3)
     duration = float(getattr(args, "duration", 10.0) or 10.0)
@@ -48,30 +39,13 @@ def bench_sim(args: argparse.Namespace) -> dict:
     n_agents = scenarios[0].n_agents
     out = {"name": "sim", "track": track, "episodes": episodes, "agents": n_agents, "duration_s": duration,
            "workers": workers, "dt_s": config.dt_s, "replan_period_s": config.replan_period_s, "tracking": config.tracking.value}
-    if workers == 1:
-        results = []
-        queue = itertools.cycle(scenarios)
-
-        def one_episode() -> None:
-            scenario = next(queue)
-            results.append(Simulator(ref, vehicle, scenario, factory(scenario), config, scenario.seed).run())
-
-        start = time.perf_counter()
-        out.update(time_it(one_episode, repeat=episodes, warmup=0))  # per-episode median / p95 / min [ms]
-        wall_ms = (time.perf_counter() - start) * 1e3
-        out.update({"wall_ms": round(wall_ms, 1), "episodes_per_minute": round(60_000.0 * episodes / wall_ms, 2)})
-    else:
-        from hybrid_planner_ros.sim.runner import episode_seeds, process_context
-
-        jobs = [(sc, factory, config, s) for sc, s in zip(scenarios, episode_seeds(len(scenarios), seed))]
-        start = time.perf_counter()
-        with process_context().Pool(processes=min(workers, len(jobs))) as pool:
-            timed = pool.map(_timed_episode, jobs, chunksize=1)
-        wall_ms = (time.perf_counter() - start) * 1e3
-        results = [r for r, _ in timed]
-        out.update(summarize_ms([ms for _, ms in timed]))
-        out.update({"wall_ms": round(wall_ms, 1), "per_episode_ms": round(wall_ms / episodes, 1)})
-        out["episodes_per_minute"] = round(60_000.0 * episodes / wall_ms, 2)
+    start = time.perf_counter()
+    timed = run_timed_episodes(scenarios, factory, config, workers=workers, seed=seed)
+    wall_ms = (time.perf_counter() - start) * 1e3
+    results = [r for r, _ in timed]
+    out.update(summarize_ms([ms for _, ms in timed]))
+    out.update({"wall_ms": round(wall_ms, 1), "per_episode_ms": round(wall_ms / episodes, 1)})
+    out["episodes_per_minute"] = round(60_000.0 * episodes / wall_ms, 2)
     planner_calls = episodes * n_agents * int(round(duration / config.replan_period_s))
     out["planner_calls"] = planner_calls
     out["sim_s_per_wall_s"] = round(out["episodes_per_minute"] * duration / 60.0, 2)
