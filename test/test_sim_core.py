@@ -337,6 +337,17 @@ def test_t1_and_t5_scenarios(ref, vehicle):
     assert opp.s_dot_mps > ego.s_dot_mps and np.sign(opp.d_m) == hairpin.direction
 
 
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_the_hairpin_braking_point_is_where_the_car_starts_to_brake(track):
+    # Monza's race line sits at v_max for most of its main straight: the braking point is the end of that plateau
+    ref = cached_reference(track)
+    hairpin = find_hairpin(ref)
+    to_apex = np.mod(hairpin.apex_m - hairpin.braking_m, ref.length_m)
+    assert 20.0 < to_apex < 400.0
+    v = ref.interp(ref.v_ref_mps, np.mod(hairpin.braking_m + np.array([0.0, 10.0, 20.0]), ref.length_m))
+    assert v[0] > v[1] > v[2]
+
+
 def test_short_t1_episode_with_baseline_planners(ref, vehicle):
     scenario = t1_defence(ref)
     scenario = Scenario(scenario.name, scenario.track_name, scenario.agent_ids, scenario.initial_states, 2.0, scenario.p_vel)

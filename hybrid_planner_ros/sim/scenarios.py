@@ -110,7 +110,9 @@ def find_hairpin(ref: Reference, min_straight_m: float = 150.0, kappa_max_1pm: f
         k = int(np.argmax(np.abs(kappa)))
         apex = float(window[k])
         before = np.arange(start, apex, ref.ds_m)
-        braking = float(before[int(np.argmax(ref.interp(ref.v_ref_mps, before)))])
+        speed = ref.interp(ref.v_ref_mps, before)
+        # the last point at top speed: where v_ref is capped at v_max (Monza) the first one is far up the straight
+        braking = float(before[len(speed) - 1 - int(np.argmax(speed[::-1]))])
         candidate = Hairpin(float(np.mod(end, ref.length_m)), float(np.mod(apex, ref.length_m)), float(np.mod(braking, ref.length_m)),
                             float(abs(kappa[k])), int(np.sign(kappa[k])) or 1)
         if best is None or candidate.peak_kappa_1pm > best.peak_kappa_1pm:
