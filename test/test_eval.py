@@ -172,6 +172,8 @@ def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path,
     # the weights of our cost scale run with `all`; the extra rows only with --extras
     assert [r["config"] for r in doc["extra_rows"]] == ["w1", "w10"] and doc["w_default"] == 10.0
     assert doc["schedule"]["schedule"]["w_max"] == 10.0
+    assert "vs_baseline" not in doc["ablation"][0] and {"collisions_diff", "avg_delta_p_diff_ci95"} <= set(doc["ablation"][1]["vs_baseline"])
+    assert "Against the baseline on the same episodes" in (out / "ablation.md").read_text()
     for scen in ("T1", "T5"):
         assert set(doc["scenarios"][scen]) == {"baseline", "hybrid", "hybrid_irp_only"}
         assert {"position_kept", "collision"} <= set(doc["scenarios"][scen]["hybrid"])
@@ -196,3 +198,26 @@ def test_cli_rejects_a_missing_model(tmp_path):
     from hybrid_planner_ros.tools.eval_cli import main
 
     assert main(["random", "--model", str(tmp_path / "none.pt"), "--out", str(tmp_path)]) == 2
+
+
+def _entry(index: int, collided: bool, delta_p: int) -> dict:
+    metrics = {"ego_index": 0, "ego_collision_events": int(collided), "ego_collided": collided, "collision_events": [int(collided)] * 3,
+               "delta_position": delta_p, "start_rank": 1, "end_rank": 1 - delta_p, "progress_m": [100.0] * 3,
+               "min_centre_distance_m": 5.0, "min_clearance_m": None, "max_penetration_m": 0.0, "offtrack_events": [0] * 3,
+               "planner_fallbacks": [0] * 3, "duration_s": 1.0, "steps": 20}
+    return {"index": index, "seed": 100 + index, "metrics": metrics}
+
+
+def test_paired_difference_to_the_baseline_cancels_what_the_episodes_share():
+    from hybrid_planner_ros.eval.studies import paired_difference
+
+    base = {"episodes": [_entry(k, k % 3 == 0, (k % 3) - 1) for k in range(30)]}
+    assert paired_difference(base, base, 500, 0) == {"collisions_diff": 0, "collisions_diff_ci95": [0.0, 0.0],
+                                                     "avg_delta_p_diff": 0.0, "avg_delta_p_diff_ci95": [0.0, 0.0]}
+    # every episode one position better and the 10 collisions gone: both differences are certain
+    better = {"episodes": [_entry(k, False, (k % 3) - 1 + 1) for k in range(30)]}
+    diff = paired_difference(better, base, 500, 0)
+    assert diff["collisions_diff"] == -10 and diff["collisions_diff_ci95"][1] < 0
+    assert diff["avg_delta_p_diff"] == 1.0 and diff["avg_delta_p_diff_ci95"] == [1.0, 1.0]
+    other = {"episodes": [dict(e, seed=e["seed"] + 1) for e in better["episodes"]]}
+    assert paired_difference(other, base, 500, 0) is None  # not the same episodes: no paired comparison

@@ -81,6 +81,15 @@ def ablation_markdown(rows: Sequence[dict], paper: Sequence[dict], command: str,
         lines.append(f"| {r['label']} | {r['collisions']} | {_ci(r['collisions_ci95'], 0)} | {r['avg_delta_p']:+.3f} | "
                      f"{_ci(r['avg_delta_p_ci95'], 3)} | {by_s} | {r['overtakes']} / {r['positions_lost']} | {r['mean_ego_progress_m']:.0f} | "
                      f"{r.get('mean_p_vel', '-')} | {paper_s} |")
+    paired = [r for r in rows if r.get("vs_baseline")]
+    if paired:
+        lines += ["", "Against the baseline on the same episodes (paired bootstrap: the episodes are resampled together, "
+                      "so an interval that excludes 0 is a difference the episode mix does not explain):", "",
+                  "| configuration | collisions - baseline | 95 % CI | avg dP - baseline | 95 % CI |", "|---|---|---|---|---|"]
+        for r in paired:
+            v = r["vs_baseline"]
+            lines.append(f"| {r['label']} | {v['collisions_diff']:+d} | {_ci(v['collisions_diff_ci95'], 0)} | {v['avg_delta_p_diff']:+.3f} | "
+                         f"{_ci(v['avg_delta_p_diff_ci95'], 3)} |")
     sched = [r for r in rows if r.get("schedule")]
     for r in sched:
         lines += ["", f"{r['label']}: mean w_strat {r['mean_w_strat']:g}, weight > 0 in {100 * r['w_active_frac']:.1f} % of the ego's "

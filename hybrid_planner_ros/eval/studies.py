@@ -108,13 +108,30 @@ def scenario_set(ref, vehicle, name: str, opts: StudyOptions) -> list[Scenario]:
 # -- summaries ---------------------------------------------------------------------------------------------
 
 
-def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int) -> dict:
-    """One ablation row: the paper's figures with bootstrap intervals, the breakdowns and diagnostics."""
+def _collided_and_dp(entries: Sequence[dict]) -> tuple[np.ndarray, np.ndarray]:
+    metrics = [metrics_from_entry(e) for e in entries]
+    return (np.array([m.ego_collided for m in metrics], dtype=float), np.array([m.delta_position for m in metrics], dtype=float))
+
+
+def paired_difference(document: dict, baseline: dict, resamples: int, seed: int) -> dict | None:
+    """The row minus the baseline on the same episodes: collisions and avg dP, with paired-bootstrap intervals
+    (episodes resampled together, so the shared difficulty of an episode cancels). None if the episodes differ."""
+    mine, base = document["episodes"], baseline["episodes"]
+    if [(e["index"], e["seed"]) for e in mine] != [(e["index"], e["seed"]) for e in base]:
+        return None
+    (c1, p1), (c0, p0) = _collided_and_dp(mine), _collided_and_dp(base)
+    return {"collisions_diff": int(c1.sum() - c0.sum()), "collisions_diff_ci95": list(bootstrap_ci(c1 - c0, "sum", resamples, 0.95, seed)),
+            "avg_delta_p_diff": round(float((p1 - p0).mean()), 4),
+            "avg_delta_p_diff_ci95": [round(v, 4) for v in bootstrap_ci(p1 - p0, "mean", resamples, 0.95, seed)]}
+
+
+def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int, baseline: dict | None = None) -> dict:
+    """One ablation row: the paper's figures with bootstrap intervals, the breakdowns and diagnostics, and
+    (given the baseline's document) the paired difference to the baseline."""
     entries = document["episodes"]
     metrics = [metrics_from_entry(e) for e in entries]
     s = summarize(metrics)
-    collided = np.array([m.ego_collided for m in metrics], dtype=float)
-    dp = np.array([m.delta_position for m in metrics], dtype=float)
+    collided, dp = _collided_and_dp(entries)
     row = {
         "config": spec.name, "label": spec.label, "w_strat": None if spec.schedule is not None else spec.w_strat,
         "guidance": spec.guidance, "strategy_speed": spec.strategy_speed, "episodes": len(metrics),
@@ -126,6 +143,8 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int) -> di
         "overtakes": int(sum(max(m.delta_position, 0) for m in metrics)), "positions_lost": int(sum(max(-m.delta_position, 0) for m in metrics)),
         "wall_time_s": document.get("wall_time_s"),
     }
+    if baseline is not None and spec.guidance != "none":
+        row["vs_baseline"] = paired_difference(document, baseline, resamples, seed)
     if spec.schedule is not None:
         row["schedule"] = spec.schedule.as_dict()
         row["mean_w_strat"] = round(float(np.mean([e.get("mean_w_strat", 0.0) for e in entries])), 3)
