@@ -208,7 +208,7 @@ def cmd_ablation(session: Session) -> dict:
     if not_run:
         _say(f"ablation: no complete run of {', '.join(not_run)}: reported as not run")
     specs = [s for s in specs if s.name in docs]
-    rows = [set_summary(docs[s.name], s, a.bootstrap, a.seed) for s in specs]
+    rows = [set_summary(docs[s.name], s, a.bootstrap, a.seed, baseline=docs["w0"]) for s in specs]
     paper_names = {s.name for s in specs if s.schedule is None and s.w_strat in PAPER_WEIGHTS and s.strategy_speed
                    and not s.label.endswith("(extra)")}
     main = sorted((r for r in rows if r["config"] in paper_names), key=lambda r: r["w_strat"])
