@@ -10,13 +10,14 @@ from multiprocessing import Pool
 import numpy as np
 
 from hybrid_planner_ros.eval.runner import EvalContext, run_episode_job, warm_caches
-from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, scenario_set
+from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, scenario_set, specs_by_name
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle, episode_seeds
 from hybrid_planner_ros.sim.geometry import penetration_depth
+from hybrid_planner_ros.sim.metrics import wrap_distance
 
 track = "Monza"
 ref, veh = cached_reference(track), cached_vehicle()
-specs = {s.name: s for s in ablation_specs(StudyOptions())}
+specs = specs_by_name(ablation_specs(StudyOptions()))
 scen = scenario_set(ref, veh, "random", StudyOptions())
 seeds = episode_seeds(200, 0)
 base = json.load(open(f"runs/eval/{track}-random/w0.json"))["episodes"]
@@ -31,13 +32,11 @@ def contact(job):
     """(config, episode, s [m], ego speed [m/s], who hit whom, max |kappa| in the next 200 m) of the first ego contact."""
     entry = run_episode_job(job)
     log = entry["log"]
-    # yaw is not logged: take it from the x/y direction of motion
-    x, y, v, s = (np.asarray(log[n]) for n in ("x_m", "y_m", "v_mps", "s_m"))
-    yaw = np.arctan2(np.gradient(y, axis=0), np.gradient(x, axis=0))
+    x, y, yaw, v, s = (np.asarray(log[n]) for n in ("x_m", "y_m", "yaw_rad", "v_mps", "s_m"))
     for t in range(x.shape[0]):
         for j in range(1, x.shape[1]):
             if penetration_depth(x[t, 0], y[t, 0], yaw[t, 0], x[t, j], y[t, j], yaw[t, j], veh.length_m, veh.width_m) > 0:
-                ahead = ((s[t, j] - s[t, 0] + ref.length_m / 2) % ref.length_m) - ref.length_m / 2
+                ahead = float(wrap_distance(np.array(s[t, j] - s[t, 0]), ref.length_m))
                 kappa = float(np.max(np.abs(ref.interp(ref.kappa_1pm, (s[t, 0] + np.arange(0, 200, 5)) % ref.length_m))))
                 return job[3].name, job[0], round(float(s[t, 0]), 0), round(float(v[t, 0]), 1), "hit from behind" if ahead < 0 else "ran into the car ahead", round(kappa, 3)
     return job[3].name, job[0], None

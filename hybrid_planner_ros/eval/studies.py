@@ -108,8 +108,8 @@ def scenario_set(ref, vehicle, name: str, opts: StudyOptions) -> list[Scenario]:
 # -- summaries ---------------------------------------------------------------------------------------------
 
 
-def _collided_and_dp(entries: Sequence[dict]) -> tuple[np.ndarray, np.ndarray]:
-    metrics = [metrics_from_entry(e) for e in entries]
+def _collided_and_dp(metrics: Sequence) -> tuple[np.ndarray, np.ndarray]:
+    """Per episode: 1.0 where the ego collided, and its dP."""
     return (np.array([m.ego_collided for m in metrics], dtype=float), np.array([m.delta_position for m in metrics], dtype=float))
 
 
@@ -119,7 +119,7 @@ def paired_difference(document: dict, baseline: dict, resamples: int, seed: int)
     mine, base = document["episodes"], baseline["episodes"]
     if [(e["index"], e["seed"]) for e in mine] != [(e["index"], e["seed"]) for e in base]:
         return None
-    (c1, p1), (c0, p0) = _collided_and_dp(mine), _collided_and_dp(base)
+    (c1, p1), (c0, p0) = (_collided_and_dp([metrics_from_entry(e) for e in doc]) for doc in (mine, base))
     return {"collisions_diff": int(c1.sum() - c0.sum()), "collisions_diff_ci95": list(bootstrap_ci(c1 - c0, "sum", resamples, 0.95, seed)),
             "avg_delta_p_diff": round(float((p1 - p0).mean()), 4),
             "avg_delta_p_diff_ci95": [round(v, 4) for v in bootstrap_ci(p1 - p0, "mean", resamples, 0.95, seed)]}
@@ -131,7 +131,7 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int, basel
     entries = document["episodes"]
     metrics = [metrics_from_entry(e) for e in entries]
     s = summarize(metrics)
-    collided, dp = _collided_and_dp(entries)
+    collided, dp = _collided_and_dp(metrics)
     row = {
         "config": spec.name, "label": spec.label, "w_strat": None if spec.schedule is not None else spec.w_strat,
         "guidance": spec.guidance, "strategy_speed": spec.strategy_speed, "episodes": len(metrics),
