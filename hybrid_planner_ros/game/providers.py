@@ -63,9 +63,10 @@ class _CachedReference:
 def _pack_reference(ref: Reference) -> Reference | _CachedReference:
     from hybrid_planner_ros.sim.runner import cached_reference
 
+    # The spec (a vendored name or a CSV path), not the name: a CSV track's name is only its file stem.
     try:
-        if cached_reference.cache_info().currsize and cached_reference(ref.name) is ref:
-            return _CachedReference(ref.name)
+        if ref.spec and cached_reference.cache_info().currsize and cached_reference(ref.spec) is ref:
+            return _CachedReference(ref.spec)
     except (FileNotFoundError, ValueError, KeyError):
         pass
     return ref  # a reference of its own travels whole (about 1 MB for Yas Marina)

@@ -23,7 +23,7 @@ from hybrid_planner_ros.sim.config import SimConfig
 from hybrid_planner_ros.sim.policies import IRPProvider, Policy, SamplingPolicy
 from hybrid_planner_ros.sim.scenarios import Scenario
 from hybrid_planner_ros.sim.simulator import EpisodeResult, Simulator
-from hybrid_planner_ros.track import Reference, load_track
+from hybrid_planner_ros.track import Reference, resolve_track
 from hybrid_planner_ros.vehicle import VehicleParams, load_vehicle
 
 
@@ -34,9 +34,10 @@ def cached_vehicle() -> VehicleParams:
 
 
 @lru_cache(maxsize=4)
-def cached_reference(track_name: str) -> Reference:
-    """The vendored track ``track_name`` with the default vehicle, built once per process (it takes seconds)."""
-    return load_track(track_name, vehicle=cached_vehicle())
+def cached_reference(track: str, raceline_csv: str | None = None) -> Reference:
+    """The track ``track`` (a vendored name or a centre-line CSV path, ``track.resolve_track``) with the
+    default vehicle, built once per process (it takes seconds); ``raceline_csv`` an explicit race line."""
+    return resolve_track(track, raceline_csv, vehicle=cached_vehicle())
 
 
 @lru_cache(maxsize=4)

@@ -32,7 +32,9 @@ DEFAULT_SCENARIO_FILE = "scenarios.yaml"
 @dataclass(frozen=True)
 class Scenario:
     """Initial condition of one episode: agent ids and Frenet states (index 0 is the ego), duration [s],
-    per-agent speed scale p_vel for the baseline policies, the track's name and the seed it was drawn with."""
+    per-agent speed scale p_vel for the baseline policies, the track and the seed it was drawn with.
+    ``track_name`` is what ``cached_reference`` resolves: the reference's spec (a vendored name or a CSV
+    path), or its name when it has none."""
 
     name: str
     track_name: str
@@ -227,7 +229,7 @@ def t1_defence(ref: Reference, settings: T1Settings | None = None) -> Scenario:
     s_opp = start + cfg.entry_m
     states = (_state(s_opp + cfg.gap_m, cfg.ego_speed_mps, 0.0, ref.length_m),
               _state(s_opp, cfg.opponent_speed_mps, cfg.opponent_offset_m, ref.length_m))
-    return Scenario("t1_defence", ref.name, ("ego", "opponent_1"), states, cfg.duration_s, (cfg.ego_p_vel, cfg.opponent_p_vel))
+    return Scenario("t1_defence", ref.spec or ref.name, ("ego", "opponent_1"), states, cfg.duration_s, (cfg.ego_p_vel, cfg.opponent_p_vel))
 
 
 def t5_defence(ref: Reference, vehicle: VehicleParams, settings: T5Settings | None = None) -> Scenario:
@@ -240,7 +242,7 @@ def t5_defence(ref: Reference, vehicle: VehicleParams, settings: T5Settings | No
     right, left = _lateral_room(ref, s_opp, vehicle, 0.3)
     d_opp = float(np.clip(hairpin.direction * cfg.inside_offset_m, right, left))
     states = (_state(s_ego, v_ego, 0.0, ref.length_m), _state(s_opp, v_ego + cfg.opponent_speed_advantage_mps, d_opp, ref.length_m))
-    return Scenario("t5_defence", ref.name, ("ego", "opponent_1"), states, cfg.duration_s, (cfg.ego_p_vel, cfg.opponent_p_vel))
+    return Scenario("t5_defence", ref.spec or ref.name, ("ego", "opponent_1"), states, cfg.duration_s, (cfg.ego_p_vel, cfg.opponent_p_vel))
 
 
 def balanced_grid_positions(n_episodes: int, n_agents: int, rng: np.random.Generator) -> np.ndarray:
@@ -281,6 +283,6 @@ def randomized_scenarios(ref: Reference, vehicle: VehicleParams, settings: Rando
             d = low + unit[slot] * (high - low) if high > low else 0.5 * (low + high)
             v = ratio[slot] * float(ref.interp(ref.v_ref_mps, np.array([s]))[0])
             states.append(_state(s, v, d, ref.length_m))
-        scenarios.append(Scenario(f"random_{episode:03d}", ref.name, ids, tuple(states), cfg.duration_s,
+        scenarios.append(Scenario(f"random_{episode:03d}", ref.spec or ref.name, ids, tuple(states), cfg.duration_s,
                                   (1.0,) * n_agents, seed=int(rng.integers(0, 2**31 - 1))))
     return scenarios

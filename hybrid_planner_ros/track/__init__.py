@@ -3,8 +3,10 @@
 from hybrid_planner_ros.track.builder import build_reference, load_track
 from hybrid_planner_ros.track.io import Centerline, TrackFileError, load_centerline, load_raceline, vendored_track_names
 from hybrid_planner_ros.track.reference import Reference
+from hybrid_planner_ros.track.resolve import CACHE_ENV, resolve_track, track_cache_dir
 
 __all__ = [
+    "CACHE_ENV",
     "Centerline",
     "Reference",
     "TrackFileError",
@@ -12,5 +14,7 @@ __all__ = [
     "load_centerline",
     "load_raceline",
     "load_track",
+    "resolve_track",
+    "track_cache_dir",
     "vendored_track_names",
 ]

@@ -21,13 +21,14 @@ DEFAULT_DS_M = 1.0
 EDGE_TOLERANCE_M = 0.5
 
 
-def build_reference(name: str, centerline: Centerline, raceline_xy: FloatArray, vehicle: VehicleParams, ds_m: float = DEFAULT_DS_M) -> Reference:
+def build_reference(name: str, centerline: Centerline, raceline_xy: FloatArray, vehicle: VehicleParams, ds_m: float = DEFAULT_DS_M,
+                    spec: str = "") -> Reference:
     """Smooth closed reference on the race line with edge distances and the vehicle's speed profile.
 
     The race line is resampled at ~``ds_m`` by a periodic cubic spline (s, x, y, yaw, kappa); w_left and
     w_right are measured from each race-line sample along its normal to the edges given by the centre line
     and its widths; v_ref comes from ``speed_profile``. The race line must lie inside the track (up to
-    EDGE_TOLERANCE_M, where the distance is clipped to 0).
+    EDGE_TOLERANCE_M, where the distance is clipped to 0). ``spec`` is stored on the Reference (its doc).
     """
     x, y, yaw, kappa, length = resample_closed_curve(raceline_xy[:, 0], raceline_xy[:, 1], ds_m)
     centre = centre_reference(centerline)
@@ -38,7 +39,7 @@ def build_reference(name: str, centerline: Centerline, raceline_xy: FloatArray, 
     w_left, w_right = np.maximum(w_left, 0.0), np.maximum(w_right, 0.0)
     ds = length / x.size
     v_ref = speed_profile(kappa, ds, vehicle)
-    return Reference(name, np.arange(x.size) * ds, x, y, yaw, kappa, w_left, w_right, v_ref, length)
+    return Reference(name, np.arange(x.size) * ds, x, y, yaw, kappa, w_left, w_right, v_ref, length, spec=spec)
 
 
 def load_track(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -74,6 +76,22 @@ def load_centerline(path: str | Path) -> Centerline:
 def load_raceline(path: str | Path) -> FloatArray:
     """Load ``# x_m,y_m`` rows of a closed race line; returns an (n, 2) array."""
     return _read_rows(Path(path), 2)
+
+
+def write_raceline_csv(path: str | Path, line: FloatArray, comment: str) -> None:
+    """Write an (n, 2) race line as ``# x_m,y_m`` rows, atomically: a temporary file in the same folder is
+    renamed over ``path``, so a reader (another process sharing a cache) never sees half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = "\n".join(f"{x:.6f},{y:.6f}" for x, y in line)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            handle.write(f"# x_m,y_m\n# {comment}\n{rows}\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _data_line_number(path: Path, data_index: int) -> int:

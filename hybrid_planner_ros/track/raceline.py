@@ -13,6 +13,8 @@ from hybrid_planner_ros.track.reference import resample_closed_curve
 
 FloatArray = NDArray[np.float64]
 
+# Clearance of our safe race line beyond half the car's width [m] (hybrid-track raceline, the cached lines).
+SAFE_CLEARANCE_M = 0.5
 # Weight of |alpha|^2 [1/m^2 relative to the squared second differences]; see _solve_box_least_squares.
 SHIFT_REGULARISATION = 1e-4
 
@@ -79,7 +81,7 @@ def _resample_polyline(x_m: FloatArray, y_m: FloatArray, ds_m: float) -> tuple[F
     return np.interp(s, arc, px), np.interp(s, arc, py)
 
 
-def safe_raceline(centerline: Centerline, vehicle_width_m: float, clearance_m: float = 0.5, max_tries: int = 6):
+def safe_raceline(centerline: Centerline, vehicle_width_m: float, clearance_m: float = SAFE_CLEARANCE_M, max_tries: int = 6):
     """Minimum-curvature line whose built reference keeps width/2 + clearance from both edges.
 
     The QP constrains its nodes only; the smooth reference between them can cut an inside edge a little

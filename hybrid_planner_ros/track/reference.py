@@ -25,7 +25,12 @@ GRID_PAD_M = 60.0
 
 @dataclass(frozen=True)
 class Reference:
-    """Uniformly sampled closed reference. Arrays have shape (n,); sample k is at s = k * ds_m."""
+    """Uniformly sampled closed reference. Arrays have shape (n,); sample k is at s = k * ds_m.
+
+    ``spec`` is the track spec it was resolved from (``track.resolve_track``: a vendored name or a centre-line
+    CSV path), so another process can rebuild it from one string; '' when it cannot (an explicit race line,
+    a message, a probe).
+    """
 
     name: str
     s_m: FloatArray
@@ -39,6 +44,7 @@ class Reference:
     length_m: float
     _tree: cKDTree = field(init=False, repr=False, compare=False)
     _grid: tuple | None = field(init=False, repr=False, compare=False, default=None)
+    spec: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         n = self.s_m.size
