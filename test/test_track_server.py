@@ -63,7 +63,7 @@ def test_bad_track_file_is_one_clear_line_and_exit_1(tmp_path, content, expected
     if content is not None:
         centre.write_text(content)
     result = subprocess.run(
-        [executable("track_server"), "--ros-args", "-p", f"centerline_csv:={centre}", "-p", f"raceline_csv:={tmp_path / 'line.csv'}"],
+        [executable("track_server"), "--ros-args", "-p", f"track:={centre}", "-p", f"raceline_csv:={tmp_path / 'line.csv'}"],
         capture_output=True, text=True, timeout=60,
     )
     assert result.returncode == 1

@@ -11,26 +11,25 @@ from visualization_msgs.msg import MarkerArray
 
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, NodeStartupError, declare, run_node
 from hybrid_planner_ros.nodes.conversions import bounds_to_markers, reference_to_path, reference_to_track_msg
-from hybrid_planner_ros.track import TrackFileError, load_track
+from hybrid_planner_ros.track import TrackFileError, resolve_track
 from hybrid_planner_ros.vehicle import ConfigError, load_vehicle
 
 
 class TrackServer(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("track_server", **kwargs)
-        track_name = declare(self, "track_name", "YasMarina", "vendored track (config/tracks/centerlines/<name>.csv); ignored when both CSV paths are set")
-        raceline = declare(self, "raceline", "safe", "vendored race line: 'safe' (ours, 1.45 m from the edges) or 'tum'")
-        centerline_csv = declare(self, "centerline_csv", "", "path of a centre-line CSV (x_m,y_m,w_tr_right_m,w_tr_left_m); '' = vendored")
-        raceline_csv = declare(self, "raceline_csv", "", "path of a race-line CSV (x_m,y_m); '' = vendored")
+        track = declare(self, "track", "YasMarina", "vendored track name (config/tracks/centerlines/<name>.csv) or path of a centre-line "
+                        "CSV (x_m,y_m,w_tr_right_m,w_tr_left_m); a CSV track without raceline_csv gets its safe race line computed "
+                        "once and cached ($HYBRID_PLANNER_CACHE, docs/track.md)")
+        track_name = declare(self, "track_name", "", "older name of 'track' (a vendored name or CSV path); when set it is used instead")
+        raceline = declare(self, "raceline", "safe", "vendored race line: 'safe' (ours, 1.45 m from the edges) or 'tum'; CSV tracks: 'safe'")
+        raceline_csv = declare(self, "raceline_csv", "", "path of a race-line CSV (x_m,y_m); '' = vendored or computed")
         vehicle_file = declare(self, "vehicle_file", "", "vehicle YAML for the speed profile; '' = config/vehicle_eav24.yaml")
         self.frame_id = declare(self, "frame_id", "map", "frame of every published pose")
         ds_m = declare(self, "ds_m", 1.0, "sample spacing of the published reference [m]")
         try:
             vehicle = load_vehicle(vehicle_file or None)
-            self.reference = load_track(
-                name=track_name, vehicle=vehicle, raceline=raceline,
-                centerline_path=centerline_csv or None, raceline_path=raceline_csv or None, ds_m=ds_m,
-            )
+            self.reference = resolve_track(track_name or track, raceline_csv or None, vehicle=vehicle, raceline=raceline, ds_m=ds_m)
         except (TrackFileError, ConfigError, ValueError) as err:
             raise NodeStartupError(str(err)) from None
         stamp = self.get_clock().now().to_msg()
