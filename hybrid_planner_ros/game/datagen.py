@@ -64,7 +64,7 @@ class DatagenSettings:
     the randomized start states (None: seed); duration_s: simulated time per episode; warmup_s: first
     sample time; sample_period_s: time between rows; horizon_s: progress horizon H of the targets;
     w_strat: weight of J_strat for every agent (the hybrid planner); shard_size: episodes per shard file;
-    lookahead_m: kappa_ahead distance of the features; track: vendored track name; planner_config /
+    lookahead_m: kappa_ahead distance of the features; track: a vendored name or centre-line CSV path; planner_config /
     sim_config: YAML paths (None: config/planner.yaml, config/simulator.yaml; the collision mode is set to
     data_generation and the log is recorded whatever the file says).
     """

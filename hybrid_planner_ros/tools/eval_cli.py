@@ -52,10 +52,13 @@ class Session:
         from hybrid_planner_ros.eval.runner import EvalContext
         from hybrid_planner_ros.eval.studies import StudyOptions
         from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
-        from hybrid_planner_ros.track.io import vendored_track_names
+        from hybrid_planner_ros.track import TrackFileError
+        from hybrid_planner_ros.track.resolve import centerline_file
 
-        if args.track not in vendored_track_names():
-            raise CliError(f"unknown track {args.track!r}; vendored tracks: {', '.join(vendored_track_names())}")
+        try:
+            centerline_file(args.track)  # a vendored name or a centre-line CSV; fail before any work
+        except TrackFileError as err:
+            raise CliError(str(err)) from None
         if args.workers < 1:
             raise CliError(f"--workers must be >= 1, got {args.workers}")
         self.model_ok = args.guidance != "game" or Path(args.model).is_file()
@@ -65,15 +68,20 @@ class Session:
         self.command = "hybrid-eval " + " ".join(argv)
         self.opts = StudyOptions(guidance=args.guidance, w_default=args.w_default, episodes=args.episodes, duration_s=args.duration,
                                  extras=True)
-        self.ref, self.vehicle = cached_reference(args.track), cached_vehicle()
+        try:
+            self.ref, self.vehicle = cached_reference(args.track), cached_vehicle()
+        except TrackFileError as err:
+            raise CliError(str(err)) from None
+        # Folder and study names use the track's name (a CSV track's file stem), never a path.
+        self.track_label = self.ref.name
         self.context = EvalContext(track=args.track, model_path=args.model if args.guidance == "game" else None,
                                    fixed_theta=tuple(args.fixed_theta))
-        default_out = Path(args.out) if args.track == "YasMarina" else Path(args.out) / args.track
+        default_out = Path(args.out) if args.track == "YasMarina" else Path(args.out) / self.track_label
         self.out = default_out
         self.out.mkdir(parents=True, exist_ok=True)
         suffix = "" if (args.episodes == 200 and args.duration == 0) else f"-n{args.episodes}-d{args.duration:g}"
-        self.random_study = f"{args.track}-random{suffix}"
-        self.scenario_study = f"{args.track}-scenarios" + ("" if args.duration == 0 else f"-d{args.duration:g}")
+        self.random_study = f"{self.track_label}-random{suffix}"
+        self.scenario_study = f"{self.track_label}-scenarios" + ("" if args.duration == 0 else f"-d{args.duration:g}")
         if args.guidance == "game" and self.model_ok:
             from hybrid_planner_ros.eval.runner import file_sha256
 
@@ -120,7 +128,7 @@ def cmd_scenarios(session: Session) -> dict:
             outcome = scenario_outcome(doc, scenario, session.ref.length_m)
             outcomes[name][spec.name] = outcome
             runs.append((spec.label, doc["episodes"][0], outcome))
-        plots.plot_scenario(session.out / f"scenario_{name}.png", f"{name} on {session.args.track} ({session.command}, seed {session.args.seed})",
+        plots.plot_scenario(session.out / f"scenario_{name}.png", f"{name} on {session.track_label} ({session.command}, seed {session.args.seed})",
                             session.ref, runs, runs[0][2]["start_lead_m"])
     (session.out / "scenarios.md").write_text(report.scenarios_markdown(outcomes, labels, session.command, session.args.seed, session.guidance))
     sections = {**session.base_sections(), "scenarios": outcomes, "scenario_labels": labels,
@@ -278,7 +286,7 @@ def cmd_estimate(session: Session) -> dict:
         t0 = time.perf_counter()
         from hybrid_planner_ros.eval.runner import run_config
 
-        run_config(f"{a.track}-estimate", spec, scenarios, session.context, seed=a.seed, workers=a.workers, cache_dir=a.cache, force=True,
+        run_config(f"{session.track_label}-estimate", spec, scenarios, session.context, seed=a.seed, workers=a.workers, cache_dir=a.cache, force=True,
                    progress=False)
         per[spec.guidance] = (time.perf_counter() - t0) / k
     specs = ablation_specs(session.opts)
@@ -308,7 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hybrid-eval", description=__doc__.split("\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n", 2)[2])
     parser.add_argument("command", choices=sorted(COMMANDS))
-    parser.add_argument("--track", default="YasMarina", help="vendored track (default YasMarina)")
+    parser.add_argument("--track", default="YasMarina", help="vendored track name or centre-line CSV path (default YasMarina)")
     parser.add_argument("--seed", type=int, default=0, help="episode seeds (SeedSequence children) and bootstrap seed (default 0)")
     parser.add_argument("--episodes", type=int, default=200, help="first N episodes of the randomized set (default 200)")
     parser.add_argument("--duration", type=float, default=0.0, help="override every episode's duration [s] (0: the scenario's)")

@@ -62,10 +62,13 @@ def _settings(args: argparse.Namespace):
 
 def cmd_data(args: argparse.Namespace) -> dict:
     from hybrid_planner_ros.game.datagen import generate
-    from hybrid_planner_ros.track.io import vendored_track_names
+    from hybrid_planner_ros.track import TrackFileError
+    from hybrid_planner_ros.track.resolve import centerline_file
 
-    if args.track not in vendored_track_names():
-        raise CliError(f"unknown track {args.track!r}; vendored tracks: {', '.join(vendored_track_names())}")
+    try:
+        centerline_file(args.track)  # a vendored name or a centre-line CSV; fail before any work
+    except TrackFileError as err:
+        raise CliError(str(err)) from None
     settings = _settings(args)
     if args.workers < 1:
         raise CliError(f"--workers must be >= 1, got {args.workers}")
@@ -343,7 +346,7 @@ def _data_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--shard-size", type=int, default=d.shard_size, help="episodes per shard file")
     p.add_argument("--lookahead", type=float, default=d.lookahead_m, help="curvature lookahead of the features [m]")
     p.add_argument("--scenario-seed", type=int, default=None, help="seed of the random start states (default: --seed)")
-    p.add_argument("--track", default=d.track, help="vendored track name")
+    p.add_argument("--track", default=d.track, help="vendored track name or centre-line CSV path")
     p.add_argument("--planner-config", default=None, help="planner YAML (default config/planner.yaml)")
     p.add_argument("--sim-config", default=None, help="simulator YAML (default config/simulator.yaml)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes")
