@@ -1,12 +1,33 @@
-# irp_inference node parameters.
+# irp_inference node parameters: the one place every default of the game step is written. Nested keys are
+# dotted parameter names (ascent.max_iterations); units, descriptions and ranges are in the descriptors
+# (hybrid_planner_ros.game.guidance, game.inference, game.irp). The simulator's GameIRP reads the same
+# sections, so a graph race and a core episode are guided alike. Every parameter can be changed live with
+# `ros2 param set` from the next tick, except the read-only ones (marked).
 irp_inference:
   ros__parameters:
-    model_file: ""              # trained game model (.pt); "" = models/game_model.pt of this package
-    raceline_only: false        # publish the race line as IRP (no model needed)
-    rate_hz: 20.0               # IRP rate on the node clock [Hz]
+    model_file: ""              # read-only. trained game model (.pt); "" = models/game_model.pt of this package
+    raceline_only: false        # read-only. publish the race line as IRP (no model needed)
+    rate_hz: 20.0               # read-only. IRP rate on the node clock [Hz]
     frame_id: map               # frame of the IRP poses
-    opponent_range_m: 100.0     # opponents farther than this along the track are ignored [m]
-    stale_after_s: 0.5          # opponent and ego data older than this (node clock) are ignored [s]
+    ego_input: state            # read-only. 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)
+    stale_after_s: 0.5          # an ego state older than this (node clock) gives no IRP [s]
     sync_state: false           # lockstep: compute a tick once the ego state of that tick has arrived
-    max_iterations: 20          # gradient-ascent iterations at most [-]
-    joint_ascent: false         # ascend all agents' theta jointly and apply the ego's
+    guidance:                   # opponent selection (hybrid_planner_ros.game.guidance)
+      opponent_range_m: 0.0     # opponents farther than this along the track are ignored; 0 = every opponent (as evaluated) [m]
+      stale_after_s: 0.5        # opponents older than the ego state by more than this are ignored [s]
+    ascent:                     # projected gradient ascent on Phi (hybrid_planner_ros.game.inference)
+      max_iterations: 20        # iterations at most (the paper's budget) [-]
+      step_size: 0.1            # eta in the normalised theta cube [-]
+      tol: 0.001                # stop when a step moves theta less than this; 0 = never early [-]
+      normalise_step: true      # step along the unit gradient (scale-free)
+      joint: false              # ascend all three seats jointly and apply the ego's
+      backend: numpy            # 'numpy' or 'torch' (autograd, slower)
+      far_gap_m: 200.0          # an empty seat holds a phantom car this far behind [m]
+    irp:                        # IRP construction (hybrid_planner_ros.game.irp)
+      horizon_m: 250.0          # IRP length ahead of the car [m]
+      spacing_m: 2.0            # sample spacing along s [m]
+      block_range_m: 60.0       # a car behind within this gap can be blocked [m]
+      overtake_range_m: 60.0    # a car ahead within this gap is overtaken [m]
+      decay_length_m: 10.0      # L_s, the length unit of p_decay [m]
+      clip_margin_m: 1.15       # the IRP stays this far inside the edges (half the car width + 0.2 m) [m]
+      side_deadband_m: 0.5      # closer offsets pass on the roomier side [m]

@@ -1,7 +1,14 @@
-# opponent_prediction node parameters.
+# opponent_prediction node parameters: the one place the prediction's defaults are written. The simulator
+# predicts every car with the same `prediction` section (hybrid_planner_ros.prediction.PredictionConfig),
+# so a graph race and a core episode plan against the same predictions. Live changes with `ros2 param set`
+# take effect from the next opponent message.
 opponent_prediction:
   ros__parameters:
-    frame_id: map           # frame of the predicted x, y
-    horizon_s: 3.0          # prediction horizon [s] (the planner's)
-    n_steps: 30             # samples over the horizon, at dt .. T [-]
-    speed_model: raceline   # 'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)
+    frame_id: map             # frame of the predicted x, y
+    prediction:
+      horizon_s: 3.0          # prediction horizon [s] (the planner's)
+      n_steps: 30             # samples over the horizon, at dt .. T [-]
+      speed_model: raceline   # 'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)
+      include_start: false    # prepend the sample at t = 0
+      substeps: 4             # RK2 steps per sample of the 'raceline' model [-]
+      min_v_ref_mps: 1.0      # floor of v_ref in the speed ratio [m/s]

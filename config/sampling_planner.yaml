@@ -1,16 +1,57 @@
-# sampling_planner node parameters (the planner's own settings are in planner.yaml).
+# sampling_planner node parameters: the one place every planner default is written. The node declares each
+# key below as a parameter (nested keys as dotted names, e.g. planner.w_strat) with its unit, description
+# and range (hybrid_planner_ros.planning.config, planning.schedule, nodes.sampling_planner); hybrid-race,
+# hybrid-eval, hybrid-train and the simulator's opponents read the same file. Every parameter can be
+# changed live with `ros2 param set` from the next planning cycle, except the read-only ones (marked).
+# The defaults are the best configuration of the evaluation (docs/evaluation.md): the hybrid planner with
+# the situation-aware schedule at w_strat = 10.
 sampling_planner:
   ros__parameters:
+    mode: hybrid               # 'hybrid' (J_strat with the IRP, p_vel from StrategyParams) or 'baseline' (w_strat = 0, own p_vel)
     agent_id: ego              # id written into each Trajectory
     frame_id: map              # frame of the published poses
-    planner_config: ""         # planner YAML; "" = config/planner.yaml
-    vehicle_file: ""           # vehicle YAML; "" = config/vehicle_eav24.yaml
-    w_strat: 0.0               # weight of J_strat = int |d - d_IRP| ds [1/m^2]; 0 = baseline planner
+    ego_input: state           # read-only. 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom): one source, one plan per state
+    vehicle_file: ""           # read-only. vehicle YAML; "" = config/vehicle_eav24.yaml
     use_strategy_speed: true   # scale the target speed by p_vel from StrategyParams
     p_vel: 1.0                 # target speed scale when no fresh StrategyParams is there [-]
     wait_for_predictions_s: 0.0  # lockstep: hold a state until predictions as new as it arrive (wall, at most) [s]
-    wait_for_irp_s: 0.0        # lockstep, w_strat > 0: hold a state until an IRP as new as it arrives (wall, at most) [s]
-    irp_timeout_s: 0.5         # IRP / strategy older than this (vs the ego state's stamp) are stale [s]
+    wait_for_irp_s: 0.0        # lockstep, hybrid: hold a state until an IRP (and opponents, with the schedule) as new as it arrives [s]
+    irp_timeout_s: 0.5         # IRP / strategy / opponents older than this (vs the ego state's stamp) are stale [s]
     prediction_timeout_s: 0.5  # predictions older than this are ignored [s]
     offtrack_tolerance_m: 1.0  # car centre this far beyond an edge counts as off track [m]
-    plan_rate_hz: 0.0          # 0 = plan on each new ego state (lockstep); > 0 = fixed rate [Hz]
+    plan_rate_hz: 0.0          # read-only. 0 = plan on each new ego state (lockstep); > 0 = fixed rate [Hz]
+    # Frenet sampling planner (hybrid_planner_ros.planning.PlannerConfig): the published baseline's settings
+    # where it has one (REFERENCE section 3). Time integrals are sums over t = dt .. T times dt.
+    planner:
+      # -- sampling -------------------------------------------------------------------------------
+      horizon_s: 3.0               # end time T of every polynomial [s]
+      n_steps: 30                  # samples per trajectory, at t = dt, 2 dt, ..., T (dt = T / n_steps = 0.1 s)
+      n_end_offsets: 15            # lateral end offsets per set: n - 1 spread between the shrunk bounds, plus d = 0
+      n_end_speeds: 40             # end speeds: n - 1 from linspace(end_speed_min, v_hi), plus p_vel * v_raceline
+      end_speed_min_mps: 1.0       # lowest sampled end speed [m/s]
+      end_speed_scale: 1.2         # v_hi = min(end_speed_scale * max(v0, v_raceline), v_max) [-]
+      track_relative_set: true     # second set: lateral motion ending parallel to the track centre (1200 candidates in all)
+      centre_smoothing_m: 15.0     # std dev of the Gaussian smoothing of the track centre's offset [m]
+      min_s_dot_mps: 0.5           # floor of s_dot where it divides (path derivative d' = d_dot / s_dot) [m/s]
+      # -- feasibility (soft: if nothing passes, the least-violating candidate is used) -------------
+      bound_margin_m: 0.2          # bounds shrunk by half the car width plus this margin [m]
+      gg_shape: ellipse            # 'ellipse' (as the race line's speed profile) or 'diamond' (the baseline's)
+      gg_margin_mps2: 0.8          # every acceleration limit reduced by this margin [m/s^2]
+      speed_tolerance_mps: 0.5     # speeds above v_max + tolerance violate the acceleration check [m/s]
+      # -- cost J = w_v c_v + w_k c_k + w_rl c_rl + w_pr sum_i c_pr,i + w J_strat ----------------------
+      w_velocity: 100.0            # c_v = int ((v - p_vel v_ref(s)) / v_ref(s))^2 dt   [s]  -> weight [1/s]
+      w_curvature: 1000.0          # c_k = int (kappa - kappa_ref(s))^2 dt           [s/m^2] -> [m^2/s]
+      w_raceline: 0.1              # c_rl = int d^2 dt                               [m^2 s] -> [1/(m^2 s)]
+      w_proximity: 5000.0          # c_pr,i = int exp(-a ds_i^2 - b dd_i^2) dt       [s]  -> [1/s]
+      proximity_ds_coeff_1pm2: 0.015  # a: longitudinal decay of the proximity Gaussian [1/m^2]
+      proximity_dd_coeff_1pm2: 0.5    # b: lateral decay of the proximity Gaussian [1/m^2]
+      w_strat: 10.0                # J_strat = int |d - d_IRP(s)| ds [m^2] -> [1/m^2]; with the schedule its peak (w = w_strat f)
+      # -- safe braking (node's bad-input path) ---------------------------------------------------
+      braking_decel_mps2: 8.0      # constant deceleration of braking_trajectory [m/s^2]
+    # Situation-aware weight (hybrid_planner_ros.planning.schedule): w = w_strat * f, f in [0, 1] from the gaps.
+    schedule:
+      enabled: true                # false: the fixed weight w_strat
+      behind_range_m: 40.0         # R_behind [m]
+      ahead_range_m: 30.0          # R_ahead [m]
+      closing_ref_mps: 5.0         # c_ref [m/s]
+      closing_offset_mps: 1.0      # c_0 [m/s]

@@ -1,5 +1,6 @@
 # ROS-free multi-agent simulator (hybrid_planner_ros.sim.SimConfig). Every key is optional; the values below
-# are the defaults. Units are in the key names. controller_* and prediction_* fill the nested settings.
+# are the defaults. Units are in the key names. controller_* fill the controller's settings; the
+# opponent prediction is config/opponent_prediction.yaml's (prediction_* keys here would override it).
 simulator:
   dt_s: 0.05                     # integration step [s]
   replan_period_s: 0.1           # each agent replans this often; a multiple of dt_s [s]
@@ -17,6 +18,3 @@ simulator:
   controller_lookahead_min_m: 4.0    # [m]
   controller_lookahead_max_m: 30.0   # [m]
   controller_speed_gain_1ps: 2.0     # a_cmd = a_plan + k (v_plan - v) [1/s]
-  prediction_horizon_s: 3.0          # opponent prediction horizon [s] (the planner's)
-  prediction_n_steps: 30             # samples at dt .. T (dt = 0.1 s)
-  prediction_speed_model: raceline   # 'constant' (Frenet speed held) or 'raceline' (ratio to v_ref(s) held)

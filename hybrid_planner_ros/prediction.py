@@ -20,7 +20,9 @@ from enum import Enum
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.planning.types import Predictions
+from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
 
 FloatArray = NDArray[np.float64]
@@ -35,29 +37,22 @@ class SpeedModel(str, Enum):
 
 @dataclass(frozen=True)
 class PredictionConfig:
-    """Horizon and speed model of the opponent prediction (defaults: the planner's 3 s at 0.1 s)."""
+    """Horizon and speed model of the opponent prediction; values in config/opponent_prediction.yaml
+    (``prediction``), which the node and the simulator both read."""
 
-    horizon_s: float = 3.0
-    n_steps: int = 30
-    speed_model: SpeedModel = SpeedModel.RACELINE
-    include_start: bool = False  # prepend the sample at t = 0 (the current state)
-    substeps: int = 4            # RK2 steps per sample for the RACELINE model
-    min_v_ref_mps: float = 1.0   # floor of v_ref in the ratio r (avoids a division by ~0)
+    horizon_s: float = setting("prediction horizon (the planner's)", "s", 0.1, 20.0)
+    n_steps: int = setting("samples over the horizon, at dt .. T", "", 1, 500)
+    speed_model: SpeedModel = setting("'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)", "",
+                                      choices=tuple(m.value for m in SpeedModel))
+    include_start: bool = setting("prepend the sample at t = 0 (the current state)")
+    substeps: int = setting("RK2 steps per sample of the 'raceline' model", "", 1, 100)
+    min_v_ref_mps: float = setting("floor of v_ref in the speed ratio (avoids a division by ~0)", "m/s", 0.01, 100.0)
 
     def __post_init__(self) -> None:
-        if isinstance(self.speed_model, str) and not isinstance(self.speed_model, SpeedModel):
-            try:
-                object.__setattr__(self, "speed_model", SpeedModel(self.speed_model))
-            except ValueError:
-                raise ValueError(f"speed_model must be one of {[m.value for m in SpeedModel]}, got {self.speed_model!r}") from None
-        if not (np.isfinite(self.horizon_s) and self.horizon_s > 0.0):
-            raise ValueError(f"horizon_s must be a finite number > 0, got {self.horizon_s}")
-        for name in ("n_steps", "substeps"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if not (np.isfinite(self.min_v_ref_mps) and self.min_v_ref_mps > 0.0):
-            raise ValueError(f"min_v_ref_mps must be a finite number > 0, got {self.min_v_ref_mps}")
+        try:
+            check_fields(self, "prediction")
+        except ConfigError as err:
+            raise ValueError(str(err)) from None
 
     @property
     def dt_s(self) -> float:
@@ -117,7 +112,7 @@ def predict_opponents(
     Negative speeds are floored at 0 (cars do not reverse). Raises ValueError for mismatched shapes or
     non-finite input. See the module docstring for the equations.
     """
-    config = config if config is not None else PredictionConfig()
+    config = config if config is not None else load_prediction_config()
     s0 = _as_row("s_m", s_m)
     d0 = _as_row("d_m", d_m)
     v0 = np.maximum(_as_row("s_dot_mps", s_dot_mps), 0.0)
@@ -150,6 +145,11 @@ def predict_opponents(
     x, y = ref.to_cartesian(s, d)
     v = s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d)
     return OpponentPrediction(t_s=t, s_m=s, d_m=d, s_dot_mps=s_dot, x_m=x, y_m=y, v_mps=v)
+
+
+def load_prediction_config(path=None) -> PredictionConfig:
+    """PredictionConfig from config/opponent_prediction.yaml (``prediction``), ``path``'s keys laid over it."""
+    return load_section(PredictionConfig, "opponent_prediction", "prediction", path)
 
 
 def predictions_for_agent(prediction: OpponentPrediction, agent_index: int) -> Predictions:

@@ -7,11 +7,10 @@ from pathlib import Path
 
 import yaml
 
+from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.paths import config_dir
 
-
-class ConfigError(ValueError):
-    """A configuration file is missing, unreadable or has a bad value; the message names the file."""
+__all__ = ["ConfigError", "VehicleParams", "load_vehicle"]
 
 
 @dataclass(frozen=True)

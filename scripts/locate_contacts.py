@@ -11,14 +11,16 @@ import numpy as np
 
 from hybrid_planner_ros.eval.runner import EvalContext, run_episode_job, warm_caches
 from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, scenario_set, specs_by_name
+from hybrid_planner_ros.planning.config import load_planner_config
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle, episode_seeds
 from hybrid_planner_ros.sim.geometry import penetration_depth
 from hybrid_planner_ros.sim.metrics import wrap_distance
 
 track = "Monza"
 ref, veh = cached_reference(track), cached_vehicle()
-specs = specs_by_name(ablation_specs(StudyOptions()))
-scen = scenario_set(ref, veh, "random", StudyOptions())
+options = StudyOptions(guidance="game", w_default=load_planner_config().w_strat)
+specs = specs_by_name(ablation_specs(options))
+scen = scenario_set(ref, veh, "random", options)
 seeds = episode_seeds(200, 0)
 base = json.load(open(f"runs/eval/{track}-random/w0.json"))["episodes"]
 w1 = json.load(open(f"runs/eval/{track}-random/w1.json"))["episodes"]

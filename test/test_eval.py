@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from hybrid_planner_ros.eval.runner import EvalContext, EvalSpec, cache_key, run_config
-from hybrid_planner_ros.eval.schedule import WStratSchedule
+from hybrid_planner_ros.errors import ConfigError
+from hybrid_planner_ros.planning.schedule import load_schedule
 from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
 from hybrid_planner_ros.sim import BaselinePolicyFactory, cached_reference, cached_vehicle, randomized_scenarios, run_episodes
 
@@ -61,9 +62,9 @@ def test_percentiles_ms():
 
 
 def test_schedule_is_high_when_close_behind_and_closing_or_close_ahead_and_low_otherwise():
-    sch = WStratSchedule(w_max=1e4, behind_range_m=40.0, ahead_range_m=30.0, closing_ref_mps=5.0, closing_offset_mps=1.0)
+    sch = replace(load_schedule(), behind_range_m=40.0, ahead_range_m=30.0, closing_ref_mps=5.0, closing_offset_mps=1.0)
     # close behind and closing fast: full weight
-    assert sch.weight_from_factor(sch.factor([-1.0], [10.0])) == pytest.approx(1e4 * (1 - 1 / 40))
+    assert sch.weight(1e4, 100.0, 50.0, [99.0], [60.0], 5000.0) == pytest.approx(1e4 * (1 - 1 / 40))
     # behind and closing: more weight the closer and the faster
     assert sch.factor([-10.0], [4.0]) > sch.factor([-30.0], [4.0]) > 0.0
     assert sch.factor([-10.0], [4.0]) > sch.factor([-10.0], [1.0]) > 0.0
@@ -72,25 +73,19 @@ def test_schedule_is_high_when_close_behind_and_closing_or_close_ahead_and_low_o
     # close ahead: weight regardless of speeds; far away either side: nothing
     assert sch.factor([5.0], [-20.0]) == pytest.approx(1 - 5 / 30)
     assert sch.factor([45.0], [0.0]) == 0.0 and sch.factor([-45.0], [20.0]) == 0.0
-    # several opponents: the most pressing one; no opponent: w_min
+    # several opponents: the most pressing one; no opponent: nothing
     assert sch.factor([-30.0, 3.0], [2.0, 0.0]) == pytest.approx(0.9)
-    assert WStratSchedule(w_max=10.0, w_min=2.0).weight_from_factor(sch.factor([], [])) == 2.0
-    with pytest.raises(ValueError):
-        WStratSchedule(w_max=1.0, w_min=2.0)
+    assert sch.weight(10.0, 0.0, 50.0, [], [], 5000.0) == 0.0
+    # off: the fixed weight
+    assert replace(sch, enabled=False).weight(10.0, 0.0, 50.0, [], [], 5000.0) == 10.0
+    with pytest.raises(ConfigError, match="behind_range_m"):
+        replace(sch, behind_range_m=0.0)
 
 
-def test_schedule_weight_from_an_observation_wraps_the_gap(tiny_set):
-    from hybrid_planner_ros.sim import ConstantSpeedPolicy, Simulator
-
-    ref = cached_reference("YasMarina")
-    sim = Simulator(ref, cached_vehicle(), tiny_set[0], [ConstantSpeedPolicy(ref)] * 3)
-    obs = sim.observation()
-    sch = WStratSchedule()
-    half = 0.5 * ref.length_m
-    gaps = np.mod(obs.s_m[1:] - obs.s_m[0] + half, ref.length_m) - half
-    expected = sch.weight_from_factor(sch.factor(gaps, obs.s_dot_mps[1:] - obs.s_dot_mps[0]))
-    assert sch.weight(0, obs, ref.length_m) == pytest.approx(expected)
-    assert 0.0 <= expected <= sch.w_max
+def test_schedule_weight_wraps_the_gap_over_the_finish_line():
+    sch = load_schedule()
+    # ego just past the line, opponent just before it: 5 m behind, not 4995 m ahead
+    assert sch.weight(10.0, 2.0, 50.0, [4997.0], [55.0], 5000.0) == pytest.approx(10.0 * (1 - 5 / sch.behind_range_m))
 
 
 # -- runner: equality with run_episodes, determinism, cache ---------------------------------------------------
@@ -108,7 +103,7 @@ def test_baseline_config_equals_run_episodes_and_is_deterministic(tiny_set, tmp_
 
 
 def test_guided_config_is_deterministic_and_records_timing(tiny_set, tmp_path):
-    spec = EvalSpec("sched", guidance="fixed", schedule=WStratSchedule(w_max=10.0))
+    spec = EvalSpec("sched", 10.0, guidance="fixed", schedule=load_schedule())
     runs = [run_config("t", spec, tiny_set, EvalContext(), seed=0, workers=1, cache_dir=tmp_path / str(k), progress=False) for k in range(2)]
     assert [e["metrics"] for e in runs[0]["episodes"]] == [e["metrics"] for e in runs[1]["episodes"]]
     entry = runs[0]["episodes"][0]

@@ -5,12 +5,13 @@ clip (margin 1.15 m) is inactive unless a test asks for it.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from hybrid_planner_ros.game import (
-    THETA_HIGH, THETA_LOW, AgentState, IRPConfig, Theta, build_irp, clip_bounds, irp_grid, wrap_gap)
+    THETA_HIGH, THETA_LOW, AgentState, Theta, build_irp, clip_bounds, irp_grid, load_irp_config, wrap_gap)
 from hybrid_planner_ros.planning.types import IRP
 
 S0 = 2000.0
@@ -43,9 +44,9 @@ def test_bad_inputs_are_rejected():
     with pytest.raises(ValueError, match="finite"):
         AgentState(float("nan"), 0.0, 1.0)
     with pytest.raises(ValueError, match="horizon_m"):
-        IRPConfig(horizon_m=0.0)
+        replace(load_irp_config(), horizon_m=0.0)
     with pytest.raises(ValueError, match="block_range_m"):
-        IRPConfig(block_range_m=-1.0)
+        replace(load_irp_config(), block_range_m=-1.0)
     with pytest.raises(ValueError, match="4 values"):
         Theta.from_array([1.0, 0.5])
 
@@ -91,7 +92,7 @@ def test_blocking_in_metres_literally(yas):
     """decay_length_m = 1 is the paper's formula with s in metres: the shift is gone a few metres on."""
     ego = AgentState(S0, 0.0, 45.0)
     opp = AgentState(S0 - 2.0, 1.0, 50.0)
-    path = build_irp(yas, ego, [opp], THETA, IRPConfig(decay_length_m=1.0))
+    path = build_irp(yas, ego, [opp], THETA, replace(load_irp_config(), decay_length_m=1.0))
     expected = (1.0 - math.exp(-2.5)) * np.exp(-0.1 * (path.irp.s_m - (S0 - 2.0)) ** 2)
     np.testing.assert_allclose(path.irp.d_m, expected, rtol=1e-12)
     assert path.irp.d_m[5] < 1e-5
@@ -141,7 +142,7 @@ def test_clipping_at_both_bounds(yas):
     assert path.irp.d_m[0] == pytest.approx(high[0])
     assert np.all(path.irp.d_m <= high + 1e-12) and np.all(path.irp.d_m >= low - 1e-12)
     # Margin 0: the paper's clip at the track edges.
-    edge = build_irp(yas, AgentState(S0, 0.0, 45.0), [AgentState(S0 - 5.0, w_l0 + 3.0, 60.0)], theta, IRPConfig(clip_margin_m=0.0))
+    edge = build_irp(yas, AgentState(S0, 0.0, 45.0), [AgentState(S0 - 5.0, w_l0 + 3.0, 60.0)], theta, replace(load_irp_config(), clip_margin_m=0.0))
     assert edge.irp.d_m[0] == pytest.approx(float(yas.interp(yas.w_left_m, np.array(S0))))
 
 
@@ -193,7 +194,7 @@ def test_irp_stays_inside_the_clip_bounds(yas, s_ego, gaps, d, dv, u):
     ego = AgentState(s_ego, d[0], 50.0)
     opponents = [AgentState(s_ego + g, d[k + 1], 50.0 + dv[k]) for k, g in enumerate(gaps)]
     path = build_irp(yas, ego, opponents, theta)
-    low, high = clip_bounds(yas, path.irp.s_m, IRPConfig().clip_margin_m)
+    low, high = clip_bounds(yas, path.irp.s_m, load_irp_config().clip_margin_m)
     assert np.all(path.irp.d_m >= low - 1e-12) and np.all(path.irp.d_m <= high + 1e-12)
     assert np.all(np.isfinite(path.x_m)) and np.all(np.isfinite(path.yaw_rad))
     # Clearly out of range (1e-6 m from the 60 m edges, where s_ego + g - s_ego may round across them).

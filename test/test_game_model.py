@@ -1,15 +1,16 @@
 """Features, dataset, networks, model files, training and the online ascent of hybrid_planner_ros.game."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import torch
 
 from hybrid_planner_ros.game import (
-    MODEL_VERSION, THETA_HIGH, THETA_LOW, AgentState, AscentConfig, FeatureLayout, GameDataset, GameModel,
+    MODEL_VERSION, THETA_HIGH, THETA_LOW, AgentState, FeatureLayout, GameDataset, GameModel,
     Normaliser, Theta, block_diagonal_potential, estimate_alpha, joint_features, loss_reduction_pct, make_rows,
-    numpy_potential, plot_loss, solve, synthetic_dataset, train_potential, train_value)
+    load_ascent_config, numpy_potential, plot_loss, solve, synthetic_dataset, train_potential, train_value)
 from hybrid_planner_ros.game.model import MODEL_FORMAT
 
 torch.set_num_threads(1)
@@ -168,8 +169,8 @@ def test_numpy_gradient_equals_torch_autograd(trained):
 def test_ascent_increases_phi_and_stays_in_range(yas, random_model, joint):
     ego, opponents = scenario()
     start = Theta(0.9, 0.2, 0.4, 0.1)
-    config = AscentConfig(joint=joint, tol=0.0)
-    none = solve(random_model, yas, ego, opponents, start, AscentConfig(max_iterations=0, joint=joint))
+    config = replace(load_ascent_config(), joint=joint, tol=0.0)
+    none = solve(random_model, yas, ego, opponents, start, replace(load_ascent_config(), max_iterations=0, joint=joint))
     assert none.iterations == 0 and none.theta == start
     result = solve(random_model, yas, ego, opponents, start, config)
     assert result.phi > none.phi
@@ -187,14 +188,14 @@ def test_ascent_increases_phi_and_stays_in_range(yas, random_model, joint):
 
 def test_backends_agree_and_warm_start_converges(yas, random_model):
     ego, opponents = scenario()
-    fast = solve(random_model, yas, ego, opponents, None, AscentConfig(tol=0.0))
-    slow = solve(random_model, yas, ego, opponents, None, AscentConfig(tol=0.0, backend="torch"))
+    fast = solve(random_model, yas, ego, opponents, None, replace(load_ascent_config(), tol=0.0))
+    slow = solve(random_model, yas, ego, opponents, None, replace(load_ascent_config(), tol=0.0, backend="torch"))
     np.testing.assert_allclose(fast.theta.as_array(), slow.theta.as_array(), rtol=1e-4, atol=1e-4)
     assert fast.phi == pytest.approx(slow.phi, rel=1e-5)
-    again = solve(random_model, yas, ego, opponents, fast.theta, AscentConfig(tol=1e-2, step_size=1e-3))
+    again = solve(random_model, yas, ego, opponents, fast.theta, replace(load_ascent_config(), tol=1e-2, step_size=1e-3))
     assert again.iterations < 20 and again.phi >= fast.phi - 1e-6
     with pytest.raises(ValueError, match="backend"):
-        AscentConfig(backend="jax")
+        replace(load_ascent_config(), backend="jax")
     with pytest.raises(ValueError, match="theta_prev"):
         solve(random_model, yas, ego, opponents, np.zeros(3))
 

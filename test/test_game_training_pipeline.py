@@ -9,7 +9,7 @@ import pickle
 import numpy as np
 import pytest
 
-from hybrid_planner_ros.game import THETA_HIGH, THETA_LOW, GameDataset, GameModel, IRPConfig, Normaliser, Theta, clip_bounds
+from hybrid_planner_ros.game import THETA_HIGH, THETA_LOW, GameDataset, GameModel, Normaliser, Theta, clip_bounds, load_irp_config
 from hybrid_planner_ros.game.datagen import (
     PROGRESS_LOG, DatagenSettings, deviating_agent, generate, load_dataset, shard_is_valid, shard_path, theta_chain)
 from hybrid_planner_ros.game.features import FeatureLayout
@@ -61,7 +61,7 @@ def observation():
     return ref, sim.observation()
 
 
-def _inside_bounds(ref, irp, margin=IRPConfig().clip_margin_m):
+def _inside_bounds(ref, irp, margin=load_irp_config().clip_margin_m):
     low, high = clip_bounds(ref, irp.s_m, margin)
     return np.all(irp.d_m >= low - 1e-9) and np.all(irp.d_m <= high + 1e-9)
 
@@ -232,7 +232,7 @@ def test_cli_errors(tiny_dataset, tmp_path, capsys):
     assert "no shard_*.npz" in _error(capsys, ["value", "--data", str(tmp_path / "empty"), "--out", str(tmp_path)])
     assert "value model not found" in _error(capsys, ["potential", "--data", str(data_dir), "--out", str(tmp_path / "x")])
     assert "warmup_s + horizon_s" in _error(capsys, ["data", "--out", str(tmp_path / "d"), "--duration", "3"])
-    assert "unknown track" in _error(capsys, ["data", "--out", str(tmp_path / "d"), "--track", "Nowhere"])
+    assert "not a vendored track name" in _error(capsys, ["data", "--out", str(tmp_path / "d"), "--track", "Nowhere"])
     assert "other settings (seed differ)" in _error(capsys, [
         "data", "--out", str(data_dir), "--episodes", "4", "--duration", "6.5", "--shard-size", "2", "--seed", "4", "--quiet"])
     try:

@@ -12,7 +12,12 @@ from hybrid_planner_ros.nodes import NODE_ENTRY_POINTS
 DECLARE = re.compile(r'declare\(self,\s*"(\w+)"')
 
 
-@pytest.mark.parametrize("node", sorted(NODE_ENTRY_POINTS))
+# Nodes on the settings model (NodeSettings): their YAML, declared parameters and core values are compared
+# by value in test_parameters.py.
+SETTINGS_NODES = {"sampling_planner", "irp_inference", "opponent_prediction"}
+
+
+@pytest.mark.parametrize("node", sorted(set(NODE_ENTRY_POINTS) - SETTINGS_NODES))
 def test_config_file_lists_every_declared_parameter(node):
     source = (REPO / "hybrid_planner_ros" / "nodes" / f"{node}.py").read_text()
     declared = set(DECLARE.findall(source))

@@ -34,7 +34,7 @@ def vehicle():
 
 @pytest.fixture(scope="module")
 def planner(ref, vehicle):
-    return SamplingPlanner.create(ref, vehicle, PlannerConfig())
+    return SamplingPlanner.create(ref, vehicle, load_planner_config())
 
 
 def v_ref(ref, s_m: float) -> float:
@@ -171,7 +171,7 @@ def test_behind_a_slower_car_it_overtakes_or_slows_and_never_hits_it(planner, v_
 
 def test_soft_fallback_with_an_absurd_curvature_limit(ref, vehicle):
     strict = dataclasses.replace(vehicle, max_curvature_1pm=1e-6)
-    config = PlannerConfig()
+    config = load_planner_config()
     state = FrenetState(400.0, 25.0, 0.0, 0.0, 0.0, 0.0)  # in a bend
     result = plan(ref, strict, config, state)
     assert result.fallback and not result.braking
@@ -225,7 +225,7 @@ def test_p_vel_below_one_lowers_the_chosen_speed(planner, ref):
 
 def test_braking_trajectory_stops_on_the_current_offset(planner, ref, vehicle):
     state = FrenetState(STRAIGHT_S_M, 20.0, 0.0, 2.0, 0.0, 0.0)
-    result = braking_trajectory(ref, vehicle, PlannerConfig(), state)
+    result = braking_trajectory(ref, vehicle, load_planner_config(), state)
     assert result.braking and result.fallback and result.index == -1
     assert np.all(np.diff(result.s_dot_mps) <= 1e-12) and result.s_dot_mps[-1] == 0.0
     np.testing.assert_allclose(result.d_m, 2.0, atol=1e-9)
@@ -269,15 +269,22 @@ def test_bad_input_raises_value_error(planner):
 
 
 def test_config_file_holds_the_defaults_and_rejects_bad_keys(tmp_path):
-    assert load_planner_config() == PlannerConfig()
+    shipped = load_planner_config()
+    assert shipped.n_candidates == 1200 and shipped.horizon_s == 3.0
+    override = tmp_path / "mine.yaml"
+    override.write_text("sampling_planner:\n  ros__parameters:\n    planner:\n      n_end_speeds: 20\n")
+    assert load_planner_config(override) == shipped.replace(n_end_speeds=20)  # a subset laid over the shipped file
     bad = tmp_path / "planner.yaml"
-    bad.write_text("planner:\n  ros__parameters:\n    n_end_speedz: 40\n")
+    bad.write_text("sampling_planner:\n  ros__parameters:\n    planner:\n      n_end_speedz: 40\n")
     with pytest.raises(ConfigError, match="n_end_speedz"):
         load_planner_config(bad)
-    bad.write_text("planner:\n  gg_shape: square\n")
+    bad.write_text("sampling_planner:\n  ros__parameters:\n    planner:\n      gg_shape: square\n")
     with pytest.raises(ConfigError, match="gg_shape"):
         load_planner_config(bad)
+    bad.write_text("planner:\n  gg_shape: ellipse\n")
+    with pytest.raises(ConfigError, match="sampling_planner: ros__parameters"):
+        load_planner_config(bad)
     with pytest.raises(ConfigError):
-        PlannerConfig(n_steps=1)
-    small = PlannerConfig(track_relative_set=False, n_end_offsets=5, n_end_speeds=6)
+        load_planner_config().replace(n_steps=1)
+    small = load_planner_config().replace(track_relative_set=False, n_end_offsets=5, n_end_speeds=6)
     assert small.n_candidates == 30

@@ -1,10 +1,12 @@
 """Opponent prediction: constant speed and offset in the Frenet frame, the race-line speed model, conversions."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from hybrid_planner_ros.planning.types import Predictions
-from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel, predict_opponents, predictions_for_agent
+from hybrid_planner_ros.prediction import SpeedModel, load_prediction_config, predict_opponents, predictions_for_agent
 
 
 @pytest.fixture(scope="module")
@@ -14,11 +16,11 @@ def ref():
     return cached_reference("YasMarina")
 
 
-CONSTANT = PredictionConfig(speed_model=SpeedModel.CONSTANT)
+CONSTANT = replace(load_prediction_config(), speed_model=SpeedModel.CONSTANT)
 
 
 def test_default_is_the_raceline_speed_model():
-    assert PredictionConfig().speed_model is SpeedModel.RACELINE
+    assert load_prediction_config().speed_model is SpeedModel.RACELINE
 
 
 def test_constant_speed_matches_hand_values(ref):
@@ -39,7 +41,7 @@ def test_constant_speed_matches_hand_values(ref):
 
 def test_wraps_at_the_lap_length(ref):
     length = ref.length_m
-    pred = predict_opponents(ref, [length - 10.0], [0.0], [20.0], PredictionConfig(speed_model=SpeedModel.CONSTANT, include_start=True))
+    pred = predict_opponents(ref, [length - 10.0], [0.0], [20.0], replace(load_prediction_config(), speed_model=SpeedModel.CONSTANT, include_start=True))
     assert pred.t_s[0] == 0.0 and pred.t_s.size == 31
     np.testing.assert_allclose(pred.s_m[0, [0, 2, 10, 30]], [length - 10.0, length - 6.0, 10.0, 50.0], atol=1e-9)
     assert np.all((pred.s_m >= 0.0) & (pred.s_m < length))
@@ -51,7 +53,7 @@ def test_wraps_at_the_lap_length(ref):
 def test_raceline_model_follows_the_speed_profile(ref):
     s0 = np.array([1300.0, 2600.0])
     v_ref0 = ref.interp(ref.v_ref_mps, s0)
-    cfg = PredictionConfig(speed_model=SpeedModel.RACELINE, substeps=8)
+    cfg = replace(load_prediction_config(), speed_model=SpeedModel.RACELINE, substeps=8)
     pred = predict_opponents(ref, s0, [0.0, 0.0], 0.8 * v_ref0, cfg)
     np.testing.assert_allclose(pred.s_dot_mps, 0.8 * ref.interp(ref.v_ref_mps, pred.s_m), rtol=1e-9)
     # against a fine explicit Euler integration of ds/dt = 0.8 v_ref(s)
@@ -90,7 +92,7 @@ def test_bad_input_raises(ref, args):
 
 def test_bad_config_raises():
     with pytest.raises(ValueError):
-        PredictionConfig(n_steps=0)
+        replace(load_prediction_config(), n_steps=0)
     with pytest.raises(ValueError):
-        PredictionConfig(speed_model="ballistic")
-    assert PredictionConfig(speed_model="raceline").speed_model is SpeedModel.RACELINE
+        replace(load_prediction_config(), speed_model="ballistic")
+    assert replace(load_prediction_config(), speed_model="raceline").speed_model is SpeedModel.RACELINE

@@ -46,7 +46,8 @@ class Harness:
     """The planner node and a test node on one executor; collects Trajectory messages."""
 
     def __init__(self, parameters=()):
-        self.planner = SamplingPlannerNode(parameter_overrides=[Parameter(k, value=v) for k, v in parameters])
+        values = {"ego_input": "odom", **dict(parameters)}
+        self.planner = SamplingPlannerNode(parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
         self.node = Node("planner_test_driver")
         self.track_pub = self.node.create_publisher(Track, "track", LATCHED_QOS)
         self.odom_pub = self.node.create_publisher(Odometry, "ego/odom", LATEST_QOS)
@@ -66,7 +67,7 @@ class Harness:
 
     def send_track(self, ref):
         self.track_pub.publish(reference_to_track_msg(ref, "map", Time()))
-        assert self.spin_until(lambda: self.planner.planner is not None), "planner never got the track"
+        assert self.spin_until(lambda: self.planner.reference is not None), "planner never got the track"
 
     def plan(self, msg, timeout_s=10.0):
         before = len(self.received)
@@ -144,7 +145,7 @@ def test_off_track_state_brakes(ros, yas):
 
 
 def test_stale_or_missing_irp_means_w_strat_zero(ros, yas):
-    h = Harness(parameters=[("w_strat", 1e4)])
+    h = Harness(parameters=[("planner.w_strat", 1e4), ("schedule.enabled", False)])
     try:
         h.send_track(yas)
         no_irp = h.plan(odometry(yas, 300.0, 0.0, 40.0, 10.0))

@@ -3,10 +3,9 @@ the situation-aware w_strat schedule; the `hybrid-eval` command is tools/eval_cl
 
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
 from hybrid_planner_ros.eval.runner import CACHE_VERSION, EvalContext, EvalSpec, cache_key, metrics_from_entry, run_config, run_episode_job
-from hybrid_planner_ros.eval.schedule import ScheduledSamplingPolicy, WStratSchedule
 from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
 
 __all__ = [
-    "CACHE_VERSION", "EvalContext", "EvalSpec", "RecordingIRP", "ScheduledSamplingPolicy", "TimedPlanner", "WStratSchedule",
+    "CACHE_VERSION", "EvalContext", "EvalSpec", "RecordingIRP", "TimedPlanner",
     "bootstrap_ci", "cache_key", "metrics_from_entry", "percentiles_ms", "run_config", "run_episode_job",
 ]

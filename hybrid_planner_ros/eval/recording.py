@@ -1,12 +1,14 @@
 """Wrappers that watch a run without changing it: planner-cycle timing and IRP recording.
 
-* ``TimedPlanner(planner)``: ``plan`` is the planner's, timed with time.perf_counter into ``plan_times_s``;
-  every other attribute is the wrapped planner's. Timing only reads the clock, it never feeds back.
+* ``TimedPlanner(planner)``: ``plan`` is the planner's, timed with time.perf_counter into ``plan_times_s``,
+  with the weight of J_strat of every call in ``w_strat``; every other attribute is the wrapped planner's.
+  Timing only reads the clock, it never feeds back.
 * ``RecordingIRP(provider, record_period_s, fixed_p_vel)``: calls the provider, times the call
   (``call_times_s``), keeps the p_vel and whether the IRP was non-zero at every call, and every
   ``record_period_s`` (0: never) a copy of the IRP with the time and the provider's theta when it has one
   (``GameIRP.last_theta``). ``fixed_p_vel`` not None replaces the provider's p_vel by that value (the
-  IRP-only variant: the strategy shapes the path but not the speed).
+  IRP-only variant: the strategy shapes the path but not the speed); ``default_p_vel`` is the policy's own
+  p_vel, which applies where the provider gives none (a race-line fallback).
 """
 
 from __future__ import annotations
@@ -25,11 +27,13 @@ class TimedPlanner:
     def __init__(self, planner) -> None:
         self._planner = planner
         self.plan_times_s: list[float] = []
+        self.w_strat: list[float] = []
 
     def plan(self, *args, **kwargs):
         start = time.perf_counter()
         result = self._planner.plan(*args, **kwargs)
         self.plan_times_s.append(time.perf_counter() - start)
+        self.w_strat.append(float(kwargs.get("w_strat", 0.0)))
         return result
 
     def __getattr__(self, name: str):
@@ -39,24 +43,28 @@ class TimedPlanner:
 class RecordingIRP:
     """An IRP provider that records what the wrapped provider returns (module doc)."""
 
-    def __init__(self, provider: IRPProvider, record_period_s: float = 0.0, fixed_p_vel: float | None = None) -> None:
+    def __init__(self, provider: IRPProvider, record_period_s: float = 0.0, fixed_p_vel: float | None = None,
+                 default_p_vel: float = 1.0) -> None:
         if record_period_s < 0.0:
             raise ValueError(f"record_period_s must be >= 0, got {record_period_s}")
         self.provider = provider
         self.record_period_s = float(record_period_s)
         self.fixed_p_vel = fixed_p_vel
+        self.default_p_vel = float(default_p_vel)
         self.call_times_s: list[float] = []
         self.p_vel: list[float] = []
         self.active: list[bool] = []
         self.records: list[dict] = []
         self._next_record_s = 0.0
 
-    def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float]:
+    def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float | None]:
         start = time.perf_counter()
         irp, p_vel = self.provider(agent_index, time_s, observation)
         self.call_times_s.append(time.perf_counter() - start)
         if self.fixed_p_vel is not None:
             p_vel = self.fixed_p_vel
+        elif p_vel is None:
+            p_vel = self.default_p_vel
         self.p_vel.append(float(p_vel))
         self.active.append(bool(irp is not None and np.any(np.abs(irp.d_m) > 1e-6)))
         if self.record_period_s > 0.0 and irp is not None and time_s >= self._next_record_s - 1e-9:

@@ -7,7 +7,7 @@ scenario's p_vel):
 * guidance "game": ``GameIRP`` (theta* by ascent on the learned potential, warm-started) gives the IRP and,
   with ``strategy_speed``, p_vel = theta*.p_vel (else the scenario's p_vel: the IRP-only variant);
 * guidance "fixed": ``FixedThetaIRP`` with one fixed theta (the preliminary stand-in for the model);
-* w_strat fixed, or per call from a ``WStratSchedule`` (``schedule``).
+* w_strat fixed, or scaled per call by a ``WStratSchedule`` (``schedule``: w = w_strat f).
 
 Episodes run exactly as ``sim.run_episodes`` runs them: episode k of a set gets ``episode_seeds(n, seed)[k]``
 and a fresh set of policies, built inside the worker from the process caches (track, planner, model), so a
@@ -40,8 +40,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
-from hybrid_planner_ros.eval.schedule import ScheduledSamplingPolicy, WStratSchedule
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
+from hybrid_planner_ros.planning.schedule import WStratSchedule
 from hybrid_planner_ros.sim.config import SimConfig
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics
 from hybrid_planner_ros.sim.policies import SamplingPolicy
@@ -140,7 +140,8 @@ def _provider(spec: EvalSpec, context: EvalContext, scenario: Scenario):
         from hybrid_planner_ros.game.providers import FixedThetaIRP
 
         inner = FixedThetaIRP(ref, Theta(*context.fixed_theta))
-    return RecordingIRP(inner, context.irp_record_period_s, None if spec.strategy_speed else float(scenario.p_vel[0]))
+    own_p_vel = float(scenario.p_vel[0])
+    return RecordingIRP(inner, context.irp_record_period_s, None if spec.strategy_speed else own_p_vel, default_p_vel=own_p_vel)
 
 
 def _ms(values: Sequence[float]) -> list[float]:
@@ -164,10 +165,7 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
     planner = cached_planner(scenario.track_name, _planner_config(context.planner_config_path))
     timed = TimedPlanner(planner)
     provider = _provider(spec, context, scenario)
-    if spec.schedule is not None:
-        ego = ScheduledSamplingPolicy(timed, spec.schedule, p_vel=scenario.p_vel[0], irp_provider=provider)
-    else:
-        ego = SamplingPolicy(timed, w_strat=spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider)
+    ego = SamplingPolicy(timed, w_strat=spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider, schedule=spec.schedule)
     policies = [ego] + [SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[k]) for k in range(1, scenario.n_agents)]
     config = replace(context.sim_config, record_log=context.record_log, ego_index=0)
     result = Simulator(ref, vehicle, scenario, policies, config, seed).run()
@@ -184,7 +182,7 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
         if provider.records:
             entry["irps"] = provider.records
     if spec.schedule is not None:
-        w = np.asarray(ego.weights)
+        w = np.asarray(timed.w_strat)
         entry["mean_w_strat"] = float(w.mean()) if w.size else 0.0
         entry["active_w_frac"] = float(np.mean(w > 0.0)) if w.size else 0.0
     if result.log is not None:

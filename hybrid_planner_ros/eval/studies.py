@@ -12,13 +12,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from typing import Sequence
 
 import numpy as np
 
 from hybrid_planner_ros.eval.runner import EvalSpec, metrics_from_entry
-from hybrid_planner_ros.eval.schedule import WStratSchedule
+from hybrid_planner_ros.planning.schedule import load_schedule
 from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
 from hybrid_planner_ros.sim.metrics import summarize, wrap_distance
 from hybrid_planner_ros.sim.scenarios import Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
@@ -41,11 +41,12 @@ def weight_name(w: float) -> str:
 
 @dataclass(frozen=True)
 class StudyOptions:
-    """Settings shared by the study builders: guidance kind ('game' | 'fixed'), the default w_strat, the
-    episodes of the randomized set (first n of the set) and an optional duration override [s] (0: none)."""
+    """Settings shared by the study builders: guidance kind ('game' | 'fixed'), the hybrid's w_strat (and the
+    schedule's peak), the episodes of the randomized set (first n of the set) and an optional duration
+    override [s] (0: none). The command line fills w_default from config/sampling_planner.yaml."""
 
-    guidance: str = "game"
-    w_default: float = 10.0
+    guidance: str
+    w_default: float
     episodes: int = 200
     duration_s: float = 0.0
     extras: bool = True
@@ -66,11 +67,11 @@ def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
     g = opts.guidance
     weights = list(dict.fromkeys((0.0, opts.w_default, *PAPER_WEIGHTS, *SCALE_WEIGHTS)))
     specs = [EvalSpec(weight_name(w), w, "none" if w == 0 else g, label=_weight_label(w)) for w in weights]
-    specs.append(EvalSpec("schedule", 0.0, g, schedule=WStratSchedule(w_max=opts.w_default), label=f"schedule (w_max = {opts.w_default:g})"))
+    specs.append(EvalSpec("schedule", opts.w_default, g, schedule=load_schedule(), label=f"schedule (w_max = {opts.w_default:g})"))
     if opts.extras:
         specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)"))
         if opts.w_default != PAPER_SCALE_W_MAX:
-            specs.append(EvalSpec(f"schedule_{weight_name(PAPER_SCALE_W_MAX)}", 0.0, g, schedule=WStratSchedule(w_max=PAPER_SCALE_W_MAX),
+            specs.append(EvalSpec(f"schedule_{weight_name(PAPER_SCALE_W_MAX)}", PAPER_SCALE_W_MAX, g, schedule=load_schedule(),
                                   label=f"schedule (w_max = {PAPER_SCALE_W_MAX:g}, extra)"))
     return specs
 
@@ -146,7 +147,7 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int, basel
     if baseline is not None and spec.guidance != "none":
         row["vs_baseline"] = paired_difference(document, baseline, resamples, seed)
     if spec.schedule is not None:
-        row["schedule"] = spec.schedule.as_dict()
+        row["schedule"] = {"w_max": spec.w_strat, **asdict(spec.schedule)}
         row["mean_w_strat"] = round(float(np.mean([e.get("mean_w_strat", 0.0) for e in entries])), 3)
         row["w_active_frac"] = round(float(np.mean([e.get("active_w_frac", 0.0) for e in entries])), 4)
     if spec.guidance != "none":

@@ -7,10 +7,11 @@ See docs/game.md for the equations, the choices made where the paper is vague, a
 from hybrid_planner_ros.game.dataset import DATASET_VERSION, GameDataset
 from hybrid_planner_ros.game.features import (
     N_AGENTS, ROW_KEYS, FeatureLayout, Normaliser, curvature_at, features_from_rows, joint_features, make_rows)
-from hybrid_planner_ros.game.inference import AscentConfig, NumpyPotential, SolveResult, numpy_potential, seat_agents, solve
+from hybrid_planner_ros.game.guidance import Guidance, GuidanceConfig, GuidanceEngine, load_guidance_config
+from hybrid_planner_ros.game.inference import AscentConfig, NumpyPotential, SolveResult, load_ascent_config, numpy_potential, seat_agents, solve
 from hybrid_planner_ros.game.irp import (
     THETA_HIGH, THETA_LOW, THETA_NAMES, THETA_RANGE, AgentState, IRPConfig, IRPPath, Theta, build_irp, clip_bounds,
-    irp_grid, lateral_shift, wrap_gap)
+    irp_grid, lateral_shift, load_irp_config, wrap_gap)
 from hybrid_planner_ros.game.model import (
     MODEL_VERSION, POTENTIAL_HIDDEN, VALUE_HIDDEN, GameModel, block_diagonal_potential, mlp)
 from hybrid_planner_ros.game.synthetic import synthetic_dataset
@@ -20,9 +21,9 @@ from hybrid_planner_ros.game.train import (
 __all__ = [
     "DATASET_VERSION", "MODEL_VERSION", "N_AGENTS", "POTENTIAL_HIDDEN", "ROW_KEYS", "THETA_HIGH", "THETA_LOW",
     "THETA_NAMES", "THETA_RANGE", "VALUE_HIDDEN", "AgentState", "AlphaEstimate", "AscentConfig", "FeatureLayout",
-    "GameDataset", "GameModel", "IRPConfig", "IRPPath", "Normaliser", "NumpyPotential", "SolveResult", "Theta",
+    "GameDataset", "GameModel", "Guidance", "GuidanceConfig", "GuidanceEngine", "IRPConfig", "IRPPath", "Normaliser", "NumpyPotential", "SolveResult", "Theta",
     "block_diagonal_potential", "build_irp", "clip_bounds", "curvature_at", "estimate_alpha", "features_from_rows",
-    "irp_grid", "joint_features", "lateral_shift", "loss_reduction_pct", "make_rows", "mlp", "numpy_potential",
+    "irp_grid", "joint_features", "lateral_shift", "load_ascent_config", "load_guidance_config", "load_irp_config", "loss_reduction_pct", "make_rows", "mlp", "numpy_potential",
     "plot_loss", "seat_agents", "solve", "synthetic_dataset", "train_potential", "train_value",
     "value_theta_gradients", "wrap_gap",
 ]

@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 
 from hybrid_planner_ros.game.dataset import GameDataset
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, make_rows
-from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, IRPConfig, Theta
+from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, Theta, load_irp_config
 from hybrid_planner_ros.game.providers import FixedThetaIRP, wrap_angle
 
 FloatArray = NDArray[np.float64]
@@ -198,7 +198,7 @@ def simulate_episode(settings: DatagenSettings, episode: int) -> EpisodeRows:
     ref, vehicle, scenarios, chain, seeds, planner, sim = _episode_inputs(settings)
     scenario, thetas = scenarios[episode], chain[episode]
     policies = [SamplingPolicy(planner, w_strat=settings.w_strat, p_vel=float(thetas[a, 0]),
-                               irp_provider=FixedThetaIRP(ref, Theta.from_array(thetas[a], clip=True), IRPConfig()))
+                               irp_provider=FixedThetaIRP(ref, Theta.from_array(thetas[a], clip=True), load_irp_config()))
                 for a in range(scenario.n_agents)]
     result = Simulator(ref, vehicle, scenario, policies, sim, seeds[episode]).run()
     log = result.log

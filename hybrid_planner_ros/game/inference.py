@@ -25,7 +25,7 @@ line; with more, the two nearest (by |wrapped gap|) enter Phi, while every oppon
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from typing import NamedTuple, Sequence
 
 import numpy as np
@@ -33,8 +33,9 @@ import torch
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, joint_features
-from hybrid_planner_ros.game.irp import THETA_HIGH, THETA_LOW, THETA_RANGE, AgentState, IRPConfig, IRPPath, Theta, build_irp, wrap_gap
+from hybrid_planner_ros.game.irp import THETA_HIGH, THETA_LOW, THETA_RANGE, AgentState, IRPConfig, IRPPath, Theta, build_irp, load_irp_config, wrap_gap
 from hybrid_planner_ros.game.model import GameModel, linear_layers
+from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
 
 FloatArray = NDArray[np.float64]
@@ -43,28 +44,27 @@ BACKENDS = ("numpy", "torch")
 
 @dataclass(frozen=True)
 class AscentConfig:
-    """Settings of the projected gradient ascent (module doc) and of the IRP built from theta*."""
+    """Settings of the projected gradient ascent (module doc); values in config/irp_inference.yaml
+    (``ascent``). ``irp``: the IRP built from theta* (None: config/irp_inference.yaml's ``irp``)."""
 
-    max_iterations: int = 20
-    step_size: float = 0.1
-    tol: float = 1e-3
-    normalise_step: bool = True
-    joint: bool = False
-    backend: str = "numpy"
-    far_gap_m: float = 200.0
-    irp: IRPConfig = field(default_factory=IRPConfig)
+    max_iterations: int = setting("gradient-ascent iterations at most (the paper's budget: 20)", "", 0, 1000)
+    step_size: float = setting("eta: step length in the normalised theta cube", "", 1e-6, 1.0)
+    tol: float = setting("stop when a step moves theta less than this; 0 = never early", "", 0.0, 1.0)
+    normalise_step: bool = setting("step along the unit gradient (scale-free) instead of eta * gradient")
+    joint: bool = setting("ascend all three seats' theta jointly and apply the ego's")
+    backend: str = setting("'numpy' (hand-written MLP gradient) or 'torch' (autograd, slower)", "", choices=BACKENDS)
+    far_gap_m: float = setting("an empty seat holds a phantom car this far behind the ego", "m", 1.0, 10000.0)
+    irp: IRPConfig | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.max_iterations, bool) or not isinstance(self.max_iterations, int) or self.max_iterations < 0:
-            raise ValueError(f"AscentConfig.max_iterations must be an int >= 0, got {self.max_iterations!r}")
-        if not (np.isfinite(self.step_size) and self.step_size > 0.0):
-            raise ValueError(f"AscentConfig.step_size must be > 0, got {self.step_size}")
-        if not (np.isfinite(self.tol) and self.tol >= 0.0):
-            raise ValueError(f"AscentConfig.tol must be >= 0 (0: no early stop), got {self.tol}")
-        if self.backend not in BACKENDS:
-            raise ValueError(f"AscentConfig.backend must be one of {BACKENDS}, got {self.backend!r}")
-        if not (np.isfinite(self.far_gap_m) and self.far_gap_m > 0.0):
-            raise ValueError(f"AscentConfig.far_gap_m must be > 0, got {self.far_gap_m}")
+        check_fields(self, "AscentConfig")
+        if self.irp is None:
+            object.__setattr__(self, "irp", load_irp_config())
+
+
+def load_ascent_config(path=None) -> AscentConfig:
+    """AscentConfig from config/irp_inference.yaml (``ascent``; its IRP from ``irp``), ``path``'s keys laid over both."""
+    return replace(load_section(AscentConfig, "irp_inference", "ascent", path), irp=load_irp_config(path))
 
 
 class SolveResult(NamedTuple):
@@ -241,7 +241,7 @@ def _start_thetas(theta_prev: Theta | FloatArray | None, opponent_thetas: Sequen
 
 def solve(
     model: GameModel, ref: Reference, ego: AgentState, opponents: Sequence[AgentState],
-    theta_prev: Theta | FloatArray | None = None, config: AscentConfig = AscentConfig(),
+    theta_prev: Theta | FloatArray | None = None, config: AscentConfig | None = None,
     opponent_thetas: Sequence[Theta] | None = None,
 ) -> SolveResult:
     """theta* for the ego by ascent on Phi, and the IRP built from it.
@@ -254,6 +254,7 @@ def solve(
     """
     if not isinstance(model, GameModel):
         raise ValueError(f"model must be a GameModel, got {type(model).__name__}")
+    config = config if config is not None else load_ascent_config()
     seats = seat_agents(ref, ego, opponents, config.far_gap_m)
     thetas = _start_thetas(theta_prev, opponent_thetas)
     rows = np.array([[a.s_m, a.d_m, a.v_mps, a.heading_err_rad] for a in seats])

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.planning.types import IRP
+from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
 
 FloatArray = NDArray[np.float64]
@@ -132,25 +133,25 @@ class AgentState:
 
 @dataclass(frozen=True)
 class IRPConfig:
-    """Settings of the IRP construction (module doc). Lengths in metres, ranges measured along s."""
+    """Settings of the IRP construction (module doc); values in config/irp_inference.yaml (``irp``)."""
 
-    horizon_m: float = 250.0
-    spacing_m: float = 2.0
-    block_range_m: float = 60.0
-    overtake_range_m: float = 60.0
-    decay_length_m: float = 10.0
-    clip_margin_m: float = 1.15
-    side_deadband_m: float = 0.5
+    horizon_m: float = setting("length of the IRP ahead of the car", "m", 1.0, 2000.0)
+    spacing_m: float = setting("spacing of the IRP samples along s", "m", 0.1, 50.0)
+    block_range_m: float = setting("a car behind within this gap can be blocked", "m", 0.0, 1000.0)
+    overtake_range_m: float = setting("a car ahead within this gap is overtaken", "m", 0.0, 1000.0)
+    decay_length_m: float = setting("L_s: length unit of p_decay in the shift's Gaussian", "m", 0.1, 1000.0)
+    clip_margin_m: float = setting("the IRP stays this far inside the track edges", "m", 0.0, 10.0)
+    side_deadband_m: float = setting("lateral offsets closer than this pass on the roomier side", "m", 0.0, 10.0)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = _number("IRPConfig", f.name, getattr(self, f.name))
-            positive = f.name in ("horizon_m", "spacing_m", "decay_length_m")
-            if (positive and not value > 0.0) or (not positive and value < 0.0):
-                raise ValueError(f"IRPConfig.{f.name} must be {'> 0' if positive else '>= 0'}, got {value}")
-            object.__setattr__(self, f.name, value)
+        check_fields(self, "IRPConfig")
         if self.spacing_m > self.horizon_m:
             raise ValueError(f"IRPConfig.spacing_m ({self.spacing_m}) must not exceed horizon_m ({self.horizon_m})")
+
+
+def load_irp_config(path=None) -> IRPConfig:
+    """IRPConfig from config/irp_inference.yaml (``irp``), ``path``'s keys laid over it."""
+    return load_section(IRPConfig, "irp_inference", "irp", path)
 
 
 @dataclass(frozen=True)
@@ -175,13 +176,14 @@ def wrap_gap(gap_m: FloatArray | float, length_m: float) -> FloatArray:
 
 def lateral_shift(
     ref: Reference, s_grid_m: FloatArray, ego: AgentState, opponents: Sequence[AgentState], theta: Theta,
-    config: IRPConfig = IRPConfig(),
+    config: IRPConfig | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """d_raw(s) and d_IRP(s) [m] on ``s_grid_m`` (module doc equations), one column per opponent summed.
 
     s_grid_m: (n,) arc lengths on the ego's lap copy (s_ego .. s_ego + horizon); opponents: 0 or more.
     Returns (d_raw, d_irp), both (n,).
     """
+    config = config if config is not None else load_irp_config()
     s_grid = np.asarray(s_grid_m, dtype=np.float64)
     d_raw = np.zeros_like(s_grid)
     if opponents:
@@ -222,14 +224,15 @@ def clip_bounds(ref: Reference, s_m: FloatArray, margin_m: float) -> tuple[Float
     return low, high
 
 
-def irp_grid(ego_s_m: float, config: IRPConfig = IRPConfig()) -> FloatArray:
+def irp_grid(ego_s_m: float, config: IRPConfig | None = None) -> FloatArray:
     """Arc lengths s_ego + k * spacing, k = 0 .. floor(horizon / spacing) [m]."""
+    config = config if config is not None else load_irp_config()
     n = int(np.floor(config.horizon_m / config.spacing_m + 1e-9)) + 1
     return ego_s_m + config.spacing_m * np.arange(n, dtype=np.float64)
 
 
 def build_irp(
-    ref: Reference, ego: AgentState, opponents: Sequence[AgentState], theta: Theta, config: IRPConfig = IRPConfig(),
+    ref: Reference, ego: AgentState, opponents: Sequence[AgentState], theta: Theta, config: IRPConfig | None = None,
 ) -> IRPPath:
     """The IRP over the planning horizon for the ego's theta and its map-frame poses.
 

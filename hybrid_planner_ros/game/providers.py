@@ -20,15 +20,15 @@ loads the model lazily in each process, one built from a GameModel pickles the m
 
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from hybrid_planner_ros.game.inference import AscentConfig, solve
-from hybrid_planner_ros.game.irp import AgentState, IRPConfig, Theta, build_irp
+from hybrid_planner_ros.game.guidance import Guidance, GuidanceConfig, GuidanceEngine, load_guidance_config
+from hybrid_planner_ros.game.inference import AscentConfig, load_ascent_config
+from hybrid_planner_ros.game.irp import AgentState, IRPConfig, Theta, build_irp, load_irp_config
 from hybrid_planner_ros.game.model import GameModel
 from hybrid_planner_ros.planning.types import IRP
 from hybrid_planner_ros.sim.policies import Observation
@@ -96,7 +96,7 @@ class FixedThetaIRP:
             raise ValueError(f"theta must be a Theta, got {type(theta).__name__}")
         self.ref = ref
         self.theta = theta
-        self.config = config if config is not None else IRPConfig()
+        self.config = config if config is not None else load_irp_config()
 
     def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float]:
         ego, others = _split(observation_agents(self.ref, observation), agent_index)
@@ -113,19 +113,22 @@ class FixedThetaIRP:
 
 
 class GameIRP:
-    """theta* by ascent on the learned potential at every call, warm-started per agent (module doc).
+    """The guidance engine (game/guidance.py) of every agent at its replans: theta* by ascent on the learned
+    potential, warm-started per agent (module doc).
 
     model: a GameModel, or the path of a model file (loaded on first use in each process, not pickled);
     ref: the race-line reference; ascent_config: AscentConfig (its ``irp`` is replaced by ``irp_config``
-    when that is given); opponent_thetas: the assumed thetas of the two other seats (default: middle).
+    when that is given); guidance_config: the opponent selection (None: config/irp_inference.yaml);
+    opponent_thetas: the assumed thetas of the two other seats (default: middle).
 
-    State per agent index: the previous solution (the warm start; ``reset()`` clears it, and it is cleared
-    automatically when an agent's time_s does not increase, i.e. a new episode started), and the lists
+    State per agent index: a GuidanceEngine (its warm start; ``reset()`` clears it, and the engine clears it
+    itself when an agent's time_s does not increase, i.e. a new episode started), and the lists
     ``solve_times_s`` [s] and ``iterations`` of every call (``stats()``).
     """
 
     def __init__(self, model: GameModel | str | Path, ref: Reference, ascent_config: AscentConfig | None = None,
-                 irp_config: IRPConfig | None = None, opponent_thetas: Sequence[Theta] | None = None) -> None:
+                 irp_config: IRPConfig | None = None, opponent_thetas: Sequence[Theta] | None = None,
+                 guidance_config: GuidanceConfig | None = None) -> None:
         if isinstance(model, (str, Path)):
             self._model_path: Path | None = Path(model)
             self._model: GameModel | None = None
@@ -133,12 +136,13 @@ class GameIRP:
             self._model_path, self._model = None, model
         else:
             raise ValueError(f"model must be a GameModel or a model file path, got {type(model).__name__}")
-        config = ascent_config if ascent_config is not None else AscentConfig()
+        config = ascent_config if ascent_config is not None else load_ascent_config()
         self.ascent_config = replace(config, irp=irp_config) if irp_config is not None else config
+        self.guidance_config = guidance_config if guidance_config is not None else load_guidance_config()
         self.ref = ref
         self.opponent_thetas = tuple(opponent_thetas) if opponent_thetas is not None else None
-        self._previous: dict[int, Theta | np.ndarray] = {}
-        self._last_time: dict[int, float] = {}
+        self._engines: dict[int, GuidanceEngine] = {}
+        self._last: dict[int, Guidance] = {}
         self.solve_times_s: list[float] = []
         self.iterations: list[int] = []
 
@@ -152,32 +156,28 @@ class GameIRP:
 
     def reset(self, agent_index: int | None = None) -> None:
         """Forget the warm start of ``agent_index`` (None: of every agent). Statistics are kept."""
-        if agent_index is None:
-            self._previous.clear()
-            self._last_time.clear()
-        else:
-            self._previous.pop(agent_index, None)
-            self._last_time.pop(agent_index, None)
+        for k, engine in self._engines.items():
+            if agent_index is None or k == agent_index:
+                engine.reset()
+                self._last.pop(k, None)
 
-    def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float]:
-        if agent_index in self._last_time and time_s <= self._last_time[agent_index]:
-            self.reset(agent_index)  # a new episode: do not warm-start from the last one
-        self._last_time[agent_index] = float(time_s)
+    def engine(self, agent_index: int) -> GuidanceEngine:
+        if agent_index not in self._engines:
+            self._engines[agent_index] = GuidanceEngine(self.model, self.ref, self.ascent_config, self.guidance_config, self.opponent_thetas)
+        return self._engines[agent_index]
+
+    def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float | None]:
         ego, others = _split(observation_agents(self.ref, observation), agent_index)
-        model = self.model
-        start = time.perf_counter()
-        result = solve(model, self.ref, ego, others, self._previous.get(agent_index), self.ascent_config, self.opponent_thetas)
-        self.solve_times_s.append(time.perf_counter() - start)
-        self.iterations.append(int(result.iterations))
-        self._previous[agent_index] = result.thetas if self.ascent_config.joint else result.theta
-        return result.irp.irp, result.theta.p_vel
+        guidance = self.engine(agent_index).step(time_s, ego, others)
+        self.solve_times_s.append(guidance.solve_time_s)
+        self.iterations.append(guidance.iterations)
+        self._last[agent_index] = guidance
+        return guidance.irp.irp, guidance.p_vel
 
     def last_theta(self, agent_index: int) -> Theta | None:
-        """The agent's latest theta* (None before its first call or after a reset)."""
-        prev = self._previous.get(agent_index)
-        if prev is None or isinstance(prev, Theta):
-            return prev
-        return Theta.from_array(prev[0], clip=True)
+        """The agent's latest theta* (None before its first call, after a reset or a race-line fallback)."""
+        last = self._last.get(agent_index)
+        return None if last is None else last.theta
 
     def stats(self) -> dict:
         """Runtime statistics of every call so far: calls, median / p95 / p99 / max solve time [ms],
@@ -191,7 +191,7 @@ class GameIRP:
                 "max_iterations": int(it.max())}
 
     def __getstate__(self) -> dict:
-        state = {**self.__dict__, "ref": _pack_reference(self.ref)}
+        state = {**self.__dict__, "ref": _pack_reference(self.ref), "_engines": {}}
         if self._model_path is not None:
             state["_model"] = None  # reloaded lazily in the receiving process
         return state

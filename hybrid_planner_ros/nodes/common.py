@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import sys
-from typing import Callable
+from typing import Any, Callable
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from hybrid_planner_ros.errors import ConfigError
+from hybrid_planner_ros.settings import ParamSpec, build, node_defaults, specs
 
 # Track topics: reliable and latched, so a subscriber that starts late still gets them.
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -21,11 +25,99 @@ _TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEG
 _ARRAY_TYPES = {str: ParameterType.PARAMETER_STRING_ARRAY, float: ParameterType.PARAMETER_DOUBLE_ARRAY, int: ParameterType.PARAMETER_INTEGER_ARRAY}
 
 
+_TYPE_NAMES = {bool: "a bool (true/false)", int: "an integer", float: "a double (write 10.0, not 10)", str: "a string"}
+
+
+def _declare(node: Node, name: str, default, descriptor: ParameterDescriptor, kind_text: str):
+    try:
+        return node.declare_parameter(name, default, descriptor).value
+    except InvalidParameterTypeException:
+        raise NodeStartupError(f"parameter {name} must be {kind_text}") from None
+    except InvalidParameterValueException as err:
+        raise NodeStartupError(f"parameter {name}: {err}") from None
+
+
 def declare(node: Node, name: str, default, description: str):
-    """Declare a typed parameter with a description and return its value (lists: a non-empty default)."""
+    """Declare a typed parameter with a description and return its value (lists: a non-empty default); a
+    start-up value of the wrong type is a NodeStartupError naming the parameter."""
     kind = _ARRAY_TYPES[type(default[0])] if isinstance(default, list) else _TYPES[type(default)]
     descriptor = ParameterDescriptor(description=description, type=kind)
-    return node.declare_parameter(name, default, descriptor).value
+    return _declare(node, name, default, descriptor, _TYPE_NAMES.get(type(default), "a list"))
+
+
+def descriptor_of(spec: ParamSpec) -> ParameterDescriptor:
+    """The ROS descriptor of a setting: type, 'description [unit]', range, allowed strings, read-only."""
+    meta = spec.setting
+    descriptor = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind], description=meta.text(), read_only=meta.read_only)
+    if spec.kind is float and meta.low is not None and meta.high is not None:
+        descriptor.floating_point_range = [FloatingPointRange(from_value=float(meta.low), to_value=float(meta.high), step=0.0)]
+    elif spec.kind is int and meta.low is not None and meta.high is not None:
+        descriptor.integer_range = [IntegerRange(from_value=int(meta.low), to_value=int(meta.high), step=1)]
+    if meta.choices:
+        descriptor.additional_constraints = "one of: " + ", ".join(meta.choices)
+    return descriptor
+
+
+class NodeSettings:
+    """A node's parameters, all from its config/<node>.yaml: the node's own settings dataclass (plain names)
+    and one core settings dataclass per section (dotted names, e.g. ``planner.w_strat``).
+
+    Each is declared with its descriptor (type, unit, range). Every change, at start or from ``ros2 param
+    set``, is checked by building the dataclasses from the whole new set of values; a change that fails is
+    refused with the reason (SetParametersResult), one that passes replaces ``current`` at once, so the
+    node uses it from its next cycle. ``version`` counts accepted changes (a node rebuilds what depends on
+    a section when it sees a new version).
+    """
+
+    def __init__(self, node: Node, node_name: str, own: type, sections: dict[str, type]) -> None:
+        defaults = node_defaults(node_name)
+        try:
+            all_specs = specs(own, defaults)
+            for section, cls in sections.items():
+                all_specs += specs(cls, defaults.get(section) or {}, f"{section}.")
+        except ConfigError as err:
+            raise NodeStartupError(f"config/{node_name}.yaml: {err}") from None
+        self.own, self.sections = own, dict(sections)
+        self.specs = {spec.name: spec for spec in all_specs}
+        self.values: dict[str, Any] = {}
+        for spec in all_specs:
+            self.values[spec.name] = _declare(node, spec.name, spec.default, descriptor_of(spec), _TYPE_NAMES[spec.kind])
+        try:
+            self.current = self._build(self.values)
+        except ConfigError as err:
+            raise NodeStartupError(str(err)) from None
+        self.version = 0
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _build(self, values: dict[str, Any]) -> dict[str, Any]:
+        out = {"": build(self.own, {k: v for k, v in values.items() if "." not in k}, "parameters")}
+        for section, cls in self.sections.items():
+            prefix = f"{section}."
+            out[section] = build(cls, {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}, "parameters")
+        return out
+
+    def _on_set(self, parameters) -> SetParametersResult:
+        merged = dict(self.values)
+        for parameter in parameters:
+            if parameter.name in self.specs:  # others (use_sim_time, ...) are rclpy's own
+                merged[parameter.name] = parameter.value
+        if merged == self.values:
+            return SetParametersResult(successful=True)
+        try:
+            built = self._build(merged)
+        except ConfigError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        self.values, self.current = merged, built
+        self.version += 1
+        return SetParametersResult(successful=True)
+
+    @property
+    def node(self):
+        """The node's own settings."""
+        return self.current[""]
+
+    def __getitem__(self, section: str):
+        return self.current[section]
 
 
 class NodeStartupError(RuntimeError):

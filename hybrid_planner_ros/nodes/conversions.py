@@ -7,11 +7,14 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
-from hybrid_planner_msgs.msg import Prediction, PredictionArray, Track, Trajectory, TrajectoryPoint, VehicleState
+from hybrid_planner_msgs.msg import Prediction, PredictionArray, Track, Trajectory, TrajectoryPoint, VehicleState, VehicleStateArray
 from nav_msgs.msg import Odometry, Path
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hybrid_planner_ros.game.irp import AgentState
+from hybrid_planner_ros.game.providers import wrap_angle
+from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
 from hybrid_planner_ros.planning.types import IRP, CheckCounts, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.prediction import OpponentPrediction
 from hybrid_planner_ros.track import Reference
@@ -46,6 +49,45 @@ def pose_from_vehicle_state(msg: VehicleState) -> dict:
             frenet = None
     return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(msg.pose.orientation),
             "v_mps": msg.v, "a_mps2": msg.a, "s_hint_m": hint, "frenet": frenet}
+
+
+def frenet_from_pose(pose: dict, ref: Reference) -> FrenetState:
+    """The exact Frenet state a pose dict carries, else its projection onto ``ref``; ValueError if not finite."""
+    return pose["frenet"] or frenet_state_from_pose(ref, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["a_mps2"],
+                                                    pose["s_hint_m"])
+
+
+def agent_state_from_pose(pose: dict, ref: Reference) -> AgentState:
+    """The game's AgentState of a car (s, d, v >= 0, heading error to the race line), exactly as the
+    simulator's ``observation_agents`` builds it; ValueError for a non-finite state."""
+    frenet = frenet_from_pose(pose, ref)
+    if not math.isfinite(pose["v_mps"]):
+        raise ValueError(f"speed must be finite, got {pose['v_mps']}")
+    heading_err = wrap_angle(pose["yaw_rad"] - float(ref.heading(np.array([frenet.s_m]))[0]))
+    return AgentState(s_m=frenet.s_m, d_m=frenet.d_m, v_mps=max(float(pose["v_mps"]), 0.0), heading_err_rad=float(heading_err))
+
+
+def agent_states_from_msg(msg: VehicleStateArray, ref: Reference) -> tuple[list[AgentState], list[str]]:
+    """The AgentStates of every usable car of a VehicleStateArray, and the ids of those skipped (not finite)."""
+    agents, skipped = [], []
+    for state in msg.states:
+        try:
+            agents.append(agent_state_from_pose(pose_from_vehicle_state(state), ref))
+        except ValueError:
+            skipped.append(state.id)
+    return agents, skipped
+
+
+def states_to_frenet(msg: VehicleStateArray, ref: Reference) -> tuple[list[str], list[FrenetState], list[str]]:
+    """(ids, Frenet states) of every usable car of a VehicleStateArray, and the ids that were skipped."""
+    ids, states, skipped = [], [], []
+    for state in msg.states:
+        try:
+            states.append(frenet_from_pose(pose_from_vehicle_state(state), ref))
+            ids.append(state.id)
+        except ValueError:
+            skipped.append(state.id)
+    return ids, states, skipped
 
 
 def path_to_irp(msg: Path, ref: Reference) -> IRP:

@@ -3,35 +3,39 @@
 Inputs: track (latched Track), opponents (VehicleStateArray, e.g. from the simulator or a perception
 stack: only pose, speed and stamp are needed; s is used as a projection hint when non-zero). Output:
 predictions (PredictionArray, stamped with the opponents' stamp), published for each new opponent array.
+Settings: config/opponent_prediction.yaml (``prediction.*``, the simulator's too); live changes apply from
+the next opponent message.
 """
 
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 
 import numpy as np
 from hybrid_planner_msgs.msg import PredictionArray, Track, VehicleStateArray
 from rclpy.node import Node
 
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, run_node
 from hybrid_planner_ros.nodes.conversions import pose_from_vehicle_state, prediction_to_msg, track_msg_to_reference
 from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
-from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel, predict_opponents
+from hybrid_planner_ros.prediction import PredictionConfig, predict_opponents
+from hybrid_planner_ros.settings import setting
 
 THROTTLE_S = 2.0
+
+
+@dataclass(frozen=True)
+class PredictionNodeSettings:
+    """The node's own parameters (the prediction's are PredictionConfig, section ``prediction``)."""
+
+    frame_id: str = setting("frame of the predicted x, y")
 
 
 class OpponentPredictionNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("opponent_prediction", **kwargs)
-        self.frame_id = declare(self, "frame_id", "map", "frame of the predicted x, y")
-        horizon_s = declare(self, "horizon_s", 3.0, "prediction horizon [s]")
-        n_steps = declare(self, "n_steps", 30, "samples over the horizon, at dt .. T [-]")
-        speed_model = declare(self, "speed_model", "raceline", "'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)")
-        try:
-            self.config = PredictionConfig(horizon_s=horizon_s, n_steps=n_steps, speed_model=SpeedModel(speed_model))
-        except ValueError as err:
-            raise NodeStartupError(f"bad prediction parameters: {err}") from None
+        self.settings = NodeSettings(self, "opponent_prediction", PredictionNodeSettings, {"prediction": PredictionConfig})
         self.reference = None
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
         self.create_subscription(VehicleStateArray, "opponents", self.on_opponents, LATEST_QOS)
@@ -62,8 +66,8 @@ class OpponentPredictionNode(Node):
         if not ids:
             self.pub.publish(PredictionArray(header=msg.header))
             return
-        prediction = predict_opponents(self.reference, np.array(s), np.array(d), np.array(s_dot), self.config)
-        self.pub.publish(prediction_to_msg(prediction, ids, self.frame_id, msg.header.stamp))
+        prediction = predict_opponents(self.reference, np.array(s), np.array(d), np.array(s_dot), self.settings["prediction"])
+        self.pub.publish(prediction_to_msg(prediction, ids, self.settings.node.frame_id, msg.header.stamp))
 
 
 def main(args: list[str] | None = None) -> int:

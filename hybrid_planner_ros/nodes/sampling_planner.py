@@ -1,10 +1,16 @@
 """sampling_planner: plans a trajectory for one car on each new ego state (or at a fixed rate).
 
-Inputs (relative names): track (latched Track), ego/odom (Odometry) or ego/state (VehicleState),
-irp (Path), strategy (StrategyParams), predictions (PredictionArray). Outputs: trajectory (Trajectory) and
-trajectory_path (Path for RViz). Bad inputs never raise out of a callback: no track -> no plan and a
-warning; stale or missing IRP -> w_strat = 0 with a throttled warning; NaN or off-track state -> a logged
-error and a braking trajectory.
+Inputs (relative names): track (latched Track), the ego state from one source (``ego_input``: ego/state
+as VehicleState, or ego/odom as Odometry; one source, so one plan per state), irp (Path), strategy
+(StrategyParams), predictions (PredictionArray), opponents (VehicleStateArray, for the weight schedule).
+Outputs: trajectory (Trajectory) and trajectory_path (Path for RViz).
+
+Every setting is a parameter from config/sampling_planner.yaml (``planner.*``, ``schedule.*`` and the
+node's own); ``ros2 param set`` of any of them is checked as a whole and used from the next cycle, or
+refused with the reason. The weight of J_strat is the core's: ``planner.w_strat``, times the schedule's
+factor of the opponents' gaps (planning/schedule.py), 0 in ``mode`` baseline. Bad inputs never raise out of
+a callback: no track -> no plan and a warning; stale or missing IRP -> w = 0 with a throttled warning; NaN
+or off-track state -> a logged error and a braking trajectory.
 """
 
 from __future__ import annotations
@@ -12,14 +18,16 @@ from __future__ import annotations
 import math
 import sys
 import time
+from dataclasses import dataclass
 
-from hybrid_planner_msgs.msg import PredictionArray, StrategyParams, Track, Trajectory, VehicleState
+from hybrid_planner_msgs.msg import PredictionArray, StrategyParams, Track, Trajectory, VehicleState, VehicleStateArray
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.conversions import (
+    frenet_from_pose,
     path_to_irp,
     plan_to_path,
     plan_to_trajectory_msg,
@@ -28,80 +36,114 @@ from hybrid_planner_ros.nodes.conversions import (
     predictions_from_msg,
     s_to_stamp,
     stamp_to_s,
+    states_to_frenet,
     track_msg_to_reference,
 )
-from hybrid_planner_ros.planning.config import load_planner_config
-from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose, is_off_track
+from hybrid_planner_ros.planning.config import PlannerConfig
+from hybrid_planner_ros.planning.ego_state import is_off_track
 from hybrid_planner_ros.planning.planner import SamplingPlanner
+from hybrid_planner_ros.planning.schedule import WStratSchedule
 from hybrid_planner_ros.planning.types import FrenetState
+from hybrid_planner_ros.settings import setting
 from hybrid_planner_ros.vehicle import ConfigError, load_vehicle
 
 THROTTLE_S = 2.0
+MODES = ("hybrid", "baseline")
+
+
+@dataclass(frozen=True)
+class PlannerNodeSettings:
+    """The node's own parameters (the planner's and the schedule's are PlannerConfig and WStratSchedule)."""
+
+    mode: str = setting("'hybrid': J_strat with the IRP and p_vel from StrategyParams; 'baseline': w_strat = 0 and the node's p_vel",
+                        choices=MODES)
+    agent_id: str = setting("id written into each Trajectory")
+    frame_id: str = setting("frame of the published poses")
+    ego_input: str = setting("ego state source: 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)",
+                             choices=("state", "odom"), read_only=True)
+    vehicle_file: str = setting("vehicle YAML; '' = config/vehicle_eav24.yaml", read_only=True)
+    use_strategy_speed: bool = setting("hybrid: scale the target speed by p_vel from StrategyParams")
+    p_vel: float = setting("target speed scale when no fresh StrategyParams is there", "", 0.1, 2.0)
+    wait_for_predictions_s: float = setting("lockstep: hold a state until predictions as new as it arrive, at most this long (wall); 0 = never",
+                                            "s", 0.0, 60.0)
+    wait_for_irp_s: float = setting("lockstep, hybrid: hold a state until an IRP (and opponents, with the schedule) as new as it arrives; "
+                                    "0 = never", "s", 0.0, 60.0)
+    irp_timeout_s: float = setting("IRP, strategy and opponents older than this (vs the ego state) are stale", "s", 0.0, 60.0)
+    prediction_timeout_s: float = setting("predictions older than this are ignored", "s", 0.0, 60.0)
+    offtrack_tolerance_m: float = setting("car centre this far beyond an edge counts as off track", "m", 0.0, 50.0)
+    plan_rate_hz: float = setting("0 = plan on each new ego state (lockstep); > 0 = plan at this rate on the newest state", "Hz",
+                                  0.0, 1000.0, read_only=True)
 
 
 class SamplingPlannerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("sampling_planner", **kwargs)
-        self.agent_id = declare(self, "agent_id", "ego", "id written into each Trajectory")
-        self.frame_id = declare(self, "frame_id", "map", "frame of the published poses")
-        config_file = declare(self, "planner_config", "", "planner YAML; '' = config/planner.yaml")
-        vehicle_file = declare(self, "vehicle_file", "", "vehicle YAML; '' = config/vehicle_eav24.yaml")
+        self.settings = NodeSettings(self, "sampling_planner", PlannerNodeSettings, {"planner": PlannerConfig, "schedule": WStratSchedule})
+        own = self.settings.node
         try:
-            self.config = load_planner_config(config_file or None)
-            self.vehicle = load_vehicle(vehicle_file or None)
+            self.vehicle = load_vehicle(own.vehicle_file or None)
         except (ConfigError, ValueError) as err:
             raise NodeStartupError(str(err)) from None
-        self.w_strat = declare(self, "w_strat", float(self.config.w_strat), "weight of J_strat = int |d - d_IRP| ds; 0 = baseline planner [1/m^2]")
-        if not (math.isfinite(self.w_strat) and self.w_strat >= 0):
-            raise NodeStartupError(f"w_strat must be a finite number >= 0, got {self.w_strat}")
-        self.use_strategy_speed = declare(self, "use_strategy_speed", True, "scale the target speed by p_vel from StrategyParams")
-        self.p_vel = declare(self, "p_vel", 1.0, "target speed scale when no fresh StrategyParams is there [-]")
-        if not (math.isfinite(self.p_vel) and self.p_vel > 0):
-            raise NodeStartupError(f"p_vel must be a finite number > 0, got {self.p_vel}")
-        self.irp_timeout_s = declare(self, "irp_timeout_s", 0.5, "IRP and strategy older than this (vs the ego state) are stale [s]")
-        self.prediction_timeout_s = declare(self, "prediction_timeout_s", 0.5, "predictions older than this are ignored [s]")
-        self.offtrack_tolerance_m = declare(self, "offtrack_tolerance_m", 1.0, "car centre this far beyond an edge counts as off track [m]")
-        rate_hz = declare(self, "plan_rate_hz", 0.0, "0 = plan on each new ego state (lockstep); > 0 = plan at this rate on the newest state [Hz]")
-        self.wait_for_predictions_s = declare(self, "wait_for_predictions_s", 0.0,
-                                              "lockstep: hold a state until predictions as new as it arrive, at most this long (wall time); 0 = never wait [s]")
-        self.wait_for_irp_s = declare(self, "wait_for_irp_s", 0.0,
-                                      "lockstep, w_strat > 0: hold a state until an IRP as new as it arrives, at most this long (wall time); 0 = never wait [s]")
 
+        self.reference = None
         self.planner: SamplingPlanner | None = None
+        self.planner_version = -1
         self.irp_msg: Path | None = None
         self.irp = None
         self.strategy: StrategyParams | None = None
         self.predictions: PredictionArray | None = None
+        self.opponents: VehicleStateArray | None = None
         self.pending_pose: dict | None = None
         self.last_good_state: FrenetState | None = None
         self.last_s: float | None = None
+        self.last_w_strat = 0.0
 
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
-        self.create_subscription(Odometry, "ego/odom", lambda m: self.on_pose(pose_from_odometry(m)), LATEST_QOS)
-        self.create_subscription(VehicleState, "ego/state", lambda m: self.on_pose(pose_from_vehicle_state(m)), LATEST_QOS)
+        if own.ego_input == "odom":
+            self.create_subscription(Odometry, "ego/odom", lambda m: self.on_pose(pose_from_odometry(m)), LATEST_QOS)
+        else:
+            self.create_subscription(VehicleState, "ego/state", lambda m: self.on_pose(pose_from_vehicle_state(m)), LATEST_QOS)
         self.create_subscription(Path, "irp", self.on_irp, LATEST_QOS)
         self.create_subscription(StrategyParams, "strategy", self.on_strategy, LATEST_QOS)
         self.create_subscription(PredictionArray, "predictions", self.on_predictions, LATEST_QOS)
+        self.create_subscription(VehicleStateArray, "opponents", self.on_opponents, LATEST_QOS)
         self.traj_pub = self.create_publisher(Trajectory, "trajectory", LATEST_QOS)
         self.path_pub = self.create_publisher(Path, "trajectory_path", LATEST_QOS)
-        self.lockstep = rate_hz <= 0.0
+        self.lockstep = own.plan_rate_hz <= 0.0
         self.held_since = 0.0
         if not self.lockstep:
-            self.create_timer(1.0 / rate_hz, self.on_timer)
-        elif self.wait_for_predictions_s > 0.0 or self.wait_for_irp_s > 0.0:
+            self.create_timer(1.0 / own.plan_rate_hz, self.on_timer)
+        else:
             # Wall clock: with use_sim_time the sim clock stands still while the simulator waits for us.
             self.create_timer(0.005, self.plan_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    @property
+    def hybrid(self) -> bool:
+        return self.settings.node.mode == "hybrid" and self.settings["planner"].w_strat > 0.0
+
+    def current_planner(self) -> SamplingPlanner | None:
+        """The planner for the track and the current ``planner.*`` settings (rebuilt after a change)."""
+        if self.reference is None:
+            return None
+        if self.planner is None or self.planner_version != self.settings.version:
+            config = self.settings["planner"]
+            if self.planner is None or self.planner.config != config:
+                self.planner = SamplingPlanner.create(self.reference, self.vehicle, config)
+            self.planner_version = self.settings.version
+        return self.planner
 
     # -- inputs ---------------------------------------------------------------------------------------
     def on_track(self, msg: Track) -> None:
         try:
-            ref = track_msg_to_reference(msg)
+            self.reference = track_msg_to_reference(msg)
         except ValueError as err:
             self.get_logger().error(f"ignoring invalid Track message: {err}")
             return
-        self.planner = SamplingPlanner.create(ref, self.vehicle, self.config)
-        self.irp = None
-        self.get_logger().info(f"planning on track '{ref.name}' ({ref.length_m:.1f} m), w_strat = {self.w_strat:g}")
+        self.planner, self.irp = None, None
+        w = self.settings["planner"].w_strat
+        schedule = " with the schedule" if self.settings["schedule"].enabled else ""
+        self.get_logger().info(f"planning on track '{self.reference.name}' ({self.reference.length_m:.1f} m), "
+                               f"{self.settings.node.mode} planner, w_strat = {w:g}{schedule}")
 
     def on_irp(self, msg: Path) -> None:
         self.irp_msg, self.irp = msg, None  # converted lazily, once per message, when a plan needs it
@@ -114,6 +156,10 @@ class SamplingPlannerNode(Node):
         self.predictions = msg
         self.plan_when_ready()
 
+    def on_opponents(self, msg: VehicleStateArray) -> None:
+        self.opponents = msg
+        self.plan_when_ready()
+
     def on_pose(self, pose: dict) -> None:
         self.pending_pose = pose
         self.held_since = time.monotonic()
@@ -122,11 +168,15 @@ class SamplingPlannerNode(Node):
 
     def missing_inputs(self, t_s: float) -> list[str]:
         """Inputs a held lockstep state still waits for (none when waiting is off)."""
+        own = self.settings.node
         missing = []
-        if self.wait_for_predictions_s > 0.0 and (self.predictions is None or stamp_to_s(self.predictions.header.stamp) < t_s - 1e-9):
+        if own.wait_for_predictions_s > 0.0 and not _as_new(self.predictions, t_s):
             missing.append("predictions")
-        if self.wait_for_irp_s > 0.0 and self.w_strat > 0.0 and (self.irp_msg is None or stamp_to_s(self.irp_msg.header.stamp) < t_s - 1e-9):
-            missing.append("IRP")
+        if own.wait_for_irp_s > 0.0 and self.hybrid:
+            if not _as_new(self.irp_msg, t_s):
+                missing.append("IRP")
+            if self.settings["schedule"].enabled and not _as_new(self.opponents, t_s):
+                missing.append("opponents")
         return missing
 
     def plan_when_ready(self) -> None:
@@ -136,7 +186,8 @@ class SamplingPlannerNode(Node):
         missing = self.missing_inputs(pose["t_s"])
         if missing:
             waited = time.monotonic() - self.held_since
-            if waited < max(self.wait_for_predictions_s, self.wait_for_irp_s):
+            own = self.settings.node
+            if waited < max(own.wait_for_predictions_s, own.wait_for_irp_s):
                 return
             self.get_logger().warn(f"planning without up-to-date {' and '.join(missing)} after {waited:.2f} s", throttle_duration_sec=THROTTLE_S)
         self.pending_pose = None
@@ -149,67 +200,89 @@ class SamplingPlannerNode(Node):
 
     # -- planning -------------------------------------------------------------------------------------
     def plan_and_publish(self, pose: dict) -> None:
-        if self.planner is None:
+        planner = self.current_planner()
+        if planner is None:
             self.get_logger().warn("no track received yet: not planning", throttle_duration_sec=THROTTLE_S)
             return
         started = time.perf_counter()
-        ref = self.planner.reference
-        hint = pose["s_hint_m"] if pose["s_hint_m"] is not None else self.last_s
+        ref = planner.reference
+        if pose["s_hint_m"] is None:
+            pose = {**pose, "s_hint_m": self.last_s}
         try:
             # A source that knows the exact Frenet state (the simulator) sends it; otherwise project the pose.
-            state = pose["frenet"] or frenet_state_from_pose(ref, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["a_mps2"], hint)
+            state = frenet_from_pose(pose, ref)
         except ValueError as err:
             self.get_logger().error(f"invalid ego state ({err}): braking")
             self.publish_braking(self.last_good_state, pose["t_s"], started)
             return
-        if is_off_track(ref, state, self.offtrack_tolerance_m):
+        if is_off_track(ref, state, self.settings.node.offtrack_tolerance_m):
             self.get_logger().error(f"ego off track at s = {state.s_m:.1f} m, d = {state.d_m:.2f} m: braking", throttle_duration_sec=THROTTLE_S)
             self.publish_braking(state, pose["t_s"], started)
             return
         self.last_good_state, self.last_s = state, state.s_m
         w_strat, irp = self.current_irp(pose["t_s"])
+        if w_strat > 0.0:
+            w_strat = self.scheduled_weight(w_strat, state, pose["t_s"])
         p_vel = self.current_p_vel(pose["t_s"])
         predictions = self.current_predictions(pose["t_s"])
         try:
-            result = self.planner.plan(state, predictions, irp, p_vel, w_strat)
+            result = planner.plan(state, predictions, irp, p_vel, w_strat)
         except ValueError as err:
             self.get_logger().error(f"planning failed ({err}): braking")
             self.publish_braking(state, pose["t_s"], started)
             return
         if result.fallback:
             self.get_logger().warn("no feasible candidate: took the least-violating one", throttle_duration_sec=THROTTLE_S)
+        self.last_w_strat = w_strat
         self.publish(result, pose["t_s"], started)
 
     def current_irp(self, now_s: float):
-        if self.w_strat == 0.0:
+        """(w_strat, IRP): the configured weight with a fresh IRP; 0 and None in baseline mode or without one."""
+        if not self.hybrid:
             return 0.0, None
         if self.irp_msg is None:
             self.get_logger().warn("no IRP yet: planning with w_strat = 0", throttle_duration_sec=THROTTLE_S)
             return 0.0, None
         age = now_s - stamp_to_s(self.irp_msg.header.stamp)
-        if age > self.irp_timeout_s:
+        if age > self.settings.node.irp_timeout_s:
             self.get_logger().warn(f"IRP is {age:.2f} s old: planning with w_strat = 0", throttle_duration_sec=THROTTLE_S)
             return 0.0, None
         if self.irp is None:
             try:
-                self.irp = path_to_irp(self.irp_msg, self.planner.reference)
+                self.irp = path_to_irp(self.irp_msg, self.reference)
             except ValueError as err:
                 self.get_logger().warn(f"unusable IRP ({err}): planning with w_strat = 0", throttle_duration_sec=THROTTLE_S)
                 self.irp_msg = None
                 return 0.0, None
-        return self.w_strat, self.irp
+        return self.settings["planner"].w_strat, self.irp
+
+    def scheduled_weight(self, w_strat: float, state: FrenetState, now_s: float) -> float:
+        """w_strat times the schedule's factor of the opponents' gaps (planning/schedule.py); with the
+        schedule on and no fresh opponents the factor is that of an empty track (0)."""
+        schedule = self.settings["schedule"]
+        if not schedule.enabled:
+            return w_strat
+        msg = self.opponents
+        if msg is None or now_s - stamp_to_s(msg.header.stamp) > self.settings.node.irp_timeout_s:
+            return 0.0
+        _, others, skipped = states_to_frenet(msg, self.reference)
+        if skipped:
+            self.get_logger().warn(f"ignoring opponents with invalid states: {', '.join(skipped)}", throttle_duration_sec=THROTTLE_S)
+        return schedule.weight(w_strat, state.s_m, state.s_dot_mps, [o.s_m for o in others], [o.s_dot_mps for o in others],
+                               self.reference.length_m)
 
     def current_p_vel(self, now_s: float) -> float:
-        if not self.use_strategy_speed or self.strategy is None:
-            return self.p_vel
-        fresh = now_s - stamp_to_s(self.strategy.header.stamp) <= self.irp_timeout_s
+        own = self.settings.node
+        if own.mode != "hybrid" or not own.use_strategy_speed or self.strategy is None:
+            return own.p_vel
+        fresh = now_s - stamp_to_s(self.strategy.header.stamp) <= own.irp_timeout_s
         # A race-line-only IRP carries no speed strategy: keep this node's own p_vel.
         valid = math.isfinite(self.strategy.p_vel) and self.strategy.p_vel > 0.0 and not self.strategy.raceline_only
-        return self.strategy.p_vel if fresh and valid else self.p_vel
+        return self.strategy.p_vel if fresh and valid else own.p_vel
 
     def current_predictions(self, now_s: float):
         msg = self.predictions
-        if msg is None or now_s - stamp_to_s(msg.header.stamp) > self.prediction_timeout_s:
+        if msg is None or now_s - stamp_to_s(msg.header.stamp) > self.settings.node.prediction_timeout_s:
             return None
         try:
             return predictions_from_msg(msg, now_s)
@@ -221,13 +294,19 @@ class SamplingPlannerNode(Node):
         if state is None:
             self.get_logger().error("no valid ego state seen yet: nothing to brake from, not publishing")
             return
-        self.publish(self.planner.braking_trajectory(state), t_s, started)
+        self.publish(self.current_planner().braking_trajectory(state), t_s, started)
 
     def publish(self, result, t_s: float, started: float) -> None:
         stamp = s_to_stamp(t_s)
         elapsed_ms = (time.perf_counter() - started) * 1e3
-        self.traj_pub.publish(plan_to_trajectory_msg(result, self.agent_id, self.frame_id, stamp, elapsed_ms))
-        self.path_pub.publish(plan_to_path(result, self.frame_id, stamp))
+        own = self.settings.node
+        self.traj_pub.publish(plan_to_trajectory_msg(result, own.agent_id, own.frame_id, stamp, elapsed_ms))
+        self.path_pub.publish(plan_to_path(result, own.frame_id, stamp))
+
+
+def _as_new(msg, t_s: float) -> bool:
+    """Whether a stamped message exists and is at least as new as ``t_s``."""
+    return msg is not None and stamp_to_s(msg.header.stamp) >= t_s - 1e-9
 
 
 def main(args: list[str] | None = None) -> int:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, generate_candidates
-from hybrid_planner_ros.planning.config import PlannerConfig
+from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.planning.cost import candidate_costs
 from hybrid_planner_ros.planning.feasibility import check_feasibility
 from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
@@ -46,7 +46,7 @@ class SamplingPlanner:
 
     @classmethod
     def create(cls, reference: Reference, vehicle: VehicleParams, config: PlannerConfig | None = None) -> "SamplingPlanner":
-        config = config if config is not None else PlannerConfig()
+        config = config if config is not None else load_planner_config()
         return cls(reference, vehicle, config, PlannerTables.build(reference, vehicle, config))
 
     def candidates(self, state: FrenetState, p_vel: float = 1.0) -> Candidates:

@@ -1,12 +1,13 @@
 """Simulator settings: the frozen SimConfig, its Enums and the YAML loader (config/sim.yaml).
 
 The file holds a top-level ``simulator:`` mapping; every key is optional (the dataclass defaults apply) and
-unknown keys raise ConfigError naming the file. ``prediction_*`` keys fill the opponent PredictionConfig.
+unknown keys raise ConfigError naming the file. The opponent prediction is the opponent_prediction node's
+(config/opponent_prediction.yaml, one source for graph and core); ``prediction_*`` keys override it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from enum import Enum
 from pathlib import Path
 from typing import Any, Mapping
@@ -14,7 +15,7 @@ from typing import Any, Mapping
 import yaml
 
 from hybrid_planner_ros.paths import config_dir
-from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel
+from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel, load_prediction_config
 from hybrid_planner_ros.vehicle import ConfigError
 
 DEFAULT_SIM_FILE = "sim.yaml"
@@ -72,7 +73,7 @@ class SimConfig:
     trajectory_points: int = 31            # trajectories of another length are resampled to this many points
     record_log: bool = False               # keep (n_steps, n_agents) arrays of the states in the result
     controller: ControllerConfig = field(default_factory=ControllerConfig)
-    prediction: PredictionConfig = field(default_factory=PredictionConfig)
+    prediction: PredictionConfig = field(default_factory=load_prediction_config)  # config/opponent_prediction.yaml
 
     def __post_init__(self) -> None:
         for name, enum in (("tracking", TrackingMode), ("collision_mode", CollisionMode), ("start_acceleration", StartAcceleration)):
@@ -133,7 +134,7 @@ class SimConfig:
         try:
             if "speed_model" in pred_vals:
                 pred_vals["speed_model"] = SpeedModel(str(pred_vals["speed_model"]))
-            return cls(**top_vals, controller=ControllerConfig(**ctrl_vals), prediction=PredictionConfig(**pred_vals))
+            return cls(**top_vals, controller=ControllerConfig(**ctrl_vals), prediction=replace(load_prediction_config(), **pred_vals))
         except (ConfigError, ValueError, TypeError) as err:
             raise ConfigError(f"{source}: {err}") from None
 

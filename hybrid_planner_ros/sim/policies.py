@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.planning.planner import SamplingPlanner
+from hybrid_planner_ros.planning.schedule import WStratSchedule
 from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.prediction import OpponentPrediction, predictions_for_agent
 from hybrid_planner_ros.sim.trajectory import Trajectory
@@ -76,21 +77,23 @@ class Policy(Protocol):
 
 @runtime_checkable
 class IRPProvider(Protocol):
-    """Game-theoretic guidance hook: (agent index, time [s], observation) -> (IRP or None, p_vel)."""
+    """Game-theoretic guidance hook: (agent index, time [s], observation) -> (IRP or None, p_vel or None:
+    the policy's own p_vel, e.g. for a race-line IRP that carries no speed strategy)."""
 
-    def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float]: ...
+    def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float | None]: ...
 
 
 @dataclass(frozen=True)
 class SamplingPolicy:
     """The sampling planner as a policy: the observation's predictions of the others (SimConfig.prediction),
     the IRP and p_vel from ``irp_provider`` when given (else no IRP and ``p_vel``), weight ``w_strat``
-    (0: the baseline planner)."""
+    (0: the baseline planner), scaled per call by ``schedule`` when it is given and enabled."""
 
     planner: SamplingPlanner
     w_strat: float = 0.0
     p_vel: float = 1.0
     irp_provider: IRPProvider | None = None
+    schedule: WStratSchedule | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.w_strat) and self.w_strat >= 0.0):
@@ -101,8 +104,14 @@ class SamplingPolicy:
     def __call__(self, agent_index: int, observation: Observation) -> PlanResult:
         state = observation.frenet_state(agent_index)
         predictions = observation.predictions_of_others(agent_index)
-        irp, p_vel = (None, self.p_vel) if self.irp_provider is None else self.irp_provider(agent_index, observation.time_s, observation)
-        return self.planner.plan(state, predictions, irp=irp, p_vel=float(p_vel), w_strat=self.w_strat)
+        irp, p_vel = (None, None) if self.irp_provider is None else self.irp_provider(agent_index, observation.time_s, observation)
+        w = self.w_strat
+        if self.schedule is not None and w > 0.0:
+            others = np.arange(observation.n_agents) != agent_index
+            s_dot = np.maximum(observation.s_dot_mps, 0.0)  # as every published state carries it (cars do not reverse)
+            w = self.schedule.weight(w, observation.s_m[agent_index], s_dot[agent_index], observation.s_m[others], s_dot[others],
+                                     self.planner.reference.length_m)
+        return self.planner.plan(state, predictions, irp=irp, p_vel=float(self.p_vel if p_vel is None else p_vel), w_strat=w)
 
 
 @dataclass(frozen=True)

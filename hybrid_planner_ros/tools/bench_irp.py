@@ -11,6 +11,7 @@ solver's weights are extracted once, outside the timing, as the node does once p
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,7 +27,7 @@ def bench_irp(args: argparse.Namespace) -> dict:
     import torch
 
     from hybrid_planner_ros.game import (
-        AgentState, AscentConfig, FeatureLayout, GameModel, Normaliser, Theta, numpy_potential, solve, synthetic_dataset)
+        AgentState, FeatureLayout, GameModel, Normaliser, Theta, load_ascent_config, numpy_potential, solve, synthetic_dataset)
     from hybrid_planner_ros.tools.bench import time_it
     from hybrid_planner_ros.track import load_track
 
@@ -43,7 +44,7 @@ def bench_irp(args: argparse.Namespace) -> dict:
     v0 = 0.9 * float(ref.interp(ref.v_ref_mps, np.array(s0)))
     ego = AgentState(s0, 0.0, v0)
     opponents = [AgentState(s0 - 20.0, 2.0, v0 + 5.0), AgentState(s0 + 30.0, -1.5, max(v0 - 5.0, 0.0))]
-    config = AscentConfig(max_iterations=iterations, tol=0.0, backend=backend, joint=joint)
+    config = replace(load_ascent_config(), max_iterations=iterations, tol=0.0, backend=backend, joint=joint)
     numpy_potential(model)  # weight extraction, once per model
     theta_prev = Theta.middle()
 

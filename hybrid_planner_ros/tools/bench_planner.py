@@ -17,13 +17,13 @@ from hybrid_planner_ros.tools.bench import time_it
 
 def bench_planner(args: argparse.Namespace) -> dict:
     """Time ``SamplingPlanner.plan`` on the scenario above; args: repeat, warmup, seed, track."""
-    from hybrid_planner_ros.planning import IRP, FrenetState, PlannerConfig, Predictions, SamplingPlanner
+    from hybrid_planner_ros.planning import IRP, FrenetState, Predictions, SamplingPlanner, load_planner_config
     from hybrid_planner_ros.track import load_track
     from hybrid_planner_ros.vehicle import load_vehicle
 
     vehicle = load_vehicle()
     ref = load_track(args.track, vehicle=vehicle)
-    config = PlannerConfig()
+    config = load_planner_config()
     planner = SamplingPlanner.create(ref, vehicle, config)
     rng = np.random.default_rng(args.seed)
     s0 = float(rng.uniform(0.0, ref.length_m))

@@ -23,6 +23,8 @@ import sys
 import time
 from pathlib import Path
 
+from hybrid_planner_ros.planning.config import load_planner_config
+
 DEFAULT_MODEL = "models/game_model.pt"
 
 
@@ -326,8 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--model", default=DEFAULT_MODEL, help=f"game model file (default {DEFAULT_MODEL})")
     parser.add_argument("--fixed-theta", type=float, nargs=4, default=[0.975, 0.65, 0.255, 0.5], metavar=("P_VEL", "P_AMP", "P_DECAY", "P_BLOCK"),
                         help="theta of --guidance fixed (default: the middle of the Table I ranges)")
-    parser.add_argument("--w-default", type=float, default=10.0,
-                        help="w_strat of the hybrid (T1/T5, random) and w_max of the schedule (default 10: our cost scale, docs/planner.md)")
+    parser.add_argument("--w-default", type=float, default=load_planner_config().w_strat,
+                        help="w_strat of the hybrid (T1/T5, random) and w_max of the schedule (default: planner.w_strat of "
+                             "config/sampling_planner.yaml)")
     parser.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples (default 2000)")
     parser.add_argument("--extras", action="store_true",
                         help="also run the extra ablation rows (without it they are reported only when already cached)")

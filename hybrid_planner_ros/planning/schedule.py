@@ -1,0 +1,68 @@
+"""Situation-aware weight of the strategic term: w_strat per planning call (config/sampling_planner.yaml, ``schedule``).
+
+For the planned car e and every opponent i, with the wrapped arc-length gap g_i = wrap(s_i - s_e) [m]
+(> 0: i is ahead) and the Frenet speeds s_dot [m/s]:
+
+    behind (g_i < 0):  f_i = prox(-g_i / R_behind) * clip((c_i + c_0) / c_ref, 0, 1),  c_i = s_dot_i - s_dot_e
+    ahead  (g_i >= 0): f_i = prox( g_i / R_ahead)
+    prox(x) = clip(1 - x, 0, 1),   f = max_i f_i,   w = w_strat * f   (schedule off: w = w_strat)
+
+so the strategic term counts when an opponent is close behind and closing (a block is worth its cost) or
+close ahead (the overtaking path matters), and fades out when nobody is near or a car behind drops back
+faster than c_0. c_0 > 0 keeps a car sitting right behind at equal speed (slipstream) in play. The
+simulator's SamplingPolicy and the sampling_planner node both call ``WStratSchedule.weight``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from hybrid_planner_ros.settings import check_fields, load_section, setting
+
+SCHEDULE_SECTION = "schedule"
+
+
+@dataclass(frozen=True)
+class WStratSchedule:
+    """Parameters of the schedule (module doc); units in the names."""
+
+    enabled: bool = setting("scale w_strat by the situation factor f (false: the fixed weight w_strat)")
+    behind_range_m: float = setting("R_behind: a car behind counts within this gap", "m", 0.1, 1000.0)
+    ahead_range_m: float = setting("R_ahead: a car ahead counts within this gap", "m", 0.1, 1000.0)
+    closing_ref_mps: float = setting("c_ref: closing speed at which a car behind counts fully", "m/s", 0.01, 100.0)
+    closing_offset_mps: float = setting("c_0: a car behind counts until it drops back faster than this", "m/s", -100.0, 100.0)
+
+    def __post_init__(self) -> None:
+        check_fields(self, "schedule")
+
+    def factor(self, gaps_m: ArrayLike, closing_mps: ArrayLike) -> float:
+        """f in [0, 1] for opponents at wrapped gaps ``gaps_m`` (> 0 ahead) with closing speeds
+        ``closing_mps`` = s_dot_opponent - s_dot_ego (used for cars behind); 0 with no opponent."""
+        g = np.asarray(gaps_m, dtype=np.float64).ravel()
+        c = np.asarray(closing_mps, dtype=np.float64).ravel()
+        if g.shape != c.shape:
+            raise ValueError(f"gaps and closing speeds must have the same size, got {g.size} and {c.size}")
+        if g.size == 0:
+            return 0.0
+        behind = g < 0.0
+        prox = np.clip(1.0 - np.where(behind, -g / self.behind_range_m, g / self.ahead_range_m), 0.0, 1.0)
+        closing = np.clip((c + self.closing_offset_mps) / self.closing_ref_mps, 0.0, 1.0)
+        return float(np.max(np.where(behind, prox * closing, prox)))
+
+    def weight(self, w_strat: float, ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike,
+               lap_length_m: float) -> float:
+        """The weight of J_strat for the car at (ego_s_m, ego_s_dot_mps) among the others (module doc)."""
+        if not self.enabled:
+            return float(w_strat)
+        half = 0.5 * lap_length_m
+        gaps = np.mod(np.asarray(others_s_m, dtype=np.float64) - ego_s_m + half, lap_length_m) - half
+        closing = np.asarray(others_s_dot_mps, dtype=np.float64) - ego_s_dot_mps
+        return float(w_strat) * self.factor(gaps, closing)
+
+
+def load_schedule(path=None) -> WStratSchedule:
+    """The schedule of config/sampling_planner.yaml (``schedule`` section), ``path``'s keys laid over it."""
+    return load_section(WStratSchedule, "sampling_planner", SCHEDULE_SECTION, path)
