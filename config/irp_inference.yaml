@@ -7,11 +7,12 @@ irp_inference:
   ros__parameters:
     model_file: ""              # read-only. trained game model (.pt); "" = models/game_model.pt of this package
     raceline_only: false        # read-only. publish the race line as IRP (no model needed)
-    rate_hz: 20.0               # read-only. IRP rate on the node clock [Hz]
+    rate_hz: 20.0               # read-only. IRP rate on the node clock (with sync_state: the tick grid) [Hz]
     frame_id: map               # frame of the IRP poses
     ego_input: state            # read-only. 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)
     stale_after_s: 0.5          # an ego state older than this (node clock) gives no IRP [s]
-    sync_state: false           # lockstep: compute a tick once the ego state of that tick has arrived
+    wait_for_opponents_s: 0.0   # lockstep: hold a tick until opponents as new as the ego state arrive (wall, at most); 0 = never [s]
+    sync_state: false           # read-only. lockstep (sim time): compute on every ego state stamped k / rate_hz (t = 0 included), not on a timer
     guidance:                   # opponent selection (hybrid_planner_ros.game.guidance)
       opponent_range_m: 0.0     # opponents farther than this along the track are ignored; 0 = every opponent (as evaluated) [m]
       stale_after_s: 0.5        # opponents older than the ego state by more than this are ignored [s]

@@ -3,7 +3,8 @@ simulator:
   ros__parameters:
     scenario: T1                 # 'T1', 'T5' or 'random'
     episode_index: 0             # with 'random': which episode of the seeded set
-    track_name: YasMarina        # vendored track
+    track: YasMarina             # vendored track name or centre-line CSV path (its safe race line is computed and cached)
+    raceline_csv: ""             # race-line CSV for a CSV track; "" = the computed safe line
     seed: 0                      # episode seed
     duration_s: 0.0              # episode length; 0 = the scenario's own [s]
     ego_id: ego                  # the car planned over the graph (its trajectory on <ego_id>/trajectory)

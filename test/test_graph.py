@@ -3,79 +3,185 @@
 import json
 import os
 import subprocess
+import time
 
+import numpy as np
 import pytest
 import rclpy
+from hybrid_planner_msgs.msg import Trajectory
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 
 from conftest import executable
+from hybrid_planner_ros.game.providers import GameIRP
 from hybrid_planner_ros.nodes.irp_inference import IRPInference
 from hybrid_planner_ros.nodes.opponent_prediction import OpponentPredictionNode
 from hybrid_planner_ros.nodes.sampling_planner import SamplingPlannerNode
 from hybrid_planner_ros.nodes.simulator import SimulatorNode
 from hybrid_planner_ros.nodes.track_server import TrackServer
+from hybrid_planner_ros.paths import default_model_path
 from hybrid_planner_ros.sim.config import load_sim_config
 from hybrid_planner_ros.sim.episodes import build_scenario, scenario_policies
 from hybrid_planner_ros.sim.policies import SamplingPolicy
 from hybrid_planner_ros.sim.runner import cached_planner, cached_reference, cached_vehicle
 from hybrid_planner_ros.sim.simulator import Simulator
 from hybrid_planner_ros.planning.config import load_planner_config
+from hybrid_planner_ros.planning.schedule import load_schedule
 
 DURATION_S = 2.0
+REPLAN_HZ = 1.0 / load_sim_config().replan_period_s
 
 
 def params(**values):
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def run_graph_in_process(scenario_name, duration_s, seed):
+class TrajectoryLog(Node):
+    """Collects the ego's trajectories by stamp (the last one per stamp wins, as in the simulator)."""
+
+    def __init__(self):
+        super().__init__("trajectory_log")
+        self.by_stamp = {}
+        self.create_subscription(Trajectory, "ego/trajectory", self.on_trajectory, QoSProfile(depth=100))
+
+    def on_trajectory(self, msg):
+        self.by_stamp[round(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, 6)] = msg
+
+
+def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, irp_rate_hz=20.0, at_step=None):
+    """The whole graph on one executor; ``at_step(step, planner_node)`` runs before each simulator step.
+    Returns (summary, {stamp: Trajectory})."""
     rclpy.init()
     try:
         executor = SingleThreadedExecutor()
         scenario = build_scenario(scenario_name, cached_reference("YasMarina"), cached_vehicle(), 0, duration_s)
         sim_time = {"use_sim_time": True}
+        planner_mode = {"mode": "hybrid", "wait_for_irp_s": 5.0} if hybrid else {"mode": "baseline"}
+        log = TrajectoryLog()
         nodes = [
-            TrackServer(parameter_overrides=params(track_name="YasMarina")),
+            TrackServer(parameter_overrides=params(track="YasMarina")),
             OpponentPredictionNode(parameter_overrides=params(**sim_time)),
-            IRPInference(parameter_overrides=params(**sim_time, raceline_only=True, sync_state=True)),
-            SamplingPlannerNode(parameter_overrides=params(**sim_time, w_strat=0.0, p_vel=scenario.p_vel[0], wait_for_predictions_s=2.0),
+            IRPInference(parameter_overrides=params(**sim_time, raceline_only=not hybrid, sync_state=True, rate_hz=irp_rate_hz,
+                                                    wait_for_opponents_s=5.0)),
+            SamplingPlannerNode(parameter_overrides=params(**sim_time, **planner_mode, p_vel=scenario.p_vel[0], wait_for_predictions_s=5.0),
                                 cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"]),
+            log,
         ]
-        sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario=scenario_name, duration_s=duration_s, seed=seed, settle_s=0.3))
+        # With the IRP at the replanning rate the planner has no IRP for the states in between: wait only at replans.
+        wait_every_step = irp_rate_hz * load_sim_config().dt_s >= 1.0 - 1e-9
+        sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario=scenario_name, duration_s=duration_s, seed=seed,
+                                                                          settle_s=0.3, wait_every_step=wait_every_step))
         for node in nodes + [sim]:
             executor.add_node(node)
+        if at_step is not None:
+            step = sim.sim.step
+            sim.sim.step = lambda: (at_step(sim.sim.step_count, nodes[3]), step())
         summary = sim.run()
+        last = round(summary["metrics"]["steps"] * load_sim_config().dt_s - load_sim_config().replan_period_s, 6)
+        deadline = time.monotonic() + 5.0
+        while last not in log.by_stamp and time.monotonic() < deadline:  # the log takes the last plan after the simulator
+            executor.spin_once(timeout_sec=0.05)
         executor.shutdown()
         for node in nodes + [sim]:
             node.destroy_node()
-        return summary
+        return summary, log.by_stamp
     finally:
         rclpy.try_shutdown()
 
 
-def run_core(scenario_name, duration_s, seed):
+class RecordingPolicy:
+    """The ego's policy in the core run, keeping every plan by time."""
+
+    def __init__(self, inner):
+        self.inner, self.plans = inner, {}
+
+    def __call__(self, agent_index, observation):
+        result = self.inner(agent_index, observation)
+        self.plans[round(observation.time_s, 6)] = result
+        return result
+
+
+def run_core(scenario_name, duration_s, seed, hybrid=False):
     ref, vehicle = cached_reference("YasMarina"), cached_vehicle()
     scenario = build_scenario(scenario_name, ref, vehicle, 0, duration_s)
-    planner = cached_planner("YasMarina", load_planner_config())
-    policies = scenario_policies(scenario, SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[0]))
-    return Simulator(ref, vehicle, scenario, policies, load_sim_config(), seed).run().metrics
+    config = load_planner_config()
+    planner = cached_planner("YasMarina", config)
+    if hybrid:  # what the node runs by default: GameIRP's guidance engine, planner.w_strat, the schedule
+        ego = SamplingPolicy(planner, w_strat=config.w_strat, p_vel=scenario.p_vel[0], irp_provider=GameIRP(default_model_path(), ref),
+                             schedule=load_schedule())
+    else:
+        ego = SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[0])
+    recording = RecordingPolicy(ego)
+    metrics = Simulator(ref, vehicle, scenario, scenario_policies(scenario, recording), load_sim_config(), seed).run().metrics
+    return metrics, recording.plans
 
 
-def test_in_process_graph_equals_the_core_run():
-    graph = run_graph_in_process("T1", DURATION_S, seed=3)
-    core = run_core("T1", DURATION_S, seed=3)
+def max_plan_difference_m(graph_plans, core_plans):
+    """Largest distance between the graph's and the core's planned positions at every replanning instant."""
+    worst = 0.0
+    for t, plan in core_plans.items():
+        msg = graph_plans[t]
+        x, y = np.array([p.x for p in msg.points]), np.array([p.y for p in msg.points])
+        worst = max(worst, float(np.max(np.hypot(x - plan.x_m, y - plan.y_m))))
+    return worst
+
+
+def assert_same_episode(graph, core):
     metrics = graph["metrics"]
     assert graph["trajectory_timeouts"] == 0
-    assert metrics["steps"] == core.steps == int(DURATION_S / 0.05)
+    assert metrics["steps"] == core.steps
     assert metrics["progress_m"] == pytest.approx(list(core.progress_m), abs=1e-6)
-    assert metrics["delta_position"] == core.delta_position
+    assert metrics["delta_position"] == core.delta_position and metrics["end_rank"] == core.end_rank
     assert metrics["ego_collision_events"] == core.ego_collision_events
     assert metrics["min_clearance_m"] == pytest.approx(core.min_clearance_m, abs=1e-6)
 
 
+def test_in_process_graph_equals_the_core_run():
+    graph, graph_plans = run_graph_in_process("T1", DURATION_S, seed=3)
+    core, core_plans = run_core("T1", DURATION_S, seed=3)
+    assert core.steps == int(DURATION_S / 0.05)
+    assert_same_episode(graph, core)
+    assert max_plan_difference_m(graph_plans, core_plans) < 1e-6
+
+
+@pytest.mark.parametrize("scenario", ["T1", "T5"])
+def test_hybrid_graph_equals_the_core_hybrid_run(scenario):
+    """The shipped hybrid (game model, schedule, w_strat from config/) over the real nodes gives the core's
+    trajectories to 1e-6 m, with the IRP at the replanning rate so that both warm-start the ascent from the
+    same instants (at 20 Hz the graph solves once more between two replans: see docs/simulator.md)."""
+    duration = 3.0
+    graph, graph_plans = run_graph_in_process(scenario, duration, seed=0, hybrid=True, irp_rate_hz=REPLAN_HZ)
+    core, core_plans = run_core(scenario, duration, seed=0, hybrid=True)
+    strategy_costs = [graph_plans[t].strategy_cost for t in core_plans]
+    assert max(strategy_costs) > 0.0  # the guidance is active, not the baseline
+    assert_same_episode(graph, core)
+    assert max_plan_difference_m(graph_plans, core_plans) < 1e-6
+
+
+def test_a_live_w_strat_change_takes_effect_from_the_next_cycle():
+    """planner.w_strat set mid-race through the node's parameter interface (what `ros2 param set` calls):
+    the recorded strategy cost is non-zero before and exactly zero from the next plan on."""
+    switch_step = 30  # t = 1.5 s
+
+    def at_step(step, planner):
+        if step == switch_step:
+            [result] = planner.set_parameters([Parameter("planner.w_strat", value=0.0)])
+            assert result.successful
+            [refused] = planner.set_parameters([Parameter("planner.w_strat", value=-1.0)])
+            assert not refused.successful and "planner.w_strat" in refused.reason
+
+    _, plans = run_graph_in_process("T1", 3.0, seed=0, hybrid=True, at_step=at_step)
+    switch_t = switch_step * 0.05  # the plan for this state was published before the change; the next one follows it
+    before = [m.strategy_cost for t, m in plans.items() if t <= switch_t]
+    after = [m.strategy_cost for t, m in plans.items() if t > switch_t]
+    assert before and after and max(before) > 0.0
+    assert all(c == 0.0 for c in after)
+
+
 def test_core_runs_are_deterministic():
-    assert run_core("T5", 1.5, seed=1) == run_core("T5", 1.5, seed=1)
+    assert run_core("T5", 1.5, seed=1)[0] == run_core("T5", 1.5, seed=1)[0]
 
 
 def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_step(tmp_path):

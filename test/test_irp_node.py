@@ -74,8 +74,9 @@ def irp_pub_unmatched(node):
     return node.irp_pub.get_subscription_count() == 0
 
 
-def test_race_line_irp_at_20hz_in_sim_time_without_opponents(yas):
-    irps, params = drive(yas, {"raceline_only": True, "sync_state": True}, opponents=[])
+@pytest.mark.parametrize("sync_state", [True, False])  # on the ego states of the tick grid, or on a sim-time timer
+def test_race_line_irp_at_20hz_in_sim_time_without_opponents(yas, sync_state):
+    irps, params = drive(yas, {"raceline_only": True, "sync_state": sync_state}, opponents=[])
     stamps = sorted({m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in irps})
     rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
     assert 19.0 <= rate <= 21.0 and len(stamps) >= 38

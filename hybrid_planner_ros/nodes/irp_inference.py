@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 
 from hybrid_planner_msgs.msg import StrategyParams, Track, VehicleState, VehicleStateArray
 from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Header
 
@@ -47,7 +48,10 @@ class IRPNodeSettings:
     ego_input: str = setting("ego state source: 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)",
                              choices=("state", "odom"), read_only=True)
     stale_after_s: float = setting("an ego state older than this (node clock) gives no IRP", "s", 0.0, 60.0)
-    sync_state: bool = setting("lockstep: compute a tick once the ego state of that tick has arrived")
+    sync_state: bool = setting("lockstep (sim time): compute on every ego state stamped on the tick grid k / rate_hz, "
+                               "instead of on a timer", read_only=True)
+    wait_for_opponents_s: float = setting("lockstep: hold a tick until opponents as new as the ego state arrive, at most this long (wall); "
+                                          "0 = never wait", "s", 0.0, 60.0)
 
 
 class IRPInference(Node):
@@ -68,7 +72,6 @@ class IRPInference(Node):
         self.reference = None
         self.ego: dict | None = None
         self.opponents: VehicleStateArray | None = None
-        self.pending_tick_s: float | None = None
         self.last_computed_t_s: float | None = None
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
         if own.ego_input == "odom":
@@ -78,7 +81,13 @@ class IRPInference(Node):
         self.create_subscription(VehicleStateArray, "opponents", self.on_opponents, LATEST_QOS)
         self.irp_pub = self.create_publisher(Path, "irp", LATEST_QOS)
         self.strategy_pub = self.create_publisher(StrategyParams, "strategy", LATEST_QOS)
-        self.create_timer(1.0 / own.rate_hz, self.on_tick)
+        self.pending: dict | None = None  # lockstep: the ego state of a tick that waits for its opponents
+        self.pending_since = 0.0
+        if not own.sync_state:
+            self.create_timer(1.0 / own.rate_hz, self.on_tick)
+        else:
+            # Wall clock: the sim clock stands still while the simulator waits for the graph.
+            self.create_timer(0.005, self.compute_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
         mode = "race line only" if own.raceline_only else f"model {own.model_file or default_model_path()}"
         self.get_logger().info(f"IRP at {own.rate_hz:g} Hz, {mode}")
 
@@ -105,12 +114,30 @@ class IRPInference(Node):
 
     def on_opponents(self, msg: VehicleStateArray) -> None:
         self.opponents = msg
+        self.compute_when_ready()
 
     def on_ego(self, pose: dict) -> None:
         self.ego = pose
-        if self.pending_tick_s is not None and pose["t_s"] >= self.pending_tick_s - 1e-9:
-            self.pending_tick_s = None
-            self.compute_and_publish()
+        if self.settings.node.sync_state and _on_grid(pose["t_s"], self.settings.node.rate_hz):
+            self.pending, self.pending_since = pose, time.monotonic()
+            self.compute_when_ready()
+
+    def compute_when_ready(self) -> None:
+        """Lockstep: compute the pending tick once the opponents of its instant are in (or the wait ran out),
+        whichever topic's message the executor hands over first."""
+        pose = self.pending
+        if pose is None or self.reference is None:
+            return
+        fresh = self.opponents is not None and stamp_to_s(self.opponents.header.stamp) >= pose["t_s"] - 1e-9
+        waited = time.monotonic() - self.pending_since
+        if not fresh and waited < self.settings.node.wait_for_opponents_s:
+            return
+        if not fresh and self.settings.node.wait_for_opponents_s > 0.0:
+            self.get_logger().warn(f"no opponents for t = {pose['t_s']:.2f} s after {waited:.2f} s: using the last ones",
+                                   throttle_duration_sec=THROTTLE_S)
+        self.pending = None
+        self.ego = pose
+        self.compute_and_publish()
 
     def on_tick(self) -> None:
         now_s = self.get_clock().now().nanoseconds * 1e-9
@@ -118,9 +145,6 @@ class IRPInference(Node):
             self.get_logger().warn("waiting for the track and the ego state", throttle_duration_sec=THROTTLE_S)
             return
         own = self.settings.node
-        if own.sync_state and self.ego["t_s"] < now_s - 1e-9:
-            self.pending_tick_s = now_s  # computed as soon as the state of this tick arrives
-            return
         if now_s - self.ego["t_s"] > own.stale_after_s:
             self.get_logger().warn("ego state is stale: no IRP", throttle_duration_sec=THROTTLE_S)
             return
@@ -157,6 +181,12 @@ class IRPInference(Node):
         path = guidance.irp
         self.irp_pub.publish(xy_to_path(path.x_m, path.y_m, path.yaw_rad, self.settings.node.frame_id, stamp))
         self.strategy_pub.publish(params)
+
+
+def _on_grid(t_s: float, rate_hz: float) -> bool:
+    """Whether t_s is a tick instant k / rate_hz (to 1 us): the ticks of a lockstep race, t = 0 included."""
+    k = round(t_s * rate_hz)
+    return abs(t_s - k / rate_hz) < 1e-6
 
 
 def main(args: list[str] | None = None) -> int:

@@ -175,6 +175,8 @@ class SamplingPlannerNode(Node):
         if own.wait_for_irp_s > 0.0 and self.hybrid:
             if not _as_new(self.irp_msg, t_s):
                 missing.append("IRP")
+            if own.use_strategy_speed and not _as_new(self.strategy, t_s):
+                missing.append("strategy")
             if self.settings["schedule"].enabled and not _as_new(self.opponents, t_s):
                 missing.append("opponents")
         return missing

@@ -43,7 +43,8 @@ class SimulatorNode(Node):
         self.executor_ = executor
         scenario_name = declare(self, "scenario", "T1", "'T1', 'T5' or 'random' (then episode_index picks one of the set)")
         episode_index = declare(self, "episode_index", 0, "index into the randomized set (scenario 'random')")
-        track_name = declare(self, "track_name", "YasMarina", "vendored track")
+        track = declare(self, "track", "YasMarina", "vendored track name or centre-line CSV path (its safe race line is computed and cached)")
+        raceline_csv = declare(self, "raceline_csv", "", "race-line CSV for a CSV track; '' = the computed safe line")
         self.seed = declare(self, "seed", 0, "episode seed")
         duration_s = declare(self, "duration_s", 0.0, "episode length; 0 = the scenario's own [s]")
         self.ego_id = declare(self, "ego_id", "ego", "id of the externally planned car (its trajectory comes over the graph)")
@@ -62,7 +63,7 @@ class SimulatorNode(Node):
         try:
             config = load_sim_config(sim_config_file or None)
             config = replace(config, collision_mode=CollisionMode(collision_mode))
-            self.ref, self.vehicle = cached_reference(track_name), cached_vehicle()
+            self.ref, self.vehicle = cached_reference(track, raceline_csv or None), cached_vehicle()
             self.scenario = build_scenario(scenario_name, self.ref, self.vehicle, episode_index, duration_s)
         except (ValueError, FileNotFoundError) as err:
             raise NodeStartupError(str(err)) from None

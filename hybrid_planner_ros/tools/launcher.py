@@ -13,19 +13,35 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class NodeProcess:
-    """One node to start: its console script and ``--ros-args`` parameters."""
+    """One node to start: its console script, ``--ros-args`` parameters (lists as YAML lists), remaps, a
+    namespace ('' = none) and parameter files (read before the ``-p`` values, which win)."""
 
     executable: str
     parameters: dict = field(default_factory=dict)
     remaps: dict = field(default_factory=dict)
+    namespace: str = ""
+    params_files: tuple[str, ...] = ()
 
     def command(self) -> list[str]:
         exe = Path(sys.executable).parent / self.executable
         if not exe.exists():
             raise FileNotFoundError(f"{exe} not found; run `make setup`")
         args = [str(exe), "--ros-args"]
+        for file in self.params_files:
+            args += ["--params-file", str(file)]
+        if self.namespace:
+            args += ["-r", f"__ns:=/{self.namespace.strip('/')}"]
         for key, value in self.parameters.items():
-            text = str(value).lower() if isinstance(value, bool) else str(value)
+            if isinstance(value, bool):
+                text = str(value).lower()
+            elif isinstance(value, (list, tuple)):
+                text = "[" + ", ".join(str(v) for v in value) + "]"
+            elif isinstance(value, float):
+                text = repr(value)  # a double stays a double ('10.0', not '10'; '1.0e-05', not '1e-05')
+                if "e" in text and "." not in text:
+                    text = text.replace("e", ".0e")
+            else:
+                text = str(value)
             args += ["-p", f"{key}:={text}"]
         for source, target in self.remaps.items():
             args += ["-r", f"{source}:={target}"]

@@ -11,38 +11,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from hybrid_planner_ros.paths import default_model_path
-from hybrid_planner_ros.tools.launcher import NodeProcess, ProcessGroup
+from hybrid_planner_ros.tools.graph import RACE_OPTIONS, race_graph
+from hybrid_planner_ros.tools.launcher import ProcessGroup
 
-DEFAULT_W_STRAT = 10.0  # J_strat and the velocity term are of one size here (docs/planner.md, "Scale"; docs/evaluation.md)
-
-
-def race_nodes(args: argparse.Namespace, run_dir: Path) -> list[NodeProcess]:
-    hybrid = args.planner == "hybrid"
-    raceline_only = not hybrid or args.raceline_irp or not Path(args.model).is_file()
-    sim_time = {"use_sim_time": True}
-    nodes = [NodeProcess("track_server", {"track_name": args.track})]
-    if args.record:
-        topics = {"topics": "[" + ", ".join(args.topics) + "]"} if args.topics else {}
-        nodes.append(NodeProcess("recorder", {**sim_time, "output": str(run_dir / "bag"), **topics}))
-    nodes += [
-        NodeProcess("opponent_prediction", sim_time),
-        NodeProcess("irp_inference", {**sim_time, "sync_state": True, "raceline_only": raceline_only,
-                                      **({} if raceline_only else {"model_file": args.model})}),
-        NodeProcess("sampling_planner", {**sim_time, "w_strat": float(args.w_strat if hybrid else 0.0), "p_vel": args.ego_p_vel,
-                                         "use_strategy_speed": hybrid, "wait_for_predictions_s": 1.0, "wait_for_irp_s": 1.0 if hybrid else 0.0},
-                    remaps={"trajectory": "ego/trajectory", "trajectory_path": "ego/trajectory_path"}),
-        NodeProcess("simulator", {"scenario": args.scenario, "episode_index": args.episode_index, "track_name": args.track,
-                                  "seed": args.seed, "duration_s": args.duration, "summary_file": str(run_dir / "summary.json"),
-                                  "wait_for_topics": "irp,strategy,predictions"}),
-    ]
-    return nodes
+# Options of the graph description that hybrid-race fills itself (the run folder decides where they go).
+_RUN_FOLDER_OPTIONS = ("bag", "summary_file")
 
 
 def bag_figures(bag: Path) -> dict:
@@ -81,38 +61,43 @@ def bag_figures(bag: Path) -> dict:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+    """The graph description's options (tools/graph.py) as --options, plus what only a command line has."""
     parser = argparse.ArgumentParser(prog="hybrid-race", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--scenario", default="T1", choices=["T1", "T5", "random"])
-    parser.add_argument("--episode-index", type=int, default=0, help="with --scenario random: which episode of the set")
-    parser.add_argument("--planner", default="hybrid", choices=["hybrid", "baseline"], help="the ego's planner")
-    parser.add_argument("--w-strat", type=float, default=DEFAULT_W_STRAT, help="weight of J_strat for the hybrid ego")
-    parser.add_argument("--ego-p-vel", type=float, default=0.0, help="ego speed scale when the IRP carries none; 0 = the scenario's")
-    parser.add_argument("--duration", type=float, default=0.0, help="episode length [s]; 0 = the scenario's")
-    parser.add_argument("--track", default="YasMarina")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--model", default=str(default_model_path()), help="game model for the hybrid ego")
+    for option in RACE_OPTIONS:
+        if option.name in _RUN_FOLDER_OPTIONS:
+            continue
+        flag = "--" + option.name.replace("_", "-")
+        if option.choices == ("true", "false"):
+            continue  # booleans below, as flags
+        parser.add_argument(flag, default=option.default, choices=option.choices or None, help=option.help)
     parser.add_argument("--raceline-irp", action="store_true", help="hybrid ego with the race line as IRP (no model)")
     parser.add_argument("--no-record", dest="record", action="store_false", help="do not record a bag")
-    parser.add_argument("--topics", nargs="+", help="record only these topics (default: all)")
-    parser.add_argument("--domain-id", type=int, default=57, help="ROS_DOMAIN_ID of the private graph")
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the private graph (default: one picked from the process id)")
     parser.add_argument("--out", default="bags", help="folder for the run")
     parser.add_argument("--timeout", type=float, default=600.0, help="wall seconds to wait for the episode")
     args = parser.parse_args(argv)
-    if args.w_strat < 0 or args.ego_p_vel < 0:
-        parser.error("--w-strat and --ego-p-vel must be >= 0")
-    if args.ego_p_vel == 0:
-        from hybrid_planner_ros.sim.episodes import build_scenario
-        from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+    if args.domain_id is None:
+        args.domain_id = 1 + os.getpid() % 200  # two races on one host do not see each other
+    return args
 
-        try:
-            scenario = build_scenario(args.scenario, cached_reference(args.track), cached_vehicle(), args.episode_index, args.duration)
-        except ValueError as err:
-            parser.error(str(err))
-        args.ego_p_vel = scenario.p_vel[0]
 
+def race_options(args: argparse.Namespace, run_dir: Path) -> dict[str, str]:
+    options = {o.name: getattr(args, o.name) for o in RACE_OPTIONS if o.name not in _RUN_FOLDER_OPTIONS and o.choices != ("true", "false")}
+    options.update(raceline_irp=str(args.raceline_irp).lower(), record=str(args.record).lower(), bag=str(run_dir / "bag"),
+                   summary_file=str(run_dir / "summary.json"))
+    return options
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_arguments(argv)
+    track_label = Path(args.track).stem if args.track.endswith(".csv") else args.track
     run_dir = Path(args.out) / f"race_{args.scenario}_{args.planner}_{time.strftime('%Y%m%d_%H%M%S')}"
-    nodes = race_nodes(args, run_dir)
+    try:
+        nodes = race_graph(race_options(args, run_dir))
+    except ValueError as err:
+        print(f"hybrid-race: error: {err}", file=sys.stderr)
+        return 2
     start = time.monotonic()
     with ProcessGroup(nodes, args.domain_id, run_dir / "logs") as group:
         code = group.wait_for("simulator", args.timeout)
@@ -125,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     summary = json.loads((run_dir / "summary.json").read_text())
     metrics = summary["metrics"]
-    report = {"run_dir": str(run_dir), "scenario": summary["scenario"], "planner": args.planner, "seed": args.seed,
+    report = {"run_dir": str(run_dir), "scenario": summary["scenario"], "planner": args.planner, "seed": int(args.seed),
+              "guidance": guidance_text(args),
               "nodes": {n.executable: n.parameters for n in nodes if n.executable in ("sampling_planner", "irp_inference")},
               "wall_s": round(time.monotonic() - start, 1), "episode_wall_s": summary["wall_s"], "metrics": metrics,
               "node_exit_codes": exit_codes}
@@ -134,10 +120,11 @@ def main(argv: list[str] | None = None) -> int:
 
         report["bag"] = bag_figures(run_dir / "bag")
         report["plot"] = str(plot_race(run_dir / "bag", run_dir / "race.png",
-                                       title=f"{summary['scenario']}, {args.planner} ego (seed {args.seed})"))
+                                       title=f"{summary['scenario']} on {track_label}, {args.planner} ego: {report['guidance']} (seed {args.seed})"))
     (run_dir / "summary.json").write_text(json.dumps({**summary, "race": report}, indent=2) + "\n")
     ranks = f"ego P{metrics['start_rank'] + 1} -> P{metrics['end_rank'] + 1} (dP {metrics['delta_position']:+d})"
-    print(f"hybrid-race: {summary['scenario']}, {args.planner} ego, track: {args.track}, {metrics['duration_s']:.1f} s sim in {report['wall_s']:.1f} s wall")
+    print(f"hybrid-race: {summary['scenario']}, {args.planner} ego ({report['guidance']}), track: {track_label}, "
+          f"{metrics['duration_s']:.1f} s sim in {report['wall_s']:.1f} s wall")
     print(f"  positions: {ranks}; progress {', '.join(f'{a} {p:.0f} m' for a, p in zip(summary['agent_ids'], metrics['progress_m']))}")
     print(f"  collisions (ego): {metrics['ego_collision_events']}; min clearance {metrics['min_clearance_m']:.2f} m; "
           f"trajectory timeouts {summary['trajectory_timeouts']}")
@@ -149,6 +136,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  node exit codes (after SIGINT): {exit_codes}")
     print(f"  summary: {run_dir / 'summary.json'}")
     return 0
+
+
+def guidance_text(args: argparse.Namespace) -> str:
+    """'w_strat = 10 with the schedule', 'w_strat = 0 (baseline)', ... from the options and config/."""
+    if args.planner == "baseline":
+        return "w_strat = 0"
+    from hybrid_planner_ros.planning.config import load_planner_config
+    from hybrid_planner_ros.planning.schedule import load_schedule
+
+    w = float(args.w_strat) if args.w_strat else load_planner_config().w_strat
+    scheduled = (args.schedule == "on") if args.schedule else load_schedule().enabled
+    irp = ", race-line IRP" if args.raceline_irp else ""
+    return f"w_strat = {w:g}{' with the schedule' if scheduled else ''}{irp}"
 
 
 if __name__ == "__main__":

@@ -1,0 +1,60 @@
+"""launch/race.launch.py and hybrid-race start one graph: the launch arguments are the graph description's
+options, and the launched nodes are what race_graph gives for them. The ros2 launch system is not on pip;
+what it adds (building the launch_ros actions from these arguments) is not run here (docs/integration.md)."""
+
+import importlib.util
+import os
+
+import pytest
+
+from conftest import REPO
+from hybrid_planner_ros.tools import graph
+from hybrid_planner_ros.tools.race import parse_arguments, race_options
+
+
+@pytest.fixture(scope="module")
+def launch_file():
+    spec = importlib.util.spec_from_file_location("race_launch", REPO / "launch" / "race.launch.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_launch_arguments_are_the_graph_options(launch_file):
+    text = (REPO / "launch" / "race.launch.py").read_text()
+    assert "RACE_OPTIONS" in text and "launch_node_arguments" in text
+    assert "from hybrid_planner_ros.tools.graph import race_graph" in text
+
+
+def test_launched_nodes_are_the_race_graph(launch_file, tmp_path):
+    options = {"track": "YasMarina", "scenario": "T5", "planner": "hybrid", "w_strat": "5.0", "namespace": "car1"}
+    launched = launch_file.launch_node_arguments(options, "/share/hybrid_planner_ros")
+    nodes = graph.race_graph(options)
+    assert [k["executable"] for k in launched] == [n.executable for n in nodes]
+    for kwargs, node in zip(launched, nodes):
+        assert kwargs["parameters"][0] == os.path.join("/share/hybrid_planner_ros", "config", f"{node.executable}.yaml")
+        assert kwargs["parameters"][-1] == node.parameters and kwargs["remappings"] == list(node.remaps.items())
+        assert kwargs["namespace"] == "car1"
+    planner = next(k for k in launched if k["executable"] == "sampling_planner")["parameters"][-1]
+    assert planner["mode"] == "hybrid" and planner["planner.w_strat"] == 5.0
+
+
+def test_hybrid_race_and_launch_defaults_start_the_same_nodes(tmp_path):
+    """hybrid-race's options with no arguments are the launch defaults (plus the run folder's bag and summary)."""
+    args = parse_arguments(["--domain-id", "1"])
+    options = race_options(args, tmp_path)
+    assert {k: v for k, v in options.items() if k not in ("bag", "summary_file")} == \
+        {k: v for k, v in graph.default_options().items() if k not in ("bag", "summary_file")}
+    planner = next(n for n in graph.race_graph(graph.default_options()) if n.executable == "sampling_planner")
+    # The evaluated default is the nodes' own (config/sampling_planner.yaml): nothing overrides the weight or the schedule.
+    assert planner.parameters["mode"] == "hybrid" and "planner.w_strat" not in planner.parameters
+    assert "schedule.enabled" not in planner.parameters
+
+
+def test_bad_options_are_refused_by_name():
+    with pytest.raises(ValueError, match="planner must be one of"):
+        graph.race_graph({"planner": "aggressive"})
+    with pytest.raises(ValueError, match="unknown race options"):
+        graph.race_graph({"trak": "Monza"})
+    with pytest.raises(ValueError, match="w_strat must be a number"):
+        graph.race_graph({"w_strat": "ten"})
