@@ -11,6 +11,7 @@ irp_inference:
     frame_id: map               # frame of the IRP poses
     ego_input: state            # read-only. 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)
     stale_after_s: 0.5          # an ego state older than this (node clock) gives no IRP [s]
+    solve_period_s: 0.0         # solve theta* on ticks at multiples of this; ticks between rebuild the IRP with the last theta*; 0 = every tick [s]
     wait_for_opponents_s: 0.0   # lockstep: hold a tick until opponents as new as the ego state arrive (wall, at most); 0 = never [s]
     sync_state: false           # read-only. lockstep (sim time): compute on every ego state stamped k / rate_hz (t = 0 included), not on a timer
     guidance:                   # opponent selection (hybrid_planner_ros.game.guidance)

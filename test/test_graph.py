@@ -31,7 +31,6 @@ from hybrid_planner_ros.planning.config import load_planner_config
 from hybrid_planner_ros.planning.schedule import load_schedule
 
 DURATION_S = 2.0
-REPLAN_HZ = 1.0 / load_sim_config().replan_period_s
 
 
 def params(**values):
@@ -50,7 +49,7 @@ class TrajectoryLog(Node):
         self.by_stamp[round(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, 6)] = msg
 
 
-def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, irp_rate_hz=20.0, at_step=None):
+def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, solve_period_s=None, at_step=None):
     """The whole graph on one executor; ``at_step(step, planner_node)`` runs before each simulator step.
     Returns (summary, {stamp: Trajectory})."""
     rclpy.init()
@@ -63,16 +62,15 @@ def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, irp_rate
         nodes = [
             TrackServer(parameter_overrides=params(track="YasMarina")),
             OpponentPredictionNode(parameter_overrides=params(**sim_time)),
-            IRPInference(parameter_overrides=params(**sim_time, raceline_only=not hybrid, sync_state=True, rate_hz=irp_rate_hz,
-                                                    wait_for_opponents_s=5.0)),
+            IRPInference(parameter_overrides=params(**sim_time, raceline_only=not hybrid, sync_state=True,
+                                                    wait_for_opponents_s=5.0, solve_period_s=load_sim_config().replan_period_s
+                                                    if solve_period_s is None else solve_period_s)),
             SamplingPlannerNode(parameter_overrides=params(**sim_time, **planner_mode, p_vel=scenario.p_vel[0], wait_for_predictions_s=5.0),
                                 cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"]),
             log,
         ]
-        # With the IRP at the replanning rate the planner has no IRP for the states in between: wait only at replans.
-        wait_every_step = irp_rate_hz * load_sim_config().dt_s >= 1.0 - 1e-9
         sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario=scenario_name, duration_s=duration_s, seed=seed,
-                                                                          settle_s=0.3, wait_every_step=wait_every_step))
+                                                                          settle_s=0.3))
         for node in nodes + [sim]:
             executor.add_node(node)
         if at_step is not None:
@@ -148,11 +146,10 @@ def test_in_process_graph_equals_the_core_run():
 
 @pytest.mark.parametrize("scenario", ["T1", "T5"])
 def test_hybrid_graph_equals_the_core_hybrid_run(scenario):
-    """The shipped hybrid (game model, schedule, w_strat from config/) over the real nodes gives the core's
-    trajectories to 1e-6 m, with the IRP at the replanning rate so that both warm-start the ascent from the
-    same instants (at 20 Hz the graph solves once more between two replans: see docs/simulator.md)."""
+    """The shipped hybrid (game model, schedule, w_strat from config/) over the real nodes, IRP at 20 Hz and
+    theta* solved at the replanning instants as hybrid-race runs it, gives the core's trajectories to 1e-6 m."""
     duration = 3.0
-    graph, graph_plans = run_graph_in_process(scenario, duration, seed=0, hybrid=True, irp_rate_hz=REPLAN_HZ)
+    graph, graph_plans = run_graph_in_process(scenario, duration, seed=0, hybrid=True)
     core, core_plans = run_core(scenario, duration, seed=0, hybrid=True)
     strategy_costs = [graph_plans[t].strategy_cost for t in core_plans]
     assert max(strategy_costs) > 0.0  # the guidance is active, not the baseline

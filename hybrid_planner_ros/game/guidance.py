@@ -13,6 +13,10 @@ code. It decides, in this order:
    solution; the warm start is forgotten after a fallback step and when time does not increase (a new
    episode).
 
+``refresh`` rebuilds the IRP for the newest states with the last theta*, without an ascent: the node
+publishes the IRP at 20 Hz but solves at the planner's replanning instants in a simulated race, so that
+its warm starts, and so its theta*, are the simulator's (docs/simulator.md, "Graph and core").
+
 Times are arguments (sim or node time [s]); the engine reads the wall clock only to report its solve time.
 """
 
@@ -89,10 +93,11 @@ class GuidanceEngine:
         self.opponent_thetas = tuple(opponent_thetas) if opponent_thetas is not None else None
         self._previous: Theta | np.ndarray | None = None
         self._last_time_s: float | None = None
+        self._last: Guidance | None = None
 
     def reset(self) -> None:
         """Forget the warm start."""
-        self._previous, self._last_time_s = None, None
+        self._previous, self._last_time_s, self._last = None, None, None
 
     def select_opponents(self, ego: AgentState, opponents: Sequence[AgentState], time_s: float,
                          opponents_time_s: float | None) -> list[AgentState]:
@@ -114,7 +119,22 @@ class GuidanceEngine:
         if self.model is None or not selected:
             self._previous = None
             path = build_irp(self.ref, ego, [], Theta.middle(), self.ascent.irp)
-            return Guidance(path, None, float("nan"), 0, len(selected), time.perf_counter() - start)
+            self._last = Guidance(path, None, float("nan"), 0, len(selected), time.perf_counter() - start)
+            return self._last
         result = solve(self.model, self.ref, ego, selected, self._previous, self.ascent, self.opponent_thetas)
         self._previous = result.thetas if self.ascent.joint else result.theta
-        return Guidance(result.irp, result.theta, float(result.phi), int(result.iterations), len(selected), time.perf_counter() - start)
+        self._last = Guidance(result.irp, result.theta, float(result.phi), int(result.iterations), len(selected), time.perf_counter() - start)
+        return self._last
+
+    def refresh(self, time_s: float, ego: AgentState, opponents: Sequence[AgentState], opponents_time_s: float | None = None) -> Guidance:
+        """The IRP for the newest states with the last theta* (no ascent; the warm start is left as it is):
+        what a tick between two solves publishes. Without a theta* yet, or after a fallback, a full ``step``."""
+        last = self._last
+        if last is None or last.theta is None or self._previous is None or time_s < (self._last_time_s or 0.0):
+            return self.step(time_s, ego, opponents, opponents_time_s)
+        start = time.perf_counter()
+        selected = self.select_opponents(ego, opponents, time_s, opponents_time_s)
+        if self.model is None or not selected:
+            return self.step(time_s, ego, opponents, opponents_time_s)
+        path = build_irp(self.ref, ego, selected, last.theta, self.ascent.irp)
+        return Guidance(path, last.theta, last.phi, 0, len(selected), time.perf_counter() - start)

@@ -171,10 +171,13 @@ def reference_to_track_msg(ref: Reference, frame_id: str, stamp: Time) -> Track:
 def track_msg_to_reference(msg: Track) -> Reference:
     """Raises ValueError when the message is not a valid uniformly sampled reference."""
     arrays = {name: np.asarray(getattr(msg, name), dtype=np.float64) for name in ("s", "x", "y", "yaw", "kappa", "w_left", "w_right", "v_ref")}
-    return Reference(
+    ref = Reference(
         name=msg.name, s_m=arrays["s"], x_m=arrays["x"], y_m=arrays["y"], yaw_rad=arrays["yaw"], kappa_1pm=arrays["kappa"],
         w_left_m=arrays["w_left"], w_right_m=arrays["w_right"], v_ref_mps=arrays["v_ref"], length_m=float(msg.length),
     )
+    # The projection's lookup grid takes seconds on a long track: build it now, not in the first planning cycle.
+    ref.to_frenet(ref.x_m[:1], ref.y_m[:1])
+    return ref
 
 
 def xy_to_path(x_m: np.ndarray, y_m: np.ndarray, yaw_rad: np.ndarray, frame_id: str, stamp: Time) -> Path:

@@ -50,6 +50,8 @@ class IRPNodeSettings:
     stale_after_s: float = setting("an ego state older than this (node clock) gives no IRP", "s", 0.0, 60.0)
     sync_state: bool = setting("lockstep (sim time): compute on every ego state stamped on the tick grid k / rate_hz, "
                                "instead of on a timer", read_only=True)
+    solve_period_s: float = setting("theta* is solved on the ticks at multiples of this period; the ticks between rebuild the IRP "
+                                    "from the newest states with the last theta*; 0 = solve on every tick", "s", 0.0, 10.0)
     wait_for_opponents_s: float = setting("lockstep: hold a tick until opponents as new as the ego state arrive, at most this long (wall); "
                                           "0 = never wait", "s", 0.0, 60.0)
 
@@ -73,6 +75,7 @@ class IRPInference(Node):
         self.ego: dict | None = None
         self.opponents: VehicleStateArray | None = None
         self.last_computed_t_s: float | None = None
+        self.last_solve_t_s: float | None = None
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
         if own.ego_input == "odom":
             self.create_subscription(Odometry, "ego/odom", lambda m: self.on_ego(pose_from_odometry(m)), LATEST_QOS)
@@ -167,7 +170,15 @@ class IRPInference(Node):
             if skipped:
                 self.get_logger().warn(f"ignoring opponents with invalid states: {', '.join(skipped)}", throttle_duration_sec=THROTTLE_S)
         started = time.perf_counter()
-        guidance = self.current_engine().step(t_s, ego, opponents, opponents_t_s)
+        engine = self.current_engine()
+        period = self.settings.node.solve_period_s
+        due = period <= 0.0 or self.last_solve_t_s is None or t_s < self.last_solve_t_s or (
+            _on_grid(t_s, 1.0 / period) if self.settings.node.sync_state else t_s - self.last_solve_t_s >= period - 1e-6)
+        if due:
+            guidance = engine.step(t_s, ego, opponents, opponents_t_s)
+            self.last_solve_t_s = t_s
+        else:
+            guidance = engine.refresh(t_s, ego, opponents, opponents_t_s)
         stamp = s_to_stamp(t_s)
         params = StrategyParams(header=Header(frame_id=self.settings.node.frame_id, stamp=stamp))
         if guidance.raceline_only:

@@ -140,6 +140,7 @@ class SamplingPlannerNode(Node):
             self.get_logger().error(f"ignoring invalid Track message: {err}")
             return
         self.planner, self.irp = None, None
+        self.current_planner()  # its tables take seconds on a long track: build them now, not in the first cycle
         w = self.settings["planner"].w_strat
         schedule = " with the schedule" if self.settings["schedule"].enabled else ""
         self.get_logger().info(f"planning on track '{self.reference.name}' ({self.reference.length_m:.1f} m), "

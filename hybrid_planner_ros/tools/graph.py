@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from hybrid_planner_ros.sim.config import load_sim_config
 from hybrid_planner_ros.tools.launcher import NodeProcess
 
 
@@ -102,7 +103,10 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     if o["schedule"]:
         planner["schedule.enabled"] = o["schedule"] == "on"
     planner["p_vel"] = float(o["ego_p_vel"]) if o["ego_p_vel"] else scenario_ego_p_vel(o)
-    irp: dict = {**sim_time, "sync_state": True, "wait_for_opponents_s": 1.0, "raceline_only": raceline_only}
+    # Solve theta* at the simulator's replanning instants (the IRP is still published at 20 Hz): the warm
+    # starts, and so the guidance, are those of the core simulator the evaluation ran (docs/simulator.md).
+    irp: dict = {**sim_time, "sync_state": True, "wait_for_opponents_s": 1.0, "raceline_only": raceline_only,
+                 "solve_period_s": load_sim_config().replan_period_s}
     if not raceline_only and o["model"]:
         irp["model_file"] = o["model"]
     simulator = {**track, "scenario": o["scenario"], "episode_index": int(o["episode_index"]), "seed": int(o["seed"]),
