@@ -160,10 +160,7 @@ def test_track_server_publishes_a_csv_track(cache, stadium):
         assert got["track"].name == "stadium" and len(got["track"].s) == server.reference.n
         assert abs(got["track"].length - server.reference.length_m) < 1e-6
         assert len(cached_files(cache)) == 1
-        # The older parameter name still selects the track.
-        legacy = TrackServer(parameter_overrides=[Parameter("track_name", value=str(stadium))])
-        assert legacy.reference.name == "stadium"
-        for node in (server, listener, legacy):
+        for node in (server, listener):
             node.destroy_node()
     finally:
         rclpy.try_shutdown()

@@ -1,5 +1,6 @@
 """hybrid-race brings the graph up as separate processes and stops it cleanly."""
 
+import json
 import os
 import subprocess
 
@@ -16,3 +17,21 @@ def test_hybrid_race_starts_the_track_server_and_stops_cleanly(tmp_path):
     assert "'track_server': 0" in result.stdout and "'simulator': 0" in result.stdout
     logs = list(tmp_path.glob("race_*/logs/track_server.log"))
     assert logs and "serving track 'Monza'" in logs[0].read_text()
+
+
+def test_hybrid_race_finishes_on_a_track_that_is_not_vendored(tmp_path):
+    """A centre-line CSV made here, no race line: its safe line is computed on first use, and the default
+    (hybrid) graph races it for 15 s."""
+    from test_any_track import write_stadium
+
+    track = write_stadium(tmp_path / "oval.csv")
+    domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 3) % 200)
+    env = {**os.environ, "HYBRID_PLANNER_CACHE": str(tmp_path / "cache")}
+    result = subprocess.run([executable("hybrid-race"), "--track", str(track), "--duration", "15", "--out", str(tmp_path / "runs"),
+                             "--domain-id", domain, "--no-record"], capture_output=True, text=True, timeout=300, env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "track: oval" in result.stdout and "hybrid ego (w_strat = 10 with the schedule)" in result.stdout
+    summary = json.loads(next((tmp_path / "runs").glob("race_T1_hybrid_*/summary.json")).read_text())
+    assert summary["metrics"]["duration_s"] == 15.0 and summary["trajectory_timeouts"] == 0
+    assert min(summary["metrics"]["progress_m"]) > 300.0  # both cars drove on
+    assert list((tmp_path / "cache" / "racelines_safe").glob("oval-*.csv"))

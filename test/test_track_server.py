@@ -17,7 +17,7 @@ from hybrid_planner_ros.nodes.common import LATCHED_QOS
 
 @pytest.fixture
 def track_server_process():
-    proc = subprocess.Popen([executable("track_server"), "--ros-args", "-p", "track_name:=Monza"],
+    proc = subprocess.Popen([executable("track_server"), "--ros-args", "-p", "track:=Monza"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     yield proc
     proc.terminate()

@@ -21,7 +21,6 @@ class TrackServer(Node):
         track = declare(self, "track", "YasMarina", "vendored track name (config/tracks/centerlines/<name>.csv) or path of a centre-line "
                         "CSV (x_m,y_m,w_tr_right_m,w_tr_left_m); a CSV track without raceline_csv gets its safe race line computed "
                         "once and cached ($HYBRID_PLANNER_CACHE, docs/track.md)")
-        track_name = declare(self, "track_name", "", "older name of 'track' (a vendored name or CSV path); when set it is used instead")
         raceline = declare(self, "raceline", "safe", "vendored race line: 'safe' (ours, 1.45 m from the edges) or 'tum'; CSV tracks: 'safe'")
         raceline_csv = declare(self, "raceline_csv", "", "path of a race-line CSV (x_m,y_m); '' = vendored or computed")
         vehicle_file = declare(self, "vehicle_file", "", "vehicle YAML for the speed profile; '' = config/vehicle_eav24.yaml")
@@ -29,7 +28,7 @@ class TrackServer(Node):
         ds_m = declare(self, "ds_m", 1.0, "sample spacing of the published reference [m]")
         try:
             vehicle = load_vehicle(vehicle_file or None)
-            self.reference = resolve_track(track_name or track, raceline_csv or None, vehicle=vehicle, raceline=raceline, ds_m=ds_m)
+            self.reference = resolve_track(track, raceline_csv or None, vehicle=vehicle, raceline=raceline, ds_m=ds_m)
         except (TrackFileError, ConfigError, ValueError) as err:
             raise NodeStartupError(str(err)) from None
         stamp = self.get_clock().now().to_msg()
