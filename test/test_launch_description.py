@@ -30,7 +30,8 @@ def test_launched_nodes_are_the_race_graph(launch_file, tmp_path):
     options = {"track": "YasMarina", "scenario": "T5", "planner": "hybrid", "w_strat": "5.0", "namespace": "car1"}
     launched = launch_file.launch_node_arguments(options, "/share/hybrid_planner_ros")
     nodes = graph.race_graph(options)
-    assert [k["executable"] for k in launched] == [n.executable for n in nodes]
+    assert [k["executable"] for k in launched] == [n.executable for n in nodes] == [
+        "track_server", "recorder", "opponent_prediction", "irp_inference", "sampling_planner", "simulator"]
     for kwargs, node in zip(launched, nodes):
         assert kwargs["parameters"][0] == os.path.join("/share/hybrid_planner_ros", "config", f"{node.executable}.yaml")
         assert kwargs["parameters"][-1] == node.parameters and kwargs["remappings"] == list(node.remaps.items())

@@ -30,9 +30,3 @@ def test_config_file_lists_every_declared_parameter(node):
     for name in declared:
         line = next(l for l in lines if l.strip().startswith(f"{name}:"))
         assert "#" in line, f"{path}: {name} has no description"
-
-
-def test_launch_file_starts_every_graph_node():
-    text = (REPO / "launch" / "race.launch.py").read_text()
-    for node in ("track_server", "opponent_prediction", "irp_inference", "sampling_planner", "simulator", "recorder"):
-        assert f'"{node}"' in text

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -99,8 +100,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hybrid-race: error: {err}", file=sys.stderr)
         return 2
     start = time.monotonic()
+    # SIGTERM as Ctrl-C: either way every node gets SIGINT and the recorder closes the bag with its metadata.
+    signal.signal(signal.SIGTERM, _interrupt)
     with ProcessGroup(nodes, args.domain_id, run_dir / "logs") as group:
-        code = group.wait_for("simulator", args.timeout)
+        try:
+            code = group.wait_for("simulator", args.timeout)
+        except KeyboardInterrupt:
+            exit_codes = group.stop()
+            print(f"hybrid-race: interrupted; every node stopped {exit_codes}; logs and bag in {run_dir}", file=sys.stderr)
+            return 130
         failures = group.failed()
         exit_codes = group.stop()
     if code != 0 or failures:
@@ -136,6 +144,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  node exit codes (after SIGINT): {exit_codes}")
     print(f"  summary: {run_dir / 'summary.json'}")
     return 0
+
+
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
 
 
 def guidance_text(args: argparse.Namespace) -> str:

@@ -81,7 +81,7 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
             executor.add_node(node)
         track_pub.publish(data["track"])
         deadline = time.monotonic() + 10.0
-        while nodes[2].planner is None and time.monotonic() < deadline:
+        while any(node.reference is None for node in nodes) and time.monotonic() < deadline:  # every node has the track
             executor.spin_once(timeout_sec=0.05)
         compared, missing, worst_xy, worst_v, over = 0, 0, 0.0, 0.0, 0
         for sec, nanosec, raw in data["states"]:
