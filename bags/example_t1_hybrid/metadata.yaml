@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 10000000000
-    message_count: 1609
+    message_count: 1611
     path: bag.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 1609
+  message_count: 1611
   relative_file_paths:
   - bag.mcap
   ros_distro: rosbags
@@ -19,98 +19,6 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 201
-    topic_metadata:
-      name: /predictions
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/PredictionArray
-      type_description_hash: 
-        RIHS01_3608158666dd413f28266d20245cf22807286fc5bfb4768ea9b6fd447989724e
-  - message_count: 201
-    topic_metadata:
-      name: /ego/trajectory
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/Trajectory
-      type_description_hash: 
-        RIHS01_f8325c8d493c83fe185e6ec2b1718fb3612c212aebbb5f344d543e06199ca27e
-  - message_count: 200
-    topic_metadata:
-      name: /irp
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: nav_msgs/msg/Path
-      type_description_hash: 
-        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 200
-    topic_metadata:
-      name: /strategy
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/StrategyParams
-      type_description_hash: 
-        RIHS01_69195befa6055cce23fe6be791f8019cb35503f9fc337d7cd82e212de732c0c8
   - message_count: 1
     topic_metadata:
       name: /raceline
@@ -157,6 +65,98 @@ rosbag2_bagfile_information:
       type: hybrid_planner_msgs/msg/Track
       type_description_hash: 
         RIHS01_56c6335f264b22125cb685ddce22ac5611b394f81019caa71fae58f7c366a7d3
+  - message_count: 201
+    topic_metadata:
+      name: /ego/trajectory
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/Trajectory
+      type_description_hash: 
+        RIHS01_f8325c8d493c83fe185e6ec2b1718fb3612c212aebbb5f344d543e06199ca27e
+  - message_count: 201
+    topic_metadata:
+      name: /irp
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: nav_msgs/msg/Path
+      type_description_hash: 
+        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
+  - message_count: 201
+    topic_metadata:
+      name: /predictions
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/PredictionArray
+      type_description_hash: 
+        RIHS01_3608158666dd413f28266d20245cf22807286fc5bfb4768ea9b6fd447989724e
+  - message_count: 201
+    topic_metadata:
+      name: /strategy
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/StrategyParams
+      type_description_hash: 
+        RIHS01_69195befa6055cce23fe6be791f8019cb35503f9fc337d7cd82e212de732c0c8
   - message_count: 201
     topic_metadata:
       name: /clock
