@@ -35,3 +35,25 @@ def test_hybrid_race_finishes_on_a_track_that_is_not_vendored(tmp_path):
     assert summary["metrics"]["duration_s"] == 15.0 and summary["trajectory_timeouts"] == 0
     assert min(summary["metrics"]["progress_m"]) > 300.0  # both cars drove on
     assert list((tmp_path / "cache" / "racelines_safe").glob("oval-*.csv"))
+
+
+def test_ctrl_c_stops_every_node_and_leaves_a_complete_bag(tmp_path):
+    """SIGINT to hybrid-race's process group, as Ctrl-C in a terminal sends it, mid-race."""
+    import signal
+    import time
+
+    domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 4) % 200)
+    proc = subprocess.Popen([executable("hybrid-race"), "--duration", "60", "--out", str(tmp_path), "--domain-id", domain, "--raceline-irp"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(tmp_path.glob("race_*/bag/*.mcap")):
+        time.sleep(0.5)
+    time.sleep(8.0)  # well into the race
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, out + err
+    assert "Traceback" not in err and "interrupted; every node stopped" in err
+    run = next(tmp_path.glob("race_*"))
+    assert (run / "bag" / "metadata.yaml").is_file()  # the recorder closed the bag
+    for log in (run / "logs").glob("*.log"):
+        assert "Traceback" not in log.read_text(), log
