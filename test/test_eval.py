@@ -170,7 +170,7 @@ def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path,
     assert "vs_baseline" not in doc["ablation"][0] and {"collisions_diff", "avg_delta_p_diff_ci95"} <= set(doc["ablation"][1]["vs_baseline"])
     assert "Against the baseline on the same episodes" in (out / "ablation.md").read_text()
     for scen in ("T1", "T5"):
-        assert set(doc["scenarios"][scen]) == {"baseline", "hybrid", "hybrid_irp_only"}
+        assert set(doc["scenarios"][scen]) == {"baseline", "hybrid", "hybrid_irp_only", "hybrid_schedule"}
         assert {"position_kept", "collision"} <= set(doc["scenarios"][scen]["hybrid"])
     assert "plan_ms" in doc["runtime"]["w0"] and "cycle_ms" in doc["runtime"]["w1e4"]
     assert doc["bootstrap"] == {"resamples": 200, "level": 0.95, "seed": 0}

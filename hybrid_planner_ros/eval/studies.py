@@ -1,8 +1,8 @@
 """The studies of the evaluation: which configurations run on which episodes, and their summaries.
 
 * scenarios: T1 and T5 (config/scenarios.yaml), the baseline ego vs the hybrid ego (guidance, w_strat =
-  ``w_default``, p_vel = theta*.p_vel) and the hybrid with the scenario's p_vel (IRP only), with the state
-  log and the IRP every second.
+  ``w_default``, p_vel = theta*.p_vel), the hybrid with the scenario's p_vel (IRP only) and the hybrid with
+  the schedule (the shipped default), with the state log and the IRP every second.
 * random / ablation: the first ``episodes`` of the randomized set (200, seed in config/scenarios.yaml),
   ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline, no guidance) and in
   ``SCALE_WEIGHTS`` (where J_strat and the velocity term are of one size on our cost scale), the w_strat
@@ -58,6 +58,7 @@ def scenario_specs(opts: StudyOptions) -> list[EvalSpec]:
         EvalSpec("baseline", 0.0, "none", label="baseline (w_strat = 0)"),
         EvalSpec("hybrid", w, opts.guidance, label=f"hybrid (w_strat = {w:g}, p_vel = theta*)"),
         EvalSpec("hybrid_irp_only", w, opts.guidance, strategy_speed=False, label=f"hybrid, IRP only (w_strat = {w:g}, scenario p_vel)"),
+        EvalSpec("hybrid_schedule", w, opts.guidance, schedule=load_schedule(), label=f"hybrid with the schedule (w_max = {w:g}; the shipped default)"),
     ]
 
 
