@@ -158,15 +158,20 @@ def values_of(instance) -> dict[str, Any]:
 # -- the parameter files ---------------------------------------------------------------------------------
 
 
+def read_yaml(file: Path, kind: str) -> Any:
+    """The parsed YAML document of ``file``; ConfigError naming the file ('<kind> file not found', 'not valid YAML')."""
+    try:
+        return yaml.safe_load(Path(file).read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{file}: {kind} file not found") from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{file}: not valid YAML: {err}") from None
+
+
 def read_parameter_file(path: str | Path, node: str) -> dict[str, Any]:
     """The ``ros__parameters`` mapping of ``node`` in a ROS 2 parameter file (nested, as written)."""
     file = Path(path)
-    try:
-        document = yaml.safe_load(file.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{file}: parameter file not found") from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{file}: not valid YAML: {err}") from None
+    document = read_yaml(file, "parameter")
     body = document.get(node) if isinstance(document, dict) else None
     if not isinstance(body, dict) or not isinstance(body.get("ros__parameters"), dict):
         raise ConfigError(f"{file}: expected '{node}: ros__parameters: {{...}}'")

@@ -5,10 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-import yaml
-
 from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.paths import config_dir
+from hybrid_planner_ros.settings import read_yaml
 
 __all__ = ["ConfigError", "VehicleParams", "load_vehicle"]
 
@@ -52,12 +51,7 @@ def load_vehicle(path: str | Path | None = None) -> VehicleParams:
     ``path`` None loads config/vehicle_eav24.yaml. Unknown keys and non-numeric values raise ConfigError.
     """
     file = Path(path) if path is not None else config_dir() / DEFAULT_VEHICLE_FILE
-    try:
-        document = yaml.safe_load(file.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{file}: vehicle file not found") from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{file}: not valid YAML: {err}") from None
+    document = read_yaml(file, "vehicle")
     if not isinstance(document, dict) or not isinstance(document.get("vehicle"), dict):
         raise ConfigError(f"{file}: expected a top-level 'vehicle:' mapping")
     values = dict(document["vehicle"])

@@ -12,9 +12,9 @@ from enum import Enum
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
 from hybrid_planner_ros.paths import config_dir
+from hybrid_planner_ros.settings import read_yaml
 from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel, load_prediction_config
 from hybrid_planner_ros.vehicle import ConfigError
 
@@ -142,12 +142,7 @@ class SimConfig:
 def load_sim_config(path: str | Path | None = None) -> SimConfig:
     """Load SimConfig from YAML (``path`` None: config/sim.yaml); missing keys keep their defaults."""
     file = Path(path) if path is not None else config_dir() / DEFAULT_SIM_FILE
-    try:
-        document = yaml.safe_load(file.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{file}: simulator file not found") from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{file}: not valid YAML: {err}") from None
+    document = read_yaml(file, "simulator")
     if not isinstance(document, dict) or set(document) != {"simulator"}:
         raise ConfigError(f"{file}: expected one top-level 'simulator:' mapping")
     body = document["simulator"] or {}

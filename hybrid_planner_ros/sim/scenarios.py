@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from hybrid_planner_ros.paths import config_dir
+from hybrid_planner_ros.settings import read_yaml
 from hybrid_planner_ros.planning.types import FrenetState
 from hybrid_planner_ros.track import Reference
 from hybrid_planner_ros.vehicle import ConfigError, VehicleParams
@@ -191,12 +191,7 @@ class ScenarioSettings:
 def load_scenario_settings(path: str | Path | None = None) -> ScenarioSettings:
     """Read config/scenarios.yaml (or ``path``): top-level ``scenarios:`` with optional t1, t5, random maps."""
     file = Path(path) if path is not None else config_dir() / DEFAULT_SCENARIO_FILE
-    try:
-        document = yaml.safe_load(file.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{file}: scenario file not found") from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{file}: not valid YAML: {err}") from None
+    document = read_yaml(file, "scenario")
     if not isinstance(document, dict) or set(document) != {"scenarios"} or not isinstance(document["scenarios"] or {}, dict):
         raise ConfigError(f"{file}: expected one top-level 'scenarios:' mapping")
     body = document["scenarios"] or {}
