@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import rclpy
 from hybrid_planner_msgs.msg import Trajectory
+from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -50,7 +51,7 @@ class TrajectoryLog(Node):
 
 
 def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, solve_period_s=None, at_step=None):
-    """The whole graph on one executor; ``at_step(step, planner_node)`` runs before each simulator step.
+    """The whole graph on one executor; ``at_step(step, client_node, executor)`` runs before each simulator step.
     Returns (summary, {stamp: Trajectory})."""
     rclpy.init()
     try:
@@ -75,7 +76,7 @@ def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, solve_pe
             executor.add_node(node)
         if at_step is not None:
             step = sim.sim.step
-            sim.sim.step = lambda: (at_step(sim.sim.step_count, nodes[3]), step())
+            sim.sim.step = lambda: (at_step(sim.sim.step_count, log, executor), step())
         summary = sim.run()
         last = round(summary["metrics"]["steps"] * load_sim_config().dt_s - load_sim_config().replan_period_s, 6)
         deadline = time.monotonic() + 5.0
@@ -158,18 +159,28 @@ def test_hybrid_graph_equals_the_core_hybrid_run(scenario):
 
 
 def test_a_live_w_strat_change_takes_effect_from_the_next_cycle():
-    """planner.w_strat set mid-race through the node's parameter interface (what `ros2 param set` calls):
-    the recorded strategy cost is non-zero before and exactly zero from the next plan on."""
+    """planner.w_strat set mid-race over the node's set_parameters service (what `ros2 param set` calls):
+    the recorded strategy cost is non-zero before and exactly zero from the next plan on; an out-of-range
+    value is refused with its reason."""
     switch_step = 30  # t = 1.5 s
+    replies = []
 
-    def at_step(step, planner):
+    def set_parameter(node, executor, name, value):
+        client = node.create_client(SetParameters, "/sampling_planner/set_parameters")
+        assert client.wait_for_service(timeout_sec=5.0)
+        future = client.call_async(SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()]))
+        executor.spin_until_future_complete(future, timeout_sec=5.0)
+        return future.result().results[0]
+
+    def at_step(step, node, executor):
         if step == switch_step:
-            [result] = planner.set_parameters([Parameter("planner.w_strat", value=0.0)])
-            assert result.successful
-            [refused] = planner.set_parameters([Parameter("planner.w_strat", value=-1.0)])
-            assert not refused.successful and "planner.w_strat" in refused.reason
+            replies.append(set_parameter(node, executor, "planner.w_strat", 0.0))
+            replies.append(set_parameter(node, executor, "planner.w_strat", -1.0))
 
     _, plans = run_graph_in_process("T1", 3.0, seed=0, hybrid=True, at_step=at_step)
+    accepted, refused = replies
+    assert accepted.successful
+    assert not refused.successful and "planner.w_strat" in refused.reason
     switch_t = switch_step * 0.05  # the plan for this state was published before the change; the next one follows it
     before = [m.strategy_cost for t, m in plans.items() if t <= switch_t]
     after = [m.strategy_cost for t, m in plans.items() if t > switch_t]
