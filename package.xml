@@ -16,6 +16,7 @@
   <depend>hybrid_planner_msgs</depend>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

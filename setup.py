@@ -40,7 +40,7 @@ setup(
     ]
     + tree("config")
     + tree("models"),
-    install_requires=["setuptools", "numpy", "scipy", "PyYAML", "osqp"],
+    install_requires=["setuptools", "numpy", "numba", "scipy", "PyYAML", "osqp"],
     zip_safe=True,
     maintainer="hybrid_planner_ros maintainers",
     maintainer_email="maintainers@hybrid-planner-ros.org",

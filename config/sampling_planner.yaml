@@ -33,6 +33,7 @@ sampling_planner:
       track_relative_set: true     # second set: lateral motion ending parallel to the track centre (1200 candidates in all)
       centre_smoothing_m: 15.0     # std dev of the Gaussian smoothing of the track centre's offset [m]
       min_s_dot_mps: 0.5           # floor of s_dot where it divides (path derivative d' = d_dot / s_dot) [m/s]
+      evaluation: fused            # 'fused' (kinematics, checks, cost in one compiled pass) or 'numpy' (the reference; same results)
       # -- feasibility (soft: if nothing passes, the least-violating candidate is used) -------------
       bound_margin_m: 0.2          # bounds shrunk by half the car width plus this margin [m]
       gg_shape: ellipse            # 'ellipse' (as the race line's speed profile) or 'diamond' (the baseline's)

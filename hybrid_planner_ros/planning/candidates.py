@@ -22,7 +22,7 @@ Sampling (from the current Frenet state x0 = (s, s_dot, s_ddot, d, d_dot, d_ddot
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import NDArray
@@ -120,11 +120,21 @@ class Candidates:
     d_m: FloatArray
     d_dot_mps: FloatArray
     d_ddot_mps2: FloatArray
-    kin: PathKinematics
+    kin: PathKinematics | None   # None: not computed (the fused evaluation computes it on the fly)
     end_speeds_mps: FloatArray
     end_offsets_m: FloatArray
     s0_m: float = 0.0          # the start state's s (t = 0, not sampled) [m]
     s_dot0_mps: float = 0.0    # the start state's s_dot [m/s]
+    dkappa_ref_1pm2: FloatArray | None = None  # d kappa_ref / ds at s (n_lon, n_t) [1/m^2]
+    min_s_dot_mps: float | None = None         # the config's floor of s_dot in the kinematics [m/s]
+
+    def kinematics_of(self, pick: tuple[int, int, int]) -> PathKinematics:
+        """PathKinematics of one candidate (n_t,), from kin or computed for that row alone."""
+        if self.kin is not None:
+            return PathKinematics(*(getattr(self.kin, f.name)[pick] for f in fields(PathKinematics)))
+        k_lon = pick[2]
+        return frenet_kinematics(self.s_dot_mps[k_lon], self.s_ddot_mps2[k_lon], self.d_m[pick], self.d_dot_mps[pick], self.d_ddot_mps2[pick],
+                                 self.kappa_ref_1pm[k_lon], self.dkappa_ref_1pm2[k_lon], self.min_s_dot_mps)
 
     @property
     def grid_shape(self) -> tuple[int, int, int]:
@@ -168,12 +178,14 @@ def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float
     return np.vstack([spread, np.zeros((1, low.size))])
 
 
-def generate_candidates(tables: PlannerTables, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState, p_vel: float = 1.0) -> Candidates:
+def generate_candidates(tables: PlannerTables, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState, p_vel: float = 1.0,
+                        kinematics: bool = True) -> Candidates:
     """All candidates from ``state``: quartic s(t) x quintic d(t) (x 2 sets), with their path kinematics.
 
     Inputs: precomputed tables, vehicle (v_max), config (sampling), the ego Frenet state and p_vel (scales
     the race line's speed used as one end speed). Output: Candidates with n_candidates = n_sets x
     n_end_offsets x n_end_speeds, sampled at t = dt..T. Equations: polynomials.py, kinematics.py.
+    ``kinematics`` False leaves ``kin`` None (the fused evaluation computes it in its own pass).
     """
     T = config.horizon_s
     s0 = float(np.mod(state.s_m, tables.length_m))
@@ -204,11 +216,13 @@ def generate_candidates(tables: PlannerTables, vehicle: VehicleParams, config: P
         d[1] = d[0] + phi * shift
         d_dot[1] = d_dot[0] + (dphi * shift + phi * shift_dot)
         d_ddot[1] = d_ddot[0] + (ddphi * shift + 2.0 * dphi * shift_dot + phi * shift_ddot)
-    kin = frenet_kinematics(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, ref_at[..., _COL["dkappa"]], config.min_s_dot_mps)
+    dkappa = ref_at[..., _COL["dkappa"]]
+    kin = frenet_kinematics(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, dkappa, config.min_s_dot_mps) if kinematics else None
     return Candidates(
         t_s=tables.t_s, s_m=s, s_dot_mps=s_dot, s_ddot_mps2=s_ddot, kappa_ref_1pm=kappa_ref, w_left_m=w_left,
         w_right_m=w_right, v_ref_mps=ref_at[..., _COL["v_ref"]], d_m=d, d_dot_mps=d_dot, d_ddot_mps2=d_ddot,
-        kin=kin, end_speeds_mps=speeds, end_offsets_m=offsets, s0_m=s0, s_dot0_mps=float(state.s_dot_mps),
+        kin=kin, end_speeds_mps=speeds, end_offsets_m=offsets, s0_m=s0, s_dot0_mps=float(state.s_dot_mps), dkappa_ref_1pm2=dkappa,
+        min_s_dot_mps=config.min_s_dot_mps,
     )
 
 

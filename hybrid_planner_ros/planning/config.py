@@ -38,6 +38,8 @@ class PlannerConfig:
     track_relative_set: bool = setting("add the second set: lateral motion ending parallel to the track centre")
     centre_smoothing_m: float = setting("std dev of the Gaussian smoothing of the track centre's offset", "m", 0.1, 500.0)
     min_s_dot_mps: float = setting("floor of s_dot where it divides (d' = d_dot / s_dot)", "m/s", 0.01, 10.0)
+    evaluation: str = setting("'fused': kinematics, checks and cost in one compiled pass (planning/fused.py); 'numpy': the "
+                              "array reference (same results to 1e-9)", choices=("fused", "numpy"))
     # -- feasibility ----------------------------------------------------------------------------------
     bound_margin_m: float = setting("bounds shrunk by half the car width plus this margin", "m", 0.0, 5.0)
     gg_shape: GGShape = setting("combined acceleration limit: 'ellipse' or 'diamond' (the baseline's)", "", choices=("ellipse", "diamond"))

@@ -55,6 +55,15 @@ def opponents_at(predictions: Predictions, t_s: FloatArray, lap_length_m: float)
     return s_out, d_out
 
 
+def proximity_along(cands: Candidates, config: PlannerConfig, lap_length_m: float, predictions: Predictions) -> tuple[FloatArray, FloatArray]:
+    """The longitudinal factor of the proximity term, w_pr exp(-a ds_i^2) (n_opp, n_lon, n_t), and the
+    opponents' d_i(t) (n_opp, n_t)."""
+    s_opp, d_opp = opponents_at(predictions, cands.t_s, lap_length_m)
+    half = 0.5 * lap_length_m
+    ds = np.mod(cands.s_m[None] - s_opp[:, None, :] + half, lap_length_m) - half  # (n_opp, n_lon, n_t)
+    return config.w_proximity * np.exp(-config.proximity_ds_coeff_1pm2 * ds * ds), d_opp
+
+
 def candidate_costs(
     cands: Candidates, config: PlannerConfig, lap_length_m: float, predictions: Predictions | None = None,
     irp: IRP | None = None, p_vel: float = 1.0, w_strat: float = 0.0,
@@ -68,11 +77,8 @@ def candidate_costs(
     dk = kin.kappa_1pm - cands.kappa_ref_1pm
     integrand = config.w_velocity * (rel * rel) + config.w_curvature * (dk * dk) + config.w_raceline * (d * d)
     if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
-        s_opp, d_opp = opponents_at(predictions, cands.t_s, lap_length_m)
-        half = 0.5 * lap_length_m
-        ds = np.mod(cands.s_m[None] - s_opp[:, None, :] + half, lap_length_m) - half  # (n_opp, n_lon, n_t)
-        along = config.w_proximity * np.exp(-config.proximity_ds_coeff_1pm2 * ds * ds)
-        for i in range(s_opp.shape[0]):
+        along, d_opp = proximity_along(cands, config, lap_length_m, predictions)
+        for i in range(d_opp.shape[0]):
             dd = d - d_opp[i]
             integrand = integrand + along[i] * np.exp(-config.proximity_dd_coeff_1pm2 * (dd * dd))
     performance = integrand.sum(axis=-1).ravel() * dt

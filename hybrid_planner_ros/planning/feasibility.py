@@ -74,7 +74,11 @@ def check_feasibility(cands: Candidates, vehicle: VehicleParams, config: Planner
     speed_excess = np.maximum((v - (v_max + config.speed_tolerance_mps)) / v_max, 0.0).max(axis=-1)
     backwards = np.maximum(-cands.s_dot_mps, 0.0).max(axis=-1) / v_max  # longitudinal: (n_lon,)
     acceleration = np.maximum(acceleration, np.maximum(speed_excess, backwards)).ravel()
+    return from_violations(curvature, bounds, acceleration)
 
+
+def from_violations(curvature: FloatArray, bounds: FloatArray, acceleration: FloatArray) -> Feasibility:
+    """Feasibility from the signed per-candidate check values (<= 0: passed), with the sequential counts."""
     ok_curv = curvature <= 0.0
     ok_bounds = bounds <= 0.0
     ok_acc = acceleration <= 0.0

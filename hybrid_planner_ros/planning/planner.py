@@ -17,6 +17,7 @@ from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, br
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.planning.cost import candidate_costs
 from hybrid_planner_ros.planning.feasibility import check_feasibility
+from hybrid_planner_ros.planning.fused import fused_evaluation, warm_up
 from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.track import Reference
 from hybrid_planner_ros.vehicle import VehicleParams
@@ -47,6 +48,8 @@ class SamplingPlanner:
     @classmethod
     def create(cls, reference: Reference, vehicle: VehicleParams, config: PlannerConfig | None = None) -> "SamplingPlanner":
         config = config if config is not None else load_planner_config()
+        if config.evaluation == "fused":
+            warm_up()  # compile or load the kernel now, not in the first cycle
         return cls(reference, vehicle, config, PlannerTables.build(reference, vehicle, config))
 
     def candidates(self, state: FrenetState, p_vel: float = 1.0) -> Candidates:
@@ -67,9 +70,13 @@ class SamplingPlanner:
         """
         w_strat = self.config.w_strat if w_strat is None else float(w_strat)
         _check_inputs(state, predictions, irp, float(p_vel), w_strat)
-        cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel)
-        feas = check_feasibility(cands, self.vehicle, self.config)
-        costs = candidate_costs(cands, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
+        fused = self.config.evaluation == "fused"
+        cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel, kinematics=not fused)
+        if fused:
+            feas, costs = fused_evaluation(cands, self.vehicle, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
+        else:
+            feas = check_feasibility(cands, self.vehicle, self.config)
+            costs = candidate_costs(cands, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
         if feas.counts.feasible:
             index = int(np.argmin(np.where(feas.feasible, costs.total, np.inf)))
             fallback = False
@@ -98,16 +105,16 @@ class SamplingPlanner:
         pick = (k_set, k_lat, k_lon)
         s = cands.s_m[k_lon].copy()
         d = cands.d_m[pick].copy()
-        kin = cands.kin
+        kin = cands.kinematics_of(pick)
         x, y = self.reference.to_cartesian(s, d)
-        yaw = self.reference.heading(s) + np.arctan(kin.heading_error_tan[pick])
+        yaw = self.reference.heading(s) + np.arctan(kin.heading_error_tan)
         yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
         return PlanResult(
             t_s=cands.t_s.copy(), s_m=np.mod(s, self.tables.length_m), s_dot_mps=cands.s_dot_mps[k_lon].copy(),
             s_ddot_mps2=cands.s_ddot_mps2[k_lon].copy(), d_m=d, d_dot_mps=cands.d_dot_mps[pick].copy(),
             d_ddot_mps2=cands.d_ddot_mps2[pick].copy(), x_m=x, y_m=y, yaw_rad=yaw,
-            kappa_1pm=kin.kappa_1pm[pick].copy(), v_mps=kin.v_mps[pick].copy(), ax_mps2=kin.ax_mps2[pick].copy(),
-            ay_mps2=kin.ay_mps2[pick].copy(), cost=cost, strategy_cost=strategy, counts=counts,
+            kappa_1pm=kin.kappa_1pm.copy(), v_mps=kin.v_mps.copy(), ax_mps2=kin.ax_mps2.copy(),
+            ay_mps2=kin.ay_mps2.copy(), cost=cost, strategy_cost=strategy, counts=counts,
             fallback=fallback, braking=braking, index=-1 if braking else int(index),
         )
 

@@ -1,0 +1,157 @@
+"""The planner's evaluation in one compiled pass: path kinematics, the three checks and the cost of every candidate.
+
+``evaluate_pool`` computes, for each candidate and each time step, exactly the quantities of
+kinematics.py, feasibility.py and cost.py (same equations, same floors, same order of operations), and
+reduces them on the fly to the per-candidate results the planner needs: the curvature, bounds and
+acceleration violations, J_perf and J_strat. Nothing of size (candidates, steps) is stored, which is what
+makes it faster than the numpy path (about 90 full-array passes, each a trip through memory); the numpy
+path stays the reference (test/test_planner_fused.py checks the same feasible set, the same choice and
+costs equal to 1e-9 relative on random states of both tracks). Sums run in time order, so costs differ
+from numpy's pairwise sums in the last bits only.
+
+Layout: longitudinal arrays (n_lon, n_t); lateral arrays (n_lat_all, n_lon, n_t) with n_lat_all = n_sets *
+n_lat; results (n_lat_all * n_lon,) in the planner's candidate order. Compiled by numba on first use and
+cached on disk (``cache=True``), so a process after the first loads it in well under a second;
+``warm_up()`` does that at planner creation, not in the first cycle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from hybrid_planner_ros.planning.candidates import Candidates
+from hybrid_planner_ros.planning.config import GGShape, PlannerConfig
+from hybrid_planner_ros.planning.cost import Costs, proximity_along
+from hybrid_planner_ros.planning.feasibility import MIN_LIMIT_MPS2, Feasibility, from_violations
+from hybrid_planner_ros.planning.kinematics import MIN_G, MIN_V_MPS
+from hybrid_planner_ros.planning.types import IRP, Predictions
+from hybrid_planner_ros.vehicle import VehicleParams
+
+# Order of the scalar parameters handed to the kernel (one float64 array, so the signature stays short).
+PARAMETERS = ("min_s_dot", "kappa_max", "half_width", "drag_per_mass", "ax_max", "power", "margin", "min_limit",
+              "brake_lim", "inv_ay_lim", "ellipse", "v_max", "speed_tol", "w_velocity", "w_curvature", "w_raceline", "p_vel",
+              "proximity_dd", "dt", "strat_scale", "has_irp", "mass")
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, irp_offset, d, d_dot, d_ddot, along, d_opp, prm):
+    """Per-candidate (curvature violation, bounds violation [m], acceleration violation, J_perf, J_strat)
+    (module doc). along (n_opp, n_lon, n_t): w_pr exp(-a ds^2) per opponent; d_opp (n_opp, n_t)."""
+    n_lat, n_lon, n_t = d.shape
+    n_opp = along.shape[0]
+    n = n_lat * n_lon
+    curvature = np.empty(n)
+    bounds = np.empty(n)
+    acceleration = np.empty(n)
+    performance = np.empty(n)
+    strategy = np.empty(n)
+    min_s_dot, kappa_max, h = prm[0], prm[1], prm[2]
+    drag_per_mass, ax_max, power, margin, min_limit, mass = prm[3], prm[4], prm[5], prm[6], prm[7], prm[21]
+    brake_lim, inv_ay_lim, ellipse, v_max, speed_tol = prm[8], prm[9], prm[10] > 0.5, prm[11], prm[12]
+    w_v, w_k, w_rl, p_vel, b_dd, dt, strat_scale, has_irp = prm[13], prm[14], prm[15], prm[16], prm[17], prm[18], prm[19], prm[20] > 0.5
+    backwards = np.empty(n_lon)
+    for j in range(n_lon):
+        worst = 0.0
+        for t in range(n_t):
+            worst = max(worst, max(-s_dot[j, t], 0.0))
+        backwards[j] = worst / v_max
+    for i in range(n_lat):
+        for j in range(n_lon):
+            k = i * n_lon + j
+            max_abs_kappa = -np.inf
+            max_bounds = -np.inf
+            max_usage = -np.inf
+            max_excess = 0.0
+            integral = 0.0
+            deviation = 0.0
+            for t in range(n_t):
+                sd, sdd, kr, dkr = s_dot[j, t], s_ddot[j, t], kappa_ref[j, t], dkappa_ref[j, t]
+                dd0, dd1, dd2 = d[i, j, t], d_dot[i, j, t], d_ddot[i, j, t]
+                # -- kinematics (kinematics.py) --
+                g = max(1.0 - kr * dd0, MIN_G)
+                inv_s_dot = 1.0 / max(sd, min_s_dot)
+                d_s = dd1 * inv_s_dot
+                d_ss = (dd2 - d_s * sdd) * (inv_s_dot * inv_s_dot)
+                inv_g = 1.0 / g
+                tan_theta = d_s * inv_g
+                cos2 = 1.0 / (1.0 + tan_theta * tan_theta)
+                kappa = ((d_ss + (dkr * dd0 + kr * d_s) * tan_theta) * cos2 * inv_g + kr) * np.sqrt(cos2) * inv_g
+                sg = sd * g
+                v = max(np.sqrt(sg * sg + dd1 * dd1), MIN_V_MPS)
+                ax = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
+                ay = v * v * kappa
+                # -- checks (feasibility.py) --
+                max_abs_kappa = max(max_abs_kappa, abs(kappa))
+                max_bounds = max(max_bounds, max(dd0 - (w_left[j, t] - h), (h - w_right[j, t]) - dd0))
+                a_t = ax + drag_per_mass * v * v
+                if a_t >= 0.0:
+                    rx = a_t / max(min(ax_max, power / (mass * v)) - margin, min_limit)
+                else:
+                    rx = a_t / brake_lim
+                ry = ay * inv_ay_lim
+                usage = rx * rx + ry * ry if ellipse else abs(rx) + abs(ry)
+                max_usage = max(max_usage, usage)
+                max_excess = max(max_excess, max((v - (v_max + speed_tol)) / v_max, 0.0))
+                # -- cost (cost.py) --
+                rel = v * inv_v_ref[j, t] - p_vel
+                dk = kappa - kr
+                value = w_v * (rel * rel) + w_k * (dk * dk) + w_rl * (dd0 * dd0)
+                for o in range(n_opp):
+                    weight = along[o, j, t]
+                    if weight != 0.0:  # exactly 0 beyond ~220 m: the term adds nothing, so skip its exp
+                        gap = dd0 - d_opp[o, t]
+                        value = value + weight * np.exp(-b_dd * (gap * gap))
+                integral += value
+                if has_irp:
+                    deviation += abs(dd0 - irp_offset[j, t])
+            curvature[k] = (max_abs_kappa - kappa_max) / kappa_max
+            bounds[k] = max_bounds
+            acceleration[k] = max(max_usage - 1.0, max(max_excess, backwards[j]))
+            performance[k] = integral * dt
+            strategy[k] = deviation * strat_scale
+    return curvature, bounds, acceleration, performance, strategy
+
+
+def warm_up() -> None:
+    """Compile (or load from the disk cache) the kernel on a tiny pool."""
+    lon = np.ones((1, 2))
+    lat = np.zeros((1, 1, 2))
+    evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, lat, lat, lat, np.zeros((1, 1, 2)), np.zeros((1, 2)), np.ones(len(PARAMETERS)))
+
+
+def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerConfig, lap_length_m: float,
+                     predictions: Predictions | None = None, irp: IRP | None = None, p_vel: float = 1.0,
+                     w_strat: float = 0.0) -> tuple[Feasibility, Costs]:
+    """check_feasibility and candidate_costs of a pool generated without kinematics, in one pass."""
+    n_sets, n_lat, n_lon = cands.grid_shape
+    n_t = cands.t_s.size
+    dt = float(cands.t_s[1] - cands.t_s[0]) if n_t > 1 else config.dt_s
+    shape = (n_sets * n_lat, n_lon, n_t)
+    if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
+        along, d_opp = proximity_along(cands, config, lap_length_m, predictions)
+    else:
+        along, d_opp = np.zeros((0, n_lon, n_t)), np.zeros((0, n_t))
+    irp_offset = irp.offset_at(cands.s_m, lap_length_m) if irp is not None else cands.s_m  # the latter is not read
+    margin = config.gg_margin_mps2
+    values = {
+        "min_s_dot": config.min_s_dot_mps, "kappa_max": vehicle.max_curvature_1pm, "half_width": 0.5 * vehicle.width_m + config.bound_margin_m,
+        "drag_per_mass": vehicle.drag_coeff_kgpm / vehicle.mass_kg, "ax_max": vehicle.ax_max_mps2, "power": vehicle.power_w,
+        "margin": margin, "min_limit": MIN_LIMIT_MPS2, "brake_lim": max(-vehicle.ax_min_mps2 - margin, MIN_LIMIT_MPS2),
+        "inv_ay_lim": 1.0 / max(vehicle.ay_max_mps2 - margin, MIN_LIMIT_MPS2), "ellipse": float(config.gg_shape is GGShape.ELLIPSE),
+        "v_max": vehicle.v_max_mps, "speed_tol": config.speed_tolerance_mps, "w_velocity": config.w_velocity,
+        "w_curvature": config.w_curvature, "w_raceline": config.w_raceline, "p_vel": float(p_vel),
+        "proximity_dd": config.proximity_dd_coeff_1pm2, "dt": dt, "strat_scale": max(cands.s_dot0_mps, config.min_s_dot_mps) * dt,
+        "has_irp": float(irp is not None), "mass": vehicle.mass_kg,
+    }
+    prm = np.array([values[name] for name in PARAMETERS])
+    shape = (n_sets * n_lat, n_lon, n_t)
+    lon = [np.ascontiguousarray(a) for a in (cands.s_dot_mps, cands.s_ddot_mps2, cands.kappa_ref_1pm, cands.dkappa_ref_1pm2,
+                                             cands.w_left_m, cands.w_right_m, 1.0 / cands.v_ref_mps, irp_offset)]
+    curvature, bounds, acceleration, performance, strategy = evaluate_pool(
+        *lon, cands.d_m.reshape(shape), cands.d_dot_mps.reshape(shape),
+        cands.d_ddot_mps2.reshape(shape), np.ascontiguousarray(along), np.ascontiguousarray(d_opp), prm)
+    if irp is None:
+        strategy = np.zeros_like(performance)
+    total = performance + w_strat * strategy if w_strat else performance
+    return from_violations(curvature, bounds, acceleration), Costs(total, performance, strategy)

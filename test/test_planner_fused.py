@@ -1,0 +1,67 @@
+"""The fused evaluation (planning/fused.py) against the numpy reference: on 50 random states per track, with
+opponents and an IRP, the same feasible set, the same violations and costs to 1e-9 relative, the same choice."""
+
+import numpy as np
+import pytest
+
+from hybrid_planner_ros.planning import IRP, FrenetState, Predictions, SamplingPlanner, candidate_costs, check_feasibility, load_planner_config
+from hybrid_planner_ros.planning.candidates import generate_candidates
+from hybrid_planner_ros.planning.fused import fused_evaluation
+from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+
+N_STATES = 50
+
+
+def random_case(ref, rng):
+    s0 = float(rng.uniform(0.0, ref.length_m))
+    v_rl = float(ref.interp(ref.v_ref_mps, np.array(s0)))
+    state = FrenetState(s0, float(rng.uniform(0.3, 1.1) * v_rl), float(rng.uniform(-4.0, 3.0)), float(rng.uniform(-2.5, 2.5)),
+                        float(rng.uniform(-2.0, 2.0)), float(rng.uniform(-1.0, 1.0)))
+    t = np.arange(1, 31) * 0.1
+    n_opp = int(rng.integers(0, 3))
+    gaps = rng.uniform(-40.0, 60.0, n_opp)
+    speeds = rng.uniform(0.7, 1.2, n_opp) * v_rl
+    predictions = Predictions(np.tile(t, (n_opp, 1)), np.mod(s0 + gaps[:, None] + speeds[:, None] * t, ref.length_m),
+                              np.tile(rng.uniform(-3.0, 3.0, (n_opp, 1)), (1, t.size))) if n_opp else None
+    grid = s0 + np.arange(0.0, 250.0, 2.0)
+    irp = IRP(grid, rng.uniform(0.5, 3.0) * np.sin(grid / rng.uniform(20.0, 80.0))) if rng.random() < 0.7 else None
+    return state, predictions, irp, float(rng.uniform(0.85, 1.1)), float(rng.choice([0.0, 1.0, 10.0, 1e4]))
+
+
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+@pytest.mark.parametrize("gg_shape", ["ellipse", "diamond"])
+def test_fused_evaluation_equals_the_numpy_reference(track, gg_shape):
+    ref, vehicle = cached_reference(track), cached_vehicle()
+    config = load_planner_config().replace(gg_shape=gg_shape)
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    rng = np.random.default_rng(7)
+    for _ in range(N_STATES if gg_shape == "ellipse" else N_STATES // 5):
+        state, predictions, irp, p_vel, w_strat = random_case(ref, rng)
+        full = generate_candidates(planner.tables, vehicle, config, state, p_vel)
+        lean = generate_candidates(planner.tables, vehicle, config, state, p_vel, kinematics=False)
+        assert lean.kin is None
+        feas_ref = check_feasibility(full, vehicle, config)
+        cost_ref = candidate_costs(full, config, ref.length_m, predictions, irp, p_vel, w_strat)
+        feas, cost = fused_evaluation(lean, vehicle, config, ref.length_m, predictions, irp, p_vel, w_strat)
+        np.testing.assert_array_equal(feas.feasible, feas_ref.feasible)
+        assert feas.counts == feas_ref.counts
+        for name in ("curvature_violation", "bounds_violation_m", "acceleration_violation"):
+            np.testing.assert_allclose(getattr(feas, name), getattr(feas_ref, name), rtol=1e-9, atol=1e-12)
+        for name in ("total", "performance", "strategy"):
+            np.testing.assert_allclose(getattr(cost, name), getattr(cost_ref, name), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_fused_and_numpy_planners_choose_the_same_trajectory(track):
+    ref, vehicle = cached_reference(track), cached_vehicle()
+    config = load_planner_config()
+    assert config.evaluation == "fused"  # the shipped default
+    fused, reference = SamplingPlanner.create(ref, vehicle, config), SamplingPlanner.create(ref, vehicle, config.replace(evaluation="numpy"))
+    rng = np.random.default_rng(11)
+    for _ in range(N_STATES):
+        state, predictions, irp, p_vel, w_strat = random_case(ref, rng)
+        a, b = fused.plan(state, predictions, irp, p_vel, w_strat), reference.plan(state, predictions, irp, p_vel, w_strat)
+        assert a.index == b.index and a.fallback == b.fallback and a.counts == b.counts
+        assert a.cost == pytest.approx(b.cost, rel=1e-9, abs=1e-12) and a.strategy_cost == pytest.approx(b.strategy_cost, rel=1e-9, abs=1e-12)
+        for name in ("x_m", "y_m", "yaw_rad", "kappa_1pm", "v_mps", "ax_mps2", "ay_mps2", "d_m", "s_m"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-9)
