@@ -4,6 +4,8 @@ import json
 import os
 import subprocess
 
+import pytest
+
 from conftest import executable
 
 
@@ -57,3 +59,28 @@ def test_ctrl_c_stops_every_node_and_leaves_a_complete_bag(tmp_path):
     assert (run / "bag" / "metadata.yaml").is_file()  # the recorder closed the bag
     for log in (run / "logs").glob("*.log"):
         assert "Traceback" not in log.read_text(), log
+
+
+def recorded_trajectories(bag):
+    from hybrid_planner_ros.bag.reading import deserialize, read_messages
+
+    out = {}
+    for topic, msgtype, _, raw in read_messages(bag):
+        if topic == "/ego/trajectory":
+            msg = deserialize(raw, msgtype)
+            out[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = [(p.x, p.y, p.v) for p in msg.points]
+    return out
+
+
+@pytest.mark.parametrize("planner", ["baseline", "hybrid"])
+def test_the_same_race_twice_gives_the_same_trajectories(tmp_path, planner):
+    domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 5) % 200)
+    runs = []
+    for k in range(2):
+        out = tmp_path / str(k)
+        result = subprocess.run([executable("hybrid-race"), "--planner", planner, "--duration", "3", "--out", str(out), "--domain-id", domain,
+                                 "--topics", "/ego/trajectory,/ego/state,/clock"], capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stdout + result.stderr
+        runs.append(recorded_trajectories(next(out.glob("race_*/bag"))))
+    assert len(runs[0]) == 61  # one trajectory per state, t = 0 .. 3 s
+    assert runs[0] == runs[1]

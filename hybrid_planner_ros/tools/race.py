@@ -124,11 +124,15 @@ def main(argv: list[str] | None = None) -> int:
               "wall_s": round(time.monotonic() - start, 1), "episode_wall_s": summary["wall_s"], "metrics": metrics,
               "node_exit_codes": exit_codes}
     if args.record:
+        from hybrid_planner_ros.bag.reading import BagError
         from hybrid_planner_ros.tools.bag_cli import plot_race
 
         report["bag"] = bag_figures(run_dir / "bag")
-        report["plot"] = str(plot_race(run_dir / "bag", run_dir / "race.png",
-                                       title=f"{summary['scenario']} on {track_label}, {args.planner} ego: {report['guidance']} (seed {args.seed})"))
+        try:
+            report["plot"] = str(plot_race(run_dir / "bag", run_dir / "race.png",
+                                           title=f"{summary['scenario']} on {track_label}, {args.planner} ego: {report['guidance']} (seed {args.seed})"))
+        except BagError as err:  # e.g. --topics without the vehicle states
+            report["plot"] = f"not made: {err}"
     (run_dir / "summary.json").write_text(json.dumps({**summary, "race": report}, indent=2) + "\n")
     ranks = f"ego P{metrics['start_rank'] + 1} -> P{metrics['end_rank'] + 1} (dP {metrics['delta_position']:+d})"
     print(f"hybrid-race: {summary['scenario']}, {args.planner} ego ({report['guidance']}), track: {track_label}, "
