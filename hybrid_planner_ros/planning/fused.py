@@ -1,11 +1,13 @@
-"""The planner's evaluation in one compiled pass: path kinematics, the three checks and the cost of every candidate.
+"""The planner's evaluation in compiled passes: path kinematics, the three checks and the cost of every candidate.
 
 ``evaluate_pool`` computes, for each candidate and each time step, exactly the quantities of
 kinematics.py, feasibility.py and cost.py (same equations, same floors, same order of operations), and
-reduces them on the fly to the per-candidate results the planner needs: the curvature, bounds and
-acceleration violations, J_perf and J_strat. Nothing of size (candidates, steps) is stored, which is what
-makes it faster than the numpy path (about 90 full-array passes, each a trip through memory); the numpy
-path stays the reference (test/test_planner_fused.py checks the same feasible set, the same choice and
+reduces them per candidate to what the planner needs: the curvature, bounds and acceleration violations,
+J_perf and J_strat. Per candidate, the step values go to small buffers in a loop without reductions or
+calls (so the compiler vectorises it) and the maxima and sums follow; the proximity term's lateral
+Gaussians come from numpy's vectorised exp, far faster than the scalar exp of a compiled loop. That is
+what makes it faster than the numpy path (about 90 full-array passes, each a trip through memory,
+docs/benchmarks.md); the numpy path stays the reference (test/test_planner_fused.py checks the same feasible set, the same choice and
 costs equal to 1e-9 relative on random states of both tracks). Sums run in time order, so costs differ
 from numpy's pairwise sums in the last bits only.
 
@@ -35,9 +37,10 @@ PARAMETERS = ("min_s_dot", "kappa_max", "half_width", "drag_per_mass", "ax_max",
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, irp_offset, d, d_dot, d_ddot, along, d_opp, prm):
+def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, irp_offset, d, d_dot, d_ddot, along, lateral, prm):
     """Per-candidate (curvature violation, bounds violation [m], acceleration violation, J_perf, J_strat)
-    (module doc). along (n_opp, n_lon, n_t): w_pr exp(-a ds^2) per opponent; d_opp (n_opp, n_t)."""
+    (module doc). along (n_opp, n_lon, n_t): w_pr exp(-a ds_i^2); lateral (n_opp, n_lat_all, n_lon, n_t):
+    exp(-b dd_i^2), from numpy's vectorised exp (ten times the speed of the scalar one a compiled loop calls)."""
     n_lat, n_lon, n_t = d.shape
     n_opp = along.shape[0]
     n = n_lat * n_lon
@@ -56,23 +59,32 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
         for t in range(n_t):
             worst = max(worst, max(-s_dot[j, t], 0.0))
         backwards[j] = worst / v_max
+    # Per-step values go to small buffers in a loop without reductions or calls, which the compiler can
+    # vectorise; the reductions (max, time sums in order) follow in a second loop.
+    kappa_b = np.empty(n_t)
+    bound_b = np.empty(n_t)
+    usage_b = np.empty(n_t)
+    excess_b = np.empty(n_t)
+    value_b = np.empty(n_t)
+    inv_s_dot = np.empty((n_lon, n_t))
+    upper = np.empty((n_lon, n_t))
+    lower = np.empty((n_lon, n_t))
+    for j in range(n_lon):
+        for t in range(n_t):
+            inv_s_dot[j, t] = 1.0 / max(s_dot[j, t], min_s_dot)
+            upper[j, t] = w_left[j, t] - h
+            lower[j, t] = h - w_right[j, t]
     for i in range(n_lat):
         for j in range(n_lon):
             k = i * n_lon + j
-            max_abs_kappa = -np.inf
-            max_bounds = -np.inf
-            max_usage = -np.inf
-            max_excess = 0.0
-            integral = 0.0
-            deviation = 0.0
             for t in range(n_t):
                 sd, sdd, kr, dkr = s_dot[j, t], s_ddot[j, t], kappa_ref[j, t], dkappa_ref[j, t]
                 dd0, dd1, dd2 = d[i, j, t], d_dot[i, j, t], d_ddot[i, j, t]
                 # -- kinematics (kinematics.py) --
                 g = max(1.0 - kr * dd0, MIN_G)
-                inv_s_dot = 1.0 / max(sd, min_s_dot)
-                d_s = dd1 * inv_s_dot
-                d_ss = (dd2 - d_s * sdd) * (inv_s_dot * inv_s_dot)
+                inv = inv_s_dot[j, t]
+                d_s = dd1 * inv
+                d_ss = (dd2 - d_s * sdd) * (inv * inv)
                 inv_g = 1.0 / g
                 tan_theta = d_s * inv_g
                 cos2 = 1.0 / (1.0 + tan_theta * tan_theta)
@@ -82,29 +94,35 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
                 ax = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
                 ay = v * v * kappa
                 # -- checks (feasibility.py) --
-                max_abs_kappa = max(max_abs_kappa, abs(kappa))
-                max_bounds = max(max_bounds, max(dd0 - (w_left[j, t] - h), (h - w_right[j, t]) - dd0))
+                kappa_b[t] = abs(kappa)
+                bound_b[t] = max(dd0 - upper[j, t], lower[j, t] - dd0)
                 a_t = ax + drag_per_mass * v * v
-                if a_t >= 0.0:
-                    rx = a_t / max(min(ax_max, power / (mass * v)) - margin, min_limit)
-                else:
-                    rx = a_t / brake_lim
+                drive = max(min(ax_max, power / (mass * v)) - margin, min_limit)
+                rx = a_t / (drive if a_t >= 0.0 else brake_lim)
                 ry = ay * inv_ay_lim
-                usage = rx * rx + ry * ry if ellipse else abs(rx) + abs(ry)
-                max_usage = max(max_usage, usage)
-                max_excess = max(max_excess, max((v - (v_max + speed_tol)) / v_max, 0.0))
+                usage_b[t] = rx * rx + ry * ry if ellipse else abs(rx) + abs(ry)
+                excess_b[t] = max((v - (v_max + speed_tol)) / v_max, 0.0)
                 # -- cost (cost.py) --
                 rel = v * inv_v_ref[j, t] - p_vel
                 dk = kappa - kr
-                value = w_v * (rel * rel) + w_k * (dk * dk) + w_rl * (dd0 * dd0)
-                for o in range(n_opp):
-                    weight = along[o, j, t]
-                    if weight != 0.0:  # exactly 0 beyond ~220 m: the term adds nothing, so skip its exp
-                        gap = dd0 - d_opp[o, t]
-                        value = value + weight * np.exp(-b_dd * (gap * gap))
-                integral += value
+                value_b[t] = w_v * (rel * rel) + w_k * (dk * dk) + w_rl * (dd0 * dd0)
+            for o in range(n_opp):
+                for t in range(n_t):
+                    value_b[t] = value_b[t] + along[o, j, t] * lateral[o, i, j, t]
+            max_abs_kappa = -np.inf
+            max_bounds = -np.inf
+            max_usage = -np.inf
+            max_excess = 0.0
+            integral = 0.0
+            deviation = 0.0
+            for t in range(n_t):
+                max_abs_kappa = max(max_abs_kappa, kappa_b[t])
+                max_bounds = max(max_bounds, bound_b[t])
+                max_usage = max(max_usage, usage_b[t])
+                max_excess = max(max_excess, excess_b[t])
+                integral += value_b[t]
                 if has_irp:
-                    deviation += abs(dd0 - irp_offset[j, t])
+                    deviation += abs(d[i, j, t] - irp_offset[j, t])
             curvature[k] = (max_abs_kappa - kappa_max) / kappa_max
             bounds[k] = max_bounds
             acceleration[k] = max(max_usage - 1.0, max(max_excess, backwards[j]))
@@ -113,11 +131,27 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
     return curvature, bounds, acceleration, performance, strategy
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def lateral_exponents(d, d_opp, b_dd):
+    """-b (d - d_i)^2 for every opponent i, candidate and step (n_opp, n_lat_all, n_lon, n_t), as the
+    reference computes it: (-b) * (dd * dd)."""
+    n_lat, n_lon, n_t = d.shape
+    out = np.empty((d_opp.shape[0], n_lat, n_lon, n_t))
+    for o in range(d_opp.shape[0]):
+        for i in range(n_lat):
+            for j in range(n_lon):
+                for t in range(n_t):
+                    gap = d[i, j, t] - d_opp[o, t]
+                    out[o, i, j, t] = -b_dd * (gap * gap)
+    return out
+
+
 def warm_up() -> None:
     """Compile (or load from the disk cache) the kernel on a tiny pool."""
     lon = np.ones((1, 2))
     lat = np.zeros((1, 1, 2))
-    evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, lat, lat, lat, np.zeros((1, 1, 2)), np.zeros((1, 2)), np.ones(len(PARAMETERS)))
+    evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, lat, lat, lat, np.zeros((1, 1, 2)), np.zeros((1, 1, 1, 2)), np.ones(len(PARAMETERS)))
+    lateral_exponents(lat, lon, 1.0)
 
 
 def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerConfig, lap_length_m: float,
@@ -128,10 +162,14 @@ def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerC
     n_t = cands.t_s.size
     dt = float(cands.t_s[1] - cands.t_s[0]) if n_t > 1 else config.dt_s
     shape = (n_sets * n_lat, n_lon, n_t)
+    shape = (n_sets * n_lat, n_lon, n_t)
+    d = cands.d_m.reshape(shape)
     if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
         along, d_opp = proximity_along(cands, config, lap_length_m, predictions)
+        lateral = lateral_exponents(d, np.ascontiguousarray(d_opp), config.proximity_dd_coeff_1pm2)
+        np.exp(lateral, out=lateral)
     else:
-        along, d_opp = np.zeros((0, n_lon, n_t)), np.zeros((0, n_t))
+        along, lateral = np.zeros((0, n_lon, n_t)), np.zeros((0, *shape))
     irp_offset = irp.offset_at(cands.s_m, lap_length_m) if irp is not None else cands.s_m  # the latter is not read
     margin = config.gg_margin_mps2
     values = {
@@ -145,12 +183,10 @@ def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerC
         "has_irp": float(irp is not None), "mass": vehicle.mass_kg,
     }
     prm = np.array([values[name] for name in PARAMETERS])
-    shape = (n_sets * n_lat, n_lon, n_t)
     lon = [np.ascontiguousarray(a) for a in (cands.s_dot_mps, cands.s_ddot_mps2, cands.kappa_ref_1pm, cands.dkappa_ref_1pm2,
                                              cands.w_left_m, cands.w_right_m, 1.0 / cands.v_ref_mps, irp_offset)]
     curvature, bounds, acceleration, performance, strategy = evaluate_pool(
-        *lon, cands.d_m.reshape(shape), cands.d_dot_mps.reshape(shape),
-        cands.d_ddot_mps2.reshape(shape), np.ascontiguousarray(along), np.ascontiguousarray(d_opp), prm)
+        *lon, d, cands.d_dot_mps.reshape(shape), cands.d_ddot_mps2.reshape(shape), np.ascontiguousarray(along), lateral, prm)
     if irp is None:
         strategy = np.zeros_like(performance)
     total = performance + w_strat * strategy if w_strat else performance
