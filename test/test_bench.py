@@ -43,3 +43,12 @@ def test_bench_sim_reports_episode_timings_and_metrics():
         assert report["name"] == "sim" and report["n"] == 2 and report["agents"] == 3 and report["workers"] == int(workers)
         assert report["p99_ms"] >= report["p95_ms"] >= report["median_ms"] > 0 and report["episodes_per_minute"] > 0
         assert report["planner_calls"] == 2 * 3 * 10 and report["metrics"]["episodes"] == 2
+
+
+def test_bench_graph_times_a_race_over_the_real_nodes():
+    result = subprocess.run([executable("hybrid-bench"), "graph", "--duration", "2"], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["name"] == "graph" and report["duration_s"] == 2.0 and report["trajectory_timeouts"] == 0
+    assert 0 < report["startup_s"] < report["total_wall_s"] and report["sim_s_per_wall_s"] > 0
+    assert report["planner"] == "w_strat = 10 with the schedule"

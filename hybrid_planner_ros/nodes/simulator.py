@@ -152,6 +152,7 @@ class SimulatorNode(Node):
         n_steps = int(round(self.scenario.duration_s / self.config.dt_s))
         replan_every = self.config.replan_steps
         wall_start = time.monotonic()
+        first_step_unix_s = time.time()  # for start-up figures (hybrid-bench graph); never feeds the episode
         while self.sim.step_count < n_steps and rclpy.ok():
             t_s = self.sim.time_s
             self.clock_pub.publish(Clock(clock=s_to_stamp(t_s)))
@@ -164,6 +165,7 @@ class SimulatorNode(Node):
         self.clock_pub.publish(Clock(clock=s_to_stamp(self.sim.time_s)))
         self.publish_states(self.sim.time_s)
         summary = {"scenario": self.scenario.name, "seed": self.seed, "wall_s": round(time.monotonic() - wall_start, 2),
+                   "first_step_unix_s": first_step_unix_s,
                    "trajectory_timeouts": self.timeouts, "agent_ids": list(self.scenario.agent_ids),
                    "metrics": asdict(self.sim.metrics())}
         text = json.dumps(summary)

@@ -2,6 +2,7 @@
 
 Every entry warms up, then times ``--repeat`` runs on one thread (torch and BLAS pinned to one thread
 unless --threads is given) and reports name, n, median_ms, p95_ms, p99_ms and its workload size.
+``graph`` instead times one hybrid-race over the real nodes (start-up, sim seconds per wall second).
 """
 
 from __future__ import annotations
@@ -87,7 +88,13 @@ def bench_irp(args: argparse.Namespace) -> dict:
     return run(args)
 
 
-BENCHES = {"track": bench_track, "planner": bench_planner, "sim": bench_sim, "irp": bench_irp}
+def bench_graph(args: argparse.Namespace) -> dict:
+    from hybrid_planner_ros.tools.bench_graph import bench_graph as run
+
+    return run(args)
+
+
+BENCHES = {"track": bench_track, "planner": bench_planner, "sim": bench_sim, "irp": bench_irp, "graph": bench_graph}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -101,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--points", type=int, default=100_000, help="track: points converted per run")
     parser.add_argument("--hint", action="store_true", help="track: pass a hint s within 5 m of the truth")
     parser.add_argument("--episodes", type=int, default=3, help="sim: episodes to run")
-    parser.add_argument("--duration", type=float, default=10.0, help="sim: episode length [s]")
+    parser.add_argument("--duration", type=float, default=10.0, help="sim, graph: episode length [s]")
     parser.add_argument("--workers", type=int, default=1, help="sim: parallel processes")
     args = parser.parse_args(argv)
     if args.repeat < 1 or args.warmup < 0:

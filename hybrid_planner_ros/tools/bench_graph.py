@@ -1,0 +1,38 @@
+"""hybrid-bench graph: a hybrid-race over the real nodes (separate processes, DDS on loopback), timed.
+
+Runs `hybrid-race --duration D --no-record` (the shipped default: hybrid with the schedule, T1) in a domain
+of its own and reports the start-up time (from launching hybrid-race to the simulator's first step, which
+needs every node up, the track served and the model loaded), the episode's sim seconds per wall second
+after that, and the trajectory timeouts (which must be 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def bench_graph(args: argparse.Namespace) -> dict:
+    duration = float(getattr(args, "duration", 60.0) or 60.0)
+    exe = Path(sys.executable).parent / "hybrid-race"
+    with tempfile.TemporaryDirectory() as out:
+        domain = str(100 + os.getpid() % 100)
+        start = time.time()
+        result = subprocess.run([str(exe), "--duration", str(duration), "--no-record", "--out", out, "--domain-id", domain,
+                                 "--seed", str(getattr(args, "seed", 0) or 0), "--track", getattr(args, "track", "YasMarina")],
+                                capture_output=True, text=True, timeout=duration * 10 + 300)
+        total = time.time() - start
+        if result.returncode != 0:
+            raise RuntimeError(f"hybrid-race failed: {result.stderr.strip()[-500:]}")
+        summary = json.loads(next(Path(out).glob("race_*/summary.json")).read_text())
+    episode_wall = float(summary["wall_s"])
+    return {"name": "graph", "duration_s": duration, "startup_s": round(summary["first_step_unix_s"] - start, 2),
+            "episode_wall_s": episode_wall, "sim_s_per_wall_s": round(duration / episode_wall, 3), "total_wall_s": round(total, 1),
+            "trajectory_timeouts": summary["trajectory_timeouts"], "planner": summary["race"]["guidance"],
+            "scenario": summary["scenario"]}
