@@ -59,3 +59,14 @@ def test_bad_options_are_refused_by_name():
         graph.race_graph({"trak": "Monza"})
     with pytest.raises(ValueError, match="w_strat must be a number"):
         graph.race_graph({"w_strat": "ten"})
+
+
+def test_the_graph_takes_the_scenarios_ego_speed_scale_without_building_the_track():
+    from hybrid_planner_ros.sim.episodes import build_scenario, scenario_ego_p_vel
+    from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+
+    for name in ("T1", "T5", "random"):
+        built = build_scenario(name, cached_reference("YasMarina"), cached_vehicle(), 3)
+        assert scenario_ego_p_vel(name) == built.p_vel[0]
+        planner = next(n for n in graph.race_graph({"scenario": name}) if n.executable == "sampling_planner")
+        assert planner.parameters["p_vel"] == built.p_vel[0]

@@ -9,7 +9,7 @@ from hybrid_planner_ros.planning.config import load_planner_config
 from hybrid_planner_ros.planning.types import PlanResult
 from hybrid_planner_ros.sim.policies import Observation, Policy, SamplingPolicy
 from hybrid_planner_ros.sim.runner import cached_planner
-from hybrid_planner_ros.sim.scenarios import Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
+from hybrid_planner_ros.sim.scenarios import RANDOM_P_VEL, Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
 from hybrid_planner_ros.track import Reference
 from hybrid_planner_ros.vehicle import VehicleParams
 
@@ -32,6 +32,19 @@ def build_scenario(name: str, ref: Reference, vehicle: VehicleParams, episode_in
     else:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")
     return replace(scenario, duration_s=float(duration_s)) if duration_s > 0 else scenario
+
+
+def scenario_ego_p_vel(name: str) -> float:
+    """The ego's p_vel in scenario ``name`` from config/scenarios.yaml alone (no track needed), as
+    ``build_scenario(name, ...).p_vel[0]`` gives it."""
+    settings = load_scenario_settings()
+    if name == "T1":
+        return float(settings.t1.ego_p_vel)
+    if name == "T5":
+        return float(settings.t5.ego_p_vel)
+    if name == "random":
+        return RANDOM_P_VEL
+    raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")
 
 
 class ExternalPolicy:

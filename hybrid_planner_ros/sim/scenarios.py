@@ -28,6 +28,8 @@ from hybrid_planner_ros.vehicle import ConfigError, VehicleParams
 
 DEFAULT_SCENARIO_FILE = "scenarios.yaml"
 
+RANDOM_P_VEL = 1.0  # every car of the randomized set drives at the race line's speed profile
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -279,5 +281,5 @@ def randomized_scenarios(ref: Reference, vehicle: VehicleParams, settings: Rando
             v = ratio[slot] * float(ref.interp(ref.v_ref_mps, np.array([s]))[0])
             states.append(_state(s, v, d, ref.length_m))
         scenarios.append(Scenario(f"random_{episode:03d}", ref.spec or ref.name, ids, tuple(states), cfg.duration_s,
-                                  (1.0,) * n_agents, seed=int(rng.integers(0, 2**31 - 1))))
+                                  (RANDOM_P_VEL,) * n_agents, seed=int(rng.integers(0, 2**31 - 1))))
     return scenarios

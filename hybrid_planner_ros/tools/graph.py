@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hybrid_planner_ros.sim.config import load_sim_config
+from hybrid_planner_ros.sim.episodes import scenario_ego_p_vel
 from hybrid_planner_ros.tools.launcher import NodeProcess
 
 
@@ -80,15 +81,6 @@ def check_options(options: dict[str, str]) -> dict[str, str]:
     return values
 
 
-def scenario_ego_p_vel(o: dict[str, str]) -> float:
-    """The ego's speed scale of the chosen scenario (T1 runs the ego at 0.9 v_ref so the opponent closes in)."""
-    from hybrid_planner_ros.sim.episodes import build_scenario
-    from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
-
-    ref = cached_reference(o["track"], o["raceline_csv"] or None)
-    return float(build_scenario(o["scenario"], ref, cached_vehicle(), int(o["episode_index"]), float(o["duration"])).p_vel[0])
-
-
 def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     """The nodes of one race (module doc): track_server, recorder (with record), opponent_prediction,
     irp_inference, sampling_planner (the ego, on ego/trajectory) and the simulator, which owns /clock."""
@@ -102,7 +94,8 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         planner["planner.w_strat"] = float(o["w_strat"])
     if o["schedule"]:
         planner["schedule.enabled"] = o["schedule"] == "on"
-    planner["p_vel"] = float(o["ego_p_vel"]) if o["ego_p_vel"] else scenario_ego_p_vel(o)
+    # the scenario's ego speed scale (T1 runs the ego at 0.9 v_ref so the opponent closes in)
+    planner["p_vel"] = float(o["ego_p_vel"]) if o["ego_p_vel"] else scenario_ego_p_vel(o["scenario"])
     # Solve theta* at the simulator's replanning instants (the IRP is still published at 20 Hz): the warm
     # starts, and so the guidance, are those of the core simulator the evaluation ran (docs/simulator.md).
     irp: dict = {**sim_time, "sync_state": True, "wait_for_opponents_s": 1.0, "raceline_only": raceline_only,
