@@ -114,9 +114,17 @@ def test_a_change_that_breaks_a_cross_field_rule_is_refused(ros):
         node.destroy_node()
 
 
+def test_an_integer_for_a_double_at_start_is_taken_as_the_double(ros):
+    node = make("sampling_planner", **{"planner.w_strat": 5, "p_vel": 1})
+    try:
+        assert node.settings["planner"].w_strat == 5.0 and node.get_parameter("planner.w_strat").value == 5.0
+        assert node.settings.node.p_vel == 1.0
+    finally:
+        node.destroy_node()
+
+
 @pytest.mark.parametrize("argument, fragment", [
     ("planner.w_strat:=abc", "planner.w_strat must be a double"),
-    ("planner.w_strat:=10", "planner.w_strat must be a double"),
     ("planner.w_strat:=-5.0", "planner.w_strat"),
     ("mode:=aggressive", "mode must be one of"),
 ])

@@ -9,6 +9,7 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hybrid_planner_ros.errors import ConfigError
@@ -80,7 +81,11 @@ class NodeSettings:
         self.own, self.sections = own, dict(sections)
         self.specs = {spec.name: spec for spec in all_specs}
         self.values: dict[str, Any] = {}
+        overrides = getattr(node, "_parameter_overrides", {})  # rclpy's start-up values (-p, params files)
         for spec in all_specs:
+            given = overrides.get(spec.name)
+            if spec.kind is float and given is not None and given.type_ == Parameter.Type.INTEGER:
+                overrides[spec.name] = Parameter(spec.name, Parameter.Type.DOUBLE, float(given.value))  # -p w:=10 means 10.0
             self.values[spec.name] = _declare(node, spec.name, spec.default, descriptor_of(spec), _TYPE_NAMES[spec.kind])
         try:
             self.current = self._build(self.values)
