@@ -85,3 +85,24 @@ def test_path_and_markers_describe_the_closed_race_line(yas):
 @pytest.mark.parametrize("yaw", [-3.0, -1.0, 0.0, 0.5, 3.1])
 def test_quaternion_yaw_round_trip(yaw):
     assert quaternion_to_yaw(yaw_to_quaternion(yaw)) == pytest.approx(math.atan2(math.sin(yaw), math.cos(yaw)))
+
+
+def test_game_states_from_messages_survive_nan_frenet_fields(yas):
+    """A VehicleState that claims an exact Frenet state but carries s = NaN is projected from its pose (it used
+    to end irp_inference with an IndexError); a state with a NaN pose is skipped by name."""
+    from hybrid_planner_msgs.msg import VehicleStateArray
+
+    from hybrid_planner_ros.nodes.conversions import agent_state_from_pose, agent_states_from_msg, pose_from_vehicle_state, vehicle_state_msg
+    from hybrid_planner_ros.planning.types import FrenetState
+
+    x, y = yas.to_cartesian(np.array([500.0]), np.array([1.0]))
+    yaw = float(yas.heading(np.array([500.0]))[0])
+    good = vehicle_state_msg("opp1", "map", Time(sec=1), x[0], y[0], yaw, 40.0, 0.0, FrenetState(500.0, 40.0, 0.0, 1.0, 0.0, 0.0))
+    bad_s = vehicle_state_msg("opp2", "map", Time(sec=1), x[0], y[0], yaw, 40.0, 0.0, FrenetState(500.0, 40.0, 0.0, 1.0, 0.0, 0.0))
+    bad_s.s = float("nan")
+    agent = agent_state_from_pose(pose_from_vehicle_state(bad_s), yas)
+    assert agent.s_m == pytest.approx(500.0, abs=1e-6) and agent.d_m == pytest.approx(1.0, abs=1e-6) and agent.v_mps == 40.0
+    bad_pose = vehicle_state_msg("opp3", "map", Time(sec=1), x[0], y[0], yaw, 40.0, 0.0, FrenetState(500.0, 40.0, 0.0, 1.0, 0.0, 0.0))
+    bad_pose.pose.position.x, bad_pose.frenet_valid = float("nan"), False
+    agents, skipped = agent_states_from_msg(VehicleStateArray(states=[good, bad_s, bad_pose]), yas)
+    assert len(agents) == 2 and skipped == ["opp3"]
