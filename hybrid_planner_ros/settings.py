@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import typing
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields, replace
 from enum import Enum
 from functools import lru_cache
 from pathlib import Path
@@ -113,7 +113,7 @@ def specs(cls: type, defaults: Mapping[str, Any], prefix: str = "") -> list[Para
         if name not in defaults:
             raise ConfigError(f"no default for {prefix}{name} in the config file")
         spec = ParamSpec(prefix + name, kind, None, meta)
-        out.append(ParamSpec(spec.name, kind, spec.parse(defaults[name], "config"), meta))
+        out.append(replace(spec, default=spec.parse(defaults[name], "config")))
     return out
 
 

@@ -96,7 +96,6 @@ class SamplingPlannerNode(Node):
         self.pending_pose: dict | None = None
         self.last_good_state: FrenetState | None = None
         self.last_s: float | None = None
-        self.last_w_strat = 0.0
 
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
         if own.ego_input == "odom":
@@ -236,7 +235,6 @@ class SamplingPlannerNode(Node):
             return
         if result.fallback:
             self.get_logger().warn("no feasible candidate: took the least-violating one", throttle_duration_sec=THROTTLE_S)
-        self.last_w_strat = w_strat
         self.publish(result, pose["t_s"], started)
 
     def current_irp(self, now_s: float):

@@ -29,6 +29,8 @@ class Option:
     choices: tuple[str, ...] = ()
 
 
+FLAG_CHOICES = ("true", "false")  # a yes/no option: a --flag on the command line
+
 RACE_OPTIONS: tuple[Option, ...] = (
     Option("track", "YasMarina", "vendored track name or centre-line CSV path"),
     Option("raceline_csv", "", "race-line CSV for a CSV track ('' = the computed safe line)"),
@@ -42,8 +44,8 @@ RACE_OPTIONS: tuple[Option, ...] = (
     Option("duration", "0", "episode length [s]; 0 = the scenario's"),
     Option("ego_p_vel", "", "ego speed scale when the IRP carries none; '' = the scenario's"),
     Option("model", "", "game model file; '' = models/game_model.pt"),
-    Option("raceline_irp", "false", "hybrid ego with the race line as IRP (no model)", ("true", "false")),
-    Option("record", "true", "record a bag", ("true", "false")),
+    Option("raceline_irp", "false", "hybrid ego with the race line as IRP (no model)", FLAG_CHOICES),
+    Option("record", "true", "record a bag", FLAG_CHOICES),
     Option("bag", "", "bag folder to record into ('' = the recorder's default)"),
     Option("topics", "", "comma-separated topics to record ('' = every topic)"),
     Option("summary_file", "", "write the episode's summary JSON here ('' = do not)"),
@@ -65,8 +67,7 @@ def check_options(options: dict[str, str]) -> dict[str, str]:
     values = {**default_options(), **{k: str(v) for k, v in options.items()}}
     for option in RACE_OPTIONS:
         if option.choices and values[option.name] not in option.choices:
-            raise ValueError(f"{option.name} must be one of {[c for c in option.choices if c] + ([''] if '' in option.choices else [])}, "
-                             f"got {values[option.name]!r}")
+            raise ValueError(f"{option.name} must be one of {list(option.choices)}, got {values[option.name]!r}")
     for name in ("w_strat", "ego_p_vel", "duration"):
         if values[name] != "":
             try:

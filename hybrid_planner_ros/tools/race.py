@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybrid_planner_ros.tools.graph import RACE_OPTIONS, race_graph
+from hybrid_planner_ros.tools.graph import FLAG_CHOICES, RACE_OPTIONS, race_graph
 from hybrid_planner_ros.tools.launcher import ProcessGroup
 
 # Options of the graph description that hybrid-race fills itself (the run folder decides where they go).
@@ -69,7 +69,7 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
         if option.name in _RUN_FOLDER_OPTIONS:
             continue
         flag = "--" + option.name.replace("_", "-")
-        if option.choices == ("true", "false"):
+        if option.choices == FLAG_CHOICES:
             continue  # booleans below, as flags
         parser.add_argument(flag, default=option.default, choices=option.choices or None, help=option.help)
     parser.add_argument("--raceline-irp", action="store_true", help="hybrid ego with the race line as IRP (no model)")
@@ -84,7 +84,7 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
 
 
 def race_options(args: argparse.Namespace, run_dir: Path) -> dict[str, str]:
-    options = {o.name: getattr(args, o.name) for o in RACE_OPTIONS if o.name not in _RUN_FOLDER_OPTIONS and o.choices != ("true", "false")}
+    options = {o.name: getattr(args, o.name) for o in RACE_OPTIONS if o.name not in _RUN_FOLDER_OPTIONS and o.choices != FLAG_CHOICES}
     options.update(raceline_irp=str(args.raceline_irp).lower(), record=str(args.record).lower(), bag=str(run_dir / "bag"),
                    summary_file=str(run_dir / "summary.json"))
     return options
