@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from typing import Any, Callable
 
@@ -133,6 +134,10 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
              body: Callable[[Node], None] | None = None) -> int:
     """Jazzy idiom: init, construct, spin until shutdown (or run ``body(node)``), destroy; startup errors
     become one line + exit 1."""
+    # rclpy's own SIGINT handler shuts the context down and then chains to Python's; a KeyboardInterrupt
+    # raised from there can land inside a message conversion and surface as a RuntimeError, so Python's
+    # part is a no-op and the shutdown alone ends the spin.
+    signal.signal(signal.SIGINT, lambda *_: None)
     rclpy.init(args=args)
     node = None
     try:
@@ -143,6 +148,10 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         return 1
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # An rcl call that raced the shutdown (publish on a closed context): it is the shutdown, not a fault.
     finally:
         if node is not None:
             node.destroy_node()
