@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.errors import ConfigError
@@ -104,6 +105,32 @@ def _as_row(name: str, value: FloatArray) -> FloatArray:
     return array
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _integrate_raceline(s0, ratio, v_ref, length_m, ds_m, h, n_steps, substeps, s_out, s_dot_out):
+    """The RACELINE model's RK2 steps (module doc), sample by sample into s_out, s_dot_out (n_opp, n_steps).
+    v_ref is interpolated as Reference.interp does, operation for operation, so the result equals the numpy
+    loop it replaces bit for bit (test/test_prediction.py); compiled because that loop made 9 small numpy
+    calls per sample and was a quarter of a simulated episode's time."""
+    n = v_ref.size
+    for i in range(s0.size):
+        current = s0[i]
+        r = ratio[i]
+        for column in range(n_steps):
+            for _ in range(substeps):
+                mid = current + 0.5 * h * r * _interp(v_ref, n, length_m, ds_m, current)
+                current = current + h * r * _interp(v_ref, n, length_m, ds_m, mid)
+            s_out[i, column] = current
+            s_dot_out[i, column] = r * _interp(v_ref, n, length_m, ds_m, current)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _interp(values, n, length_m, ds_m, s):
+    pos = np.mod(s, length_m) / ds_m
+    k = min(np.int64(np.floor(pos)), n - 1)
+    u = pos - k
+    return values[k] * (1.0 - u) + values[(k + 1) % n] * u
+
+
 def predict_opponents(
     ref: Reference, s_m: FloatArray, d_m: FloatArray, s_dot_mps: FloatArray, config: PredictionConfig | None = None,
 ) -> OpponentPrediction:
@@ -125,21 +152,14 @@ def predict_opponents(
         s_dot = np.broadcast_to(v0[:, None], s.shape).copy()
     else:
         ratio = v0 / np.maximum(ref.interp(ref.v_ref_mps, s0), config.min_v_ref_mps)
-        h = config.dt_s / config.substeps
         s = np.empty((s0.size, t.size))
         s_dot = np.empty_like(s)
-        current = s0.copy()
         column = 0
         if config.include_start:
             s[:, 0], s_dot[:, 0] = s0, v0
             column = 1
-        for _ in range(config.n_steps):
-            for _ in range(config.substeps):
-                mid = current + 0.5 * h * ratio * ref.interp(ref.v_ref_mps, current)
-                current = current + h * ratio * ref.interp(ref.v_ref_mps, mid)
-            s[:, column] = current
-            s_dot[:, column] = ratio * ref.interp(ref.v_ref_mps, current)
-            column += 1
+        _integrate_raceline(s0, ratio, ref.v_ref_mps, ref.length_m, ref.ds_m, config.dt_s / config.substeps,
+                            config.n_steps, config.substeps, s[:, column:], s_dot[:, column:])
     s = np.mod(s, length)
     d = np.broadcast_to(d0[:, None], s.shape).copy()
     x, y = ref.to_cartesian(s, d)

@@ -96,3 +96,34 @@ def test_bad_config_raises():
     with pytest.raises(ValueError):
         replace(load_prediction_config(), speed_model="ballistic")
     assert replace(load_prediction_config(), speed_model="raceline").speed_model is SpeedModel.RACELINE
+
+
+def _raceline_steps_numpy(ref, s0, ratio, config):
+    """The RACELINE model's RK2 loop written with Reference.interp, the reference for the compiled one."""
+    h = config.dt_s / config.substeps
+    current, s, s_dot = s0.copy(), [], []
+    for _ in range(config.n_steps):
+        for _ in range(config.substeps):
+            mid = current + 0.5 * h * ratio * ref.interp(ref.v_ref_mps, current)
+            current = current + h * ratio * ref.interp(ref.v_ref_mps, mid)
+        s.append(current)
+        s_dot.append(ratio * ref.interp(ref.v_ref_mps, current))
+    return np.stack(s, axis=1), np.stack(s_dot, axis=1)
+
+
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_compiled_raceline_model_equals_the_numpy_loop_bit_for_bit(track):
+    from hybrid_planner_ros.sim import cached_reference
+
+    ref = cached_reference(track)
+    rng = np.random.default_rng(3)
+    for k in range(60):
+        n = int(rng.integers(1, 5))
+        s0, d0, v0 = rng.uniform(-100.0, 1.5 * ref.length_m, n), rng.uniform(-4.0, 4.0, n), rng.uniform(0.0, 90.0, n)
+        config = replace(load_prediction_config(), substeps=int(rng.integers(1, 6)), include_start=bool(k % 2))
+        prediction = predict_opponents(ref, s0, d0, v0, config)
+        ratio = v0 / np.maximum(ref.interp(ref.v_ref_mps, s0), config.min_v_ref_mps)
+        s, s_dot = _raceline_steps_numpy(ref, s0, ratio, config)
+        first = 1 if config.include_start else 0
+        np.testing.assert_array_equal(prediction.s_m[:, first:], np.mod(s, ref.length_m))
+        np.testing.assert_array_equal(prediction.s_dot_mps[:, first:], s_dot)
