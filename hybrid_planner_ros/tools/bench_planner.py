@@ -9,23 +9,27 @@ speed (80 % of the ego's) over 3 s at 0.1 s; an IRP over the next 400 m, a Gauss
 from __future__ import annotations
 
 import argparse
+from types import SimpleNamespace
 
 import numpy as np
 
 from hybrid_planner_ros.tools.bench import time_it
 
 
-def bench_planner(args: argparse.Namespace) -> dict:
-    """Time ``SamplingPlanner.plan`` on the scenario above; args: repeat, warmup, seed, track."""
+def planner_scenario(track: str, seed: int) -> SimpleNamespace:
+    """Build the scenario above: planner, ref, state, predictions, irp, s0 and ``cycle`` (one ``plan`` call).
+
+    Also used by scripts/compare_published_planner.py, which times the same cycle beside the published planner.
+    """
     from hybrid_planner_ros.planning import IRP, FrenetState, Predictions, SamplingPlanner, load_planner_config
     from hybrid_planner_ros.track import load_track
     from hybrid_planner_ros.vehicle import load_vehicle
 
     vehicle = load_vehicle()
-    ref = load_track(args.track, vehicle=vehicle)
+    ref = load_track(track, vehicle=vehicle)
     config = load_planner_config()
     planner = SamplingPlanner.create(ref, vehicle, config)
-    rng = np.random.default_rng(args.seed)
+    rng = np.random.default_rng(seed)
     s0 = float(rng.uniform(0.0, ref.length_m))
     v0 = 0.9 * float(ref.interp(ref.v_ref_mps, np.array(s0)))
     state = FrenetState(s0, v0, 0.0, float(rng.uniform(-1.0, 1.0)), 0.0, 0.0)
@@ -38,12 +42,19 @@ def bench_planner(args: argparse.Namespace) -> dict:
     def cycle():
         return planner.plan(state, predictions, irp, p_vel=1.0, w_strat=100.0)
 
+    return SimpleNamespace(planner=planner, ref=ref, state=state, predictions=predictions, irp=irp, s0=s0, cycle=cycle)
+
+
+def bench_planner(args: argparse.Namespace) -> dict:
+    """Time ``SamplingPlanner.plan`` on the scenario above; args: repeat, warmup, seed, track."""
+    scenario = planner_scenario(args.track, args.seed)
+    cycle, predictions = scenario.cycle, scenario.predictions
     result = cycle()
     out = {
         "name": "planner", "track": args.track, "candidates": result.counts.total, "feasible": result.counts.feasible,
         "removed": {"curvature": result.counts.removed_curvature, "bounds": result.counts.removed_bounds,
                     "acceleration": result.counts.removed_acceleration},
-        "fallback": result.fallback, "s0_m": round(s0, 1), "opponents": predictions.n_opponents,
+        "fallback": result.fallback, "s0_m": round(scenario.s0, 1), "opponents": predictions.n_opponents,
     }
     out.update(time_it(cycle, args.repeat, args.warmup))
     return out
