@@ -2,6 +2,7 @@
 separating-axis collisions, seeded scenarios and episode metrics (see docs/simulator.md)."""
 
 from hybrid_planner_ros.sim.config import CollisionMode, ControllerConfig, SimConfig, StartAcceleration, TrackingMode, load_sim_config
+from hybrid_planner_ros.sim.contacts import CONTACT_LOOKBACK_S, ContactEvent
 from hybrid_planner_ros.sim.controller import lookahead_points, tracking_commands
 from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle, slip_angle, step_bicycle, wrap_angle
 from hybrid_planner_ros.sim.geometry import pair_indices, penetration_depth, rectangle_clearance, rectangle_corners, separating_axis_overlap
@@ -16,7 +17,8 @@ from hybrid_planner_ros.sim.simulator import EpisodeLog, EpisodeResult, Simulato
 from hybrid_planner_ros.sim.trajectory import Trajectory, TrajectoryBatch, interp_rows
 
 __all__ = [
-    "AgentStates", "BaselinePolicyFactory", "BicycleParams", "CollisionMode", "ConstantSpeedPolicy", "ControllerConfig", "EpisodeLog", "EpisodeMetrics",
+    "AgentStates", "BaselinePolicyFactory", "BicycleParams", "CONTACT_LOOKBACK_S", "CollisionMode", "ConstantSpeedPolicy", "ContactEvent",
+    "ControllerConfig", "EpisodeLog", "EpisodeMetrics",
     "EpisodeResult", "Hairpin", "IRPProvider", "Observation", "Policy", "RandomSettings", "SamplingPolicy", "Scenario",
     "ScenarioSettings", "SimConfig", "Simulator", "StartAcceleration", "T1Settings", "T5Settings", "TrackingMode", "Trajectory", "TrajectoryBatch",
     "balanced_grid_positions", "cached_planner", "cached_reference", "cached_vehicle", "episode_seeds", "find_hairpin",

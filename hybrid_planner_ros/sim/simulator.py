@@ -12,11 +12,14 @@ One step of dt (``Simulator.step``), for all agents at once:
    DATA_GENERATION: per step of contact the rear car's speed *= exp(-rear_penalty c), the front car's
    *= exp(-front_penalty c) (front/rear by the wrapped s difference); EVALUATION: nothing changes;
 5. progress += wrapped ds; the ego's smallest centre distance and clearance to any car are kept.
+Every new ego contact of step 4 is also kept as a ``ContactEvent`` (sim/contacts.py: both cars' Frenet
+states, gap, closing speeds, overlap, lateral moves over the last 0.5 s); recording it changes nothing.
 No clock is read; the episode is a pure function of the scenario, policies, config and seed.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -25,6 +28,7 @@ from numpy.typing import NDArray
 
 from hybrid_planner_ros.planning.types import PlanResult
 from hybrid_planner_ros.prediction import predict_opponents
+from hybrid_planner_ros.sim.contacts import CONTACT_LOOKBACK_S, ContactEvent
 from hybrid_planner_ros.sim.config import CollisionMode, SimConfig, StartAcceleration, TrackingMode
 from hybrid_planner_ros.sim.controller import tracking_commands
 from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, slip_angle, step_bicycle, wrap_angle
@@ -85,12 +89,14 @@ class EpisodeLog:
 
 @dataclass(frozen=True)
 class EpisodeResult:
-    """One episode: the scenario's name, the seed it ran with, its metrics and (with record_log) its log."""
+    """One episode: the scenario's name, the seed it ran with, its metrics, (with record_log) its log, and
+    every new ego contact in time order (one per event of metrics.ego_collision_events)."""
 
     scenario_name: str
     seed: int
     metrics: EpisodeMetrics
     log: EpisodeLog | None = None
+    contacts: tuple[ContactEvent, ...] = ()
 
 
 class Simulator:
@@ -138,6 +144,10 @@ class Simulator:
         self.min_centre_distance_m = np.inf
         self.min_clearance_m = np.inf
         self.max_penetration_m = 0.0
+        self.contacts: list[ContactEvent] = []
+        # (s, d) of the last states, newest last: the previous step's and the lookback's for ContactEvent
+        self._frenet_history: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=max(int(round(CONTACT_LOOKBACK_S / self.config.dt_s)), 1))
+        self._frenet_history.append((self.s_m.copy(), self.d_m.copy()))
         self._log: list[tuple] = []
         self._update_gaps(separating_axis_overlap(*self._pair_poses(), vehicle.length_m, vehicle.width_m))
         if self.config.record_log:
@@ -223,6 +233,7 @@ class Simulator:
             self._force_replan |= changed
             self._frenet_from_plan &= ~changed
         self.progress_m = self.progress_m + wrap_distance(self.s_m - s_prev, ref.length_m)
+        self._frenet_history.append((self.s_m.copy(), self.d_m.copy()))
         self.step_count += 1
         self.time_s = self.step_count * dt
         if cfg.record_log:
@@ -265,7 +276,10 @@ class Simulator:
         np.add.at(self.collision_events, i[new], 1)
         np.add.at(self.collision_events, j[new], 1)
         ego = self.config.ego_index
-        self.ego_collision_events += int(np.sum(new & ((i == ego) | (j == ego))))
+        ego_new = new & ((i == ego) | (j == ego))
+        self.ego_collision_events += int(np.sum(ego_new))
+        if ego_new.any():
+            self._record_contacts(np.where(i[ego_new] == ego, j[ego_new], i[ego_new]), overlap[ego_new])
         self._contact = contact
         self._update_gaps(overlap)
         if self.config.collision_mode is CollisionMode.DATA_GENERATION and contact.any():
@@ -279,6 +293,32 @@ class Simulator:
             changed[i[contact]] = True
             changed[j[contact]] = True
         return changed
+
+    def _record_contacts(self, others: NDArray[np.int64], overlap: FloatArray) -> None:
+        """Append a ContactEvent (sim/contacts.py) for each new contact of the ego with agent ``others[k]``
+        (the states are the step's, before any DATA_GENERATION penalty). Reads the state, changes nothing."""
+        ref, dt, ego, length = self.ref, self.config.dt_s, self.config.ego_index, self.ref.length_m
+        st = self.states
+        s_prev, d_prev = self._frenet_history[-1]
+        s_back, d_back = self._frenet_history[0]
+        lookback_s = len(self._frenet_history) * dt
+        yaw_rel = wrap_angle(st.yaw_rad - ref.heading(self.s_m))
+        for k, depth in zip(others.tolist(), overlap.tolist()):
+            gap = float(wrap_distance(np.array(self.s_m[k] - self.s_m[ego]), length))
+            gap_prev = float(wrap_distance(np.array(s_prev[k] - s_prev[ego]), length))
+            offset = float(self.d_m[k] - self.d_m[ego])
+            offset_prev = float(d_prev[k] - d_prev[ego])
+            self.contacts.append(ContactEvent(
+                t_s=float((self.step_count + 1) * dt), other_index=int(k),
+                ego_s_m=float(self.s_m[ego]), ego_d_m=float(self.d_m[ego]), ego_v_mps=float(st.v_mps[ego]),
+                ego_yaw_rel_rad=float(yaw_rel[ego]), ego_d_change_m=float(self.d_m[ego] - d_back[ego]),
+                other_s_m=float(self.s_m[k]), other_d_m=float(self.d_m[k]), other_v_mps=float(st.v_mps[k]),
+                other_yaw_rel_rad=float(yaw_rel[k]), other_d_change_m=float(self.d_m[k] - d_back[k]),
+                ego_x_m=float(st.x_m[ego]), ego_y_m=float(st.y_m[ego]), gap_m=gap, lateral_offset_m=offset,
+                closing_s_mps=-float(np.sign(gap)) * float(wrap_distance(np.array(gap - gap_prev), length)) / dt,
+                closing_d_mps=-float(np.sign(offset)) * (offset - offset_prev) / dt,
+                overlap_m=float(depth), lookback_s=float(lookback_s),
+            ))
 
     def _update_gaps(self, overlap: FloatArray) -> None:
         i, j = self._pairs
@@ -327,7 +367,7 @@ class Simulator:
         if self.config.record_log:
             columns = list(zip(*self._log))
             log = EpisodeLog(np.array(columns[0]), *(np.stack(c) for c in columns[1:]))
-        return EpisodeResult(self.scenario.name, self.seed, self.metrics(), log)
+        return EpisodeResult(self.scenario.name, self.seed, self.metrics(), log, tuple(self.contacts))
 
 
 def run_episode(scenario: Scenario, policies: Sequence[Policy], config: SimConfig | None = None, seed: int | None = None,
