@@ -23,7 +23,7 @@ irp_inference:
       tol: 0.001                # stop when a step moves theta less than this; 0 = never early [-]
       normalise_step: true      # step along the unit gradient (scale-free)
       joint: false              # ascend all three seats jointly and apply the ego's
-      backend: numpy            # 'numpy' or 'torch' (autograd, slower)
+      backend: compiled         # 'compiled' (one numba call), 'numpy' (its reference) or 'torch' (autograd)
       far_gap_m: 200.0          # an empty seat holds a phantom car this far behind [m]
     irp:                        # IRP construction (hybrid_planner_ros.game.irp)
       horizon_m: 250.0          # IRP length ahead of the car [m]

@@ -200,6 +200,37 @@ def test_backends_agree_and_warm_start_converges(yas, random_model):
         solve(random_model, yas, ego, opponents, np.zeros(3))
 
 
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+@pytest.mark.parametrize("joint", [False, True])
+def test_compiled_ascent_agrees_with_the_numpy_reference(track, joint):
+    """The shipped model on 50 random states: the same steps, theta* and Phi up to float32 rounding (the
+    compiled sums run in another order, so a near-tie of the accept test may go the other way: at most
+    one state in 50 may differ by more than 1e-4, and none by more than 1e-2)."""
+    from hybrid_planner_ros.sim import cached_reference
+
+    model, ref = GameModel.load("models/game_model.pt"), cached_reference(track)
+    base = replace(load_ascent_config(), joint=joint, tol=0.0)
+    rng = np.random.default_rng(11)
+    differences = []
+    for _ in range(50):
+        s0 = float(rng.uniform(0.0, ref.length_m))
+        ego = AgentState(s0, float(rng.uniform(-3.0, 3.0)), float(rng.uniform(20.0, 80.0)))
+        opponents = [AgentState(s0 + float(rng.uniform(-40.0, 40.0)), float(rng.uniform(-3.0, 3.0)), float(rng.uniform(20.0, 80.0)))
+                     for _ in range(int(rng.integers(0, 3)))]
+        start = Theta.from_normalised(rng.uniform(0.0, 1.0, 4))
+        reference = solve(model, ref, ego, opponents, start, replace(base, backend="numpy"))
+        fast = solve(model, ref, ego, opponents, start, replace(base, backend="compiled"))
+        differences.append(float(np.max(np.abs(fast.thetas - reference.thetas))))
+        assert fast.phi == pytest.approx(reference.phi, abs=1e-2)
+        assert fast.phi >= solve(model, ref, ego, opponents, start, replace(base, max_iterations=0)).phi - 1e-4
+    differences = np.array(differences)
+    assert np.sum(differences > 1e-4) <= 1 and np.max(differences) < 1e-2, differences
+
+
+def test_compiled_ascent_is_the_default_backend():
+    assert load_ascent_config().backend == "compiled"
+
+
 def test_solve_with_fewer_opponents(yas, random_model):
     ego, opponents = scenario()
     alone = solve(random_model, yas, ego, [], None)

@@ -28,6 +28,7 @@ from typing import Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.game import compiled
 from hybrid_planner_ros.game.inference import AscentConfig, load_ascent_config, solve
 from hybrid_planner_ros.game.irp import AgentState, IRPPath, Theta, build_irp, wrap_gap
 from hybrid_planner_ros.game.model import GameModel
@@ -91,6 +92,8 @@ class GuidanceEngine:
         self.ascent = ascent if ascent is not None else load_ascent_config()
         self.config = config if config is not None else load_guidance_config()
         self.opponent_thetas = tuple(opponent_thetas) if opponent_thetas is not None else None
+        if model is not None and self.ascent.backend == "compiled":
+            compiled.warm_up()  # compile or load the kernel now, not in the first solve
         self._previous: Theta | np.ndarray | None = None
         self._last_time_s: float | None = None
         self._last: Guidance | None = None

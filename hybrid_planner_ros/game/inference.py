@@ -32,6 +32,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.game.compiled import compiled_ascent
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, joint_features
 from hybrid_planner_ros.game.irp import THETA_HIGH, THETA_LOW, THETA_RANGE, AgentState, IRPConfig, IRPPath, Theta, build_irp, load_irp_config, wrap_gap
 from hybrid_planner_ros.game.model import GameModel, linear_layers
@@ -39,7 +40,7 @@ from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
 
 FloatArray = NDArray[np.float64]
-BACKENDS = ("numpy", "torch")
+BACKENDS = ("compiled", "numpy", "torch")
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,8 @@ class AscentConfig:
     tol: float = setting("stop when a step moves theta less than this; 0 = never early", "", 0.0, 1.0)
     normalise_step: bool = setting("step along the unit gradient (scale-free) instead of eta * gradient")
     joint: bool = setting("ascend all three seats' theta jointly and apply the ego's")
-    backend: str = setting("'numpy' (hand-written MLP gradient) or 'torch' (autograd, slower)", "", choices=BACKENDS)
+    backend: str = setting("'compiled' (game/compiled.py), 'numpy' (hand-written MLP gradient, its reference) or 'torch' (autograd)",
+                           "", choices=BACKENDS)
     far_gap_m: float = setting("an empty seat holds a phantom car this far behind the ego", "m", 1.0, 10000.0)
     irp: IRPConfig | None = None
 
@@ -96,6 +98,7 @@ class NumpyPotential:
         # dz/du of every theta column: z = (low + u * range - mean) / std.
         self.dz_du = np.tile(THETA_RANGE, N_AGENTS) / self.std[self.theta_cols]
         self.w1_u = (self.weights[0][:, self.theta_cols] * self.dz_du[None, :]).astype(np.float32)
+        self.transposed = [np.ascontiguousarray(w.T) for w in self.weights[1:3]]  # the compiled forward walks rows
 
     def forward_gradient(self, z: FloatArray) -> tuple[float, FloatArray]:
         """g(z) and dg/dz (width,) for one normalised feature vector z (width,), float64 results."""
@@ -121,6 +124,13 @@ class NumpyPotential:
         w_out, b_out = self.w_out, self.b_out
         a1_base = w1 @ z0.astype(np.float32) + b1
         u_start = u0.ravel()[cols].copy()
+        if config.backend == "compiled":
+            u_best, g_best, steps = compiled_ascent(
+                u_start, a1_base, w1u, self.transposed[0], b2, w3, self.transposed[1], b3, w_out, b_out,
+                config.max_iterations, config.step_size, config.tol, config.normalise_step)
+            u_out = u0.copy().ravel()
+            u_out[cols] = u_best
+            return u_out.reshape(N_AGENTS, N_THETA), g_best, steps
 
         def evaluate(u: FloatArray, need_grad: bool) -> tuple[float, FloatArray | None]:
             a1 = a1_base + w1u @ (u - u_start).astype(np.float32)
@@ -262,7 +272,7 @@ def solve(
     z0 = model.normaliser.normalise(x0)
     u0 = (thetas - THETA_LOW) / THETA_RANGE
     agents = np.arange(N_AGENTS) if config.joint else np.array([0])
-    if config.backend == "numpy":
+    if config.backend in ("numpy", "compiled"):
         u, g, steps = numpy_potential(model).ascent(z0, u0, agents, config)
     else:
         u, g, steps = _torch_ascent(model, z0, u0, agents, config)

@@ -20,12 +20,13 @@ def bench_irp(args: argparse.Namespace) -> dict:
     """Time game.solve on the scenario above.
 
     args: repeat, warmup, seed, track (as hybrid-bench), optional irp_iterations (int, default 20),
-    irp_backend ("numpy" default | "torch"), irp_joint (bool, default False: the ego's theta only).
+    irp_backend ("compiled" | "numpy" | "torch"; default config/irp_inference.yaml's), irp_joint (bool, default False: the ego's theta only).
     Returns the JSON dict: name, backend, track, opponents, iterations, irp_points, phi_m, n, median_ms,
     p95_ms, p99_ms, min_ms.
     """
     import torch
 
+    from hybrid_planner_ros.game import compiled
     from hybrid_planner_ros.game import (
         AgentState, FeatureLayout, GameModel, Normaliser, Theta, load_ascent_config, numpy_potential, solve, synthetic_dataset)
     from hybrid_planner_ros.tools.bench import time_it
@@ -33,7 +34,7 @@ def bench_irp(args: argparse.Namespace) -> dict:
 
     torch.set_num_threads(1)
     iterations = int(getattr(args, "irp_iterations", 20) or 20)
-    backend = getattr(args, "irp_backend", "numpy") or "numpy"
+    backend = getattr(args, "irp_backend", None) or load_ascent_config().backend
     joint = bool(getattr(args, "irp_joint", False))
     ref = load_track(args.track)
     data = synthetic_dataset(ref, 256, seed=args.seed)
@@ -46,6 +47,7 @@ def bench_irp(args: argparse.Namespace) -> dict:
     opponents = [AgentState(s0 - 20.0, 2.0, v0 + 5.0), AgentState(s0 + 30.0, -1.5, max(v0 - 5.0, 0.0))]
     config = replace(load_ascent_config(), max_iterations=iterations, tol=0.0, backend=backend, joint=joint)
     numpy_potential(model)  # weight extraction, once per model
+    compiled.warm_up()
     theta_prev = Theta.middle()
 
     def cycle():
