@@ -108,6 +108,7 @@ def test_guided_config_is_deterministic_and_records_timing(tiny_set, tmp_path):
     assert [e["metrics"] for e in runs[0]["episodes"]] == [e["metrics"] for e in runs[1]["episodes"]]
     entry = runs[0]["episodes"][0]
     assert len(entry["irp_ms"]) == len(entry["plan_ms"]) == 20 and 0.0 <= entry["mean_w_strat"] <= 10.0
+    assert all(len(e["contacts"]) == e["metrics"]["ego_collision_events"] for e in runs[0]["episodes"])
 
 
 def test_second_call_skips_a_cached_config_and_a_partial_one_resumes(tiny_set, tmp_path, monkeypatch):
@@ -155,7 +156,7 @@ def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path,
     assert main(args) == 0
     out = tmp_path / "out"
     for name in ("results.json", "ablation.md", "random.md", "scenarios.md", "runtime.md", "cost_scales.md", "scenario_T1.png",
-                 "scenario_T5.png", "runtime.png", "ablation.png"):
+                 "scenario_T5.png", "runtime.png", "ablation.png", "contacts.md", "contacts.png"):
         assert (out / name).is_file(), name
     doc = json.loads((out / "results.json").read_text())
     assert doc["episodes"] == 2 and doc["seed"] == 0 and "hybrid-eval all" in doc["commands"]["ablation"]
@@ -175,6 +176,8 @@ def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path,
     assert "plan_ms" in doc["runtime"]["w0"] and "cycle_ms" in doc["runtime"]["w1e4"]
     assert doc["bootstrap"] == {"resamples": 200, "level": 0.95, "seed": 0}
     assert "Produced by `hybrid-eval all" in (out / "ablation.md").read_text()
+    assert set(doc["contacts"]) >= {"w0", "w1e4", "schedule"} and "hybrid-eval all" in doc["commands"]["contacts"]
+    assert all(t["episodes"] == 2 and t["contacts"] == t["at_fault"] + t["not_at_fault"] for t in doc["contacts"].values())
     capsys.readouterr()
     assert main(args) == 0
     assert json.loads(capsys.readouterr().out)["wall_time_s"] < 15.0  # everything cached: only the report is rebuilt

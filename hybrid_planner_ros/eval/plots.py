@@ -7,6 +7,9 @@
   the opponent [m] against time for every configuration.
 * ``plot_runtime``: histograms of the planner cycle and of the theta optimisation + IRP per call.
 * ``plot_ablation``: collisions and average dP against w_strat with their bootstrap 95 % intervals.
+* ``plot_contacts``: where on the lap the ego's contacts happen, one panel per configuration: the track
+  (race line, with its corners and braking zones of ``eval.contacts.lap_zone`` drawn over it), each contact
+  at the ego's position, coloured by fault and with a marker per kind.
 """
 
 from __future__ import annotations
@@ -144,3 +147,105 @@ def plot_ablation(path: str | Path, line_rows: Sequence[dict], level_rows: Seque
         ax.set_ylabel(key)
         ax.legend(fontsize=6)
     return _finish(fig, plt, title, path)
+
+
+def _stacked_positions(ref, contacts: Sequence[dict], cluster_m: float, spacing_m: float, ax) -> tuple[list[float], list[float]]:
+    """Marker positions of ``contacts``: a lone contact at the ego's position, a cluster fanned out along the
+    track's normal on the side away from the lap's centre, with a leader line and its s range written beside."""
+    px = [float(c["ego_x_m"]) for c in contacts]
+    py = [float(c["ego_y_m"]) for c in contacts]
+    centre = np.array([np.mean(ref.x_m), np.mean(ref.y_m)])
+    for group in _contact_clusters([float(c["ego_s_m"]) for c in contacts], ref.length_m, cluster_m):
+        if len(group) < 2:
+            continue
+        s_mid = float(contacts[group[len(group) // 2]]["ego_s_m"])
+        anchor = np.array([float(ref.interp(ref.x_m, s_mid)), float(ref.interp(ref.y_m, s_mid))])
+        heading = float(ref.heading(np.array([s_mid]))[0])
+        normal = np.array([-np.sin(heading), np.cos(heading)])
+        if np.dot(normal, anchor - centre) < 0.0:
+            normal = -normal
+        for j, k in enumerate(sorted(group, key=lambda k: float(contacts[k]["ego_s_m"]))):
+            px[k], py[k] = anchor + normal * spacing_m * (j + 1.2)
+        end = anchor + normal * spacing_m * (len(group) + 0.6)
+        ax.plot([anchor[0], end[0]], [anchor[1], end[1]], color="0.3", lw=0.7, zorder=4)
+        s_values = [float(contacts[k]["ego_s_m"]) for k in group]
+        ax.annotate(f"{len(group)} at s = {min(s_values):.0f}-{max(s_values):.0f} m", end, textcoords="offset points",
+                    xytext=(4 * np.sign(normal[0] or 1.0), 4), fontsize=7, ha="left" if normal[0] >= 0 else "right")
+    return px, py
+
+
+CONTACT_MARKERS = {"rear_end_by_ego": "^", "rear_ended": "v", "side": "s", "lateral_move": "D"}
+FAULT_COLOURS = {True: "tab:red", False: "tab:blue"}
+ZONE_COLOURS = {"corner": "tab:purple", "braking": "tab:orange"}
+
+
+def _contact_clusters(s_m: Sequence[float], lap_m: float, gap_m: float) -> list[list[int]]:
+    """Indices of the contacts grouped where consecutive ones (by s, around the lap) are within ``gap_m``."""
+    order = list(np.argsort(np.asarray(s_m, dtype=float)))
+    if not order:
+        return []
+    groups = [[order[0]]]
+    for k in order[1:]:
+        if s_m[k] - s_m[groups[-1][-1]] <= gap_m:
+            groups[-1].append(k)
+        else:
+            groups.append([k])
+    if len(groups) > 1 and s_m[groups[0][0]] + lap_m - s_m[groups[-1][-1]] <= gap_m:
+        groups[0] = groups.pop() + groups[0]
+    return groups
+
+
+def plot_contacts(path: str | Path, title: str, ref, panels: Sequence[tuple[str, Sequence[dict]]], zone_step_m: float = 5.0,
+                  cluster_m: float = 60.0) -> Path:
+    """panels: (label, classified contacts of ``eval.contacts.classified_contacts``) per configuration. A single
+    contact is drawn at the ego's position; contacts within ``cluster_m`` of each other along the lap are
+    stacked outwards from the track beside their place, with the range of s they span."""
+    from matplotlib.lines import Line2D
+
+    from hybrid_planner_ros.eval.contacts import lap_zone
+
+    plt = _pyplot()
+    n = max(len(panels), 1)
+    cols = min(n, 2)
+    rows = int(np.ceil(n / cols))
+    span_x, span_y = float(np.ptp(ref.x_m)), float(np.ptp(ref.y_m))
+    panel_w = 6.5
+    panel_h = float(np.clip(panel_w * span_y / max(span_x, 1e-9), 3.0, 8.0)) + 0.6
+    fig, axes = plt.subplots(rows, cols, figsize=(panel_w * cols, panel_h * rows + 0.9), squeeze=False)
+    s_grid = np.arange(0.0, ref.length_m, zone_step_m)
+    zones = np.array([lap_zone(ref, float(s)) for s in s_grid])
+    x, y = ref.interp(ref.x_m, s_grid), ref.interp(ref.y_m, s_grid)
+    for ax, (label, contacts) in zip(axes.ravel(), panels):
+        ax.plot(np.append(x, x[0]), np.append(y, y[0]), color="0.75", lw=3.0, zorder=1, solid_capstyle="round")
+        for zone, colour in ZONE_COLOURS.items():
+            masked = np.where(zones == zone, y, np.nan)
+            ax.plot(x, masked, color=colour, lw=3.0, alpha=0.45, zorder=2, solid_capstyle="butt")
+        ax.plot(x[0], y[0], marker="|", ms=14, mew=2, color="k", zorder=3)
+        ax.annotate("s = 0", (x[0], y[0]), textcoords="offset points", xytext=(6, 6), fontsize=7)
+        px, py = _stacked_positions(ref, contacts, cluster_m, spacing_m=0.03 * max(span_x, span_y), ax=ax)
+        for k, c in enumerate(contacts):
+            ax.scatter(px[k], py[k], marker=CONTACT_MARKERS[c["kind"]], s=60, c=FAULT_COLOURS[bool(c["at_fault"])], edgecolors="k",
+                       linewidths=0.6, zorder=5)
+        at_fault = sum(bool(c["at_fault"]) for c in contacts)
+        ax.set_title(f"{label}: {len(contacts)} contacts, {at_fault} at fault, {len(contacts) - at_fault} not", fontsize=9)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        for side in ax.spines.values():
+            side.set_visible(False)
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    handles = [Line2D([], [], ls="", marker=m, color="0.5", markeredgecolor="k", ms=7, label=k.replace("_", " "))
+               for k, m in CONTACT_MARKERS.items()]
+    handles += [Line2D([], [], ls="", marker="o", color=FAULT_COLOURS[f], ms=7, label="ego at fault" if f else "ego not at fault")
+                for f in (True, False)]
+    handles += [Line2D([], [], color=c, lw=3, alpha=0.6, label=f"{z} zone") for z, c in ZONE_COLOURS.items()]
+    handles.append(Line2D([], [], color="0.75", lw=3, label="straight"))
+    fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 9), fontsize=8, frameon=False)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout(rect=(0, 0.04, 1, 0.98))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

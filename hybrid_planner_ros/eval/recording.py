@@ -4,7 +4,9 @@
   with the weight of J_strat of every call in ``w_strat``; every other attribute is the wrapped planner's.
   Timing only reads the clock, it never feeds back.
 * ``RecordingIRP(provider, record_period_s, fixed_p_vel)``: calls the provider, times the call
-  (``call_times_s``), keeps the p_vel and whether the IRP was non-zero at every call, and every
+  (``call_times_s``), keeps the p_vel, whether the IRP was non-zero, the call's episode time (``call_t_s``)
+  and the IRP's shift ``shift_m`` = max |d_IRP| over the ``shift_window_m`` (50 m) ahead of the agent (0 for
+  no IRP: the race line; ``lap_m`` None: the provider's ``ref.length_m``) at every call, and every
   ``record_period_s`` (0: never) a copy of the IRP with the time and the provider's theta when it has one
   (``GameIRP.last_theta``). ``fixed_p_vel`` not None replaces the provider's p_vel by that value (the
   IRP-only variant: the strategy shapes the path but not the speed); ``default_p_vel`` is the policy's own
@@ -40,13 +42,26 @@ class TimedPlanner:
         return getattr(self._planner, name)
 
 
+def irp_shift_m(irp: IRP, s_m: float, window_m: float, lap_m: float) -> float:
+    """max |d_IRP| [m] over the IRP's points within [s, s + window_m] along the lap (wrapped; 0 if none)."""
+    ahead = np.mod(irp.s_m - s_m, lap_m)
+    inside = ahead <= window_m
+    return float(np.max(np.abs(irp.d_m[inside]))) if inside.any() else 0.0
+
+
 class RecordingIRP:
     """An IRP provider that records what the wrapped provider returns (module doc)."""
 
     def __init__(self, provider: IRPProvider, record_period_s: float = 0.0, fixed_p_vel: float | None = None,
-                 default_p_vel: float = 1.0) -> None:
+                 default_p_vel: float = 1.0, shift_window_m: float = 50.0, lap_m: float | None = None) -> None:
         if record_period_s < 0.0:
             raise ValueError(f"record_period_s must be >= 0, got {record_period_s}")
+        if not shift_window_m > 0.0:
+            raise ValueError(f"shift_window_m must be > 0, got {shift_window_m}")
+        self.shift_window_m = float(shift_window_m)
+        self.lap_m = float(lap_m if lap_m is not None else provider.ref.length_m)  # the providers' race-line reference
+        self.call_t_s: list[float] = []
+        self.shift_m: list[float] = []
         self.provider = provider
         self.record_period_s = float(record_period_s)
         self.fixed_p_vel = fixed_p_vel
@@ -67,6 +82,9 @@ class RecordingIRP:
             p_vel = self.default_p_vel
         self.p_vel.append(float(p_vel))
         self.active.append(bool(irp is not None and np.any(np.abs(irp.d_m) > 1e-6)))
+        self.call_t_s.append(float(time_s))
+        self.shift_m.append(irp_shift_m(irp, float(observation.s_m[agent_index]), self.shift_window_m, self.lap_m)
+                            if irp is not None else 0.0)
         if self.record_period_s > 0.0 and irp is not None and time_s >= self._next_record_s - 1e-9:
             self._next_record_s = time_s + self.record_period_s
             theta = getattr(self.provider, "last_theta", None)

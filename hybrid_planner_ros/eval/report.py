@@ -159,3 +159,48 @@ def cost_scales_markdown(scales: dict, command: str, seed: int, guidance: str) -
     for w, p in scales["picks"].items():
         lines.append(f"| {w} | {p['J_strat_m2']} | {p['J_perf']} | {p['J_perf_given_up']} | {p['end_speed_mps']} | {p['end_offset_m']} |")
     return "\n".join(lines) + "\n"
+
+
+def _af(cell: dict) -> str:
+    return f"{cell['at_fault']} / {cell['not_at_fault']}"
+
+
+def contacts_markdown(tallies: dict, labels: dict, guided: Sequence[str], command: str, seed: int, guidance: str, thresholds: dict) -> str:
+    """Contacts by kind, fault and lap zone for every configuration (``eval.contacts.tally`` per config name);
+    ``guided``: the configurations whose ego has an IRP (the IRP-shifting table)."""
+    lines = _header("Contacts: who hit whom", command, seed, guidance)
+    episodes = sorted({t["episodes"] for t in tallies.values()})
+    lines += [f"Randomized set: {' / '.join(str(e) for e in episodes)} episodes per configuration. Every new ego contact "
+              "(the events counted in ego_collision_events) is classified by `hybrid_planner_ros/eval/contacts.py`; the rules "
+              "are in docs/evaluation.md, \"Contacts: who hit whom\". Thresholds: "
+              + ", ".join(f"{k} = {v:g}" for k, v in thresholds.items()) + ".", "",
+              "Episodes and contacts (a collision is an episode with at least one ego contact; it is at fault if one of its "
+              "contacts is):", "",
+              "| configuration | episodes | collisions | with an at-fault contact | not at fault only | contacts | at fault | not at fault |",
+              "|---|---|---|---|---|---|---|---|"]
+    for name, t in tallies.items():
+        lines.append(f"| {labels.get(name, name)} | {t['episodes']} | {t['episodes_with_contact']} | {t['episodes_at_fault']} | "
+                     f"{t['episodes_not_at_fault_only']} | {t['contacts']} | {t['at_fault']} | {t['not_at_fault']} |")
+    lines += ["", "Contacts by kind, at fault / not at fault (a rear-end is the car behind's, a lateral move the mover's):", "",
+              "| configuration | rear-end by the ego | rear-ended | side | lateral move by the ego | lateral move by the other car |",
+              "|---|---|---|---|---|---|"]
+    for name, t in tallies.items():
+        k, m = t["by_kind"], t["lateral_move_by"]
+        lines.append(f"| {labels.get(name, name)} | {_af(k['rear_end_by_ego'])} | {_af(k['rear_ended'])} | {_af(k['side'])} | "
+                     f"{m['ego']} | {m['other']} |")
+    lines += ["", "Where on the lap (the ego's position), at fault / not at fault:", "",
+              "| configuration | braking | corner | straight |", "|---|---|---|---|"]
+    for name, t in tallies.items():
+        z = t["by_zone"]
+        lines.append(f"| {labels.get(name, name)} | {_af(z['braking'])} | {_af(z['corner'])} | {_af(z['straight'])} |")
+    guided = {n: t for n, t in tallies.items() if n in set(guided)}
+    if guided:
+        lines += ["", "Contacts with the ego's IRP shifting (the planner weighed an IRP off the race line at the last replan), "
+                      "at fault / not at fault (baseline: no IRP):", "",
+                  "| configuration | with the IRP shifting | without |", "|---|---|---|"]
+        for name, t in guided.items():
+            s = t["irp_shifting"]
+            rest = {"at_fault": t["at_fault"] - s["at_fault"], "not_at_fault": t["not_at_fault"] - s["not_at_fault"]}
+            lines.append(f"| {labels.get(name, name)} | {_af(s)} | {_af(rest)} |")
+    lines += ["", "Figure: `contacts.png` (each contact at the ego's position on the track: colour = fault, marker = kind)."]
+    return "\n".join(lines) + "\n"

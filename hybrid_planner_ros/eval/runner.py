@@ -18,8 +18,10 @@ reports progress while the set runs; the wrappers that time the calls (``recordi
 Cache: ``<cache_dir>/<study>/<spec.name>.json`` holds the key (a SHA-256 of the spec, the context that
 changes results: track, planner and simulator settings, model file hash or fixed theta, every scenario, the
 seed, CACHE_VERSION), the settings in clear, and one entry per finished episode (metrics, diagnostics,
-timings). A configuration whose file has the same key and every episode is skipped; a partial file (an
-interrupted run, saved every ``checkpoint_every`` episodes) resumes with the missing episodes only.
+timings, and every new ego contact: the simulator's ContactEvent with the ego's guidance at its last replan
+before it, ``irp_shift_m`` (RecordingIRP.shift_m; None without guidance) and ``w_strat``). A configuration
+whose file has the same key and every episode is skipped; a partial file (an interrupted run, saved every
+``checkpoint_every`` episodes) resumes with the missing episodes only.
 Source code is not part of the key: bump CACHE_VERSION or pass ``force`` after a change of behaviour.
 """
 
@@ -38,6 +40,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.eval.contacts import guidance_at
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.planning.schedule import WStratSchedule
@@ -48,7 +51,7 @@ from hybrid_planner_ros.sim.runner import cached_planner, cached_reference, cach
 from hybrid_planner_ros.sim.scenarios import Scenario
 from hybrid_planner_ros.sim.simulator import Simulator
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # 2: entries carry "contacts" (every new ego contact, sim/contacts.py, with the ego's guidance then)
 GUIDANCE = ("none", "game", "fixed")
 MIDDLE_THETA = (0.975, 0.65, 0.255, 0.5)  # the middle of every Table I range (p_vel, p_amp, p_decay, p_block)
 
@@ -140,7 +143,8 @@ def _provider(spec: EvalSpec, context: EvalContext, scenario: Scenario):
 
         inner = FixedThetaIRP(ref, Theta(*context.fixed_theta))
     own_p_vel = float(scenario.p_vel[0])
-    return RecordingIRP(inner, context.irp_record_period_s, None if spec.strategy_speed else own_p_vel, default_p_vel=own_p_vel)
+    return RecordingIRP(inner, context.irp_record_period_s, None if spec.strategy_speed else own_p_vel, default_p_vel=own_p_vel,
+                        lap_m=ref.length_m)
 
 
 def _ms(values: Sequence[float]) -> list[float]:
@@ -157,6 +161,22 @@ def _finite(value):
     return value
 
 
+def _contacts(contacts, provider: RecordingIRP | None, timed: TimedPlanner, dt_s: float) -> list[dict]:
+    """The cache entries of the episode's contacts: each event's fields, and the IRP shift and w_strat of the
+    ego's last replan before the step it began in (irp_shift_m None: the ego has no guidance)."""
+    out = []
+    for c in contacts:
+        if provider is None:
+            shift, w = None, 0.0
+        else:
+            shift = guidance_at(c.t_s, provider.call_t_s, provider.shift_m, dt_s)
+            w = guidance_at(c.t_s, provider.call_t_s, timed.w_strat, dt_s)  # one plan per provider call
+            shift = None if shift is None else round(shift, 4)
+            w = None if w is None else round(w, 4)
+        out.append({**c.as_dict(), "irp_shift_m": shift, "w_strat": w})
+    return out
+
+
 def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> dict:
     """Run episode ``index`` of a set: returns its cache entry (metrics, diagnostics, timings, optional log)."""
     index, scenario, seed, spec, context = job
@@ -169,7 +189,7 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
     config = replace(context.sim_config, record_log=context.record_log, ego_index=0)
     result = Simulator(ref, vehicle, scenario, policies, config, seed).run()
     entry: dict = {"index": index, "scenario": scenario.name, "seed": int(seed), "metrics": _finite(asdict(result.metrics)),
-                   "plan_ms": _ms(timed.plan_times_s)}
+                   "plan_ms": _ms(timed.plan_times_s), "contacts": _contacts(result.contacts, provider, timed, config.dt_s)}
     if provider is not None:
         entry["irp_ms"] = _ms(provider.call_times_s)
         entry["mean_p_vel"] = round(float(np.mean(provider.p_vel)), 5) if provider.p_vel else None

@@ -5,7 +5,8 @@
     hybrid-eval ablation    w_strat in {0, 1e2, 1e4, 1e6, 1e8} and {1, 10}, the schedule (and --extras); bootstrap CIs; runtime;
                             the scale of the cost terms
     hybrid-eval runtime     the runtime tables and histograms of the cached runs (runs what is missing)
-    hybrid-eval all         scenarios + ablation (everything above)
+    hybrid-eval contacts    who hit whom: every ego contact of the cached randomized-set runs by kind, fault and lap zone
+    hybrid-eval all         scenarios + ablation + contacts (everything above)
     hybrid-eval estimate    time a few episodes and project the wall time of `all`
 
 Episodes run over --workers processes; every configuration's episodes are cached in
@@ -262,9 +263,38 @@ def cmd_runtime(session: Session) -> dict:
     return _runtime(session, _random_docs(session, specs), specs)
 
 
+def cmd_contacts(session: Session) -> dict:
+    """Classify the ego contacts of every configuration whose randomized-set run is cached (runs nothing)."""
+    from hybrid_planner_ros.eval import plots, report
+    from hybrid_planner_ros.eval.contacts import THRESHOLDS, study_contacts
+    from hybrid_planner_ros.eval.studies import ablation_specs, scenario_set
+
+    a = session.args
+    specs = ablation_specs(session.opts)
+    scenarios = scenario_set(session.ref, session.vehicle, "random", session.opts)
+    docs = {s.name: d for s in specs if (d := session.run(session.random_study, s, scenarios, cached_only=True)) is not None}
+    if not docs:
+        raise CliError(f"no complete cached run of the randomized set in {a.cache}/{session.random_study}; run `hybrid-eval ablation` "
+                       "(or --only w0,schedule) with the same --episodes/--duration first")
+    try:
+        study = study_contacts(docs, session.ref, session.vehicle.length_m, session.vehicle.width_m)
+    except ValueError as err:
+        raise CliError(str(err)) from None
+    labels = {s.name: s.label for s in specs}
+    guided = [s.name for s in specs if s.guidance != "none"]
+    tallies = {name: tally for name, (_, tally) in study.items()}
+    (session.out / "contacts.md").write_text(report.contacts_markdown(tallies, labels, guided, session.command, a.seed, session.guidance,
+                                                                      THRESHOLDS))
+    plots.plot_contacts(session.out / "contacts.png", f"Ego contacts on {session.track_label} ({session.command}, seed {a.seed})",
+                        session.ref, [(labels[name], rows) for name, (rows, _) in study.items()])
+    report.merge_results(session.out / "results.json", {**session.base_sections(), "contacts": tallies,
+                                                         "commands": {"contacts": session.command}})
+    return {"contacts": tallies}
+
+
 def cmd_all(session: Session) -> dict:
     start = time.perf_counter()
-    out = {"scenarios": cmd_scenarios(session), **cmd_ablation(session)}
+    out = {"scenarios": cmd_scenarios(session), **cmd_ablation(session), **cmd_contacts(session)}
     from hybrid_planner_ros.eval import report
 
     elapsed = round(time.perf_counter() - start, 1)
@@ -310,8 +340,8 @@ def _is_extra(spec) -> bool:
     return "extra" in spec.label
 
 
-COMMANDS = {"scenarios": cmd_scenarios, "random": cmd_random, "ablation": cmd_ablation, "runtime": cmd_runtime, "all": cmd_all,
-            "estimate": cmd_estimate}
+COMMANDS = {"scenarios": cmd_scenarios, "random": cmd_random, "ablation": cmd_ablation, "runtime": cmd_runtime, "contacts": cmd_contacts,
+            "all": cmd_all, "estimate": cmd_estimate}
 
 
 def build_parser() -> argparse.ArgumentParser:
