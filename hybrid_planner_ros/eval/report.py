@@ -165,12 +165,14 @@ def _af(cell: dict) -> str:
     return f"{cell['at_fault']} / {cell['not_at_fault']}"
 
 
-def contacts_markdown(tallies: dict, labels: dict, guided: Sequence[str], command: str, seed: int, guidance: str, thresholds: dict) -> str:
+def contacts_markdown(tallies: dict, labels: dict, guided: Sequence[str], command: str, seed: int, guidance: str, thresholds: dict,
+                      source: str = "") -> str:
     """Contacts by kind, fault and lap zone for every configuration (``eval.contacts.tally`` per config name);
-    ``guided``: the configurations whose ego has an IRP (the IRP-shifting table)."""
+    ``guided``: the configurations whose ego has an IRP (the IRP-shifting table); ``source``: where the runs are."""
     lines = _header("Contacts: who hit whom", command, seed, guidance)
     episodes = sorted({t["episodes"] for t in tallies.values()})
-    lines += [f"Randomized set: {' / '.join(str(e) for e in episodes)} episodes per configuration. Every new ego contact "
+    lines += [f"Randomized set: {' / '.join(str(e) for e in episodes)} episodes per configuration"
+              + (f" (the cached runs {source})" if source else "") + ". Every new ego contact "
               "(the events counted in ego_collision_events) is classified by `hybrid_planner_ros/eval/contacts.py`; the rules "
               "are in docs/evaluation.md, \"Contacts: who hit whom\". Thresholds: "
               + ", ".join(f"{k} = {v:g}" for k, v in thresholds.items()) + ".", "",

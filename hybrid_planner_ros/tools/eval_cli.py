@@ -283,8 +283,9 @@ def cmd_contacts(session: Session) -> dict:
     labels = {s.name: s.label for s in specs}
     guided = [s.name for s in specs if s.guidance != "none"]
     tallies = {name: tally for name, (_, tally) in study.items()}
+    source = f"{Path(a.cache) / session.random_study}/<configuration>.json"
     (session.out / "contacts.md").write_text(report.contacts_markdown(tallies, labels, guided, session.command, a.seed, session.guidance,
-                                                                      THRESHOLDS))
+                                                                      THRESHOLDS, source))
     plots.plot_contacts(session.out / "contacts.png", f"Ego contacts on {session.track_label} ({session.command}, seed {a.seed})",
                         session.ref, [(labels[name], rows) for name, (rows, _) in study.items()])
     report.merge_results(session.out / "results.json", {**session.base_sections(), "contacts": tallies,
