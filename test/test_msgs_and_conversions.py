@@ -106,3 +106,41 @@ def test_game_states_from_messages_survive_nan_frenet_fields(yas):
     bad_pose.pose.position.x, bad_pose.frenet_valid = float("nan"), False
     agents, skipped = agent_states_from_msg(VehicleStateArray(states=[good, bad_s, bad_pose]), yas)
     assert len(agents) == 2 and skipped == ["opp3"]
+
+
+@pytest.mark.parametrize("frame", ["", "m", "map", "mapp", "odom1", "abcdefgh", "world_frame_x"])
+@pytest.mark.parametrize("n", [0, 1, 2, 126])
+def test_path_bytes_interoperate_with_rclpy_serialisation(frame, n):
+    """Every alignment case: our bytes deserialise to the same Path in rclpy, rclpy's bytes read back as arrays."""
+    from nav_msgs.msg import Path
+
+    from hybrid_planner_ros.nodes.cdr import path_cdr, path_points_from_cdr
+    from hybrid_planner_ros.nodes.conversions import xy_to_path
+
+    rng = np.random.default_rng(n + len(frame))
+    x, y, yaw = rng.normal(size=(3, n)) * 100.0
+    msg = xy_to_path(x, y, yaw, frame, Time(sec=12, nanosec=345))
+    ours = path_cdr(x, y, yaw, frame, 12, 345)
+    assert deserialize_message(ours, Path) == msg
+    points = path_points_from_cdr(serialize_message(msg))
+    assert (points.frame_id, points.sec, points.nanosec) == (frame, 12, 345)
+    np.testing.assert_array_equal(points.x_m, x)
+    np.testing.assert_array_equal(points.y_m, y)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (points.yaw_rad - yaw))), 0.0, atol=1e-12)
+
+
+def test_path_bytes_with_mixed_pose_frames_and_garbage():
+    from nav_msgs.msg import Path
+    from std_msgs.msg import Header
+
+    from hybrid_planner_ros.nodes.cdr import path_points_from_cdr
+    from hybrid_planner_ros.nodes.conversions import path_points_from_bytes, xy_to_path
+
+    msg = xy_to_path(np.arange(3.0), np.ones(3), np.zeros(3), "map", Time(sec=1))
+    msg.poses[2].header = Header(frame_id="a_longer_frame")  # xy_to_path shares one Header object
+    data = serialize_message(msg)
+    assert path_points_from_cdr(data) is None  # the array reader declines ...
+    np.testing.assert_array_equal(path_points_from_bytes(data).x_m, [0.0, 1.0, 2.0])  # ... and rclpy reads it
+    for garbage in (b"", b"\x00\x01\x00\x00", b"\x00\x01\x00\x00\x01\x02\x03", serialize_message(Path())[:-2]):
+        with pytest.raises(ValueError):
+            path_points_from_bytes(garbage)

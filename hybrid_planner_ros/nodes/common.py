@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import signal
 import sys
+import time
+from pathlib import Path
 from typing import Any, Callable
 
 import rclpy
@@ -16,6 +20,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.settings import ParamSpec, build, node_defaults, specs
 
+# How often a node that holds a state for its inputs re-checks whether the wait ran out (only while it holds one).
+WAIT_CHECK_S = 0.005
 # Track topics: reliable and latched, so a subscriber that starts late still gets them.
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # State, IRP and trajectories: only the newest matters.
@@ -140,9 +146,11 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     signal.signal(signal.SIGINT, lambda *_: None)
     rclpy.init(args=args)
     node = None
+    profile = _profiler()
     try:
         node = factory()
-        (body or rclpy.spin)(node)
+        with profile:
+            (body or rclpy.spin)(node)
     except NodeStartupError as err:
         print(f"{name}: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, whatever the cause
         return 1
@@ -156,4 +164,25 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        _dump_profile(profile, name)
     return 0
+
+
+PROFILE_DIR_ENV = "HYBRID_PROFILE_DIR"
+
+
+def _profiler():
+    """A cProfile.Profile over the node's spin when $HYBRID_PROFILE_DIR is set (scripts/graph_profile.py), else a
+    context that does nothing."""
+    if not os.environ.get(PROFILE_DIR_ENV):
+        return contextlib.nullcontext()
+    import cProfile
+
+    return cProfile.Profile(time.process_time)  # CPU time: what each process costs the machine
+
+
+def _dump_profile(profile, name: str) -> None:
+    if os.environ.get(PROFILE_DIR_ENV) and not isinstance(profile, contextlib.nullcontext):
+        directory = Path(os.environ[PROFILE_DIR_ENV])
+        directory.mkdir(parents=True, exist_ok=True)
+        profile.dump_stats(str(directory / f"{name}.prof"))

@@ -9,10 +9,12 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
 from hybrid_planner_msgs.msg import Prediction, PredictionArray, Track, Trajectory, TrajectoryPoint, VehicleState, VehicleStateArray
 from nav_msgs.msg import Odometry, Path
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hybrid_planner_ros.game.irp import AgentState
+from hybrid_planner_ros.nodes.cdr import PathPoints, path_cdr, path_points_from_cdr
 from hybrid_planner_ros.game.providers import wrap_angle
 from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
 from hybrid_planner_ros.planning.types import IRP, CheckCounts, FrenetState, PlanResult, Predictions
@@ -90,16 +92,33 @@ def states_to_frenet(msg: VehicleStateArray, ref: Reference) -> tuple[list[str],
     return ids, states, skipped
 
 
-def path_to_irp(msg: Path, ref: Reference) -> IRP:
+def path_points(msg: Path) -> PathPoints:
+    """A Path message's stamp, frame and poses as arrays (what cdr.path_points_from_cdr reads from bytes)."""
+    x = np.array([p.pose.position.x for p in msg.poses])
+    y = np.array([p.pose.position.y for p in msg.poses])
+    yaw = np.array([quaternion_to_yaw(p.pose.orientation) for p in msg.poses])
+    return PathPoints(msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id, x, y, yaw)
+
+
+def path_points_from_bytes(data: bytes) -> PathPoints:
+    """A raw subscription's Path bytes as PathPoints: the array reader, or rclpy's deserialiser for a Path whose
+    poses carry headers of different lengths. Raises ValueError for bytes that are not a Path."""
+    points = path_points_from_cdr(data)
+    if points is None:
+        points = path_points(deserialize_message(data, Path))
+    return points
+
+
+def path_to_irp(msg: Path | PathPoints, ref: Reference) -> IRP:
     """IRP d(s) from a Path of poses along the race line (each projected with the previous s as hint).
 
     s is unwrapped across the start/finish line; poses that do not advance s are dropped. Raises
     ValueError for fewer than two usable poses.
     """
-    if len(msg.poses) < 2:
-        raise ValueError(f"IRP path needs at least 2 poses, got {len(msg.poses)}")
-    x = np.array([p.pose.position.x for p in msg.poses])
-    y = np.array([p.pose.position.y for p in msg.poses])
+    points = msg if isinstance(msg, PathPoints) else path_points(msg)
+    if points.x_m.size < 2:
+        raise ValueError(f"IRP path needs at least 2 poses, got {points.x_m.size}")
+    x, y = points.x_m, points.y_m
     s0, _ = ref.to_frenet(x[:1], y[:1])
     # Consecutive poses are close: the first pose's s, advanced by the path length so far, is a good hint.
     hint = s0[0] + np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
@@ -142,6 +161,11 @@ def plan_to_trajectory_msg(result: PlanResult, agent_id: str, frame_id: str, sta
 
 def plan_to_path(result: PlanResult, frame_id: str, stamp: Time) -> Path:
     return xy_to_path(result.x_m, result.y_m, result.yaw_rad, frame_id, stamp)
+
+
+def plan_to_path_bytes(result: PlanResult, frame_id: str, stamp: Time) -> bytes:
+    """plan_to_path's message as CDR bytes, for a raw publish (cdr module doc: a fraction of the cost)."""
+    return path_cdr(result.x_m, result.y_m, result.yaw_rad, frame_id, stamp.sec, stamp.nanosec)
 
 
 def yaw_to_quaternion(yaw_rad: float) -> Quaternion:

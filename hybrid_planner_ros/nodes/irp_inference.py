@@ -27,10 +27,10 @@ from hybrid_planner_ros.game.guidance import GuidanceConfig, GuidanceEngine
 from hybrid_planner_ros.game.inference import AscentConfig
 from hybrid_planner_ros.game.irp import IRPConfig
 from hybrid_planner_ros.game.model import GameModel
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.conversions import (
-    agent_state_from_pose, agent_states_from_msg, pose_from_odometry, pose_from_vehicle_state, s_to_stamp, stamp_to_s, track_msg_to_reference,
-    xy_to_path)
+    agent_state_from_pose, agent_states_from_msg, pose_from_odometry, pose_from_vehicle_state, s_to_stamp, stamp_to_s, track_msg_to_reference)
+from hybrid_planner_ros.nodes.cdr import path_cdr
 from hybrid_planner_ros.paths import default_model_path
 from hybrid_planner_ros.settings import setting
 
@@ -89,8 +89,10 @@ class IRPInference(Node):
         if not own.sync_state:
             self.create_timer(1.0 / own.rate_hz, self.on_tick)
         else:
-            # Wall clock: the sim clock stands still while the simulator waits for the graph.
-            self.create_timer(0.005, self.compute_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            # Event-driven (the ego and opponents callbacks try); this timer only ends a wait that ran out. It
+            # runs only while a tick is pending, on the wall clock: the sim clock stands still meanwhile.
+            self.wait_timer = self.create_timer(WAIT_CHECK_S, self.compute_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.wait_timer.cancel()
         mode = "race line only" if own.raceline_only else f"model {own.model_file or default_model_path()}"
         self.get_logger().info(f"IRP at {own.rate_hz:g} Hz, {mode}")
 
@@ -124,6 +126,8 @@ class IRPInference(Node):
         if self.settings.node.sync_state and _on_grid(pose["t_s"], self.settings.node.rate_hz):
             self.pending, self.pending_since = pose, time.monotonic()
             self.compute_when_ready()
+            if self.pending is not None:
+                self.wait_timer.reset()
 
     def compute_when_ready(self) -> None:
         """Lockstep: compute the pending tick once the opponents of its instant are in (or the wait ran out),
@@ -139,6 +143,7 @@ class IRPInference(Node):
             self.get_logger().warn(f"no opponents for t = {pose['t_s']:.2f} s after {waited:.2f} s: using the last ones",
                                    throttle_duration_sec=THROTTLE_S)
         self.pending = None
+        self.wait_timer.cancel()
         self.ego = pose
         self.compute_and_publish()
 
@@ -190,7 +195,8 @@ class IRPInference(Node):
         params.solve_time_ms = (time.perf_counter() - started) * 1e3
         self.last_computed_t_s = t_s
         path = guidance.irp
-        self.irp_pub.publish(xy_to_path(path.x_m, path.y_m, path.yaw_rad, self.settings.node.frame_id, stamp))
+        # As CDR bytes (nodes/cdr.py): a Path of Python objects per pose took milliseconds per IRP.
+        self.irp_pub.publish(path_cdr(path.x_m, path.y_m, path.yaw_rad, self.settings.node.frame_id, stamp.sec, stamp.nanosec))
         self.strategy_pub.publish(params)
 
 

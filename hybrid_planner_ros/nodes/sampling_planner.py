@@ -25,11 +25,13 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
+from hybrid_planner_ros.nodes.cdr import PathPoints
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.conversions import (
     frenet_from_pose,
+    path_points_from_bytes,
     path_to_irp,
-    plan_to_path,
+    plan_to_path_bytes,
     plan_to_trajectory_msg,
     pose_from_odometry,
     pose_from_vehicle_state,
@@ -88,7 +90,7 @@ class SamplingPlannerNode(Node):
         self.reference = None
         self.planner: SamplingPlanner | None = None
         self.planner_version = -1
-        self.irp_msg: Path | None = None
+        self.irp_msg: PathPoints | None = None
         self.irp = None
         self.strategy: StrategyParams | None = None
         self.predictions: PredictionArray | None = None
@@ -102,7 +104,7 @@ class SamplingPlannerNode(Node):
             self.create_subscription(Odometry, "ego/odom", lambda m: self.on_pose(pose_from_odometry(m)), LATEST_QOS)
         else:
             self.create_subscription(VehicleState, "ego/state", lambda m: self.on_pose(pose_from_vehicle_state(m)), LATEST_QOS)
-        self.create_subscription(Path, "irp", self.on_irp, LATEST_QOS)
+        self.create_subscription(Path, "irp", self.on_irp, LATEST_QOS, raw=True)  # read as arrays (nodes/cdr.py)
         self.create_subscription(StrategyParams, "strategy", self.on_strategy, LATEST_QOS)
         self.create_subscription(PredictionArray, "predictions", self.on_predictions, LATEST_QOS)
         self.create_subscription(VehicleStateArray, "opponents", self.on_opponents, LATEST_QOS)
@@ -113,8 +115,11 @@ class SamplingPlannerNode(Node):
         if not self.lockstep:
             self.create_timer(1.0 / own.plan_rate_hz, self.on_timer)
         else:
-            # Wall clock: with use_sim_time the sim clock stands still while the simulator waits for us.
-            self.create_timer(0.005, self.plan_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            # Planning is event-driven (each input's callback tries); this timer only ends a wait that ran out.
+            # It runs only while a state is held, on the wall clock: the sim clock stands still while the
+            # simulator waits for us.
+            self.wait_timer = self.create_timer(WAIT_CHECK_S, self.plan_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.wait_timer.cancel()
 
     @property
     def hybrid(self) -> bool:
@@ -145,12 +150,18 @@ class SamplingPlannerNode(Node):
         self.get_logger().info(f"planning on track '{self.reference.name}' ({self.reference.length_m:.1f} m), "
                                f"{self.settings.node.mode} planner, w_strat = {w:g}{schedule}")
 
-    def on_irp(self, msg: Path) -> None:
-        self.irp_msg, self.irp = msg, None  # converted lazily, once per message, when a plan needs it
+    def on_irp(self, data: bytes) -> None:
+        try:
+            points = path_points_from_bytes(data)
+        except ValueError as err:
+            self.get_logger().error(f"ignoring an IRP that is not a Path: {err}", throttle_duration_sec=THROTTLE_S)
+            return
+        self.irp_msg, self.irp = points, None  # projected onto the track lazily, once per message, when a plan needs it
         self.plan_when_ready()
 
     def on_strategy(self, msg: StrategyParams) -> None:
         self.strategy = msg
+        self.plan_when_ready()
 
     def on_predictions(self, msg: PredictionArray) -> None:
         self.predictions = msg
@@ -165,6 +176,8 @@ class SamplingPlannerNode(Node):
         self.held_since = time.monotonic()
         if self.lockstep:
             self.plan_when_ready()
+            if self.pending_pose is not None:
+                self.wait_timer.reset()
 
     def missing_inputs(self, t_s: float) -> list[str]:
         """Inputs a held lockstep state still waits for (none when waiting is off)."""
@@ -193,6 +206,7 @@ class SamplingPlannerNode(Node):
                 return
             self.get_logger().warn(f"planning without up-to-date {' and '.join(missing)} after {waited:.2f} s", throttle_duration_sec=THROTTLE_S)
         self.pending_pose = None
+        self.wait_timer.cancel()
         self.plan_and_publish(pose)
 
     def on_timer(self) -> None:
@@ -302,7 +316,7 @@ class SamplingPlannerNode(Node):
         elapsed_ms = (time.perf_counter() - started) * 1e3
         own = self.settings.node
         self.traj_pub.publish(plan_to_trajectory_msg(result, own.agent_id, own.frame_id, stamp, elapsed_ms))
-        self.path_pub.publish(plan_to_path(result, own.frame_id, stamp))
+        self.path_pub.publish(plan_to_path_bytes(result, own.frame_id, stamp))
 
 
 def _as_new(msg, t_s: float) -> bool:
