@@ -219,3 +219,45 @@ def test_paired_difference_to_the_baseline_cancels_what_the_episodes_share():
     assert diff["avg_delta_p_diff"] == 1.0 and diff["avg_delta_p_diff_ci95"] == [1.0, 1.0]
     other = {"episodes": [dict(e, seed=e["seed"] + 1) for e in better["episodes"]]}
     assert paired_difference(other, base, 500, 0) is None  # not the same episodes: no paired comparison
+
+
+def test_study_decision_follows_the_pre_registered_rule():
+    from hybrid_planner_ros.eval.studies import study_decision
+
+    base = {"episodes": [_entry(k, k % 3 == 0, 0) for k in range(30)]}  # 10 collisions
+    better = {"episodes": [_entry(k, False, 1) for k in range(30)]}
+    base_contacts = [{"episode": k, "at_fault": k % 6 == 0} for k in range(0, 30, 3)]  # 5 episodes at fault
+    decision = study_decision(base, better, base_contacts, [], 500, 0)
+    assert decision["fewer_collisions"] and decision["higher_avg_delta_p"] and decision["fewer_at_fault_collisions"]
+    assert decision["collisions_change_pct"] == -100.0
+    assert decision["at_fault_collisions"] == {"baseline": 5, "default": 0, "diff": -5, "diff_ci95": decision["at_fault_collisions"]["diff_ci95"]}
+    same = study_decision(base, base, base_contacts, base_contacts, 500, 0)
+    assert not (same["fewer_collisions"] or same["higher_avg_delta_p"] or same["fewer_at_fault_collisions"])
+    with pytest.raises(ValueError, match="same episodes"):
+        study_decision(base, {"episodes": [dict(e, seed=0) for e in better["episodes"]]}, [], [], 500, 0)
+
+
+def test_cli_study_runs_the_two_rows_and_writes_the_decision(tmp_path):
+    from hybrid_planner_ros.tools.eval_cli import main
+
+    args = ["study", "--episodes", "2", "--duration", "2", "--guidance", "fixed", "--bootstrap", "200", "--quiet",
+            "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "out")]
+    assert main(args) == 0
+    study = tmp_path / "out" / "study"
+    for name in ("study.md", "results.json", "contacts.md", "contacts.png"):
+        assert (study / name).is_file(), name
+    doc = json.loads((study / "results.json").read_text())
+    assert list(doc["study"]["rows"]) == ["w0", "schedule"] and doc["episodes"] == 2
+    assert {"fewer_collisions", "higher_avg_delta_p", "at_fault_collisions"} <= set(doc["study"]["decision"])
+    assert "hybrid-eval study" in (study / "study.md").read_text()
+    assert sorted(p.name for p in (tmp_path / "cache").glob("*/*.json")) == ["schedule.json", "w0.json"]
+
+
+def test_a_set_larger_than_the_configured_one_is_a_new_draw_of_that_size():
+    from hybrid_planner_ros.eval.studies import StudyOptions, scenario_set
+
+    ref, vehicle = cached_reference("YasMarina"), cached_vehicle()
+    small = scenario_set(ref, vehicle, "random", StudyOptions("game", 10.0, episodes=3))
+    assert [s.name for s in small] == [s.name for s in randomized_scenarios(ref, vehicle)[:3]]
+    large = scenario_set(ref, vehicle, "random", StudyOptions("game", 10.0, episodes=250))
+    assert len(large) == 250 and len({s.name for s in large}) == 250

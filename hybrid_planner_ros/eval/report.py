@@ -206,3 +206,27 @@ def contacts_markdown(tallies: dict, labels: dict, guided: Sequence[str], comman
             lines.append(f"| {labels.get(name, name)} | {_af(s)} | {_af(rest)} |")
     lines += ["", "Figure: `contacts.png` (each contact at the ego's position on the track: colour = fault, marker = kind)."]
     return "\n".join(lines) + "\n"
+
+
+def study_markdown(rows: dict, decision: dict, labels: dict, command: str, seed: int, guidance: str, resamples: int) -> str:
+    """The pre-registered study (docs/evaluation.md, "The 1000-episode study"): both rows and the decision."""
+    lines = _header("The pre-registered study: the shipped default against the baseline", command, seed, guidance)
+    lines += ["| ego | episodes | collisions (episodes with an ego contact) | at-fault collisions | ego contacts | avg dP | overtakes / positions lost |",
+              "|---|---|---|---|---|---|---|"]
+    faults = {"w0": decision["at_fault_collisions"]["baseline"], "schedule": decision["at_fault_collisions"]["default"]}
+    for name, r in rows.items():
+        lines.append(f"| {labels.get(name, name)} | {r['episodes']} | {r['collisions']} {_ci(r['collisions_ci95'], 0)} | {faults[name]} | "
+                     f"{r['ego_collision_events']} | {r['avg_delta_p']:+.3f} {_ci(r['avg_delta_p_ci95'], 3)} | {r['overtakes']} / {r['positions_lost']} |")
+    d = decision
+    af = d["at_fault_collisions"]
+    change = "" if d["collisions_change_pct"] is None else f" ({d['collisions_change_pct']:+.1f} %)"
+    lines += ["", f"Paired differences, shipped default minus baseline, on the same episodes (95 % paired bootstrap, {resamples} resamples):", "",
+              "| quantity | difference | 95 % CI | verdict (pre-registered rule) |", "|---|---|---|---|",
+              f"| collisions | {d['collisions_diff']:+d}{change} | {_ci(d['collisions_diff_ci95'], 0)} | "
+              f"{'fewer (CI below 0)' if d['fewer_collisions'] else 'not fewer (CI reaches 0 or above)'} |",
+              f"| at-fault collisions | {af['diff']:+d} | {_ci(af['diff_ci95'], 0)} | "
+              f"{'fewer (CI below 0)' if d['fewer_at_fault_collisions'] else 'not fewer (CI reaches 0 or above)'} |",
+              f"| avg dP | {d['avg_delta_p_diff']:+.3f} | {_ci(d['avg_delta_p_diff_ci95'], 3)} | "
+              f"{'higher (CI above 0)' if d['higher_avg_delta_p'] else 'not higher (CI reaches 0 or below)'} |",
+              "", "Who hit whom for both rows: `contacts.md`, `contacts.png` in this folder."]
+    return "\n".join(lines) + "\n"

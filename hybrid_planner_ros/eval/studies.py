@@ -88,6 +88,48 @@ def random_specs(opts: StudyOptions) -> list[EvalSpec]:
     return [specs["w0"], specs[weight_name(opts.w_default)]]
 
 
+STUDY_CONFIGS = ("w0", "schedule")  # the pre-registered comparison (docs/evaluation.md, "The 1000-episode study")
+
+
+def study_specs(opts: StudyOptions) -> list[EvalSpec]:
+    """The baseline and the shipped default (the schedule at w_max = w_default), the study's two rows."""
+    specs = {s.name: s for s in ablation_specs(opts)}
+    return [specs[name] for name in STUDY_CONFIGS]
+
+
+def study_decision(baseline: dict, default: dict, baseline_contacts: Sequence[dict], default_contacts: Sequence[dict],
+                   resamples: int, seed: int) -> dict:
+    """The pre-registered decision on two configuration documents over the same episodes and their classified
+    contacts (eval.contacts.classified_contacts): the paired differences default - baseline of collisions
+    (episodes with an ego contact), at-fault collisions (episodes with an at-fault ego contact) and average dP,
+    each with its paired 95 % bootstrap interval, and the verdicts: fewer (at-fault) collisions iff the
+    interval lies below 0, higher dP iff it lies above 0."""
+    paired = paired_difference(default, baseline, resamples, seed)
+    if paired is None:
+        raise ValueError("the two configurations were not run on the same episodes")
+    n = len(baseline["episodes"])
+
+    def at_fault(rows: Sequence[dict]) -> np.ndarray:
+        flags = np.zeros(n)
+        for r in rows:
+            if r["at_fault"]:
+                flags[r["episode"]] = 1.0
+        return flags
+
+    f1, f0 = at_fault(default_contacts), at_fault(baseline_contacts)
+    base_collisions = int(sum(e["metrics"]["ego_collided"] for e in baseline["episodes"]))
+    out = {
+        **paired,
+        "at_fault_collisions": {"baseline": int(f0.sum()), "default": int(f1.sum()), "diff": int(f1.sum() - f0.sum()),
+                                "diff_ci95": list(bootstrap_ci(f1 - f0, "sum", resamples, 0.95, seed))},
+        "collisions_change_pct": round(100.0 * paired["collisions_diff"] / base_collisions, 1) if base_collisions else None,
+    }
+    out["fewer_collisions"] = out["collisions_diff_ci95"][1] < 0
+    out["fewer_at_fault_collisions"] = out["at_fault_collisions"]["diff_ci95"][1] < 0
+    out["higher_avg_delta_p"] = out["avg_delta_p_diff_ci95"][0] > 0
+    return out
+
+
 def scenario_set(ref, vehicle, name: str, opts: StudyOptions) -> list[Scenario]:
     """'T1', 'T5' (one scenario each) or 'random' (the first opts.episodes of the randomized set)."""
     settings = load_scenario_settings()
@@ -96,10 +138,12 @@ def scenario_set(ref, vehicle, name: str, opts: StudyOptions) -> list[Scenario]:
     elif name == "T5":
         scenarios = [t5_defence(ref, vehicle, settings.t5)]
     elif name == "random":
-        full = randomized_scenarios(ref, vehicle, settings.random)
-        if not 1 <= opts.episodes <= len(full):
-            raise ValueError(f"episodes must be in [1, {len(full)}], got {opts.episodes}")
-        scenarios = full[:opts.episodes]
+        if opts.episodes < 1:
+            raise ValueError(f"episodes must be >= 1, got {opts.episodes}")
+        # Up to the configured size, the first episodes of that set; beyond it, a set of exactly that many
+        # (the grid positions are balanced over the whole set, so a larger set is a new draw, not an extension).
+        size = max(settings.random.n_episodes, opts.episodes)
+        scenarios = randomized_scenarios(ref, vehicle, replace(settings.random, n_episodes=size))[:opts.episodes]
     else:
         raise ValueError(f"unknown scenario set {name!r}")
     if opts.duration_s > 0:

@@ -6,6 +6,8 @@
                             the scale of the cost terms
     hybrid-eval runtime     the runtime tables and histograms of the cached runs (runs what is missing)
     hybrid-eval contacts    who hit whom: every ego contact of the cached randomized-set runs by kind, fault and lap zone
+    hybrid-eval study       the pre-registered comparison: baseline vs the shipped default, paired decision, who hit whom
+                            (docs/evaluation.md; run it with --episodes 1000)
     hybrid-eval all         scenarios + ablation + contacts (everything above)
     hybrid-eval estimate    time a few episodes and project the wall time of `all`
 
@@ -265,8 +267,7 @@ def cmd_runtime(session: Session) -> dict:
 
 def cmd_contacts(session: Session) -> dict:
     """Classify the ego contacts of every configuration whose randomized-set run is cached (runs nothing)."""
-    from hybrid_planner_ros.eval import plots, report
-    from hybrid_planner_ros.eval.contacts import THRESHOLDS, study_contacts
+    from hybrid_planner_ros.eval import report
     from hybrid_planner_ros.eval.studies import ablation_specs, scenario_set
 
     a = session.args
@@ -276,6 +277,18 @@ def cmd_contacts(session: Session) -> dict:
     if not docs:
         raise CliError(f"no complete cached run of the randomized set in {a.cache}/{session.random_study}; run `hybrid-eval ablation` "
                        "(or --only w0,schedule) with the same --episodes/--duration first")
+    study = _write_contacts(session, docs, specs, session.out)
+    tallies = {name: tally for name, (_, tally) in study.items()}
+    report.merge_results(session.out / "results.json", {**session.base_sections(), "contacts": tallies,
+                                                         "commands": {"contacts": session.command}})
+    return {"contacts": tallies}
+
+
+def _write_contacts(session: Session, docs: dict, specs, out: Path) -> dict:
+    """contacts.md and contacts.png of ``docs`` in ``out``; returns eval.contacts.study_contacts of them."""
+    from hybrid_planner_ros.eval import plots, report
+    from hybrid_planner_ros.eval.contacts import THRESHOLDS, study_contacts
+
     try:
         study = study_contacts(docs, session.ref, session.vehicle.length_m, session.vehicle.width_m)
     except ValueError as err:
@@ -283,14 +296,39 @@ def cmd_contacts(session: Session) -> dict:
     labels = {s.name: s.label for s in specs}
     guided = [s.name for s in specs if s.guidance != "none"]
     tallies = {name: tally for name, (_, tally) in study.items()}
-    source = f"{Path(a.cache) / session.random_study}/<configuration>.json"
-    (session.out / "contacts.md").write_text(report.contacts_markdown(tallies, labels, guided, session.command, a.seed, session.guidance,
-                                                                      THRESHOLDS, source))
-    plots.plot_contacts(session.out / "contacts.png", f"Ego contacts on {session.track_label} ({session.command}, seed {a.seed})",
-                        session.ref, [(labels[name], rows) for name, (rows, _) in study.items()])
-    report.merge_results(session.out / "results.json", {**session.base_sections(), "contacts": tallies,
-                                                         "commands": {"contacts": session.command}})
-    return {"contacts": tallies}
+    source = f"{Path(session.args.cache) / session.random_study}/<configuration>.json"
+    (out / "contacts.md").write_text(report.contacts_markdown(tallies, labels, guided, session.command, session.args.seed, session.guidance,
+                                                              THRESHOLDS, source))
+    plots.plot_contacts(out / "contacts.png", f"Ego contacts on {session.track_label} ({session.command}, seed {session.args.seed})",
+                        session.ref, [(labels[name], rows) for name, (rows, _) in study.items() if name in labels])
+    return study
+
+
+def cmd_study(session: Session) -> dict:
+    """The pre-registered comparison (docs/evaluation.md): the baseline and the shipped default on --episodes
+    episodes of the randomized set, the paired decision, and who hit whom; written to <out>/study."""
+    from hybrid_planner_ros.eval import report
+    from hybrid_planner_ros.eval.studies import scenario_set, set_summary, study_decision, study_specs
+
+    a = session.args
+    specs = study_specs(session.opts)
+    scenarios = scenario_set(session.ref, session.vehicle, "random", session.opts)
+    docs = {spec.name: session.run(session.random_study, spec, scenarios, cached_only=a.cached) for spec in specs}
+    missing = [name for name, doc in docs.items() if doc is None]
+    if missing:
+        raise CliError(f"no complete cached run of {', '.join(missing)} (--cached): run `hybrid-eval study` without --cached")
+    out = session.out / "study"
+    out.mkdir(parents=True, exist_ok=True)
+    contacts = _write_contacts(session, docs, specs, out)
+    base, default = (spec.name for spec in specs)
+    rows = {spec.name: set_summary(docs[spec.name], spec, a.bootstrap, a.seed) for spec in specs}
+    decision = study_decision(docs[base], docs[default], contacts[base][0], contacts[default][0], a.bootstrap, a.seed)
+    labels = {s.name: s.label for s in specs}
+    (out / "study.md").write_text(report.study_markdown(rows, decision, labels, session.command, a.seed, session.guidance, a.bootstrap))
+    report.merge_results(out / "results.json", {**session.base_sections(), "episodes": a.episodes, "study": {"rows": rows, "decision": decision},
+                                                "contacts": {name: tally for name, (_, tally) in contacts.items()},
+                                                "commands": {"study": session.command}, "wall_time_s": dict(session.walls)})
+    return {"rows": rows, "decision": decision}
 
 
 def cmd_all(session: Session) -> dict:
@@ -342,7 +380,7 @@ def _is_extra(spec) -> bool:
 
 
 COMMANDS = {"scenarios": cmd_scenarios, "random": cmd_random, "ablation": cmd_ablation, "runtime": cmd_runtime, "contacts": cmd_contacts,
-            "all": cmd_all, "estimate": cmd_estimate}
+            "study": cmd_study, "all": cmd_all, "estimate": cmd_estimate}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -351,7 +389,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("command", choices=sorted(COMMANDS))
     parser.add_argument("--track", default="YasMarina", help="vendored track name or centre-line CSV path (default YasMarina)")
     parser.add_argument("--seed", type=int, default=0, help="episode seeds (SeedSequence children) and bootstrap seed (default 0)")
-    parser.add_argument("--episodes", type=int, default=200, help="first N episodes of the randomized set (default 200)")
+    parser.add_argument("--episodes", type=int, default=200,
+                        help="first N episodes of the randomized set; beyond its size in config/scenarios.yaml, a set of N (default 200)")
     parser.add_argument("--duration", type=float, default=0.0, help="override every episode's duration [s] (0: the scenario's)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--guidance", choices=("game", "fixed"), default="game",
@@ -371,7 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", default="docs/results", help="results folder (default docs/results; other tracks: <out>/<track>)")
     parser.add_argument("--force", action="store_true", help="rerun configurations even when cached")
     parser.add_argument("--cached", action="store_true",
-                        help="ablation/random: run nothing, report the configurations whose cache is complete (the rest as not run)")
+                        help="ablation/random/study: run nothing, report the configurations whose cache is complete (the rest as not run)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 
