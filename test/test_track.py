@@ -195,3 +195,16 @@ def test_vehicle_yaml_errors(tmp_path):
 def test_centerline_dataclass_is_plain_arrays():
     centre = load_centerline(vendored_paths("Monza")[0])
     assert isinstance(centre, Centerline) and centre.x_m.shape == centre.w_left_m.shape
+
+
+def test_reference_at_gives_the_methods_values_bit_for_bit():
+    from hybrid_planner_ros.sim import cached_reference
+
+    ref = cached_reference("YasMarina")
+    s = np.random.default_rng(2).uniform(-200.0, 2.5 * ref.length_m, 500)
+    d = np.random.default_rng(3).uniform(-5.0, 5.0, 500)
+    at = ref.at(s)
+    np.testing.assert_array_equal(at.interp(ref.kappa_1pm), ref.interp(ref.kappa_1pm, s))
+    np.testing.assert_array_equal(at.heading(), ref.heading(s))
+    for mine, theirs in zip(at.to_cartesian(d), ref.to_cartesian(s, d)):
+        np.testing.assert_array_equal(mine, theirs)

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 from hybrid_planner_ros.planning.types import IRP
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
+from hybrid_planner_ros.track.reference import ReferenceAt
 
 FloatArray = NDArray[np.float64]
 
@@ -185,6 +186,13 @@ def lateral_shift(
     """
     config = config if config is not None else load_irp_config()
     s_grid = np.asarray(s_grid_m, dtype=np.float64)
+    return _lateral_shift(ref, ref.at(s_grid), s_grid, ego, opponents, theta, config)
+
+
+def _lateral_shift(ref: Reference, grid: ReferenceAt, s_grid: FloatArray, ego: AgentState, opponents: Sequence[AgentState],
+                   theta: Theta, config: IRPConfig) -> tuple[FloatArray, FloatArray]:
+    """lateral_shift with the grid's reference lookup (``ref.at(s_grid)``) done by the caller."""
+    w_left, w_right = grid.interp(ref.w_left_m), grid.interp(ref.w_right_m)
     d_raw = np.zeros_like(s_grid)
     if opponents:
         s_i = np.array([o.s_m for o in opponents])
@@ -208,20 +216,20 @@ def lateral_shift(
             room_right = ref.interp(ref.w_right_m, s_i) + d_i
             roomier = np.where(room_left >= room_right, 1.0, -1.0)
             side = np.where(np.abs(rel) >= config.side_deadband_m, np.sign(rel), roomier)
-            w_left = ref.interp(ref.w_left_m, s_grid)
-            w_right = ref.interp(ref.w_right_m, s_grid)
             w_side = np.where(side[:, None] > 0.0, w_left[None, :], w_right[None, :])
             amplitude = np.where(block[:, None], blocking[:, None], side[:, None] * theta.p_amp * w_side)
             d_raw = (amplitude * gauss).sum(axis=0)
-    low, high = clip_bounds(ref, s_grid, config.clip_margin_m)
+    low, high = _bounds(w_left, w_right, config.clip_margin_m)
     return d_raw, np.clip(d_raw, low, high)
 
 
 def clip_bounds(ref: Reference, s_m: FloatArray, margin_m: float) -> tuple[FloatArray, FloatArray]:
     """Lower and upper clip bounds [m] at ``s_m``: -(w_r - margin) and w_l - margin, never past 0."""
-    low = np.minimum(-ref.interp(ref.w_right_m, s_m) + margin_m, 0.0)
-    high = np.maximum(ref.interp(ref.w_left_m, s_m) - margin_m, 0.0)
-    return low, high
+    return _bounds(ref.interp(ref.w_left_m, s_m), ref.interp(ref.w_right_m, s_m), margin_m)
+
+
+def _bounds(w_left: FloatArray, w_right: FloatArray, margin_m: float) -> tuple[FloatArray, FloatArray]:
+    return np.minimum(-w_right + margin_m, 0.0), np.maximum(w_left - margin_m, 0.0)
 
 
 def irp_grid(ego_s_m: float, config: IRPConfig | None = None) -> FloatArray:
@@ -242,11 +250,13 @@ def build_irp(
     """
     if not isinstance(theta, Theta):
         raise ValueError(f"theta must be a Theta, got {type(theta).__name__}")
+    config = config if config is not None else load_irp_config()
     s_grid = irp_grid(ego.s_m, config)
-    d_raw, d_irp = lateral_shift(ref, s_grid, ego, opponents, theta, config)
-    x, y = ref.to_cartesian(s_grid, d_irp)
+    grid = ref.at(s_grid)  # one segment lookup for the widths, the poses, the curvature and the heading
+    d_raw, d_irp = _lateral_shift(ref, grid, s_grid, ego, opponents, theta, config)
+    x, y = grid.to_cartesian(d_irp)
     slope = np.gradient(d_irp, s_grid)
-    kappa = ref.interp(ref.kappa_1pm, s_grid)
-    yaw = ref.heading(s_grid) + np.arctan2(slope, 1.0 - kappa * d_irp)
+    kappa = grid.interp(ref.kappa_1pm)
+    yaw = grid.heading() + np.arctan2(slope, 1.0 - kappa * d_irp)
     yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
     return IRPPath(IRP(s_grid, d_irp), x, y, yaw, d_raw)

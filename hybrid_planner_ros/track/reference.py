@@ -86,6 +86,11 @@ class Reference:
         k, u = self._segment(s_m)
         return values[k] * (1.0 - u) + values[(k + 1) % self.n] * u
 
+    def at(self, s_m: FloatArray) -> "ReferenceAt":
+        """The reference at fixed arc lengths: interp, heading and to_cartesian there with the segment lookup
+        done once (the same arithmetic as the methods above, so the same values)."""
+        return ReferenceAt(self, *self._segment(s_m))
+
     def heading(self, s_m: FloatArray) -> FloatArray:
         """Reference heading at ``s_m`` (blended normal direction, consistent with the Frenet frame)."""
         nx, ny = self._normal(*self._segment(s_m))
@@ -223,3 +228,29 @@ def resample_closed_curve(x_m: FloatArray, y_m: FloatArray, ds_target_m: float) 
     yaw = np.arctan2(d1[:, 1], d1[:, 0])
     kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.hypot(d1[:, 0], d1[:, 1]) ** 3
     return p[:, 0].copy(), p[:, 1].copy(), yaw, kappa, length
+
+
+class ReferenceAt:
+    """Reference.at's result: the segment (k, u) of a set of arc lengths, for several lookups there."""
+
+    def __init__(self, ref: Reference, k: NDArray[np.int64], u: FloatArray) -> None:
+        self.ref, self.k, self.u = ref, k, u
+        self._nxy: tuple[FloatArray, FloatArray] | None = None
+
+    def interp(self, values: FloatArray) -> FloatArray:
+        k, u = self.k, self.u
+        return values[k] * (1.0 - u) + values[(k + 1) % self.ref.n] * u
+
+    def _normal(self) -> tuple[FloatArray, FloatArray]:
+        if self._nxy is None:
+            self._nxy = self.ref._normal(self.k, self.u)
+        return self._nxy
+
+    def heading(self) -> FloatArray:
+        nx, ny = self._normal()
+        return np.arctan2(-nx, ny)
+
+    def to_cartesian(self, d_m: FloatArray) -> tuple[FloatArray, FloatArray]:
+        ref, k, u = self.ref, self.k, self.u
+        nx, ny = self._normal()
+        return ref.x_m[k] + u * ref._seg_dx[k] + d_m * nx, ref.y_m[k] + u * ref._seg_dy[k] + d_m * ny
