@@ -295,5 +295,5 @@ def test_bench_irp_reports_the_json_fields():
 
     out = bench_irp(argparse.Namespace(repeat=3, warmup=1, seed=0, track="YasMarina"))
     assert out["name"] == "irp" and out["opponents"] == 2 and out["iterations"] == 20 and out["n"] == 3
-    assert out["irp_points"] == 126 and out["backend"] == "numpy"
+    assert out["irp_points"] == 126 and out["backend"] == load_ascent_config().backend == "compiled"
     assert 0.0 < out["median_ms"] <= out["p95_ms"] <= out["p99_ms"]

@@ -2,28 +2,37 @@
 features, value and potential networks, their training, and the online ascent theta* = argmax Phi.
 
 See docs/game.md for the equations, the choices made where the paper is vague, and the file formats.
+
+The names below load their submodule on first use (PEP 562), so that importing one light submodule
+(``game.irp`` for AgentState, as every node's message conversions do) does not import torch: that took
+about 2.5 s of every node's start-up.
 """
 
-from hybrid_planner_ros.game.dataset import DATASET_VERSION, GameDataset
-from hybrid_planner_ros.game.features import (
-    N_AGENTS, ROW_KEYS, FeatureLayout, Normaliser, curvature_at, features_from_rows, joint_features, make_rows)
-from hybrid_planner_ros.game.guidance import Guidance, GuidanceConfig, GuidanceEngine, load_guidance_config
-from hybrid_planner_ros.game.inference import AscentConfig, NumpyPotential, SolveResult, load_ascent_config, numpy_potential, seat_agents, solve
-from hybrid_planner_ros.game.irp import (
-    THETA_HIGH, THETA_LOW, THETA_NAMES, THETA_RANGE, AgentState, IRPConfig, IRPPath, Theta, build_irp, clip_bounds,
-    irp_grid, lateral_shift, load_irp_config, wrap_gap)
-from hybrid_planner_ros.game.model import (
-    MODEL_VERSION, POTENTIAL_HIDDEN, VALUE_HIDDEN, GameModel, block_diagonal_potential, mlp)
-from hybrid_planner_ros.game.synthetic import synthetic_dataset
-from hybrid_planner_ros.game.train import (
-    AlphaEstimate, estimate_alpha, loss_reduction_pct, plot_loss, train_potential, train_value, value_theta_gradients)
+import importlib
 
-__all__ = [
-    "DATASET_VERSION", "MODEL_VERSION", "N_AGENTS", "POTENTIAL_HIDDEN", "ROW_KEYS", "THETA_HIGH", "THETA_LOW",
-    "THETA_NAMES", "THETA_RANGE", "VALUE_HIDDEN", "AgentState", "AlphaEstimate", "AscentConfig", "FeatureLayout",
-    "GameDataset", "GameModel", "Guidance", "GuidanceConfig", "GuidanceEngine", "IRPConfig", "IRPPath", "Normaliser", "NumpyPotential", "SolveResult", "Theta",
-    "block_diagonal_potential", "build_irp", "clip_bounds", "curvature_at", "estimate_alpha", "features_from_rows",
-    "irp_grid", "joint_features", "lateral_shift", "load_ascent_config", "load_guidance_config", "load_irp_config", "loss_reduction_pct", "make_rows", "mlp", "numpy_potential",
-    "plot_loss", "seat_agents", "solve", "synthetic_dataset", "train_potential", "train_value",
-    "value_theta_gradients", "wrap_gap",
-]
+_EXPORTS = {
+    "dataset": ("DATASET_VERSION", "GameDataset"),
+    "features": ("N_AGENTS", "ROW_KEYS", "FeatureLayout", "Normaliser", "curvature_at", "features_from_rows", "joint_features", "make_rows"),
+    "guidance": ("Guidance", "GuidanceConfig", "GuidanceEngine", "load_guidance_config"),
+    "inference": ("AscentConfig", "NumpyPotential", "SolveResult", "load_ascent_config", "numpy_potential", "seat_agents", "solve"),
+    "irp": ("THETA_HIGH", "THETA_LOW", "THETA_NAMES", "THETA_RANGE", "AgentState", "IRPConfig", "IRPPath", "Theta", "build_irp", "clip_bounds", "irp_grid", "lateral_shift", "load_irp_config", "wrap_gap"),
+    "model": ("MODEL_VERSION", "POTENTIAL_HIDDEN", "VALUE_HIDDEN", "GameModel", "block_diagonal_potential", "mlp"),
+    "synthetic": ("synthetic_dataset",),
+    "train": ("AlphaEstimate", "estimate_alpha", "loss_reduction_pct", "plot_loss", "train_potential", "train_value", "value_theta_gradients"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
+__all__ = sorted(_MODULE_OF)
+
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

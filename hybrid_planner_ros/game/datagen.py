@@ -47,7 +47,8 @@ from numpy.typing import NDArray
 from hybrid_planner_ros.game.dataset import GameDataset
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, make_rows
 from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, Theta, load_irp_config
-from hybrid_planner_ros.game.providers import FixedThetaIRP, wrap_angle
+from hybrid_planner_ros.angles import wrap_angle
+from hybrid_planner_ros.game.providers import FixedThetaIRP
 
 FloatArray = NDArray[np.float64]
 MANIFEST = "manifest.json"

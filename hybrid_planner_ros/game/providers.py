@@ -26,6 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.game.guidance import Guidance, GuidanceConfig, GuidanceEngine, load_guidance_config
 from hybrid_planner_ros.game.inference import AscentConfig, load_ascent_config
 from hybrid_planner_ros.game.irp import AgentState, IRPConfig, Theta, build_irp, load_irp_config
@@ -33,11 +34,6 @@ from hybrid_planner_ros.game.model import GameModel
 from hybrid_planner_ros.planning.types import IRP
 from hybrid_planner_ros.sim.policies import Observation
 from hybrid_planner_ros.track import Reference
-
-
-def wrap_angle(angle_rad: np.ndarray | float) -> np.ndarray:
-    """Angle wrapped to [-pi, pi) [rad]."""
-    return np.mod(np.asarray(angle_rad, dtype=np.float64) + np.pi, 2.0 * np.pi) - np.pi
 
 
 def observation_agents(ref: Reference, observation: Observation) -> list[AgentState]:

@@ -13,9 +13,9 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
+from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.game.irp import AgentState
 from hybrid_planner_ros.nodes.cdr import PathPoints, path_cdr, path_points_from_cdr
-from hybrid_planner_ros.game.providers import wrap_angle
 from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
 from hybrid_planner_ros.planning.types import IRP, CheckCounts, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.prediction import OpponentPrediction

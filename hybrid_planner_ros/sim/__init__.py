@@ -4,7 +4,8 @@ separating-axis collisions, seeded scenarios and episode metrics (see docs/simul
 from hybrid_planner_ros.sim.config import CollisionMode, ControllerConfig, SimConfig, StartAcceleration, TrackingMode, load_sim_config
 from hybrid_planner_ros.sim.contacts import CONTACT_LOOKBACK_S, ContactEvent
 from hybrid_planner_ros.sim.controller import lookahead_points, tracking_commands
-from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle, slip_angle, step_bicycle, wrap_angle
+from hybrid_planner_ros.angles import wrap_angle
+from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle, slip_angle, step_bicycle
 from hybrid_planner_ros.sim.geometry import pair_indices, penetration_depth, rectangle_clearance, rectangle_corners, separating_axis_overlap
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks, summarize, wrap_distance
 from hybrid_planner_ros.sim.policies import ConstantSpeedPolicy, IRPProvider, Observation, Policy, SamplingPolicy

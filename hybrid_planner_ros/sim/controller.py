@@ -16,7 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.sim.config import ControllerConfig
-from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle, wrap_angle
+from hybrid_planner_ros.angles import wrap_angle
+from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle
 from hybrid_planner_ros.sim.trajectory import TrajectoryBatch
 
 FloatArray = NDArray[np.float64]

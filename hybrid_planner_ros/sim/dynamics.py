@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.vehicle import VehicleParams
 
 FloatArray = NDArray[np.float64]
@@ -80,11 +81,6 @@ class AgentStates:
     def with_values(self, **changes: FloatArray) -> "AgentStates":
         """A copy with some arrays replaced."""
         return replace(self, **changes)
-
-
-def wrap_angle(angle_rad: FloatArray) -> FloatArray:
-    """Angle wrapped into [-pi, pi)."""
-    return np.mod(np.asarray(angle_rad) + np.pi, 2.0 * np.pi) - np.pi
 
 
 def slip_angle(steer_rad: FloatArray, params: BicycleParams) -> FloatArray:

@@ -31,7 +31,8 @@ from hybrid_planner_ros.prediction import predict_opponents
 from hybrid_planner_ros.sim.contacts import CONTACT_LOOKBACK_S, ContactEvent
 from hybrid_planner_ros.sim.config import CollisionMode, SimConfig, StartAcceleration, TrackingMode
 from hybrid_planner_ros.sim.controller import tracking_commands
-from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, slip_angle, step_bicycle, wrap_angle
+from hybrid_planner_ros.angles import wrap_angle
+from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, slip_angle, step_bicycle
 from hybrid_planner_ros.sim.geometry import pair_indices, rectangle_clearance, separating_axis_overlap
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks, wrap_distance
 from hybrid_planner_ros.sim.policies import Observation, Policy
