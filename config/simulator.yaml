@@ -13,7 +13,7 @@ simulator:
     wait_every_step: true        # wait for the ego's answer to every state, not only at replanning steps
     summary_file: ""             # write the episode's metrics as JSON here ("" = do not)
     startup_timeout_s: 60.0      # wall time to wait for the ego planner to appear [s]
-    settle_s: 1.5                # wall time between the planner appearing and the first step [s]
+    settle_s: 1.5                # wall time between the graph being ready and the first step (a recorder's discovery) [s]
     wait_for_topics: ""          # comma-separated topics that need a publisher before the first step, e.g. "irp,predictions"
     sim_config: ""               # core simulator settings; "" = config/sim.yaml
     collision_mode: evaluation   # 'evaluation' (count) or 'data_generation' (penalise speeds)

@@ -208,3 +208,23 @@ def test_reference_at_gives_the_methods_values_bit_for_bit():
     np.testing.assert_array_equal(at.heading(), ref.heading(s))
     for mine, theirs in zip(at.to_cartesian(d), ref.to_cartesian(s, d)):
         np.testing.assert_array_equal(mine, theirs)
+
+
+def test_the_projection_grid_is_cached_on_disk_and_a_bad_cache_file_is_rebuilt(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from hybrid_planner_ros.sim import cached_reference
+
+    monkeypatch.setenv("HYBRID_PLANNER_CACHE", str(tmp_path))
+    base = cached_reference("YasMarina")
+    for old in tmp_path.glob("frenet_grids/*.npy"):  # the race line's own build may have stored others
+        old.unlink()
+    built = replace(base)._lookup_grid()  # a copy has no grid yet
+    (stored,) = (tmp_path / "frenet_grids").glob("*.npy")
+    np.testing.assert_array_equal(np.load(stored), built[2])
+    np.testing.assert_array_equal(replace(base)._lookup_grid()[2], built[2])  # loaded
+    stored.write_bytes(b"not a grid")
+    np.testing.assert_array_equal(replace(base)._lookup_grid()[2], built[2])  # rebuilt
+    x, y = base.to_cartesian(np.array([100.0, 2000.0]), np.array([1.0, -2.0]))
+    s, d = replace(base).to_frenet(x, y)
+    np.testing.assert_allclose(s, [100.0, 2000.0], atol=1e-6)

@@ -34,6 +34,9 @@ from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
 from hybrid_planner_ros.sim.simulator import Simulator
 
 
+MATCH_TIMEOUT_S = 5.0  # wall time to wait for the subscriptions to our topics to match before the first step
+
+
 class SimulatorNode(Node):
     """``executor``: the executor ``run`` spins while it waits (e.g. one shared with the other nodes in a
     test); None = an executor of its own."""
@@ -54,7 +57,7 @@ class SimulatorNode(Node):
                                        "wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning steps")
         self.summary_file = declare(self, "summary_file", "", "write the episode's metrics as JSON here ('' = do not)")
         self.startup_timeout_s = declare(self, "startup_timeout_s", 60.0, "wall time to wait for the ego planner to appear [s]")
-        self.settle_s = declare(self, "settle_s", 1.5, "wall time between the planner appearing and the first step (lets a recorder subscribe) [s]")
+        self.settle_s = declare(self, "settle_s", 1.5, "wall time between the graph being ready and the first step (lets a recorder discover and subscribe) [s]")
         waits = declare(self, "wait_for_topics", "", "comma-separated topics that must have a publisher before the first step "
                         "(e.g. 'irp,predictions': nodes that load a model publish only once it is loaded); empty: none")
         self.wait_for_topics = [t.strip() for t in waits.split(",") if t.strip()]
@@ -129,8 +132,8 @@ class SimulatorNode(Node):
             raise NodeStartupError("the ego planner never answered: is sampling_planner running on this graph?")
 
     def wait_for_graph(self) -> None:
-        """Until the ego planner subscribes to the ego state and publishes trajectories and every topic of
-        ``wait_for_topics`` has a publisher, then ``settle_s``."""
+        """Until the ego planner subscribes to the ego state and publishes trajectories, every topic of
+        ``wait_for_topics`` has a publisher and every subscription to our topics has matched, then ``settle_s``."""
         deadline = time.monotonic() + self.startup_timeout_s
         topic_state, topic_traj = f"{self.ego_id}/state", f"{self.ego_id}/trajectory"
         while not (self.count_subscribers(topic_state) > 0 and self.count_publishers(topic_traj) > 0):
@@ -143,9 +146,24 @@ class SimulatorNode(Node):
                 raise NodeStartupError(f"no publisher of {', '.join(missing)} after {self.startup_timeout_s:.0f} s "
                                        f"(wait_for_topics); is that node running on this graph?")
             self.spin(0.05)
+        # A message published before a subscription has matched is lost, and a lost first state changes the
+        # race: wait until every subscription the graph shows on our topics has matched our publisher. One
+        # that never matches (a QoS it cannot get) is warned about after MATCH_TIMEOUT_S, not waited for.
+        match_deadline = time.monotonic() + MATCH_TIMEOUT_S
+        while unmatched := self.unmatched_topics():
+            if time.monotonic() > match_deadline:
+                self.get_logger().warn(f"subscriptions of {', '.join(unmatched)} not matched after {MATCH_TIMEOUT_S:.0f} s "
+                                       "(incompatible QoS?): starting anyway")
+                break
+            self.spin(0.01)
         end = time.monotonic() + self.settle_s
         while time.monotonic() < end:
             self.spin(0.05)
+
+    def unmatched_topics(self) -> list[str]:
+        """Our topics with subscriptions on the graph that our publisher has not matched yet."""
+        publishers = [self.clock_pub, self.opponents_pub, *self.state_pubs.values(), *self.odom_pubs.values()]
+        return [p.topic_name for p in publishers if p.get_subscription_count() < self.count_subscribers(p.topic_name)]
 
     def run(self) -> dict:
         self.wait_for_graph()

@@ -105,6 +105,8 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         irp["model_file"] = o["model"]
     simulator = {**track, "scenario": o["scenario"], "episode_index": int(o["episode_index"]), "seed": int(o["seed"]),
                  "duration_s": float(o["duration"]), "wait_for_topics": "irp,strategy,predictions"}
+    if o["record"] != "true":
+        simulator["settle_s"] = 0.2  # the settle is for the recorder's discovery; the nodes' subscriptions are waited for
     if o["summary_file"]:
         simulator["summary_file"] = o["summary_file"]
     nodes = [NodeProcess("track_server", track)]

@@ -9,6 +9,8 @@ Cartesian -> Frenet -> Cartesian round trip is exact up to rounding.
 
 from __future__ import annotations
 
+import hashlib
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -135,12 +137,7 @@ class Reference:
     def _coarse_s(self, px: FloatArray, py: FloatArray) -> FloatArray:
         """Arc length of the sample nearest to each point's grid cell (points off the grid: KD-tree)."""
         if self._grid is None:
-            x0, y0 = self.x_m.min() - GRID_PAD_M, self.y_m.min() - GRID_PAD_M
-            nx = int(np.ceil((self.x_m.max() + GRID_PAD_M - x0) / GRID_CELL_M))
-            ny = int(np.ceil((self.y_m.max() + GRID_PAD_M - y0) / GRID_CELL_M))
-            cx, cy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * GRID_CELL_M, y0 + (np.arange(ny) + 0.5) * GRID_CELL_M, indexing="ij")
-            _, idx = self._tree.query(np.column_stack([cx.ravel(), cy.ravel()]), k=1)
-            object.__setattr__(self, "_grid", (x0, y0, np.asarray(idx, dtype=np.int32).reshape(nx, ny)))
+            object.__setattr__(self, "_grid", self._lookup_grid())
         x0, y0, grid = self._grid
         ix = np.floor((px - x0) / GRID_CELL_M).astype(np.int64)
         iy = np.floor((py - y0) / GRID_CELL_M).astype(np.int64)
@@ -150,6 +147,36 @@ class Reference:
         if not np.all(inside):
             idx[~inside] = self._tree.query(np.column_stack([px[~inside], py[~inside]]), k=1)[1]
         return self.s_m[idx]
+
+    def _lookup_grid(self) -> tuple[float, float, NDArray[np.int32]]:
+        """The nearest-sample grid of _coarse_s: loaded from the track cache (track_cache_dir()/frenet_grids,
+        keyed by the reference's samples), else built by the KD-tree (about 0.4 s for Yas Marina, in every node
+        that projects poses, at every start) and stored there."""
+        from hybrid_planner_ros.track.resolve import track_cache_dir
+
+        x0, y0 = self.x_m.min() - GRID_PAD_M, self.y_m.min() - GRID_PAD_M
+        nx = int(np.ceil((self.x_m.max() + GRID_PAD_M - x0) / GRID_CELL_M))
+        ny = int(np.ceil((self.y_m.max() + GRID_PAD_M - y0) / GRID_CELL_M))
+        digest = hashlib.sha256(np.array([GRID_CELL_M, GRID_PAD_M, nx, ny]).tobytes() + self.x_m.tobytes() + self.y_m.tobytes()).hexdigest()
+        path = track_cache_dir() / "frenet_grids" / f"{digest[:24]}.npy"
+        try:
+            grid = np.load(path)
+            if grid.shape == (nx, ny) and grid.dtype == np.int32:
+                return x0, y0, grid
+        except (OSError, ValueError):
+            pass
+        cx, cy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * GRID_CELL_M, y0 + (np.arange(ny) + 0.5) * GRID_CELL_M, indexing="ij")
+        _, idx = self._tree.query(np.column_stack([cx.ravel(), cy.ravel()]), k=1)
+        grid = np.asarray(idx, dtype=np.int32).reshape(nx, ny)
+        try:  # a cache that cannot be written only costs the next start the build
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            with open(tmp, "wb") as f:
+                np.save(f, grid)
+            os.replace(tmp, path)
+        except OSError:
+            pass
+        return x0, y0, grid
 
     def _slide_from_hint(self, px: FloatArray, py: FloatArray, s: FloatArray, steps: int = 4) -> NDArray[np.int64]:
         """Nearest sample index after Newton steps s += e / (1 - kappa d), e the along-track error."""
