@@ -17,6 +17,7 @@ import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
+import numpy as np
 import rclpy
 from hybrid_planner_msgs.msg import Trajectory, VehicleState, VehicleStateArray
 from nav_msgs.msg import Odometry
@@ -97,7 +98,7 @@ class SimulatorNode(Node):
 
     def publish_states(self, t_s: float) -> None:
         stamp = s_to_stamp(t_s)
-        obs = self.sim.observation()
+        obs = self.sim.observation(predict=False)  # the prediction node predicts; the core's is for its own opponents
         opponents = VehicleStateArray(header=Header(frame_id=self.frame_id, stamp=stamp))
         for i, agent in enumerate(self.scenario.agent_ids):
             state = vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i],
@@ -107,7 +108,8 @@ class SimulatorNode(Node):
         # The opponents first: prediction and IRP nodes react to them before the ego state triggers the plan.
         self.opponents_pub.publish(opponents)
         for i, agent in enumerate(self.scenario.agent_ids):
-            self.odom_pubs[agent].publish(odometry_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i]))
+            if self.odom_pubs[agent].get_subscription_count():  # built only for a listener
+                self.odom_pubs[agent].publish(odometry_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i]))
             self.state_pubs[agent].publish(vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i],
                                                              obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)))
 
@@ -171,20 +173,29 @@ class SimulatorNode(Node):
         replan_every = self.config.replan_steps
         wall_start = time.monotonic()
         first_step_unix_s = time.time()  # for start-up figures (hybrid-bench graph); never feeds the episode
+        # Where a step's wall time goes (hybrid-bench graph): publishing, waiting for the ego's answer (every
+        # hop and node behind it), and the core step (the opponents' planning at replanning steps).
+        phases = {"publish": [], "wait_for_trajectory": [], "core_step": []}
         while self.sim.step_count < n_steps and rclpy.ok():
             t_s = self.sim.time_s
+            started = time.perf_counter()
             self.clock_pub.publish(Clock(clock=s_to_stamp(t_s)))
             self.publish_states(t_s)
+            published = time.perf_counter()
             replan = self.sim.step_count % replan_every == 0
             if replan or self.wait_every_step:
                 self.wait_for_trajectory(t_s, use=replan)
             self.spin(0.0)
+            answered = time.perf_counter()
             self.sim.step()
+            for name, seconds in zip(phases, (published - started, answered - published, time.perf_counter() - answered)):
+                phases[name].append(seconds)
         self.clock_pub.publish(Clock(clock=s_to_stamp(self.sim.time_s)))
         self.publish_states(self.sim.time_s)
         summary = {"scenario": self.scenario.name, "seed": self.seed, "wall_s": round(time.monotonic() - wall_start, 2),
                    "first_step_unix_s": first_step_unix_s,
                    "trajectory_timeouts": self.timeouts, "agent_ids": list(self.scenario.agent_ids),
+                   "step_wall_ms": {name: _median_p95_ms(values) for name, values in phases.items()},
                    "metrics": asdict(self.sim.metrics())}
         text = json.dumps(summary)
         self.summary_pub.publish(String(data=text))
@@ -193,6 +204,14 @@ class SimulatorNode(Node):
             Path(self.summary_file).write_text(json.dumps(summary, indent=2) + "\n")
         self.get_logger().info(f"episode done: {text}")
         return summary
+
+
+def _median_p95_ms(seconds: list[float]) -> dict:
+    if not seconds:
+        return {"median": None, "p95": None, "total_s": 0.0}
+    values = np.asarray(seconds) * 1e3
+    return {"median": round(float(np.median(values)), 3), "p95": round(float(np.percentile(values, 95)), 3),
+            "total_s": round(float(values.sum()) / 1e3, 3)}
 
 
 def _run_episode(node: SimulatorNode) -> None:

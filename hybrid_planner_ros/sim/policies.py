@@ -30,7 +30,7 @@ class Observation:
 
     Frenet (race-line frame): s [m] in [0, lap), s_dot [m/s], s_ddot [m/s^2], d [m] (left +), d_dot [m/s],
     d_ddot [m/s^2]. Map: x, y [m], yaw [rad], v [m/s], a [m/s^2]. progress_m [m]: distance along s since the
-    start (laps included). prediction: every agent's predicted motion (row i is agent i).
+    start (laps included). prediction: every agent's predicted motion (row i is agent i; None from Simulator.observation(predict=False)).
     """
 
     time_s: float
@@ -47,7 +47,7 @@ class Observation:
     v_mps: FloatArray
     a_mps2: FloatArray
     progress_m: FloatArray
-    prediction: OpponentPrediction
+    prediction: OpponentPrediction | None
 
     @property
     def n_agents(self) -> int:

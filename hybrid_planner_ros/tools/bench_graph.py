@@ -3,7 +3,10 @@
 Runs `hybrid-race --duration D --no-record` (the shipped default: hybrid with the schedule, T1) in a domain
 of its own and reports the start-up time (from launching hybrid-race to the simulator's first step, which
 needs every node up, the track served and the model loaded), the episode's sim seconds per wall second
-after that, and the trajectory timeouts (which must be 0).
+after that, the trajectory timeouts (which must be 0) and where a step's wall time goes (the simulator's
+``step_wall_ms``: publishing the states, waiting for the ego's trajectory, i.e. every hop and node behind
+it, and the core step with the opponents' planning). For each node's CPU by function, run a race with
+HYBRID_PROFILE_DIR set (docs/benchmarks.md, "graph").
 """
 
 from __future__ import annotations
@@ -34,5 +37,6 @@ def bench_graph(args: argparse.Namespace) -> dict:
     episode_wall = float(summary["wall_s"])
     return {"name": "graph", "duration_s": duration, "startup_s": round(summary["first_step_unix_s"] - start, 2),
             "episode_wall_s": episode_wall, "sim_s_per_wall_s": round(duration / episode_wall, 3), "total_wall_s": round(total, 1),
-            "trajectory_timeouts": summary["trajectory_timeouts"], "planner": summary["race"]["guidance"],
+            "trajectory_timeouts": summary["trajectory_timeouts"], "step_wall_ms": summary.get("step_wall_ms"),
+            "planner": summary["race"]["guidance"],
             "scenario": summary["scenario"]}
