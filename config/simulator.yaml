@@ -10,6 +10,7 @@ simulator:
     ego_id: ego                  # the car planned over the graph (its trajectory on <ego_id>/trajectory)
     frame_id: map                # frame of the published poses
     trajectory_timeout_s: 2.0    # wall time to wait for the ego's trajectory before reusing the last [s]
+    max_consecutive_timeouts: 5  # end the episode with an error after this many steps in a row without a trajectory
     wait_every_step: true        # wait for the ego's answer to every state, not only at replanning steps
     summary_file: ""             # write the episode's metrics as JSON here ("" = do not)
     startup_timeout_s: 60.0      # wall time to wait for the ego planner to appear [s]

@@ -211,3 +211,38 @@ def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_ste
     assert replan.returncode == 0, replan.stdout + replan.stderr
     report = json.loads(replan.stdout)
     assert report["compared"] == 61 and report["missing"] == 0 and report["max_position_diff_m"] <= 1e-6
+
+
+def test_the_simulator_ends_with_an_error_when_the_planner_stops_answering():
+    """The planner leaves the graph mid-race: after max_consecutive_timeouts steps without a trajectory the
+    episode ends with one clear error instead of waiting trajectory_timeout_s per step for ever."""
+    from hybrid_planner_ros.nodes.common import NodeStartupError
+
+    rclpy.init()
+    try:
+        executor = SingleThreadedExecutor()
+        planner = SamplingPlannerNode(parameter_overrides=params(use_sim_time=True, mode="baseline", wait_for_predictions_s=2.0),
+                                      cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"])
+        nodes = [TrackServer(parameter_overrides=params(track="YasMarina")), OpponentPredictionNode(parameter_overrides=params(use_sim_time=True)),
+                 planner]
+        sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario="T1", duration_s=5.0, settle_s=0.3, trajectory_timeout_s=0.3,
+                                                                          max_consecutive_timeouts=3))
+        for node in nodes + [sim]:
+            executor.add_node(node)
+        step = sim.sim.step
+
+        def step_and_drop_the_planner():
+            if sim.sim.step_count == 6:
+                executor.remove_node(planner)
+            step()
+
+        sim.sim.step = step_and_drop_the_planner
+        started = time.monotonic()
+        with pytest.raises(NodeStartupError, match="3 steps in a row"):
+            sim.run()
+        assert sim.timeouts == 3 and time.monotonic() - started < 30.0
+        executor.shutdown()
+        for node in nodes + [sim]:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

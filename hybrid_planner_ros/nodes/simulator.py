@@ -54,6 +54,10 @@ class SimulatorNode(Node):
         self.ego_id = declare(self, "ego_id", "ego", "id of the externally planned car (its trajectory comes over the graph)")
         self.frame_id = declare(self, "frame_id", "map", "frame of the published poses")
         self.timeout_s = declare(self, "trajectory_timeout_s", 2.0, "wall time to wait for the ego's trajectory before reusing the last [s]")
+        self.max_consecutive_timeouts = declare(self, "max_consecutive_timeouts", 5,
+                                                "end the episode with an error after this many steps in a row without the ego's trajectory")
+        if self.max_consecutive_timeouts < 1:
+            raise NodeStartupError(f"max_consecutive_timeouts must be >= 1, got {self.max_consecutive_timeouts}")
         self.wait_every_step = declare(self, "wait_every_step", True,
                                        "wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning steps")
         self.summary_file = declare(self, "summary_file", "", "write the episode's metrics as JSON here ('' = do not)")
@@ -85,6 +89,7 @@ class SimulatorNode(Node):
         self.trajectory = None
         self.create_subscription(Trajectory, f"{self.ego_id}/trajectory", self.on_trajectory, LATEST_QOS)
         self.timeouts = 0
+        self.consecutive_timeouts = 0
         self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.n_agents} cars, {self.scenario.duration_s:.1f} s, seed {self.seed}")
 
     def spin(self, timeout_s: float) -> None:
@@ -119,6 +124,7 @@ class SimulatorNode(Node):
         while time.monotonic() < deadline:
             msg = self.trajectory
             if msg is not None and abs(stamp_to_s(msg.header.stamp) - t_s) < 1e-6:
+                self.consecutive_timeouts = 0
                 try:
                     plan = trajectory_msg_to_plan(msg)
                     if use:
@@ -129,9 +135,13 @@ class SimulatorNode(Node):
                     break
             self.spin(0.01)
         self.timeouts += 1
+        self.consecutive_timeouts += 1
         self.get_logger().warn(f"no ego trajectory for t = {t_s:.2f} s after {self.timeout_s:.1f} s: reusing the last one")
         if use and not self.external.has_plan():
             raise NodeStartupError("the ego planner never answered: is sampling_planner running on this graph?")
+        if self.consecutive_timeouts >= self.max_consecutive_timeouts:
+            raise NodeStartupError(f"no ego trajectory for {self.consecutive_timeouts} steps in a row (up to t = {t_s:.2f} s): "
+                                   "the planner stopped answering; ending the episode")
 
     def wait_for_graph(self) -> None:
         """Until the ego planner subscribes to the ego state and publishes trajectories, every topic of
