@@ -142,6 +142,17 @@ def test_model_file_errors(random_model, tmp_path):
     torch.save(blob, tmp_path / "shape.pt")
     with pytest.raises(ValueError, match=r"potential network tensor 2.weight has shape \(384, 380\)"):
         GameModel.load(tmp_path / "shape.pt")
+    blob = _blob(random_model)
+    blob["potential"]["2.weight"] = blob["potential"]["2.weight"].clone()
+    blob["potential"]["2.weight"][3, 5] = float("nan")
+    torch.save(blob, tmp_path / "nan.pt")
+    with pytest.raises(ValueError, match="nan.pt: potential network tensor 2.weight has non-finite values"):
+        GameModel.load(tmp_path / "nan.pt")
+    blob = _blob(random_model)
+    blob["meta"]["normaliser"]["feature_std"] = [0.0] * len(blob["meta"]["normaliser"]["feature_std"])
+    torch.save(blob, tmp_path / "zero_std.pt")
+    with pytest.raises(ValueError, match="zero_std.pt: .*(standard deviation|std)"):
+        GameModel.load(tmp_path / "zero_std.pt")
     (tmp_path / "junk.pt").write_bytes(b"not a model")
     with pytest.raises(ValueError, match="junk.pt: not a readable torch file"):
         GameModel.load(tmp_path / "junk.pt")

@@ -170,6 +170,9 @@ class GameModel:
             value_states, potential_state = blob["values"], blob["potential"]
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f"model file {file}: bad metadata ({err})") from None
+        scales = [normaliser.feature_mean, normaliser.feature_std, normaliser.target_offset_m, normaliser.target_scale_m]
+        if not all(np.all(np.isfinite(v)) for v in scales) or not np.all(np.asarray(normaliser.feature_std) > 0.0):
+            raise ValueError(f"model file {file}: the normaliser has non-finite values or a standard deviation <= 0")
         expected = FeatureLayout().width
         stored = value_states[0].get("0.weight") if value_states else None
         width = int(stored.shape[1]) if stored is not None and stored.ndim == 2 else -1
@@ -197,4 +200,6 @@ def _load_state(file: Path, name: str, net: nn.Module, state: dict) -> None:
         if tuple(tensor.shape) != tuple(own[key].shape):
             raise ValueError(f"model file {file}: {name} tensor {key} has shape {tuple(tensor.shape)}, "
                              f"expected {tuple(own[key].shape)}")
+        if not bool(torch.isfinite(tensor).all()):
+            raise ValueError(f"model file {file}: {name} tensor {key} has non-finite values (NaN or inf)")
     net.load_state_dict(state)
