@@ -178,3 +178,20 @@ def test_prediction_times_are_relative_to_the_ego_state():
     pred = predictions_from_msg(msg, ego_time_s=10.0)
     np.testing.assert_allclose(pred.t_s, [[0.2, 0.3, 0.4]])
     assert predictions_from_msg(PredictionArray(), 0.0).n_opponents == 0
+
+
+def test_a_car_moving_against_the_race_line_is_planned_from_rest_and_said_once(ros, yas):
+    from rcl_interfaces.msg import Log
+
+    h = Harness()
+    logs = []
+    h.node.create_subscription(Log, "/rosout", lambda m: logs.append(m.msg) if m.name == "sampling_planner" else None, 100)
+    try:
+        h.send_track(yas)
+        backwards = [h.plan(odometry(yas, 100.0 + k, 0.0, 20.0, 1.0 + 0.1 * k, dyaw=math.pi)) for k in range(3)]
+        # from rest: 0.1 s in (the first point), s_dot is well under a metre per second, not the 20 m/s speed
+        assert all(t is not None and t.points[0].s_dot < 0.5 for t in backwards)
+        h.spin_until(lambda: any("against the race line" in m for m in logs), 3.0)
+        assert sum("against the race line" in m for m in logs) == 1
+    finally:
+        h.close()

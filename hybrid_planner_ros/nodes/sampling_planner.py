@@ -236,6 +236,7 @@ class SamplingPlannerNode(Node):
             self.publish_braking(state, pose["t_s"], started)
             return
         self.last_good_state, self.last_s = state, state.s_m
+        self.note_unusual_motion(pose, state)
         w_strat, irp = self.current_irp(pose["t_s"])
         if w_strat > 0.0:
             w_strat = self.scheduled_weight(w_strat, state, pose["t_s"])
@@ -250,6 +251,14 @@ class SamplingPlannerNode(Node):
         if result.fallback:
             self.get_logger().warn("no feasible candidate: took the least-violating one", throttle_duration_sec=THROTTLE_S)
         self.publish(result, pose["t_s"], started)
+
+    def note_unusual_motion(self, pose: dict, state: FrenetState) -> None:
+        """A negative speed is planned as 0 and a car moving against the race line from s_dot = 0 (the planner
+        does not reverse): said once each, since they are deliberate, not errors."""
+        if pose["v_mps"] < 0.0:
+            self.get_logger().warn(f"ego speed {pose['v_mps']:.2f} m/s is negative: planning from 0 (said once)", once=True)
+        elif pose["v_mps"] > 0.5 and state.s_dot_mps == 0.0:
+            self.get_logger().warn("ego moves against the race line's direction: planning from s_dot = 0 (said once)", once=True)
 
     def current_irp(self, now_s: float):
         """(w_strat, IRP): the configured weight with a fresh IRP; 0 and None in baseline mode or without one."""
