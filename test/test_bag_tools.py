@@ -16,7 +16,7 @@ from rosgraph_msgs.msg import Clock
 
 from conftest import executable
 from hybrid_planner_ros.bag.writer import SplitBagWriter, TopicSpec, make_qos
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS
+from hybrid_planner_ros.nodes.common import LATCHED_QOS
 from hybrid_planner_ros.nodes.conversions import reference_to_track_msg, s_to_stamp
 from hybrid_planner_ros.tools.bag_cli import main as bag_main
 

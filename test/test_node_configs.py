@@ -1,7 +1,6 @@
 """Every node parameter is in config/<node>.yaml, with a comment, and the files load as ROS parameter files."""
 
 import re
-from pathlib import Path
 
 import pytest
 import yaml

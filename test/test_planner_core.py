@@ -10,12 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hybrid_planner_ros.planning import (
-    IRP, FrenetState, PlannerConfig, Predictions, SamplingPlanner, braking_trajectory, candidate_costs, check_feasibility,
+    IRP, FrenetState, Predictions, SamplingPlanner, braking_trajectory, candidate_costs, check_feasibility,
     evaluate,
     frenet_kinematics, load_planner_config, opponents_at, plan, quartic_coefficients, quintic_coefficients,
 )
 from hybrid_planner_ros.track import load_track
-from hybrid_planner_ros.vehicle import ConfigError, VehicleParams, load_vehicle
+from hybrid_planner_ros.vehicle import ConfigError, load_vehicle
 
 STRAIGHT_S_M = 1900.0  # Yas Marina: the long straight runs from about s = 1600 m to 2690 m
 CAR_LENGTH_M, CAR_WIDTH_M = 5.2, 1.9

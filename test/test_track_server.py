@@ -1,6 +1,5 @@
 """track_server as its own process over real DDS: latched topics reach a late subscriber; bad files exit 1."""
 
-import os
 import subprocess
 import time
 

@@ -33,7 +33,6 @@ a pure function of (settings, k), so both give identical shards.
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import sys
 import time

@@ -52,7 +52,7 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
     min_s_dot, kappa_max, h = prm[0], prm[1], prm[2]
     drag_per_mass, ax_max, power, margin, min_limit, mass = prm[3], prm[4], prm[5], prm[6], prm[7], prm[21]
     brake_lim, inv_ay_lim, ellipse, v_max, speed_tol = prm[8], prm[9], prm[10] > 0.5, prm[11], prm[12]
-    w_v, w_k, w_rl, p_vel, b_dd, dt, strat_scale, has_irp = prm[13], prm[14], prm[15], prm[16], prm[17], prm[18], prm[19], prm[20] > 0.5
+    w_v, w_k, w_rl, p_vel, _, dt, strat_scale, has_irp = prm[13], prm[14], prm[15], prm[16], prm[17], prm[18], prm[19], prm[20] > 0.5
     backwards = np.empty(n_lon)
     for j in range(n_lon):
         worst = 0.0

@@ -333,7 +333,9 @@ def cmd_study(session: Session) -> dict:
 
 def cmd_all(session: Session) -> dict:
     start = time.perf_counter()
-    out = {"scenarios": cmd_scenarios(session), **cmd_ablation(session), **cmd_contacts(session)}
+    cmd_scenarios(session)
+    cmd_ablation(session)
+    cmd_contacts(session)
     from hybrid_planner_ros.eval import report
 
     elapsed = round(time.perf_counter() - start, 1)
