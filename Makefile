@@ -4,8 +4,9 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
 SETUP_INPUTS := scripts/setup.sh requirements.txt requirements-lock.txt setup.py setup.cfg package.xml \
 	msg_defs/package.xml msg_defs/CMakeLists.txt $(wildcard msg_defs/msg/*.msg)
+LINT_PATHS := hybrid_planner_ros test scripts launch setup.py
 
-.PHONY: setup test race bench clean
+.PHONY: setup lint test race bench clean
 
 $(STAMP): $(SETUP_INPUTS)
 	VENV=$(VENV) bash scripts/setup.sh
@@ -13,7 +14,11 @@ $(STAMP): $(SETUP_INPUTS)
 
 setup: $(STAMP)
 
-test: $(STAMP)
+# ruff.toml: pyflakes, syntax errors, lines over 150, deprecated escapes. `make test` runs it first and fails on it.
+lint: $(STAMP)
+	$(VENV)/bin/ruff check $(LINT_PATHS)
+
+test: $(STAMP) lint
 	$(PY) -m pytest -q -p no:cacheprovider test
 
 race: $(STAMP)

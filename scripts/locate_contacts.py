@@ -40,7 +40,8 @@ def contact(job):
             if penetration_depth(x[t, 0], y[t, 0], yaw[t, 0], x[t, j], y[t, j], yaw[t, j], veh.length_m, veh.width_m) > 0:
                 ahead = float(wrap_distance(np.array(s[t, j] - s[t, 0]), ref.length_m))
                 kappa = float(np.max(np.abs(ref.interp(ref.kappa_1pm, (s[t, 0] + np.arange(0, 200, 5)) % ref.length_m))))
-                return job[3].name, job[0], round(float(s[t, 0]), 0), round(float(v[t, 0]), 1), "hit from behind" if ahead < 0 else "ran into the car ahead", round(kappa, 3)
+                return (job[3].name, job[0], round(float(s[t, 0]), 0), round(float(v[t, 0]), 1),
+                        "hit from behind" if ahead < 0 else "ran into the car ahead", round(kappa, 3))
     return job[3].name, job[0], None
 
 with Pool(2) as pool:

@@ -93,7 +93,8 @@ def test_bag_player_replays_messages_and_clock(small_bag):
         node.create_subscription(Clock, "/clock", clocks.append, 10)
         node.create_subscription(Track, "/track", tracks.append, LATCHED_QOS)
         proc = subprocess.Popen([executable("bag_player"), "--ros-args", "-p", f"bag:={small_bag}", "-p", "rate:=2.0",
-                                 "-p", "exclude_topics:=[/opponents]", "-p", "start_delay_s:=20.0"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                 "-p", "exclude_topics:=[/opponents]", "-p", "start_delay_s:=20.0"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         deadline = time.monotonic() + 30
         while proc.poll() is None and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)

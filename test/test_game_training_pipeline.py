@@ -122,7 +122,8 @@ def test_game_irp_solves_warm_starts_resets_and_pickles(observation, small_model
 
 
 def test_game_irp_drives_the_ego_through_run_episodes(small_model, tmp_path):
-    from hybrid_planner_ros.sim import BaselinePolicyFactory, RandomSettings, SimConfig, cached_reference, cached_vehicle, randomized_scenarios, run_episodes
+    from hybrid_planner_ros.sim import (BaselinePolicyFactory, RandomSettings, SimConfig, cached_reference, cached_vehicle, randomized_scenarios,
+                                        run_episodes)
 
     ref = cached_reference("YasMarina")
     scenarios = randomized_scenarios(ref, cached_vehicle(), RandomSettings(n_episodes=2, duration_s=1.0, seed=5))

@@ -44,7 +44,8 @@ def test_trajectory_round_trips_through_cdr():
     "msg",
     [
         VehicleStateArray(states=[VehicleState(id="opp1", v=45.0, s=10.0, d=1.0), VehicleState(id="opp2", s_dot=3.0)]),
-        PredictionArray(predictions=[Prediction(id="opp1", dt=0.1, t=[0.0, 0.1], s=[1.0, 2.0], d=[0.0, 0.1], x=[1.0, 2.0], y=[0.0, 0.0], v=[10.0, 10.0])]),
+        PredictionArray(predictions=[Prediction(id="opp1", dt=0.1, t=[0.0, 0.1], s=[1.0, 2.0], d=[0.0, 0.1], x=[1.0, 2.0], y=[0.0, 0.0],
+                                                v=[10.0, 10.0])]),
         StrategyParams(p_vel=1.05, p_amp=0.5, p_decay=0.1, p_block=0.7, potential=33.0, iterations=20, solve_time_ms=1.2, raceline_only=False),
     ],
 )

@@ -51,7 +51,8 @@ def test_the_car_behind_hitting_the_ego_gives_a_negative_gap(ref, vehicle):
     # agent 0 (the ego) is in front here: the car behind runs into it
     start, _ = find_main_straight(ref)
     s0 = start + 100.0
-    scenario = Scenario("pair", ref.name, ("ego", "rear"), (FrenetState(s0 + 7.2, 30.0, 0, 0, 0, 0), FrenetState(s0, 40.0, 0, 0, 0, 0)), 1.0, (1.0, 1.0))
+    scenario = Scenario("pair", ref.name, ("ego", "rear"), (FrenetState(s0 + 7.2, 30.0, 0, 0, 0, 0), FrenetState(s0, 40.0, 0, 0, 0, 0)),
+                        1.0, (1.0, 1.0))
     res = Simulator(ref, vehicle, scenario, [ConstantSpeedPolicy(ref)] * 2, SimConfig(tracking=TrackingMode.IDEAL)).run()
     (c,) = res.contacts
     assert c.gap_m < 0.0 and c.closing_s_mps == pytest.approx(10.0, abs=0.2)

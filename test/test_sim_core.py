@@ -226,7 +226,8 @@ def test_tracks_a_curve():
 def _two_cars(ref, gap_m, speed_rear, speed_front, d_front=0.0, duration_s=1.0):
     start, _ = find_main_straight(ref)
     s0 = start + 100.0
-    return Scenario("pair", ref.name, ("ego", "front"), (FrenetState(s0, speed_rear, 0, 0, 0, 0), FrenetState(s0 + gap_m, speed_front, 0, d_front, 0, 0)),
+    return Scenario("pair", ref.name, ("ego", "front"),
+                    (FrenetState(s0, speed_rear, 0, 0, 0, 0), FrenetState(s0 + gap_m, speed_front, 0, d_front, 0, 0)),
                     duration_s, (1.0, 1.0))
 
 

@@ -55,7 +55,8 @@ BRAKING_DVDS_1PS = 0.05      # rule 5: v_ref falling faster than this along s [1
 BRAKING_LOOKAHEAD_M = 100.0  # rule 5: the braking test looks this far ahead of the ego [m]
 IRP_SHIFT_MIN_M = 0.25       # rule 6: an IRP off the race line by at least this within 50 m [m]
 ZONE_STEP_M = 1.0            # sampling of the race line for the zone tests [m]
-THRESHOLDS = {"LATERAL_MOVE_M": LATERAL_MOVE_M, "MOVER_SHARE": round(MOVER_SHARE, 4), "CORNER_KAPPA_1PM": CORNER_KAPPA_1PM, "CORNER_WINDOW_M": CORNER_WINDOW_M,
+THRESHOLDS = {"LATERAL_MOVE_M": LATERAL_MOVE_M, "MOVER_SHARE": round(MOVER_SHARE, 4), "CORNER_KAPPA_1PM": CORNER_KAPPA_1PM,
+              "CORNER_WINDOW_M": CORNER_WINDOW_M,
               "BRAKING_DVDS_1PS": BRAKING_DVDS_1PS, "BRAKING_LOOKAHEAD_M": BRAKING_LOOKAHEAD_M, "IRP_SHIFT_MIN_M": IRP_SHIFT_MIN_M}
 
 

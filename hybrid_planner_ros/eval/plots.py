@@ -78,7 +78,8 @@ def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, d
                 rec = irps[k]
                 s_irp = s0 + np.mod(np.asarray(rec["s_m"]) - s0, length)
                 inside = s_irp <= s_grid[-1]
-                ax.plot(s_irp[inside], np.asarray(rec["d_m"])[inside], ls="--", color=COLOURS["irp"], lw=1.0, alpha=0.9, label="IRP" if j == 0 else None)
+                ax.plot(s_irp[inside], np.asarray(rec["d_m"])[inside], ls="--", color=COLOURS["irp"], lw=1.0, alpha=0.9,
+                        label="IRP" if j == 0 else None)
                 ax.annotate(f"IRP t={rec['t_s']:.0f}", (s_irp[0], rec["d_m"][0]), fontsize=6, color=COLOURS["irp"],
                             textcoords="offset points", xytext=(2, -9))
         ax.set_xlim(s_grid[0], s_grid[-1])

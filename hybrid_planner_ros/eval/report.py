@@ -69,7 +69,8 @@ def ablation_markdown(rows: Sequence[dict], paper: Sequence[dict], command: str,
     lines = _header("Ablation of w_strat (Table II) and the w_strat schedule", command, seed, guidance)
     lines += [f"Randomized set: {rows[0]['episodes'] if rows else 0} episodes, ego vs 2 baseline opponents, ego starting 1st/2nd/3rd. "
               f"Intervals: percentile bootstrap over episodes, {resamples} resamples, 95 %, seed {seed}.", "",
-              "| configuration | collisions | 95 % CI | avg dP | 95 % CI | dP from 1st / 2nd / 3rd | overtakes / lost | ego progress [m] | mean p_vel | paper collisions / avg dP |",
+              "| configuration | collisions | 95 % CI | avg dP | 95 % CI | dP from 1st / 2nd / 3rd | overtakes / lost | ego progress [m] "
+              "| mean p_vel | paper collisions / avg dP |",
               "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         by = r["dP_by_start_position"]
@@ -111,13 +112,15 @@ def random_markdown(rows: dict, command: str, seed: int, guidance: str) -> str:
 
 def scenarios_markdown(outcomes: dict, labels: dict, command: str, seed: int, guidance: str) -> str:
     lines = _header("T1 and T5 defences", command, seed, guidance)
-    lines += ["| scenario | ego | outcome | collision | start lead [m] | final lead [m] | min lead [m] | lead lost at [s] | min clearance [m] | ego progress [m] | mean p_vel |",
+    lines += ["| scenario | ego | outcome | collision | start lead [m] | final lead [m] | min lead [m] | lead lost at [s] | min clearance [m] "
+              "| ego progress [m] | mean p_vel |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
     for scen, configs in outcomes.items():
         for name, o in configs.items():
             lines.append(f"| {scen} | {labels.get(name, name)} | {outcome_text(o)} | "
                          f"{'yes (' + str(o['ego_collision_events']) + ')' if o['collision'] else 'no'} | {o['start_lead_m']:.1f} | "
-                         f"{o['final_lead_m']:.1f} | {o.get('min_lead_m', float('nan')):.1f} | {o.get('lead_lost_at_s') if o.get('lead_lost_at_s') is not None else '-'} | "
+                         f"{o['final_lead_m']:.1f} | {o.get('min_lead_m', float('nan')):.1f} | "
+                         f"{o.get('lead_lost_at_s') if o.get('lead_lost_at_s') is not None else '-'} | "
                          f"{o['min_clearance_m']:.2f} | {o['ego_progress_m']:.0f} | {o.get('mean_p_vel', '-')} |")
     lines += ["", "Figures: `scenario_T1.png`, `scenario_T5.png` (unrolled track, time marks every 1 s, IRP of three instants)."]
     return "\n".join(lines) + "\n"
@@ -134,12 +137,14 @@ def runtime_markdown(runtime: dict, labels: dict, command: str, seed: int, guida
         for q in ("plan_ms", "solve_ms", "irp_call_ms", "cycle_ms"):
             if q in r and r[q]:
                 v = r[q]
-                lines.append(f"| {labels.get(name, name)} | {q[:-3]} | {v['n']} | {v['median_ms']:.2f} | {v['p95_ms']:.2f} | {v['p99_ms']:.2f} | {v['max_ms']:.1f} |")
+                lines.append(f"| {labels.get(name, name)} | {q[:-3]} | {v['n']} | {v['median_ms']:.2f} | {v['p95_ms']:.2f} | "
+                             f"{v['p99_ms']:.2f} | {v['max_ms']:.1f} |")
     its = {n: r["iterations"] for n, r in runtime.items() if "iterations" in r}
     if its:
         lines += ["", "| configuration | ascent iterations mean | median | p95 | max | share <= 10 |", "|---|---|---|---|---|---|"]
         for n, it in its.items():
-            lines.append(f"| {labels.get(n, n)} | {it['mean']:.2f} | {it['median']:.0f} | {it['p95']:.0f} | {it['max']} | {100 * it['frac_le_10']:.1f} % |")
+            lines.append(f"| {labels.get(n, n)} | {it['mean']:.2f} | {it['median']:.0f} | {it['p95']:.0f} | {it['max']} | "
+                         f"{100 * it['frac_le_10']:.1f} % |")
     lines += ["", "Histograms: `runtime.png`."]
     return "\n".join(lines) + "\n"
 
@@ -211,12 +216,14 @@ def contacts_markdown(tallies: dict, labels: dict, guided: Sequence[str], comman
 def study_markdown(rows: dict, decision: dict, labels: dict, command: str, seed: int, guidance: str, resamples: int) -> str:
     """The pre-registered study (docs/evaluation.md, "The 1000-episode study"): both rows and the decision."""
     lines = _header("The pre-registered study: the shipped default against the baseline", command, seed, guidance)
-    lines += ["| ego | episodes | collisions (episodes with an ego contact) | at-fault collisions | ego contacts | avg dP | overtakes / positions lost |",
+    lines += ["| ego | episodes | collisions (episodes with an ego contact) | at-fault collisions | ego contacts | avg dP "
+              "| overtakes / positions lost |",
               "|---|---|---|---|---|---|---|"]
     faults = {"w0": decision["at_fault_collisions"]["baseline"], "schedule": decision["at_fault_collisions"]["default"]}
     for name, r in rows.items():
         lines.append(f"| {labels.get(name, name)} | {r['episodes']} | {r['collisions']} {_ci(r['collisions_ci95'], 0)} | {faults[name]} | "
-                     f"{r['ego_collision_events']} | {r['avg_delta_p']:+.3f} {_ci(r['avg_delta_p_ci95'], 3)} | {r['overtakes']} / {r['positions_lost']} |")
+                     f"{r['ego_collision_events']} | {r['avg_delta_p']:+.3f} {_ci(r['avg_delta_p_ci95'], 3)} | "
+                     f"{r['overtakes']} / {r['positions_lost']} |")
     d = decision
     af = d["at_fault_collisions"]
     change = "" if d["collisions_change_pct"] is None else f" ({d['collisions_change_pct']:+.1f} %)"

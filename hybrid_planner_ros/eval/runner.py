@@ -206,7 +206,8 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
         entry["active_w_frac"] = float(np.mean(w > 0.0)) if w.size else 0.0
     if result.log is not None:
         log = result.log
-        entry["log"] = {name: np.round(getattr(log, name), 4).tolist() for name in ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "s_m", "d_m", "progress_m")}
+        entry["log"] = {name: np.round(getattr(log, name), 4).tolist()
+                        for name in ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "s_m", "d_m", "progress_m")}
     return entry
 
 

@@ -58,7 +58,8 @@ def scenario_specs(opts: StudyOptions) -> list[EvalSpec]:
         EvalSpec("baseline", 0.0, "none", label="baseline (w_strat = 0)"),
         EvalSpec("hybrid", w, opts.guidance, label=f"hybrid (w_strat = {w:g}, p_vel = theta*)"),
         EvalSpec("hybrid_irp_only", w, opts.guidance, strategy_speed=False, label=f"hybrid, IRP only (w_strat = {w:g}, scenario p_vel)"),
-        EvalSpec("hybrid_schedule", w, opts.guidance, schedule=load_schedule(), label=f"hybrid with the schedule (w_max = {w:g}; the shipped default)"),
+        EvalSpec("hybrid_schedule", w, opts.guidance, schedule=load_schedule(),
+                 label=f"hybrid with the schedule (w_max = {w:g}; the shipped default)"),
     ]
 
 

@@ -169,7 +169,8 @@ def _episode_inputs(settings: DatagenSettings):
         planner = cached_planner(settings.track, load_planner_config(Path(settings.planner_config) if settings.planner_config else None))
         sim = load_sim_config(settings.sim_config)
         sim = replace(sim, collision_mode=CollisionMode.DATA_GENERATION, record_log=True)
-        cached = (ref, vehicle, scenarios, theta_chain(settings.episodes, settings.seed), episode_seeds(settings.episodes, settings.seed), planner, sim)
+        cached = (ref, vehicle, scenarios, theta_chain(settings.episodes, settings.seed), episode_seeds(settings.episodes, settings.seed),
+                  planner, sim)
         _INPUTS.clear()
         _INPUTS[key] = cached
     return cached

@@ -34,7 +34,8 @@ from numpy.typing import NDArray
 
 from hybrid_planner_ros.game.compiled import compiled_ascent
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, joint_features
-from hybrid_planner_ros.game.irp import THETA_HIGH, THETA_LOW, THETA_RANGE, AgentState, IRPConfig, IRPPath, Theta, build_irp, load_irp_config, wrap_gap
+from hybrid_planner_ros.game.irp import (THETA_HIGH, THETA_LOW, THETA_RANGE, AgentState, IRPConfig, IRPPath, Theta, build_irp, load_irp_config,
+                                         wrap_gap)
 from hybrid_planner_ros.game.model import GameModel, linear_layers
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference

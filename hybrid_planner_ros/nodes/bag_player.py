@@ -33,7 +33,8 @@ class BagPlayer(Node):
         self.start_offset_s = declare(self, "start_offset_s", 0.0, "skip this much bag time from the start [s]")
         self.publish_clock = declare(self, "publish_clock", True, "publish /clock from the bag time")
         self.start_delay_s = declare(self, "start_delay_s", 0.0,
-                                     "wait up to this long (wall) before the first message, ending early once every played topic has a subscriber [s]")
+                                     "wait up to this long (wall) before the first message, "
+                                     "ending early once every played topic has a subscriber [s]")
         self.linger_s = declare(self, "linger_s", 1.0, "wall time to stay up after the last message (latched topics reach late subscribers) [s]")
         self.ended_at = None
         if not self.bag:

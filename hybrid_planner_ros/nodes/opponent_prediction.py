@@ -1,4 +1,5 @@
-"""opponent_prediction: predicts every opponent over the planning horizon (Frenet offset held; speed along the race-line profile by default, or constant).
+"""opponent_prediction: predicts every opponent over the planning horizon (Frenet offset held; speed along the race-line profile by default,
+or constant).
 
 Inputs: track (latched Track), opponents (VehicleStateArray, e.g. from the simulator or a perception
 stack: only pose, speed and stamp are needed; s is used as a projection hint when non-zero). Output:
@@ -55,7 +56,8 @@ class OpponentPredictionNode(Node):
         for state in msg.states:
             pose = pose_from_vehicle_state(state)
             try:
-                frenet = pose["frenet"] or frenet_state_from_pose(self.reference, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], 0.0, pose["s_hint_m"])
+                frenet = pose["frenet"] or frenet_state_from_pose(self.reference, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], 0.0,
+                                                                  pose["s_hint_m"])
             except ValueError as err:
                 self.get_logger().warn(f"skipping opponent '{state.id}': {err}", throttle_duration_sec=THROTTLE_S)
                 continue

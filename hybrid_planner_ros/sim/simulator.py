@@ -340,7 +340,8 @@ class Simulator:
 
     def _record(self) -> None:
         st = self.states
-        self._log.append((self.time_s, st.x_m.copy(), st.y_m.copy(), st.yaw_rad.copy(), st.v_mps.copy(), self.s_m.copy(), self.d_m.copy(), self.progress_m.copy()))
+        self._log.append((self.time_s, st.x_m.copy(), st.y_m.copy(), st.yaw_rad.copy(), st.v_mps.copy(), self.s_m.copy(), self.d_m.copy(),
+                          self.progress_m.copy()))
 
     # -- episode --------------------------------------------------------------------------------------
     def total_positions_m(self) -> FloatArray:

@@ -130,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         report["bag"] = bag_figures(run_dir / "bag")
         try:
             report["plot"] = str(plot_race(run_dir / "bag", run_dir / "race.png",
-                                           title=f"{summary['scenario']} on {track_label}, {args.planner} ego: {report['guidance']} (seed {args.seed})"))
+                                           title=f"{summary['scenario']} on {track_label}, {args.planner} ego: "
+                                                 f"{report['guidance']} (seed {args.seed})"))
         except BagError as err:  # e.g. --topics without the vehicle states
             report["plot"] = f"not made: {err}"
     (run_dir / "summary.json").write_text(json.dumps({**summary, "race": report}, indent=2) + "\n")

@@ -76,7 +76,8 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
         state_pub = driver.create_publisher(VehicleState, "/ego/state", LATEST_QOS)
         opp_pub = driver.create_publisher(VehicleStateArray, "/opponents", LATEST_QOS)
         answers = {}
-        driver.create_subscription(Trajectory, TRAJECTORY_TOPIC, lambda m: answers.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec), m), LATEST_QOS)
+        driver.create_subscription(Trajectory, TRAJECTORY_TOPIC, lambda m: answers.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec), m),
+                                   LATEST_QOS)
         for node in nodes + [driver]:
             executor.add_node(node)
         track_pub.publish(data["track"])

@@ -256,12 +256,15 @@ def model_card(manifest: dict, value: dict, potential: dict, sha256: str, size_b
         "| item | value |",
         "|---|---|",
         f"| track | {settings['track']} |",
-        f"| episodes | {manifest['episodes']} x {settings['duration_s']:g} s, 3 cars, every car the hybrid planner (w_strat {settings['w_strat']:g}) with its own theta |",
+        f"| episodes | {manifest['episodes']} x {settings['duration_s']:g} s, 3 cars, "
+        f"every car the hybrid planner (w_strat {settings['w_strat']:g}) with its own theta |",
         f"| theta resampling | one agent per episode (unilateral deviations), seed {settings['seed']} |",
         f"| start states | randomized set, seed {manifest['scenario_seed']} |",
-        f"| rows | {manifest['rows']} (every {settings['sample_period_s']:g} s from t = {settings['warmup_s']:g} s; target: progress over {settings['horizon_s']:g} s with collision penalties) |",
+        f"| rows | {manifest['rows']} (every {settings['sample_period_s']:g} s from t = {settings['warmup_s']:g} s; "
+        f"target: progress over {settings['horizon_s']:g} s with collision penalties) |",
         f"| collision events / off-track events | {collisions} / {offtrack} |",
-        f"| generation wall time | {manifest['wall_time_s_total'] / 60.0:.1f} min ({', '.join(f'{r:.1f}' for r in rate)} episodes/min; {runs[-1]['backend'] if runs else '?'}) |",
+        f"| generation wall time | {manifest['wall_time_s_total'] / 60.0:.1f} min ({', '.join(f'{r:.1f}' for r in rate)} episodes/min; "
+        f"{runs[-1]['backend'] if runs else '?'}) |",
         "",
         "## Training",
         "",
