@@ -16,5 +16,7 @@ simulator:
     startup_timeout_s: 60.0      # wall time to wait for the ego planner to appear [s]
     settle_s: 1.5                # wall time between the graph being ready and the first step (a recorder's discovery) [s]
     wait_for_topics: ""          # comma-separated topics that need a publisher before the first step, e.g. "irp,predictions"
+    wait_for_subscriber: ""      # a node (e.g. recorder) that must subscribe to wait_for_subscriber_topics first; "" = none
+    wait_for_subscriber_topics: ""  # comma-separated topics that node must subscribe to
     sim_config: ""               # core simulator settings; "" = config/sim.yaml
     collision_mode: evaluation   # 'evaluation' (count) or 'data_generation' (penalise speeds)

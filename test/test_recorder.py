@@ -9,6 +9,7 @@ import rclpy
 from builtin_interfaces.msg import Time
 from hybrid_planner_msgs.msg import Trajectory, TrajectoryPoint
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.rosbag2 import Reader
 
@@ -101,7 +102,9 @@ def test_sigkill_then_repair_loses_at_most_the_open_chunk(tmp_path):
     rclpy.init()
     try:
         node = Node("recorder_kill_publisher")
-        pub = node.create_publisher(Trajectory, "/traj", LATEST_QOS)
+        # A deep reliable history: with depth 1 a recorder slowed by a busy machine misses messages, which is not
+        # what this test measures (the loss of a SIGKILL).
+        pub = node.create_publisher(Trajectory, "/traj", QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
         deadline = time.monotonic() + 20
         while pub.get_subscription_count() == 0:
             assert time.monotonic() < deadline, "recorder never subscribed"

@@ -67,6 +67,10 @@ class SimulatorNode(Node):
         waits = declare(self, "wait_for_topics", "", "comma-separated topics that must have a publisher before the first step "
                         "(e.g. 'irp,predictions': nodes that load a model publish only once it is loaded); empty: none")
         self.wait_for_topics = [t.strip() for t in waits.split(",") if t.strip()]
+        self.wait_for_subscriber = declare(self, "wait_for_subscriber", "", "a node (e.g. 'recorder') that must subscribe to "
+                                           "wait_for_subscriber_topics before the first step; '' = none")
+        watched = declare(self, "wait_for_subscriber_topics", "", "comma-separated topics that wait_for_subscriber must subscribe to")
+        self.wait_for_subscriber_topics = [t.strip() for t in watched.split(",") if t.strip()]
         sim_config_file = declare(self, "sim_config", "", "core simulator settings YAML; '' = config/sim.yaml")
         collision_mode = declare(self, "collision_mode", "evaluation", "'evaluation' (count) or 'data_generation' (penalise speeds)")
         try:
@@ -159,6 +163,13 @@ class SimulatorNode(Node):
                 raise NodeStartupError(f"no publisher of {', '.join(missing)} after {self.startup_timeout_s:.0f} s "
                                        f"(wait_for_topics); is that node running on this graph?")
             self.spin(0.05)
+        # A recorder subscribes to a topic only after it has discovered it: without this wait a fast race can
+        # be over before the bag holds it.
+        while self.wait_for_subscriber and (missing := self.unsubscribed_topics()):
+            if time.monotonic() > deadline:
+                raise NodeStartupError(f"{self.wait_for_subscriber} does not subscribe to {', '.join(missing)} after "
+                                       f"{self.startup_timeout_s:.0f} s (wait_for_subscriber); is it running on this graph?")
+            self.spin(0.02)
         # A message published before a subscription has matched is lost, and a lost first state changes the
         # race: wait until every subscription the graph shows on our topics has matched our publisher. One
         # that never matches (a QoS it cannot get) is warned about after MATCH_TIMEOUT_S, not waited for.
@@ -172,6 +183,15 @@ class SimulatorNode(Node):
         end = time.monotonic() + self.settle_s
         while time.monotonic() < end:
             self.spin(0.05)
+
+    def unsubscribed_topics(self) -> list[str]:
+        """wait_for_subscriber_topics that the node wait_for_subscriber does not subscribe to yet."""
+        missing = []
+        for topic in self.wait_for_subscriber_topics:
+            name = self.resolve_topic_name(topic)
+            if self.wait_for_subscriber not in {info.node_name for info in self.get_subscriptions_info_by_topic(name)}:
+                missing.append(name)
+        return missing
 
     def unmatched_topics(self) -> list[str]:
         """Our topics with subscriptions on the graph that our publisher has not matched yet."""

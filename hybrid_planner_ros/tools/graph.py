@@ -105,8 +105,14 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         irp["model_file"] = o["model"]
     simulator = {**track, "scenario": o["scenario"], "episode_index": int(o["episode_index"]), "seed": int(o["seed"]),
                  "duration_s": float(o["duration"]), "wait_for_topics": "irp,strategy,predictions"}
-    if o["record"] != "true":
-        simulator["settle_s"] = 0.2  # the settle is for the recorder's discovery; the nodes' subscriptions are waited for
+    # The simulator waits for every node's subscriptions and, when recording, for the recorder's, so the
+    # fixed settle (for a hand-started recorder) is kept short.
+    simulator["settle_s"] = 0.2
+    if o["record"] == "true":
+        recorded = [t.strip().lstrip("/") for t in o["topics"].split(",") if t.strip()]
+        watched = [t for t in ("/clock", "ego/state", "opponents", "irp", "strategy", "predictions") if not recorded or t.lstrip("/") in recorded]
+        if watched:
+            simulator.update({"wait_for_subscriber": "recorder", "wait_for_subscriber_topics": ",".join(watched)})
     if o["summary_file"]:
         simulator["summary_file"] = o["summary_file"]
     nodes = [NodeProcess("track_server", track)]
