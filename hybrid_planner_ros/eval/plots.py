@@ -175,6 +175,23 @@ def _stacked_positions(ref, contacts: Sequence[dict], cluster_m: float, spacing_
     return px, py
 
 
+def _draw_cluster_circles(ax, ref, contacts: Sequence[dict], cluster_m: float) -> None:
+    """One circle per cluster of contacts along the lap at its middle contact's place: area ~ count, colour
+    from blue (none at fault) to red (all at fault); the larger ones labelled 'n (k at fault)'."""
+    groups = _contact_clusters([float(c["ego_s_m"]) for c in contacts], ref.length_m, cluster_m)
+    cmap = _pyplot().get_cmap("coolwarm")
+    total = max(len(contacts), 1)
+    for group in groups:
+        ordered = sorted(group, key=lambda k: float(contacts[k]["ego_s_m"]))
+        middle = contacts[ordered[len(ordered) // 2]]
+        fault = sum(bool(contacts[k]["at_fault"]) for k in group)
+        ax.scatter(float(middle["ego_x_m"]), float(middle["ego_y_m"]), s=25.0 + 900.0 * len(group) / total, c=[cmap(fault / len(group))],
+                   edgecolors="k", linewidths=0.6, alpha=0.85, zorder=5)
+        if len(group) >= 0.05 * total:
+            ax.annotate(f"{len(group)} ({fault} at fault)", (float(middle["ego_x_m"]), float(middle["ego_y_m"])), textcoords="offset points",
+                        xytext=(8, 6), fontsize=7, zorder=6)
+
+
 CONTACT_MARKERS = {"rear_end_by_ego": "^", "rear_ended": "v", "side": "s", "lateral_move": "D"}
 FAULT_COLOURS = {True: "tab:red", False: "tab:blue"}
 ZONE_COLOURS = {"corner": "tab:purple", "braking": "tab:orange"}
@@ -196,37 +213,48 @@ def _contact_clusters(s_m: Sequence[float], lap_m: float, gap_m: float) -> list[
     return groups
 
 
+STACK_LIMIT = 40  # more contacts than this in a panel: clusters are drawn as one sized circle each, not fanned out
+HIST_BIN_M = 50.0
+
+
 def plot_contacts(path: str | Path, title: str, ref, panels: Sequence[tuple[str, Sequence[dict]]], zone_step_m: float = 5.0,
                   cluster_m: float = 60.0) -> Path:
-    """panels: (label, classified contacts of ``eval.contacts.classified_contacts``) per configuration. A single
-    contact is drawn at the ego's position; contacts within ``cluster_m`` of each other along the lap are
-    stacked outwards from the track beside their place, with the range of s they span."""
+    """panels: (label, classified contacts of ``eval.contacts.classified_contacts``) per configuration, one
+    column each: the track with the contacts (a lone contact at the ego's position; contacts within
+    ``cluster_m`` of each other along the lap stacked outwards beside their place, or, past STACK_LIMIT
+    contacts in the panel, one circle per cluster with its area the count and its colour the at-fault share),
+    and below it the contacts per HIST_BIN_M of the lap, at fault and not, over the lap's zones."""
     from matplotlib.lines import Line2D
 
     from hybrid_planner_ros.eval.contacts import lap_zone
 
     plt = _pyplot()
-    n = max(len(panels), 1)
-    cols = min(n, 2)
-    rows = int(np.ceil(n / cols))
+    cols = max(len(panels), 1)
     span_x, span_y = float(np.ptp(ref.x_m)), float(np.ptp(ref.y_m))
-    panel_w = 6.5
-    panel_h = float(np.clip(panel_w * span_y / max(span_x, 1e-9), 3.0, 8.0)) + 0.6
-    fig, axes = plt.subplots(rows, cols, figsize=(panel_w * cols, panel_h * rows + 0.9), squeeze=False)
+    panel_w = 6.5 if cols <= 2 else 5.0
+    map_h = float(np.clip(panel_w * span_y / max(span_x, 1e-9), 3.0, 8.0)) + 0.6
+    fig, axes = plt.subplots(2, cols, figsize=(panel_w * cols, map_h + 2.6 + 0.9), squeeze=False,
+                             gridspec_kw={"height_ratios": [map_h, 2.2]})
     s_grid = np.arange(0.0, ref.length_m, zone_step_m)
     zones = np.array([lap_zone(ref, float(s)) for s in s_grid])
     x, y = ref.interp(ref.x_m, s_grid), ref.interp(ref.y_m, s_grid)
-    for ax, (label, contacts) in zip(axes.ravel(), panels):
+    bins = np.arange(0.0, ref.length_m + HIST_BIN_M, HIST_BIN_M)
+    peak = max([1] + [int(np.histogram([float(c["ego_s_m"]) for c in contacts], bins)[0].max()) for _, contacts in panels if contacts])
+    for column, (label, contacts) in enumerate(panels):
+        ax, hist = axes[0, column], axes[1, column]
         ax.plot(np.append(x, x[0]), np.append(y, y[0]), color="0.75", lw=3.0, zorder=1, solid_capstyle="round")
         for zone, colour in ZONE_COLOURS.items():
             masked = np.where(zones == zone, y, np.nan)
             ax.plot(x, masked, color=colour, lw=3.0, alpha=0.45, zorder=2, solid_capstyle="butt")
         ax.plot(x[0], y[0], marker="|", ms=14, mew=2, color="k", zorder=3)
         ax.annotate("s = 0", (x[0], y[0]), textcoords="offset points", xytext=(6, 6), fontsize=7)
-        px, py = _stacked_positions(ref, contacts, cluster_m, spacing_m=0.03 * max(span_x, span_y), ax=ax)
-        for k, c in enumerate(contacts):
-            ax.scatter(px[k], py[k], marker=CONTACT_MARKERS[c["kind"]], s=60, c=FAULT_COLOURS[bool(c["at_fault"])], edgecolors="k",
-                       linewidths=0.6, zorder=5)
+        if len(contacts) > STACK_LIMIT:
+            _draw_cluster_circles(ax, ref, contacts, cluster_m)
+        else:
+            px, py = _stacked_positions(ref, contacts, cluster_m, spacing_m=0.03 * max(span_x, span_y), ax=ax)
+            for k, c in enumerate(contacts):
+                ax.scatter(px[k], py[k], marker=CONTACT_MARKERS[c["kind"]], s=60, c=FAULT_COLOURS[bool(c["at_fault"])], edgecolors="k",
+                           linewidths=0.6, zorder=5)
         at_fault = sum(bool(c["at_fault"]) for c in contacts)
         ax.set_title(f"{label}: {len(contacts)} contacts, {at_fault} at fault, {len(contacts) - at_fault} not", fontsize=9)
         ax.set_aspect("equal")
@@ -234,8 +262,16 @@ def plot_contacts(path: str | Path, title: str, ref, panels: Sequence[tuple[str,
         ax.set_yticks([])
         for side in ax.spines.values():
             side.set_visible(False)
-    for ax in axes.ravel()[len(panels):]:
-        ax.set_visible(False)
+        s_fault = [float(c["ego_s_m"]) for c in contacts if c["at_fault"]]
+        s_other = [float(c["ego_s_m"]) for c in contacts if not c["at_fault"]]
+        for zone, colour in ZONE_COLOURS.items():
+            hist.fill_between(s_grid, 0, peak * 1.1, where=zones == zone, color=colour, alpha=0.15, lw=0, step="mid")
+        hist.hist([s_fault, s_other], bins=bins, stacked=True, color=[FAULT_COLOURS[True], FAULT_COLOURS[False]])
+        hist.set_xlim(0.0, ref.length_m)
+        hist.set_ylim(0.0, peak * 1.1)
+        hist.set_xlabel("s of the ego at the contact [m]", fontsize=8)
+        hist.set_ylabel(f"contacts per {HIST_BIN_M:.0f} m", fontsize=8)
+        hist.tick_params(labelsize=7)
     handles = [Line2D([], [], ls="", marker=m, color="0.5", markeredgecolor="k", ms=7, label=k.replace("_", " "))
                for k, m in CONTACT_MARKERS.items()]
     handles += [Line2D([], [], ls="", marker="o", color=FAULT_COLOURS[f], ms=7, label="ego at fault" if f else "ego not at fault")
@@ -243,8 +279,11 @@ def plot_contacts(path: str | Path, title: str, ref, panels: Sequence[tuple[str,
     handles += [Line2D([], [], color=c, lw=3, alpha=0.6, label=f"{z} zone") for z, c in ZONE_COLOURS.items()]
     handles.append(Line2D([], [], color="0.75", lw=3, label="straight"))
     fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 9), fontsize=8, frameon=False)
+    if any(len(contacts) > STACK_LIMIT for _, contacts in panels):
+        fig.text(0.5, 0.035, f"Maps with more than {STACK_LIMIT} contacts: one circle per cluster (contacts within {cluster_m:.0f} m along "
+                 "the lap), area ~ count, colour = the share at fault (blue: none, red: all).", ha="center", fontsize=8)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout(rect=(0, 0.04, 1, 0.98))
+    fig.tight_layout(rect=(0, 0.06, 1, 0.98))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
