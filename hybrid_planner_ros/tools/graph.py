@@ -105,9 +105,9 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         irp["model_file"] = o["model"]
     simulator = {**track, "scenario": o["scenario"], "episode_index": int(o["episode_index"]), "seed": int(o["seed"]),
                  "duration_s": float(o["duration"]), "wait_for_topics": "irp,strategy,predictions"}
-    # The simulator waits for every node's subscriptions and, when recording, for the recorder's, so the
-    # fixed settle (for a hand-started recorder) is kept short.
-    simulator["settle_s"] = 0.2
+    # The simulator waits for the subscriptions to its own topics and, when recording, for the recorder's; the
+    # settle (config/simulator.yaml) still covers the hops between the other nodes (prediction and IRP to the
+    # planner), whose matching the simulator cannot see: a first message lost there breaks determinism.
     if o["record"] == "true":
         recorded = [t.strip().lstrip("/") for t in o["topics"].split(",") if t.strip()]
         watched = [t for t in ("/clock", "ego/state", "opponents", "irp", "strategy", "predictions") if not recorded or t.lstrip("/") in recorded]
