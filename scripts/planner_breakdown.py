@@ -5,24 +5,15 @@ on `hybrid-bench planner`'s scenario (seed 0), then each part's shares by functi
 """
 import cProfile
 import pstats
-import time
-
-import numpy as np
 
 from hybrid_planner_ros.planning.candidates import generate_candidates
 from hybrid_planner_ros.planning.fused import fused_evaluation
+from hybrid_planner_ros.tools.bench import time_it
 from hybrid_planner_ros.tools.bench_planner import planner_scenario
 
 
 def median_ms(func, n=400):
-    for _ in range(30):
-        func()
-    times = []
-    for _ in range(n):
-        start = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - start)
-    return float(np.median(times)) * 1e3
+    return time_it(func, n, 30)["median_ms"]
 
 
 def shares(func, title, n=500, top=8):

@@ -34,3 +34,19 @@ def monza():
     from hybrid_planner_ros.track import load_track
 
     return load_track("Monza")
+
+
+@pytest.fixture(scope="session")
+def ref():
+    """Yas Marina as the simulator and the evaluation cache it (sim.cached_reference); a test file may define its own."""
+    from hybrid_planner_ros.sim import cached_reference
+
+    return cached_reference("YasMarina")
+
+
+@pytest.fixture(scope="session")
+def vehicle():
+    """The vehicle the simulator caches (sim.cached_vehicle)."""
+    from hybrid_planner_ros.sim import cached_vehicle
+
+    return cached_vehicle()

@@ -9,13 +9,6 @@ from hybrid_planner_ros.planning.types import Predictions
 from hybrid_planner_ros.prediction import SpeedModel, load_prediction_config, predict_opponents, predictions_for_agent
 
 
-@pytest.fixture(scope="module")
-def ref():
-    from hybrid_planner_ros.sim import cached_reference
-
-    return cached_reference("YasMarina")
-
-
 CONSTANT = replace(load_prediction_config(), speed_model=SpeedModel.CONSTANT)
 
 

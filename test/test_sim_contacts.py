@@ -10,18 +10,8 @@ import pytest
 from hybrid_planner_ros.planning.types import FrenetState
 from hybrid_planner_ros.sim import (
     CONTACT_LOOKBACK_S, BaselinePolicyFactory, ConstantSpeedPolicy, ContactEvent, Scenario, SimConfig, Simulator, TrackingMode,
-    cached_reference, cached_vehicle, find_main_straight, randomized_scenarios,
+    find_main_straight, randomized_scenarios,
 )
-
-
-@pytest.fixture(scope="module")
-def ref():
-    return cached_reference("YasMarina")
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return cached_vehicle()
 
 
 def _pair(ref, gap_m, v_rear, v_front, d_front=0.0, duration_s=1.0, names=("ego", "front")):

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from hybrid_planner_ros.planning.types import FrenetState
 from hybrid_planner_ros.sim import (
     AgentStates, BaselinePolicyFactory, BicycleParams, CollisionMode, ConstantSpeedPolicy, ControllerConfig, RandomSettings,
-    Scenario, SimConfig, Simulator, TrackingMode, Trajectory, TrajectoryBatch, cached_reference, cached_vehicle,
-    find_hairpin, find_main_straight, initial_agent_states, penetration_depth, randomized_scenarios, ranks, rear_axle,
+    Scenario, SimConfig, Simulator, TrackingMode, Trajectory, TrajectoryBatch, cached_reference, find_hairpin, find_main_straight,
+    initial_agent_states, penetration_depth, randomized_scenarios, ranks, rear_axle,
     rectangle_clearance, rectangle_corners, run_episodes, separating_axis_overlap, step_bicycle, t1_defence, t5_defence,
     tracking_commands,
 )
@@ -19,16 +19,6 @@ from hybrid_planner_ros.sim.metrics import wrap_distance
 from hybrid_planner_ros.vehicle import ConfigError
 
 L, W = 5.2, 1.9
-
-
-@pytest.fixture(scope="module")
-def ref():
-    return cached_reference("YasMarina")
-
-
-@pytest.fixture(scope="module")
-def vehicle():
-    return cached_vehicle()
 
 
 def overlap(xb, yb, yawb, xa=0.0, ya=0.0, yawa=0.0):

@@ -151,7 +151,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     profile = _profiler()
     try:
         node = factory()
-        with profile:
+        with profile or contextlib.nullcontext():
             (body or rclpy.spin)(node)
     except NodeStartupError as err:
         print(f"{name}: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, whatever the cause
@@ -166,7 +166,8 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        _dump_profile(profile, name)
+        if profile is not None:
+            _dump_profile(profile, name)
     return 0
 
 
@@ -174,17 +175,15 @@ PROFILE_DIR_ENV = "HYBRID_PROFILE_DIR"
 
 
 def _profiler():
-    """A cProfile.Profile over the node's spin when $HYBRID_PROFILE_DIR is set (scripts/graph_profile.py), else a
-    context that does nothing."""
+    """A cProfile.Profile over the node's spin when $HYBRID_PROFILE_DIR is set (docs/benchmarks.md, "graph"), else None."""
     if not os.environ.get(PROFILE_DIR_ENV):
-        return contextlib.nullcontext()
+        return None
     import cProfile
 
     return cProfile.Profile(time.process_time)  # CPU time: what each process costs the machine
 
 
 def _dump_profile(profile, name: str) -> None:
-    if os.environ.get(PROFILE_DIR_ENV) and not isinstance(profile, contextlib.nullcontext):
-        directory = Path(os.environ[PROFILE_DIR_ENV])
-        directory.mkdir(parents=True, exist_ok=True)
-        profile.dump_stats(str(directory / f"{name}.prof"))
+    directory = Path(os.environ[PROFILE_DIR_ENV])
+    directory.mkdir(parents=True, exist_ok=True)
+    profile.dump_stats(str(directory / f"{name}.prof"))

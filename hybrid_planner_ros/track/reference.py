@@ -85,12 +85,14 @@ class Reference:
 
     def interp(self, values: FloatArray, s_m: FloatArray) -> FloatArray:
         """Periodic linear interpolation of per-sample ``values`` at arc lengths ``s_m``."""
-        k, u = self._segment(s_m)
+        return self._interp_at(values, *self._segment(s_m))
+
+    def _interp_at(self, values: FloatArray, k: NDArray[np.int64], u: FloatArray) -> FloatArray:
         return values[k] * (1.0 - u) + values[(k + 1) % self.n] * u
 
     def at(self, s_m: FloatArray) -> "ReferenceAt":
         """The reference at fixed arc lengths: interp, heading and to_cartesian there with the segment lookup
-        done once (the same arithmetic as the methods above, so the same values)."""
+        done once (the same helpers as the methods here, so the same values)."""
         return ReferenceAt(self, *self._segment(s_m))
 
     def heading(self, s_m: FloatArray) -> FloatArray:
@@ -109,7 +111,11 @@ class Reference:
         """Map frame (x, y) of Frenet points (s, d); any matching shapes, s wraps at the lap length."""
         s_m, d_m = np.broadcast_arrays(np.asarray(s_m, dtype=np.float64), np.asarray(d_m, dtype=np.float64))
         k, u = self._segment(s_m)
-        nx, ny = self._normal(k, u)
+        return self._cartesian_at(k, u, d_m, self._normal(k, u))
+
+    def _cartesian_at(self, k: NDArray[np.int64], u: FloatArray, d_m: FloatArray,
+                      normal: tuple[FloatArray, FloatArray]) -> tuple[FloatArray, FloatArray]:
+        nx, ny = normal
         return self.x_m[k] + u * self._seg_dx[k] + d_m * nx, self.y_m[k] + u * self._seg_dy[k] + d_m * ny
 
     # -- Cartesian -> Frenet ---------------------------------------------------------------------------
@@ -265,8 +271,7 @@ class ReferenceAt:
         self._nxy: tuple[FloatArray, FloatArray] | None = None
 
     def interp(self, values: FloatArray) -> FloatArray:
-        k, u = self.k, self.u
-        return values[k] * (1.0 - u) + values[(k + 1) % self.ref.n] * u
+        return self.ref._interp_at(values, self.k, self.u)
 
     def _normal(self) -> tuple[FloatArray, FloatArray]:
         if self._nxy is None:
@@ -278,6 +283,4 @@ class ReferenceAt:
         return np.arctan2(-nx, ny)
 
     def to_cartesian(self, d_m: FloatArray) -> tuple[FloatArray, FloatArray]:
-        ref, k, u = self.ref, self.k, self.u
-        nx, ny = self._normal()
-        return ref.x_m[k] + u * ref._seg_dx[k] + d_m * nx, ref.y_m[k] + u * ref._seg_dy[k] + d_m * ny
+        return self.ref._cartesian_at(self.k, self.u, d_m, self._normal())
