@@ -62,8 +62,8 @@ class SimulatorNode(Node):
                                        "wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning steps")
         self.summary_file = declare(self, "summary_file", "", "write the episode's metrics as JSON here ('' = do not)")
         self.startup_timeout_s = declare(self, "startup_timeout_s", 60.0, "wall time to wait for the ego planner to appear [s]")
-        self.settle_s = declare(self, "settle_s", 1.5,
-                                "wall time between the graph being ready and the first step (lets a recorder discover and subscribe) [s]")
+        self.settle_s = declare(self, "settle_s", 1.5, "wall time between the graph being ready and the first step "
+                                "(lets the other nodes match each other and a recorder subscribe) [s]")
         waits = declare(self, "wait_for_topics", "", "comma-separated topics that must have a publisher before the first step "
                         "(e.g. 'irp,predictions': nodes that load a model publish only once it is loaded); empty: none")
         self.wait_for_topics = [t.strip() for t in waits.split(",") if t.strip()]
