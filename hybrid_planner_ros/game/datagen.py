@@ -65,7 +65,7 @@ class DatagenSettings:
     sample time; sample_period_s: time between rows; horizon_s: progress horizon H of the targets;
     w_strat: weight of J_strat for every agent (the hybrid planner); shard_size: episodes per shard file;
     lookahead_m: kappa_ahead distance of the features; track: a vendored name or centre-line CSV path; planner_config /
-    sim_config: YAML paths (None: config/planner.yaml, config/simulator.yaml; the collision mode is set to
+    sim_config: YAML paths (None: config/sampling_planner.yaml's planner section, config/sim.yaml; the collision mode is set to
     data_generation and the log is recorded whatever the file says).
     """
 

@@ -50,7 +50,7 @@ def cached_planner(track_name: str, config: PlannerConfig) -> SamplingPlanner:
 class BaselinePolicyFactory:
     """Sampling-planner policies for a scenario: agent k drives with p_vel = scenario.p_vel[k]; the ego
     (``ego_index``) with weight ``ego_w_strat`` and ``ego_irp_provider`` (must be picklable for workers > 1);
-    the others with w_strat = 0 (the baseline planner). ``planner_config_path`` None: config/planner.yaml."""
+    the others with w_strat = 0 (the baseline planner). ``planner_config_path`` None: config/sampling_planner.yaml's ``planner`` section."""
 
     ego_w_strat: float = 0.0
     ego_index: int = 0
