@@ -1,11 +1,20 @@
 """Opponent prediction in the race-line Frenet frame, vectorised over opponents.
 
-Two speed models (``SpeedModel``), both holding the lateral offset d constant over the horizon:
+Two speed models (``SpeedModel``) for s(t):
 
-- CONSTANT: the Frenet speed is held,          s(t) = s0 + s_dot0 t,              d(t) = d0;
+- CONSTANT: the Frenet speed is held,          s(t) = s0 + s_dot0 t;
 - RACELINE: the car keeps its ratio to the race line's speed profile,
-                                               ds/dt = r v_ref(s),  r = s_dot0 / v_ref(s0),  d(t) = d0,
+                                               ds/dt = r v_ref(s),  r = s_dot0 / v_ref(s0),
   integrated with ``substeps`` midpoint (RK2) steps per sample.
+
+and one lateral model for d(t), with the time constant tau = ``lateral_time_constant_s``:
+
+    d(t) = d0 + d_dot0 tau (1 - exp(-t / tau)),   tau = 0: d(t) = d0 (the offset held),
+
+a lateral move that goes on at first and dies out (a car rejoining the line or moving over to block does not
+cross the track), kept between the track's edges at s(t) (or where the car already is, when it is beyond one).
+The offset held (tau = 0) is blind to a car that is moving across: the cars that then ran into the ego
+had been predicted to stay where they were (docs/evaluation.md).
 
 Samples are at t_k = k dt, k = 1..n_steps (dt = horizon / n_steps, the planner's grid), with t = 0 prepended
 when ``include_start`` is set. s is wrapped into [0, lap length); the planner's ``Predictions`` unwraps it
@@ -48,6 +57,7 @@ class PredictionConfig:
     include_start: bool = setting("prepend the sample at t = 0 (the current state)")
     substeps: int = setting("RK2 steps per sample of the 'raceline' model", "", 1, 100)
     min_v_ref_mps: float = setting("floor of v_ref in the speed ratio (avoids a division by ~0)", "m/s", 0.01, 100.0)
+    lateral_time_constant_s: float = setting("tau of the lateral model d0 + d_dot0 tau (1 - exp(-t/tau)); 0 = d held", "s", 0.0, 10.0)
 
     def __post_init__(self) -> None:
         try:
@@ -70,8 +80,8 @@ class OpponentPrediction:
     """Predicted motion of n_opp cars, arrays (n_opp, n_pred) except t_s (n_pred,).
 
     t_s [s] relative to now; s_m [m] in [0, lap) and d_m [m] in the race-line frame; s_dot_mps [m/s] the
-    Frenet speed; x_m, y_m [m] map positions; v_mps [m/s] the map-frame speed along the offset path,
-    v = s_dot (1 - kappa(s) d) (d held, so d_dot = 0).
+    Frenet speed; x_m, y_m [m] map positions; v_mps [m/s] the map-frame speed,
+    v = sqrt((s_dot (1 - kappa(s) d))^2 + d_dot^2) with d_dot(t) = d_dot0 exp(-t / tau) (0 with d held).
     """
 
     t_s: FloatArray
@@ -133,8 +143,10 @@ def _interp(values, n, length_m, ds_m, s):
 
 def predict_opponents(
     ref: Reference, s_m: FloatArray, d_m: FloatArray, s_dot_mps: FloatArray, config: PredictionConfig | None = None,
+    d_dot_mps: FloatArray | None = None,
 ) -> OpponentPrediction:
-    """Predict n_opp opponents from their current Frenet positions s, d [m] and speeds s_dot [m/s], shape (n_opp,).
+    """Predict n_opp opponents from their current Frenet positions s, d [m] and speeds s_dot, d_dot [m/s],
+    shape (n_opp,); ``d_dot_mps`` None: no lateral speed.
 
     Negative speeds are floored at 0 (cars do not reverse). Raises ValueError for mismatched shapes or
     non-finite input. See the module docstring for the equations.
@@ -143,8 +155,10 @@ def predict_opponents(
     s0 = _as_row("s_m", s_m)
     d0 = _as_row("d_m", d_m)
     v0 = np.maximum(_as_row("s_dot_mps", s_dot_mps), 0.0)
-    if not (s0.shape == d0.shape == v0.shape):
-        raise ValueError(f"s_m, d_m and s_dot_mps must have the same shape, got {s0.shape}, {d0.shape}, {v0.shape}")
+    lateral = np.zeros_like(d0) if d_dot_mps is None else _as_row("d_dot_mps", d_dot_mps)
+    if not (s0.shape == d0.shape == v0.shape == lateral.shape):
+        raise ValueError(f"s_m, d_m, s_dot_mps and d_dot_mps must have the same shape, got {s0.shape}, {d0.shape}, {v0.shape}, "
+                         f"{lateral.shape}")
     t = config.times_s()
     length = ref.length_m
     if config.speed_model is SpeedModel.CONSTANT:
@@ -161,10 +175,25 @@ def predict_opponents(
         _integrate_raceline(s0, ratio, ref.v_ref_mps, ref.length_m, ref.ds_m, config.dt_s / config.substeps,
                             config.n_steps, config.substeps, s[:, column:], s_dot[:, column:])
     s = np.mod(s, length)
-    d = np.broadcast_to(d0[:, None], s.shape).copy()
+    d, d_dot = _lateral(ref, s, d0, lateral, t, config.lateral_time_constant_s)
     x, y = ref.to_cartesian(s, d)
-    v = s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d)
+    along = s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d)
+    v = along if d_dot is None else np.hypot(along, d_dot)
     return OpponentPrediction(t_s=t, s_m=s, d_m=d, s_dot_mps=s_dot, x_m=x, y_m=y, v_mps=v)
+
+
+def _lateral(ref: Reference, s: FloatArray, d0: FloatArray, d_dot0: FloatArray, t: FloatArray, tau_s: float):
+    """d (n_opp, n_pred) of the lateral model (module doc) and its rate (None where d is held)."""
+    if tau_s <= 0.0 or not np.any(d_dot0):
+        return np.broadcast_to(d0[:, None], s.shape).copy(), None
+    decay = np.exp(-t / tau_s)[None, :]
+    d = d0[:, None] + (d_dot0 * tau_s)[:, None] * (1.0 - decay)
+    # Between the edges at s(t), or no further out than the car already is when it is beyond one.
+    left = np.maximum(ref.interp(ref.w_left_m, s), d0[:, None])
+    right = np.minimum(-ref.interp(ref.w_right_m, s), d0[:, None])
+    clipped = np.clip(d, right, left)
+    d_dot = np.where(clipped == d, d_dot0[:, None] * decay, 0.0)
+    return clipped, d_dot
 
 
 def load_prediction_config(path=None) -> PredictionConfig:

@@ -82,6 +82,25 @@ def test_schedule_is_high_when_close_behind_and_closing_or_close_ahead_and_low_o
         replace(sch, behind_range_m=0.0)
 
 
+def test_schedule_safety_rules_alongside_and_no_brake_test():
+    sch = replace(load_schedule(), behind_range_m=40.0, ahead_range_m=30.0, closing_ref_mps=5.0, closing_offset_mps=1.0,
+                  alongside_gap_m=0.0, behind_min_p_vel=0.0)
+    beside = replace(sch, alongside_gap_m=6.0)
+    # a car beside the ego (|gap| < A), whichever side along s: no strategic term, even with another car behind
+    assert sch.factor([-3.0, -20.0], [0.0, 5.0]) > 0.0
+    assert beside.factor([-3.0, -20.0], [0.0, 5.0]) == 0.0 and beside.factor([4.0], [0.0]) == 0.0
+    assert beside.factor([-7.0], [5.0]) == sch.factor([-7.0], [5.0]) > 0.0  # just beyond A: unchanged
+    # no brake test: a slow speed strategy is floored while a car behind counts, not otherwise
+    floor = replace(sch, behind_min_p_vel=1.0)
+    assert sch.speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 0.9
+    assert floor.speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 1.0
+    assert floor.speed_scale(1.05, 100.0, 40.0, [90.0], [45.0], 5000.0) == 1.05   # a faster strategy is kept
+    assert floor.speed_scale(0.9, 100.0, 40.0, [90.0], [30.0], 5000.0) == 0.9     # the car behind drops back
+    assert floor.speed_scale(0.9, 100.0, 40.0, [110.0], [30.0], 5000.0) == 0.9    # only a car ahead
+    assert floor.speed_scale(0.9, 2.0, 40.0, [4995.0], [45.0], 5000.0) == 1.0     # behind across the finish line
+    assert replace(floor, enabled=False).speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 0.9
+
+
 def test_schedule_weight_wraps_the_gap_over_the_finish_line():
     sch = load_schedule()
     # ego just past the line, opponent just before it: 5 m behind, not 4995 m ahead

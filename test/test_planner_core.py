@@ -188,6 +188,28 @@ def test_soft_fallback_far_outside_the_track(planner, ref, vehicle):
     assert result.d_m[-1] < 40.0  # the least-violating candidate heads back towards the track
 
 
+@pytest.mark.parametrize("evaluation", ["numpy", "fused"])
+def test_fallback_relief_keeps_speed_before_a_narrowing(vehicle, evaluation):
+    """Monza, 10 m before the Roggia chicane narrows to 1.8 m on the left, at d = 1.4 m: no candidate can get
+    back into the corridor in time. Least violation alone picks one too slow to reach the narrowing (it
+    stops in front of the cars behind); with the relief the cheapest drivable candidate near the least
+    bounds violation keeps the speed."""
+    monza = load_track("Monza")
+    state = FrenetState(2130.0, 18.6, -4.0, 1.4, -0.5, 0.0)
+    config = dataclasses.replace(load_planner_config(), evaluation=evaluation)
+    strict = SamplingPlanner.create(monza, vehicle, dataclasses.replace(config, fallback_bounds_relief_m=0.0)).plan(state)
+    relieved_planner = SamplingPlanner.create(monza, vehicle, dataclasses.replace(config, fallback_bounds_relief_m=0.5))
+    relieved = relieved_planner.plan(state)
+    assert strict.fallback and relieved.fallback and strict.counts.feasible == relieved.counts.feasible == 0
+    assert strict.v_mps[-1] < 6.0 and relieved.v_mps[-1] > 15.0
+    cands = relieved_planner.candidates(state)
+    feas = check_feasibility(cands, vehicle, config)
+    drivable = (feas.curvature_violation <= 0.0) & (feas.acceleration_violation <= 0.0)
+    assert drivable[relieved.index]
+    assert feas.bounds_violation_m[relieved.index] <= feas.bounds_violation_m[drivable].min() + 0.5
+    assert feas.total_violation[strict.index] == pytest.approx(feas.total_violation.min())
+
+
 def test_strategy_cost_of_the_choice_never_grows_with_w_strat(planner, ref):
     irp = IRP(ref.s_m.copy(), np.full(ref.n, 3.0))
     t_pred = np.arange(0.0, 3.05, 0.1)

@@ -60,6 +60,40 @@ def test_raceline_model_follows_the_speed_profile(ref):
     assert not np.allclose(constant.s_m, pred.s_m)  # the profile matters (braking / accelerating zones)
 
 
+def test_lateral_model_moves_then_settles_with_its_time_constant(ref):
+    tau = 0.8
+    config = replace(CONSTANT, lateral_time_constant_s=tau)
+    s0 = np.array([100.0, 1300.0])
+    pred = predict_opponents(ref, s0, [0.0, -0.5], [30.0, 20.0], config, d_dot_mps=[0.5, -0.4])
+    t = pred.t_s
+    np.testing.assert_allclose(pred.d_m[0], 0.5 * tau * (1.0 - np.exp(-t / tau)), atol=1e-12)
+    np.testing.assert_allclose(pred.d_m[1], -0.5 - 0.4 * tau * (1.0 - np.exp(-t / tau)), atol=1e-12)
+    assert abs(pred.d_m[0, -1] - 0.5 * tau) < 0.05  # the move dies out: no drift across the track
+    np.testing.assert_allclose(pred.s_m[0], 100.0 + 30.0 * t)  # s(t) is the speed model's, unchanged
+    along = 30.0 * (1.0 - ref.interp(ref.kappa_1pm, pred.s_m[0]) * pred.d_m[0])
+    np.testing.assert_allclose(pred.v_mps[0], np.hypot(along, 0.5 * np.exp(-t / tau)))
+
+
+def test_lateral_model_stays_between_the_edges(ref):
+    s0 = np.array([100.0])
+    left = ref.interp(ref.w_left_m, s0)[0]
+    config = replace(CONSTANT, lateral_time_constant_s=2.0)
+    pred = predict_opponents(ref, s0, [left - 0.5], [0.0], config, d_dot_mps=[3.0])
+    assert pred.d_m.max() == pytest.approx(left)
+    assert pred.d_m[0, 0] > left - 0.5
+    outside = predict_opponents(ref, s0, [left + 1.0], [0.0], config, d_dot_mps=[1.0])
+    np.testing.assert_allclose(outside.d_m, left + 1.0)  # beyond an edge: no further out than it is
+
+
+def test_held_offset_ignores_the_lateral_speed(ref):
+    held = replace(CONSTANT, lateral_time_constant_s=0.0)
+    moving = predict_opponents(ref, [500.0], [1.0], [25.0], held, d_dot_mps=[2.0])
+    still = predict_opponents(ref, [500.0], [1.0], [25.0], held)
+    for name in ("s_m", "d_m", "x_m", "y_m", "v_mps"):
+        np.testing.assert_array_equal(getattr(moving, name), getattr(still, name))
+    np.testing.assert_allclose(moving.d_m, 1.0)
+
+
 def test_predictions_for_agent_excludes_itself(ref):
     pred = predict_opponents(ref, [10.0, 20.0, 30.0], [0.0, 1.0, 2.0], [30.0, 30.0, 30.0])
     others = predictions_for_agent(pred, 1)

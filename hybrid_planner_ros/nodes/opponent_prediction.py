@@ -52,7 +52,7 @@ class OpponentPredictionNode(Node):
         if self.reference is None:
             self.get_logger().warn("no track received yet: not predicting", throttle_duration_sec=THROTTLE_S)
             return
-        ids, s, d, s_dot = [], [], [], []
+        ids, s, d, s_dot, d_dot = [], [], [], [], []
         for state in msg.states:
             pose = pose_from_vehicle_state(state)
             try:
@@ -65,10 +65,12 @@ class OpponentPredictionNode(Node):
             s.append(frenet.s_m)
             d.append(frenet.d_m)
             s_dot.append(frenet.s_dot_mps)
+            d_dot.append(frenet.d_dot_mps)
         if not ids:
             self.pub.publish(PredictionArray(header=msg.header))
             return
-        prediction = predict_opponents(self.reference, np.array(s), np.array(d), np.array(s_dot), self.settings["prediction"])
+        prediction = predict_opponents(self.reference, np.array(s), np.array(d), np.array(s_dot), self.settings["prediction"],
+                                       np.array(d_dot))
         self.pub.publish(prediction_to_msg(prediction, ids, self.settings.node.frame_id, msg.header.stamp))
 
 

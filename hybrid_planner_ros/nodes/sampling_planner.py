@@ -238,9 +238,9 @@ class SamplingPlannerNode(Node):
         self.last_good_state, self.last_s = state, state.s_m
         self.note_unusual_motion(pose, state)
         w_strat, irp = self.current_irp(pose["t_s"])
-        if w_strat > 0.0:
-            w_strat = self.scheduled_weight(w_strat, state, pose["t_s"])
         p_vel = self.current_p_vel(pose["t_s"])
+        if w_strat > 0.0:
+            w_strat, p_vel = self.scheduled(w_strat, p_vel, state, pose["t_s"])
         predictions = self.current_predictions(pose["t_s"])
         try:
             result = planner.plan(state, predictions, irp, p_vel, w_strat)
@@ -280,20 +280,20 @@ class SamplingPlannerNode(Node):
                 return 0.0, None
         return self.settings["planner"].w_strat, self.irp
 
-    def scheduled_weight(self, w_strat: float, state: FrenetState, now_s: float) -> float:
-        """w_strat times the schedule's factor of the opponents' gaps (planning/schedule.py); with the
-        schedule on and no fresh opponents the factor is that of an empty track (0)."""
+    def scheduled(self, w_strat: float, p_vel: float, state: FrenetState, now_s: float) -> tuple[float, float]:
+        """w_strat times the schedule's factor of the opponents' gaps and p_vel under its no-brake-test rule
+        (planning/schedule.py); with the schedule on and no fresh opponents, those of an empty track (w = 0)."""
         schedule = self.settings["schedule"]
         if not schedule.enabled:
-            return w_strat
+            return w_strat, p_vel
         msg = self.opponents
         if msg is None or now_s - stamp_to_s(msg.header.stamp) > self.settings.node.irp_timeout_s:
-            return 0.0
+            return 0.0, p_vel
         _, others, skipped = states_to_frenet(msg, self.reference)
         if skipped:
             self.get_logger().warn(f"ignoring opponents with invalid states: {', '.join(skipped)}", throttle_duration_sec=THROTTLE_S)
-        return schedule.weight(w_strat, state.s_m, state.s_dot_mps, [o.s_m for o in others], [o.s_dot_mps for o in others],
-                               self.reference.length_m)
+        situation = (state.s_m, state.s_dot_mps, [o.s_m for o in others], [o.s_dot_mps for o in others], self.reference.length_m)
+        return schedule.weight(w_strat, *situation), schedule.speed_scale(p_vel, *situation)
 
     def current_p_vel(self, now_s: float) -> float:
         own = self.settings.node

@@ -45,6 +45,8 @@ class PlannerConfig:
     gg_shape: GGShape = setting("combined acceleration limit: 'ellipse' or 'diamond' (the baseline's)", "", choices=("ellipse", "diamond"))
     gg_margin_mps2: float = setting("every acceleration limit reduced by this margin", "m/s^2", 0.0, 10.0)
     speed_tolerance_mps: float = setting("speeds above v_max + tolerance violate the acceleration check", "m/s", 0.0, 20.0)
+    fallback_bounds_relief_m: float = setting("with no feasible candidate: the cheapest within curvature and gg whose bounds "
+                                              "violation is within this of the least (0: least violation only)", "m", 0.0, 5.0)
     # -- cost -----------------------------------------------------------------------------------------
     w_velocity: float = setting("w_v on int ((v - p_vel v_ref) / v_ref)^2 dt", "1/s", 0.0, 1e9)
     w_curvature: float = setting("w_k on int (kappa - kappa_ref)^2 dt", "m^2/s", 0.0, 1e9)

@@ -19,6 +19,8 @@ cached on disk (``cache=True``), so a process after the first loads it in well u
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numba import njit
 
@@ -146,6 +148,25 @@ def lateral_exponents(d, d_opp, b_dd):
     return out
 
 
+_P_VEL, _DT, _STRAT_SCALE, _HAS_IRP = (PARAMETERS.index(name) for name in ("p_vel", "dt", "strat_scale", "has_irp"))
+
+
+@lru_cache(maxsize=8)
+def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndarray:
+    """The kernel's parameters that depend on the car and the settings only (the per-call ones left at 0)."""
+    margin = config.gg_margin_mps2
+    values = {
+        "min_s_dot": config.min_s_dot_mps, "kappa_max": vehicle.max_curvature_1pm, "half_width": 0.5 * vehicle.width_m + config.bound_margin_m,
+        "drag_per_mass": vehicle.drag_coeff_kgpm / vehicle.mass_kg, "ax_max": vehicle.ax_max_mps2, "power": vehicle.power_w,
+        "margin": margin, "min_limit": MIN_LIMIT_MPS2, "brake_lim": max(-vehicle.ax_min_mps2 - margin, MIN_LIMIT_MPS2),
+        "inv_ay_lim": 1.0 / max(vehicle.ay_max_mps2 - margin, MIN_LIMIT_MPS2), "ellipse": float(config.gg_shape is GGShape.ELLIPSE),
+        "v_max": vehicle.v_max_mps, "speed_tol": config.speed_tolerance_mps, "w_velocity": config.w_velocity,
+        "w_curvature": config.w_curvature, "w_raceline": config.w_raceline, "p_vel": 0.0,
+        "proximity_dd": config.proximity_dd_coeff_1pm2, "dt": 0.0, "strat_scale": 0.0, "has_irp": 0.0, "mass": vehicle.mass_kg,
+    }
+    return np.array([values[name] for name in PARAMETERS])
+
+
 def warm_up() -> None:
     """Compile (or load from the disk cache) the kernel on a tiny pool."""
     lon = np.ones((1, 2))
@@ -162,7 +183,6 @@ def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerC
     n_t = cands.t_s.size
     dt = float(cands.t_s[1] - cands.t_s[0]) if n_t > 1 else config.dt_s
     shape = (n_sets * n_lat, n_lon, n_t)
-    shape = (n_sets * n_lat, n_lon, n_t)
     d = cands.d_m.reshape(shape)
     if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
         along, d_opp = proximity_along(cands, config, lap_length_m, predictions)
@@ -171,18 +191,9 @@ def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerC
     else:
         along, lateral = np.zeros((0, n_lon, n_t)), np.zeros((0, *shape))
     irp_offset = irp.offset_at(cands.s_m, lap_length_m) if irp is not None else cands.s_m  # the latter is not read
-    margin = config.gg_margin_mps2
-    values = {
-        "min_s_dot": config.min_s_dot_mps, "kappa_max": vehicle.max_curvature_1pm, "half_width": 0.5 * vehicle.width_m + config.bound_margin_m,
-        "drag_per_mass": vehicle.drag_coeff_kgpm / vehicle.mass_kg, "ax_max": vehicle.ax_max_mps2, "power": vehicle.power_w,
-        "margin": margin, "min_limit": MIN_LIMIT_MPS2, "brake_lim": max(-vehicle.ax_min_mps2 - margin, MIN_LIMIT_MPS2),
-        "inv_ay_lim": 1.0 / max(vehicle.ay_max_mps2 - margin, MIN_LIMIT_MPS2), "ellipse": float(config.gg_shape is GGShape.ELLIPSE),
-        "v_max": vehicle.v_max_mps, "speed_tol": config.speed_tolerance_mps, "w_velocity": config.w_velocity,
-        "w_curvature": config.w_curvature, "w_raceline": config.w_raceline, "p_vel": float(p_vel),
-        "proximity_dd": config.proximity_dd_coeff_1pm2, "dt": dt, "strat_scale": max(cands.s_dot0_mps, config.min_s_dot_mps) * dt,
-        "has_irp": float(irp is not None), "mass": vehicle.mass_kg,
-    }
-    prm = np.array([values[name] for name in PARAMETERS])
+    prm = _static_parameters(vehicle, config).copy()
+    prm[_P_VEL], prm[_DT], prm[_HAS_IRP] = float(p_vel), dt, float(irp is not None)
+    prm[_STRAT_SCALE] = max(cands.s_dot0_mps, config.min_s_dot_mps) * dt
     lon = [np.ascontiguousarray(a) for a in (cands.s_dot_mps, cands.s_ddot_mps2, cands.kappa_ref_1pm, cands.dkappa_ref_1pm2,
                                              cands.w_left_m, cands.w_right_m, 1.0 / cands.v_ref_mps, irp_offset)]
     curvature, bounds, acceleration, performance, strategy = evaluate_pool(

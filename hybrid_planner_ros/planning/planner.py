@@ -1,9 +1,16 @@
 """The sampling planner's cycle: generate candidates, check them, cost them, pick the cheapest feasible one.
 
     tau* = argmin_{tau feasible} J_perf(tau) + w_strat J_strat(tau)
-If no candidate is feasible, tau* = the candidate with the least total violation (ties: the cheaper),
-flagged ``fallback``. Map poses (x, y, yaw) are computed for the chosen trajectory only: no check or cost
-needs them. ``SamplingPlanner`` holds the state-independent tables; ``plan`` / ``braking_trajectory`` are
+If no candidate is feasible, tau* is flagged ``fallback``: among the candidates that pass the curvature and
+acceleration checks, the cheapest whose bounds violation is within ``fallback_bounds_relief_m`` of the
+least of them; if none passes those two checks (or the relief is 0), the candidate with the least total
+violation (ties: the cheaper). The relief is there because the bounds violation is a maximum over the
+horizon at each candidate's own s(t): a car outside the corridor before a narrowing finds its least
+violation in the candidates too slow to reach the narrowing, and the published rule (least violation
+only) braked it to a near stop in front of the cars behind.
+
+Map poses (x, y, yaw) are computed for the chosen trajectory only: no check or cost needs them.
+``SamplingPlanner`` holds the state-independent tables; ``plan`` / ``braking_trajectory`` are
 the same calls with a small cache of planners keyed by (reference, vehicle, config).
 """
 
@@ -81,11 +88,20 @@ class SamplingPlanner:
             index = int(np.argmin(np.where(feas.feasible, costs.total, np.inf)))
             fallback = False
         else:
-            violation = feas.total_violation
-            least = violation <= violation.min() * (1.0 + 1e-9) + 1e-12
-            index = int(np.argmin(np.where(least, costs.total, np.inf)))
+            index = self._fallback_index(feas, costs.total)
             fallback = True
         return self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, fallback, False)
+
+    def _fallback_index(self, feas, total_cost) -> int:
+        """The fallback choice of the module doc."""
+        relief = self.config.fallback_bounds_relief_m
+        drivable = (feas.curvature_violation <= 0.0) & (feas.acceleration_violation <= 0.0)
+        if relief > 0.0 and drivable.any():
+            bounds = np.where(drivable, feas.bounds_violation_m, np.inf)
+            return int(np.argmin(np.where(bounds <= bounds.min() + relief, total_cost, np.inf)))
+        violation = feas.total_violation
+        least = violation <= violation.min() * (1.0 + 1e-9) + 1e-12
+        return int(np.argmin(np.where(least, total_cost, np.inf)))
 
     def braking_trajectory(self, state: FrenetState) -> PlanResult:
         """Brake at config.braking_decel_mps2 to a stop, holding the current offset (clipped into the bounds).
@@ -106,8 +122,9 @@ class SamplingPlanner:
         s = cands.s_m[k_lon].copy()
         d = cands.d_m[pick].copy()
         kin = cands.kinematics_of(pick)
-        x, y = self.reference.to_cartesian(s, d)
-        yaw = self.reference.heading(s) + np.arctan(kin.heading_error_tan)
+        at = self.reference.at(s)  # one segment lookup and normal for both the position and the heading
+        x, y = at.to_cartesian(d)
+        yaw = at.heading() + np.arctan(kin.heading_error_tan)
         yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
         return PlanResult(
             t_s=cands.t_s.copy(), s_m=np.mod(s, self.tables.length_m), s_dot_mps=cands.s_dot_mps[k_lon].copy(),

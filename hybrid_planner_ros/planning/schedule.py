@@ -9,8 +9,15 @@ For the planned car e and every opponent i, with the wrapped arc-length gap g_i 
 
 so the strategic term counts when an opponent is close behind and closing (a block is worth its cost) or
 close ahead (the overtaking path matters), and fades out when nobody is near or a car behind drops back
-faster than c_0. c_0 > 0 keeps a car sitting right behind at equal speed (slipstream) in play. The
-simulator's SamplingPolicy and the sampling_planner node both call ``WStratSchedule.weight``.
+faster than c_0. c_0 > 0 keeps a car sitting right behind at equal speed (slipstream) in play.
+
+Two safety rules (each off at 0):
+    alongside:  f = 0 while any car is within A = ``alongside_gap_m`` along s (|g_i| < A): a lateral move
+                towards the IRP would then cut across a car that is beside the ego, so only J_perf decides;
+    no brake test: p_vel >= P = ``behind_min_p_vel`` while a car behind counts (f_i > 0 for some g_i < 0):
+                a speed strategy below P in front of a closing car invites it into the ego's gearbox.
+The simulator's SamplingPolicy and the sampling_planner node both call ``WStratSchedule.weight`` and
+``WStratSchedule.speed_scale``.
 """
 
 from __future__ import annotations
@@ -34,6 +41,8 @@ class WStratSchedule:
     ahead_range_m: float = setting("R_ahead: a car ahead counts within this gap", "m", 0.1, 1000.0)
     closing_ref_mps: float = setting("c_ref: closing speed at which a car behind counts fully", "m/s", 0.01, 100.0)
     closing_offset_mps: float = setting("c_0: a car behind counts until it drops back faster than this", "m/s", -100.0, 100.0)
+    alongside_gap_m: float = setting("A: f = 0 while a car is within this gap along s (beside the ego); 0 = off", "m", 0.0, 100.0)
+    behind_min_p_vel: float = setting("P: p_vel is at least this while a car behind counts; 0 = off", "", 0.0, 2.0)
 
     def __post_init__(self) -> None:
         check_fields(self, "schedule")
@@ -47,20 +56,44 @@ class WStratSchedule:
             raise ValueError(f"gaps and closing speeds must have the same size, got {g.size} and {c.size}")
         if g.size == 0:
             return 0.0
+        if self.alongside_gap_m > 0.0 and np.any(np.abs(g) < self.alongside_gap_m):
+            return 0.0
+        return float(np.max(self._factors(g, c)))
+
+    def _factors(self, g: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """f_i of every opponent (module doc), before the alongside rule."""
         behind = g < 0.0
         prox = np.clip(1.0 - np.where(behind, -g / self.behind_range_m, g / self.ahead_range_m), 0.0, 1.0)
         closing = np.clip((c + self.closing_offset_mps) / self.closing_ref_mps, 0.0, 1.0)
-        return float(np.max(np.where(behind, prox * closing, prox)))
+        return np.where(behind, prox * closing, prox)
 
     def weight(self, w_strat: float, ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike,
                lap_length_m: float) -> float:
         """The weight of J_strat for the car at (ego_s_m, ego_s_dot_mps) among the others (module doc)."""
         if not self.enabled:
             return float(w_strat)
-        half = 0.5 * lap_length_m
-        gaps = np.mod(np.asarray(others_s_m, dtype=np.float64) - ego_s_m + half, lap_length_m) - half
-        closing = np.asarray(others_s_dot_mps, dtype=np.float64) - ego_s_dot_mps
-        return float(w_strat) * self.factor(gaps, closing)
+        return float(w_strat) * self.factor(*_gaps_and_closing(ego_s_m, ego_s_dot_mps, others_s_m, others_s_dot_mps, lap_length_m))
+
+    def speed_scale(self, p_vel: float, ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike,
+                    lap_length_m: float) -> float:
+        """p_vel under the no-brake-test rule (module doc): unchanged with the schedule or the rule off."""
+        if not self.enabled or self.behind_min_p_vel <= 0.0 or p_vel >= self.behind_min_p_vel:
+            return float(p_vel)
+        g, c = _gaps_and_closing(ego_s_m, ego_s_dot_mps, others_s_m, others_s_dot_mps, lap_length_m)
+        if g.size and np.any((g < 0.0) & (self._factors(g, c) > 0.0)):
+            return float(self.behind_min_p_vel)
+        return float(p_vel)
+
+
+def _gaps_and_closing(ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike,
+                      lap_length_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Wrapped gaps g_i [m] (> 0 ahead) and closing speeds c_i = s_dot_i - s_dot_e [m/s], flat arrays."""
+    half = 0.5 * lap_length_m
+    gaps = np.mod(np.asarray(others_s_m, dtype=np.float64).ravel() - ego_s_m + half, lap_length_m) - half
+    closing = np.asarray(others_s_dot_mps, dtype=np.float64).ravel() - ego_s_dot_mps
+    if gaps.shape != closing.shape:
+        raise ValueError(f"gaps and closing speeds must have the same size, got {gaps.size} and {closing.size}")
+    return gaps, closing
 
 
 def load_schedule(path=None) -> WStratSchedule:

@@ -106,12 +106,14 @@ class SamplingPolicy:
         predictions = observation.predictions_of_others(agent_index)
         irp, p_vel = (None, None) if self.irp_provider is None else self.irp_provider(agent_index, observation.time_s, observation)
         w = self.w_strat
+        p_vel = float(self.p_vel if p_vel is None else p_vel)
         if self.schedule is not None and w > 0.0:
             others = np.arange(observation.n_agents) != agent_index
             s_dot = np.maximum(observation.s_dot_mps, 0.0)  # as every published state carries it (cars do not reverse)
-            w = self.schedule.weight(w, observation.s_m[agent_index], s_dot[agent_index], observation.s_m[others], s_dot[others],
-                                     self.planner.reference.length_m)
-        return self.planner.plan(state, predictions, irp=irp, p_vel=float(self.p_vel if p_vel is None else p_vel), w_strat=w)
+            situation = (observation.s_m[agent_index], s_dot[agent_index], observation.s_m[others], s_dot[others], self.planner.reference.length_m)
+            w = self.schedule.weight(w, *situation)
+            p_vel = self.schedule.speed_scale(p_vel, *situation)
+        return self.planner.plan(state, predictions, irp=irp, p_vel=p_vel, w_strat=w)
 
 
 @dataclass(frozen=True)

@@ -177,7 +177,7 @@ class Simulator:
         for a caller that only publishes the states)."""
         s_dot, s_ddot, d_dot, d_ddot = self._frenet_now()
         st = self.states
-        prediction = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, self.config.prediction) if predict else None
+        prediction = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, self.config.prediction, d_dot) if predict else None
         return Observation(self.time_s, self.scenario.agent_ids, self.s_m.copy(), s_dot, s_ddot, self.d_m.copy(), d_dot, d_ddot,
                            st.x_m.copy(), st.y_m.copy(), st.yaw_rad.copy(), st.v_mps.copy(), st.a_mps2.copy(), self.progress_m.copy(), prediction)
 
