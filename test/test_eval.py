@@ -90,6 +90,9 @@ def test_schedule_safety_rules_alongside_and_no_brake_test():
     assert sch.factor([-3.0, -20.0], [0.0, 5.0]) > 0.0
     assert beside.factor([-3.0, -20.0], [0.0, 5.0]) == 0.0 and beside.factor([4.0], [0.0]) == 0.0
     assert beside.factor([-7.0], [5.0]) == sch.factor([-7.0], [5.0]) > 0.0  # just beyond A: unchanged
+    fading = replace(sch, alongside_gap_m=6.0, clear_gap_m=16.0)  # from 0 at A to full at F, by the nearest car
+    assert fading.factor([-11.0], [5.0]) == pytest.approx(0.5 * sch.factor([-11.0], [5.0]))
+    assert fading.factor([-5.0, -20.0], [0.0, 5.0]) == 0.0 and fading.factor([17.0], [0.0]) == sch.factor([17.0], [0.0])
     # no brake test: a slow speed strategy is floored while a car behind counts, not otherwise
     floor = replace(sch, behind_min_p_vel=1.0)
     assert sch.speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 0.9

@@ -12,8 +12,9 @@ close ahead (the overtaking path matters), and fades out when nobody is near or 
 faster than c_0. c_0 > 0 keeps a car sitting right behind at equal speed (slipstream) in play.
 
 Two safety rules (each off at 0):
-    alongside:  f = 0 while any car is within A = ``alongside_gap_m`` along s (|g_i| < A): a lateral move
-                towards the IRP would then cut across a car that is beside the ego, so only J_perf decides;
+    alongside:  f is scaled by clip((min_i |g_i| - A) / (F - A), 0, 1), A = ``alongside_gap_m``,
+                F = ``clear_gap_m`` (F <= A: a step at A): 0 while a car is beside the ego (a lateral move
+                towards the IRP would cut across it, so only J_perf decides), full once every car is F clear;
     no brake test: p_vel >= P = ``behind_min_p_vel`` while a car behind counts (f_i > 0 for some g_i < 0):
                 a speed strategy below P in front of a closing car invites it into the ego's gearbox.
 The simulator's SamplingPolicy and the sampling_planner node both call ``WStratSchedule.weight`` and
@@ -42,6 +43,7 @@ class WStratSchedule:
     closing_ref_mps: float = setting("c_ref: closing speed at which a car behind counts fully", "m/s", 0.01, 100.0)
     closing_offset_mps: float = setting("c_0: a car behind counts until it drops back faster than this", "m/s", -100.0, 100.0)
     alongside_gap_m: float = setting("A: f = 0 while a car is within this gap along s (beside the ego); 0 = off", "m", 0.0, 100.0)
+    clear_gap_m: float = setting("F: f is back in full once every car is this far along s (<= A: a step at A)", "m", 0.0, 100.0)
     behind_min_p_vel: float = setting("P: p_vel is at least this while a car behind counts; 0 = off", "", 0.0, 2.0)
 
     def __post_init__(self) -> None:
@@ -56,9 +58,16 @@ class WStratSchedule:
             raise ValueError(f"gaps and closing speeds must have the same size, got {g.size} and {c.size}")
         if g.size == 0:
             return 0.0
-        if self.alongside_gap_m > 0.0 and np.any(np.abs(g) < self.alongside_gap_m):
-            return 0.0
-        return float(np.max(self._factors(g, c)))
+        return float(np.max(self._factors(g, c))) * self._clearance(g)
+
+    def _clearance(self, g: np.ndarray) -> float:
+        """The alongside rule's scale of f (module doc): 1 with the rule off."""
+        nearest, a, f = float(np.min(np.abs(g))), self.alongside_gap_m, self.clear_gap_m
+        if a <= 0.0 and f <= 0.0:
+            return 1.0
+        if f <= a:
+            return float(nearest >= a)
+        return float(np.clip((nearest - a) / (f - a), 0.0, 1.0))
 
     def _factors(self, g: np.ndarray, c: np.ndarray) -> np.ndarray:
         """f_i of every opponent (module doc), before the alongside rule."""
