@@ -12,4 +12,4 @@ opponent_prediction:
       include_start: false    # prepend the sample at t = 0
       substeps: 4             # RK2 steps per sample of the 'raceline' model [-]
       min_v_ref_mps: 1.0      # floor of v_ref in the speed ratio [m/s]
-      lateral_time_constant_s: 0.0  # tau of the lateral model d0 + d_dot0 tau (1 - exp(-t/tau)); 0 = d held [s]
+      lateral_time_constant_s: 1.0  # tau of the lateral model d0 + d_dot0 tau (1 - exp(-t/tau)); 0 = d held [s]

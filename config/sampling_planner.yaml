@@ -39,7 +39,7 @@ sampling_planner:
       gg_shape: ellipse            # 'ellipse' (as the race line's speed profile) or 'diamond' (the baseline's)
       gg_margin_mps2: 0.8          # every acceleration limit reduced by this margin [m/s^2]
       speed_tolerance_mps: 0.5     # speeds above v_max + tolerance violate the acceleration check [m/s]
-      fallback_bounds_relief_m: 0.0  # no feasible candidate: the cheapest within curvature and gg whose bounds violation is within this of the least [m]
+      fallback_bounds_relief_m: 0.5  # no feasible candidate: the cheapest within curvature and gg whose bounds violation is within this of the least [m]
       # -- cost J = w_v c_v + w_k c_k + w_rl c_rl + w_pr sum_i c_pr,i + w J_strat ----------------------
       w_velocity: 100.0            # c_v = int ((v - p_vel v_ref(s)) / v_ref(s))^2 dt   [s]  -> weight [1/s]
       w_curvature: 1000.0          # c_k = int (kappa - kappa_ref(s))^2 dt           [s/m^2] -> [m^2/s]
