@@ -44,29 +44,6 @@ rosbag2_bagfile_information:
         RIHS01_f8325c8d493c83fe185e6ec2b1718fb3612c212aebbb5f344d543e06199ca27e
   - message_count: 201
     topic_metadata:
-      name: /irp
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: nav_msgs/msg/Path
-      type_description_hash: 
-        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 201
-    topic_metadata:
       name: /predictions
       offered_qos_profiles:
       - avoid_ros_namespace_conventions: false
@@ -111,29 +88,6 @@ rosbag2_bagfile_information:
       type: nav_msgs/msg/Path
       type_description_hash: 
         RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 201
-    topic_metadata:
-      name: /strategy
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/StrategyParams
-      type_description_hash: 
-        RIHS01_69195befa6055cce23fe6be791f8019cb35503f9fc337d7cd82e212de732c0c8
   - message_count: 1
     topic_metadata:
       name: /track
@@ -272,4 +226,50 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+  - message_count: 201
+    topic_metadata:
+      name: /irp
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: nav_msgs/msg/Path
+      type_description_hash: 
+        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
+  - message_count: 201
+    topic_metadata:
+      name: /strategy
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/StrategyParams
+      type_description_hash: 
+        RIHS01_69195befa6055cce23fe6be791f8019cb35503f9fc337d7cd82e212de732c0c8
   version: 9
