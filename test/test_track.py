@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import REPO
 from hybrid_planner_ros.track import TrackFileError, build_reference, load_centerline, load_raceline, load_track
 from hybrid_planner_ros.track.io import Centerline, vendored_paths
 from hybrid_planner_ros.track.reference import resample_closed_curve
@@ -154,6 +155,30 @@ def test_malformed_centerline_names_file_and_line(tmp_path, body, line, words):
     assert str(info.value).startswith(f"{path}:{line}:")
     assert words in str(info.value)
     assert info.value.line == line
+
+
+@pytest.mark.parametrize("fault, words", [("moved", "off the line through its neighbours"), ("repeated", "repeats the previous"),
+                                          ("width", "left width 40 m is far off")])
+def test_centerline_outliers_are_refused_with_file_and_line(tmp_path, fault, words):
+    """Yas Marina's centre line with one fault at data row 300: a point moved 50 m sideways, a point
+    written twice, or a 40 m width where the track has about 6 m."""
+    source = REPO / "config" / "tracks" / "centerlines" / "YasMarina.csv"
+    lines = source.read_text().splitlines()
+    data = [k for k, text in enumerate(lines) if text.strip() and not text.startswith("#")]
+    row = data[300]
+    x, y, right, left = (float(v) for v in lines[row].split(","))
+    if fault == "moved":
+        lines[row] = f"{x + 50.0},{y},{right},{left}"
+    elif fault == "repeated":
+        lines.insert(row + 1, lines[row])
+    else:
+        lines[row] = f"{x},{y},{right},40"
+    path = tmp_path / "faulty.csv"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(TrackFileError) as info:
+        load_centerline(path)
+    expected_line = row + (2 if fault == "repeated" else 1)
+    assert str(info.value).startswith(f"{path}:{expected_line}:") and words in str(info.value)
 
 
 def test_missing_and_short_files_are_clear_errors(tmp_path):

@@ -63,14 +63,53 @@ def _read_rows(path: Path, n_columns: int) -> FloatArray:
     return np.asarray(rows, dtype=np.float64)
 
 
+# Sanity limits of a centre line (the twelve tracks of the racetrack database: 5 m spacing within +-12 %,
+# a width at most 1.3 times, or 2.3 m off, the median of its ten neighbours).
+MIN_SPACING_M = 1e-3          # a point closer than this to the previous one repeats it
+OUTLIER_MIN_M = 10.0          # a point this far (and OUTLIER_SPACINGS spacings) off its neighbours' midpoint
+OUTLIER_SPACINGS = 3.0
+WIDTH_OUTLIER_RATIO = 3.0     # a width this many times off the median of its ten neighbours ...
+WIDTH_OUTLIER_M = 5.0         # ... and this many metres off it
+WIDTH_WINDOW = 5              # neighbours on each side for that median
+
+
 def load_centerline(path: str | Path) -> Centerline:
-    """Load ``# x_m,y_m,w_tr_right_m,w_tr_left_m`` rows; widths must be positive."""
+    """Load ``# x_m,y_m,w_tr_right_m,w_tr_left_m`` rows of a closed centre line. Refused with file:line:
+    non-positive widths, a point that repeats the previous one, a point far off the line through its
+    neighbours (limits above) and a width far off its neighbours'."""
     path = Path(path)
     data = _read_rows(path, 4)
     bad = np.flatnonzero((data[:, 2] <= 0) | (data[:, 3] <= 0))
     if bad.size:
         raise TrackFileError(path, "track widths must be positive", line=_data_line_number(path, int(bad[0])))
+    _check_centerline_shape(path, data)
     return Centerline(x_m=data[:, 0].copy(), y_m=data[:, 1].copy(), w_right_m=data[:, 2].copy(), w_left_m=data[:, 3].copy())
+
+
+def _check_centerline_shape(path: Path, data: FloatArray) -> None:
+    xy = data[:, :2]
+    n = len(xy)
+    spacing = np.hypot(*(xy - np.roll(xy, 1, axis=0)).T)  # spacing[k]: from point k-1 to point k (closed)
+    repeat = np.flatnonzero(spacing < MIN_SPACING_M)
+    if repeat.size:
+        k = int(repeat[0])
+        raise TrackFileError(path, f"the point repeats the previous one ({xy[k, 0]:g}, {xy[k, 1]:g})", line=_data_line_number(path, k))
+    median = float(np.median(spacing))
+    off = np.hypot(*(xy - 0.5 * (np.roll(xy, 1, axis=0) + np.roll(xy, -1, axis=0))).T)
+    limit = max(OUTLIER_MIN_M, OUTLIER_SPACINGS * median)
+    if off.max() > limit:
+        k = int(np.argmax(off))
+        raise TrackFileError(path, f"the point is {off[k]:.1f} m off the line through its neighbours (points are {median:.1f} m apart; "
+                                   f"limit {limit:.1f} m): a misplaced point?", line=_data_line_number(path, k))
+    neighbours = (np.arange(n)[:, None] + np.r_[-WIDTH_WINDOW:0, 1:WIDTH_WINDOW + 1][None, :]) % n
+    for column, side in ((2, "right"), (3, "left")):
+        width = data[:, column]
+        local = np.median(width[neighbours], axis=1)
+        wrong = (np.maximum(width / local, local / width) > WIDTH_OUTLIER_RATIO) & (np.abs(width - local) > WIDTH_OUTLIER_M)
+        if wrong.any():
+            k = int(np.flatnonzero(wrong)[0])
+            raise TrackFileError(path, f"the {side} width {width[k]:g} m is far off its neighbours' ({local[k]:.2f} m): a typo?",
+                                 line=_data_line_number(path, k))
 
 
 def load_raceline(path: str | Path) -> FloatArray:
