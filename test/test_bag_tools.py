@@ -117,3 +117,83 @@ def test_bag_player_refuses_a_missing_bag(tmp_path):
     result = subprocess.run([executable("bag_player"), "--ros-args", "-p", f"bag:={tmp_path / 'nope'}"],
                             capture_output=True, text=True, timeout=30)
     assert result.returncode == 1 and "no such bag" in result.stderr and "Traceback" not in result.stderr
+
+
+# -- bad bags: one line and a non-zero code, nothing lost that can be kept -----------------------------------
+
+CUSTOM_TYPE = "other_pkg/msg/Gauge"  # a type this project does not know
+
+
+@pytest.fixture(scope="module")
+def faulty_bag(tmp_path_factory):
+    """Ten good states, one state whose data is cut short, and a topic of a type foreign to this project."""
+    from rosbags.typesys import get_types_from_msg
+
+    from hybrid_planner_ros.bag.typestore import typestore_with
+
+    store = typestore_with(get_types_from_msg("float64 level\nstring unit", CUSTOM_TYPE))
+    path = tmp_path_factory.mktemp("faulty") / "bag"
+    writer = SplitBagWriter(path, typestore=store)
+    writer.add_topic(TopicSpec("/ego/state", "hybrid_planner_msgs/msg/VehicleState", make_qos(True, False)))
+    writer.add_topic(TopicSpec("/gauge", CUSTOM_TYPE, make_qos(True, False)))
+    gauge_class = store.types[CUSTOM_TYPE]
+    for k in range(10):
+        writer.write("/ego/state", 1_000_000_000 + k * 50_000_000, serialize_message(VehicleState(id="ego", v=40.0, s=float(k))))
+        writer.write("/gauge", 1_000_000_000 + k * 50_000_000, bytes(store.serialize_cdr(gauge_class(level=float(k), unit="bar"), CUSTOM_TYPE)))
+    good = serialize_message(VehicleState(id="ego", v=40.0, s=99.0))
+    writer.write("/ego/state", 1_600_000_000, good[: len(good) // 3])
+    writer.close()
+    return path
+
+
+def test_export_keeps_what_decodes_and_says_what_it_skipped(faulty_bag, tmp_path, capsys):
+    assert bag_main(["export", str(faulty_bag), str(tmp_path / "csv")]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["rows"] == {"/ego/state": 10}
+    assert out["skipped"]["/ego/state"]["messages"] == 1 and "damaged data" in out["skipped"]["/ego/state"]["reason"]
+    assert out["skipped"]["/gauge"]["messages"] == 10 and "not known" in out["skipped"]["/gauge"]["reason"]
+    assert len((tmp_path / "csv" / "ego__state.csv").read_text().splitlines()) == 11
+
+
+def test_repair_keeps_a_foreign_type_from_the_files_schema(faulty_bag, tmp_path, capsys):
+    cut = tmp_path / "cut.mcap"
+    data = next(faulty_bag.glob("*.mcap")).read_bytes()
+    cut.write_bytes(data[: len(data) - 200])  # summary and footer gone, as after a SIGKILL
+    assert bag_main(["repair", str(cut), str(tmp_path / "fixed")]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["topics"] == {"/ego/state": 11, "/gauge": 10} and report["skipped_topics"] == {}
+    from hybrid_planner_ros.bag.reading import open_reader
+
+    reader = open_reader(tmp_path / "fixed")
+    assert {c.topic: c.msgtype for c in reader.connections}["/gauge"] == CUSTOM_TYPE
+    reader.close()
+
+
+def test_repair_that_recovers_nothing_fails_and_writes_nothing(tmp_path, capsys):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 64)
+    assert bag_main(["repair", str(junk), str(tmp_path / "out")]) == 2
+    assert "no message could be recovered" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_cut_off_finished_bag_points_to_repair(faulty_bag, tmp_path, capsys):
+    import shutil
+
+    bag = tmp_path / "bag"
+    shutil.copytree(faulty_bag, bag)
+    mcap = next(bag.glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) - 100])
+    assert bag_main(["info", str(bag)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "hybrid-bag repair" in err
+
+
+def test_bag_player_skips_damaged_messages_and_exits_1(faulty_bag):
+    result = subprocess.run([executable("bag_player"), "--ros-args", "-p", f"bag:={faulty_bag}", "-p", "rate:=5.0",
+                             "-p", "include_topics:=[/ego/state]", "-p", "linger_s:=0.1"],
+                            capture_output=True, text=True, timeout=60)
+    output = result.stdout + result.stderr
+    assert result.returncode == 1, output
+    assert "end of bag: 10 messages published, 1 damaged messages not published" in output and "Traceback" not in output

@@ -33,3 +33,32 @@ def project_typestore() -> Typestore:
         types.update(get_types_from_msg(file.read_text(), f"{MSG_PACKAGE}/msg/{file.stem}"))
     store.register(types)
     return store
+
+
+SCHEMA_SEPARATOR = "=" * 80
+
+
+def types_from_ros2msg_schema(name: str, text: str) -> dict:
+    """The message types of an MCAP ``ros2msg`` schema: the definition of ``name``, then each dependency
+    after a line of 80 '=' and a ``MSG: pkg/Type`` line (the layout rosbag2 and rosbags write)."""
+    types: dict = {}
+    parts = text.split(SCHEMA_SEPARATOR)
+    types.update(get_types_from_msg(parts[0], name))
+    for part in parts[1:]:
+        lines = part.strip("\n").splitlines()
+        if not lines or not lines[0].startswith("MSG: "):
+            continue
+        dep = lines[0][len("MSG: "):].strip()
+        if "/msg/" not in dep:
+            dep = dep.replace("/", "/msg/", 1)
+        types.update(get_types_from_msg("\n".join(lines[1:]), dep))
+    return types
+
+
+def typestore_with(extra: dict) -> Typestore:
+    """A new type store: the project's types plus ``extra`` (types a bag brings in its own schemas)."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for file in sorted(msg_definition_dir().glob("*.msg")):
+        store.register(get_types_from_msg(file.read_text(), f"{MSG_PACKAGE}/msg/{file.stem}"))
+    store.register({k: v for k, v in extra.items() if k not in store.fielddefs})
+    return store

@@ -14,12 +14,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from hybrid_planner_ros.bag.reading import BagError, open_reader, read_messages
+from hybrid_planner_ros.bag.reading import BagError, UndecodableMessage, decode, open_reader, read_messages
 from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
 from hybrid_planner_ros.nodes.conversions import s_to_stamp
 from hybrid_planner_ros.nodes.recorder import message_class
 
 TICK_S = 0.005
+THROTTLE_S = 2.0  # at most one line per this per kind of problem [s]
 
 
 class BagPlayer(Node):
@@ -65,6 +66,7 @@ class BagPlayer(Node):
             self.publishers_by_topic[conn.topic] = self.create_publisher(cls, conn.topic, qos)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.publish_clock and not self.has_clock else None
         self.published = 0
+        self.damaged = 0
         self.restart()
         self.create_timer(TICK_S, self.tick)
         self.get_logger().info(f"playing {self.bag}: {len(self.topics)} topics at rate {self.rate:g}{' (loop)' if self.loop else ''}")
@@ -75,10 +77,23 @@ class BagPlayer(Node):
         self.start_ns = self.bag_start_ns + int(self.start_offset_s * 1e9)
         self.wall_start = time.monotonic() + (self.start_delay_s if self.published == 0 else 0.0)
 
+    def _damaged(self, topic: str, msgtype: str, timestamp_ns: int, raw: bytes) -> bool:
+        """True (and logged, throttled) for a message whose data does not decode as its type: a subscriber
+        would fail on it. A type the bag tools' type store does not know is passed on unchecked."""
+        try:
+            decode(raw, msgtype)
+        except UndecodableMessage as err:
+            if err.unknown_type:
+                return False
+            self.damaged += 1
+            self.get_logger().error(f"{topic}: message at {timestamp_ns} ns not published: {err}", throttle_duration_sec=THROTTLE_S)
+            return True
+        return False
+
     def tick(self) -> None:
         if self.ended_at is not None:
             if time.monotonic() - self.ended_at >= self.linger_s:
-                raise SystemExit(0)
+                raise SystemExit(1 if self.damaged else 0)
             return
         if time.monotonic() < self.wall_start:
             if not all(pub.get_subscription_count() > 0 for pub in self.publishers_by_topic.values()):
@@ -89,12 +104,15 @@ class BagPlayer(Node):
             while True:
                 if self.pending is None:
                     self.pending = next(self.messages)
-                topic, _, timestamp, raw = self.pending
+                topic, msgtype, timestamp, raw = self.pending
                 if timestamp < self.start_ns:
                     self.pending = None
                     continue
                 if timestamp > bag_now_ns:
                     break
+                if self._damaged(topic, msgtype, timestamp, raw):
+                    self.pending = None
+                    continue
                 if self.clock_pub is not None:
                     self.clock_pub.publish(Clock(clock=s_to_stamp(timestamp * 1e-9)))
                 self.publishers_by_topic[topic].publish(raw)
@@ -104,7 +122,8 @@ class BagPlayer(Node):
             if self.loop:
                 self.restart()
             else:
-                self.get_logger().info(f"end of bag: {self.published} messages published")
+                damaged = f", {self.damaged} damaged messages not published" if self.damaged else ""
+                (self.get_logger().error if self.damaged else self.get_logger().info)(f"end of bag: {self.published} messages published{damaged}")
                 self.ended_at = time.monotonic()
         except BagError as err:
             self.get_logger().error(str(err))

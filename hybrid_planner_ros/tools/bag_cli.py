@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybrid_planner_ros.bag.reading import BagError, deserialize, open_reader, read_messages, repair_mcap
+from hybrid_planner_ros.bag.reading import BagError, UndecodableMessage, decode, open_reader, read_messages, repair_mcap
 
 
 def bag_info(path: str | Path) -> dict:
@@ -55,13 +55,24 @@ def flatten(value, prefix: str = "") -> dict:
     return out
 
 
-def export_csv(path: str | Path, out_dir: str | Path) -> dict:
+def export_csv(path: str | Path, out_dir: str | Path) -> tuple[dict, dict]:
+    """One CSV per topic in ``out_dir``; returns (rows per topic, skipped). A message whose type is not known
+    here skips its topic, one whose data does not decode is skipped alone: ``skipped`` maps a topic to
+    {"messages": n, "reason": text}. If the bag itself cannot be read to its end, the CSVs of this export are
+    removed and BagError raised (no partial export is left behind)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files, writers, counts = {}, {}, defaultdict(int)
+    skipped: dict[str, dict] = {}
     try:
         for topic, msgtype, timestamp, raw in read_messages(path):
-            row = {"timestamp_ns": timestamp, **flatten(deserialize(raw, msgtype))}
+            try:
+                message = decode(raw, msgtype)
+            except UndecodableMessage as err:
+                entry = skipped.setdefault(topic, {"messages": 0, "reason": str(err)})
+                entry["messages"] += 1
+                continue
+            row = {"timestamp_ns": timestamp, **flatten(message)}
             if topic not in writers:
                 name = topic.strip("/").replace("/", "__") or "root"
                 files[topic] = open(out_dir / f"{name}.csv", "w", newline="")
@@ -69,10 +80,16 @@ def export_csv(path: str | Path, out_dir: str | Path) -> dict:
                 writers[topic].writeheader()
             writers[topic].writerow(row)
             counts[topic] += 1
+    except BagError:
+        for f in files.values():
+            f.close()
+            Path(f.name).unlink(missing_ok=True)
+        files = {}
+        raise
     finally:
         for f in files.values():
             f.close()
-    return dict(counts)
+    return dict(counts), skipped
 
 
 def race_paths(path: str | Path) -> dict:
@@ -81,16 +98,16 @@ def race_paths(path: str | Path) -> dict:
     irps, track = [], None
     for topic, msgtype, timestamp, raw in read_messages(path):
         if msgtype == "hybrid_planner_msgs/msg/VehicleState":
-            msg = deserialize(raw, msgtype)
+            msg = decode(raw, msgtype)
             paths[msg.id].append((timestamp * 1e-9, msg.pose.position.x, msg.pose.position.y))
         elif msgtype == "hybrid_planner_msgs/msg/VehicleStateArray" and topic.endswith("opponents"):
-            for state in deserialize(raw, msgtype).states:
+            for state in decode(raw, msgtype).states:
                 paths[state.id].append((timestamp * 1e-9, state.pose.position.x, state.pose.position.y))
         elif msgtype == "nav_msgs/msg/Path" and topic.endswith("irp"):
-            msg = deserialize(raw, msgtype)
+            msg = decode(raw, msgtype)
             irps.append((timestamp * 1e-9, [(p.pose.position.x, p.pose.position.y) for p in msg.poses]))
         elif msgtype == "hybrid_planner_msgs/msg/Track" and track is None:
-            track = deserialize(raw, msgtype)
+            track = decode(raw, msgtype)
     unique = {}
     for agent, samples in paths.items():
         samples = sorted(set(samples))
@@ -198,14 +215,21 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "info":
             print(json.dumps(bag_info(args.bag), indent=2))
         elif args.command == "export":
-            counts = export_csv(args.bag, args.out_dir)
-            print(json.dumps({"out_dir": args.out_dir, "rows": counts}, indent=2))
+            counts, skipped = export_csv(args.bag, args.out_dir)
+            print(json.dumps({"out_dir": args.out_dir, "rows": counts, "skipped": skipped}, indent=2))
+            if skipped:
+                lost = ", ".join(f"{topic} ({v['messages']}: {v['reason']})" for topic, v in skipped.items())
+                print(f"hybrid-bag: error: {args.bag}: not exported: {lost}", file=sys.stderr)
+                return 1
         elif args.command == "plot":
             print(plot_race(args.bag, args.out_png))
         elif args.command == "repair":
             report = repair_mcap(args.source, args.output)
             print(json.dumps({"source": str(report.source), "output": str(report.output), "messages": report.messages,
-                              "topics": report.topics, "stopped_early": report.stopped_early}, indent=2))
+                              "topics": report.topics, "stopped_early": report.stopped_early, "skipped_topics": report.skipped_topics},
+                             indent=2))
+            if report.skipped_topics:
+                print(f"hybrid-bag: warning: topics not recovered: {report.skipped_topics}", file=sys.stderr)
         elif args.command == "replan":
             from hybrid_planner_ros.tools.replan import replan_bag
 
@@ -213,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
             report = replan_bag(args.bag, planner_params, irp_params, args.tolerance)
             print(json.dumps({**report, "planner": planner_params, "irp": irp_params}, indent=2))
             return 0 if report["identical_within_tolerance"] else 1
-    except (BagError, FileExistsError) as err:
+    except (BagError, FileExistsError, UndecodableMessage) as err:
         print(f"hybrid-bag: error: {err}", file=sys.stderr)
         return 2
     return 0
