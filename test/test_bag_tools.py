@@ -197,3 +197,41 @@ def test_bag_player_skips_damaged_messages_and_exits_1(faulty_bag):
     output = result.stdout + result.stderr
     assert result.returncode == 1, output
     assert "end of bag: 10 messages published, 1 damaged messages not published" in output and "Traceback" not in output
+
+
+def test_race_figures_count_states_planned_without_their_instants_inputs(tmp_path):
+    """hybrid-race's degraded report: a state whose predictions or IRP of the same instant are missing."""
+    from hybrid_planner_msgs.msg import PredictionArray
+    from nav_msgs.msg import Path as PathMsg
+
+    from hybrid_planner_ros.tools.race import bag_figures
+
+    writer = SplitBagWriter(tmp_path / "bag")
+    writer.add_topic(TopicSpec("/ego/state", "hybrid_planner_msgs/msg/VehicleState", make_qos(True, False)))
+    writer.add_topic(TopicSpec("/predictions", "hybrid_planner_msgs/msg/PredictionArray", make_qos(True, False)))
+    writer.add_topic(TopicSpec("/irp", "nav_msgs/msg/Path", make_qos(True, False)))
+    for k in range(10):
+        stamp = s_to_stamp(1.0 + 0.05 * k)
+        t_ns = 1_000_000_000 + k * 50_000_000
+        state = VehicleState(id="ego")
+        state.header.stamp = stamp
+        writer.write("/ego/state", t_ns, serialize_message(state))
+        if k not in (3, 7):
+            prediction = PredictionArray()
+            prediction.header.stamp = stamp
+            writer.write("/predictions", t_ns, serialize_message(prediction))
+        if k != 5:
+            irp = PathMsg()
+            irp.header.stamp = stamp
+            writer.write("/irp", t_ns, serialize_message(irp))
+    writer.close()
+    figures = bag_figures(tmp_path / "bag")
+    assert figures["steps"] == 10 and figures["steps_without_predictions"] == 2 and figures["steps_without_irp"] == 1
+
+
+def test_a_failed_nodes_line_is_its_own_error_not_its_last_line():
+    from hybrid_planner_ros.tools.launcher import last_error_line
+
+    log = ["[INFO] [irp_inference]: loading model", "[ERROR] [irp_inference]: model has NaN weights", "[INFO] [rclpy]: shutdown"]
+    assert last_error_line(log) == "[ERROR] [irp_inference]: model has NaN weights"
+    assert last_error_line(["[INFO] a", "[INFO] b"]) == "[INFO] b" and last_error_line([]) == "(no output)"

@@ -54,6 +54,16 @@ def graph_environment(domain_id: int) -> dict:
                 RCUTILS_LOGGING_BUFFERED_STREAM="0")
 
 
+def last_error_line(lines: list[str]) -> str:
+    """The line of a node log that says what went wrong: the last one with an error level or an exception,
+    else the last line (a node's own error comes before its shutdown lines and any traceback's frames)."""
+    markers = ("[ERROR]", "[FATAL]", "error:", "Error:", "Exception", "Traceback")
+    for line in reversed(lines):
+        if any(m in line for m in markers) and not line.startswith("Traceback"):
+            return line.strip()
+    return lines[-1].strip() if lines else "(no output)"
+
+
 class ProcessGroup:
     """The running node processes of one graph; logs go to ``log_dir/<executable>.log``."""
 
@@ -73,13 +83,13 @@ class ProcessGroup:
         return self
 
     def failed(self) -> list[str]:
-        """Nodes that already exited with an error, with the last line of their log."""
+        """Nodes that already exited with an error, with their own last error line (else their last line)."""
         out = []
         for node, proc in self.procs:
             code = proc.poll()
             if code not in (None, 0):
-                lines = (self.log_dir / f"{node.executable}.log").read_text().strip().splitlines() or ["(no output)"]
-                out.append(f"{node.executable} exited with {code}: {lines[-1]}")
+                lines = (self.log_dir / f"{node.executable}.log").read_text().strip().splitlines()
+                out.append(f"{node.executable} exited with {code}: {last_error_line(lines)}")
         return out
 
     def wait_for(self, executable: str, timeout_s: float) -> int | None:

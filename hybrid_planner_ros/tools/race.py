@@ -30,8 +30,10 @@ def bag_figures(bag: Path) -> dict:
     """IRP rate and planner latency from the recorded bag (sim time), and how many steps have a trajectory."""
     from hybrid_planner_ros.bag.reading import deserialize, read_messages
 
-    clock, irp_stamps, traj_stamps, plan_ms, state_stamps = [], [], [], [], []
+    clock, irp_stamps, traj_stamps, plan_ms, state_stamps, prediction_stamps = [], [], [], [], [], []
+    topics_seen = set()
     for topic, msgtype, timestamp, raw in read_messages(bag):
+        topics_seen.add(topic)
         if topic == "/clock":
             msg = deserialize(raw, msgtype)
             clock.append(msg.clock.sec + 1e-9 * msg.clock.nanosec)
@@ -45,6 +47,9 @@ def bag_figures(bag: Path) -> dict:
         elif topic == "/ego/state":
             msg = deserialize(raw, msgtype)
             state_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        elif topic == "/predictions":
+            msg = deserialize(raw, msgtype)
+            prediction_stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
     sim_span = (max(clock) - min(clock)) if len(clock) > 1 else 0.0
     irp = np.unique(np.round(irp_stamps, 6))
     states = np.unique(np.round(state_stamps, 6))
@@ -59,7 +64,16 @@ def bag_figures(bag: Path) -> dict:
         "planner_ms_p95": round(float(np.percentile(plan_ms, 95)), 3) if plan_ms else None,
         # The planner answers each state within the same sim instant (lockstep): its latency in sim time is 0.
         "planner_latency_sim_s": 0.0 if plan_ms else None,
+        # Lockstep inputs: every state should have the predictions and the IRP of its own instant; a state
+        # without them was planned on older ones or without them (degraded). None: the topic was not recorded.
+        "steps_without_predictions": _missing(states, prediction_stamps) if "/predictions" in topics_seen else None,
+        "steps_without_irp": _missing(states, irp_stamps) if "/irp" in topics_seen else None,
     }
+
+
+def _missing(states: np.ndarray, stamps: list[float]) -> int:
+    """How many of the state stamps have no message of their own instant among ``stamps``."""
+    return int((~np.isin(states, np.unique(np.round(stamps, 6)))).sum())
 
 
 def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
@@ -146,6 +160,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  IRP rate {bag['irp_rate_hz']:.2f} Hz (sim time); trajectories for {bag['steps_with_trajectory']}/{bag['steps']} steps; "
               f"planner {bag['planner_ms_median']} ms median, {bag['planner_ms_p95']} ms p95 (wall), 0 s in sim time")
         print(f"  bag: {run_dir / 'bag'}; plot: {report['plot']}")
+        degraded = {name: bag[f"steps_without_{name}"] for name in ("predictions", "irp") if bag[f"steps_without_{name}"]}
+        if args.planner == "baseline":
+            degraded.pop("irp", None)  # the baseline does not use the IRP
+        if degraded:
+            report["degraded"] = degraded
+            (run_dir / "summary.json").write_text(json.dumps({**summary, "race": report}, indent=2) + "\n")
+            print("  DEGRADED: " + ", ".join(f"{n} of {bag['steps']} steps planned without the {k} of their instant"
+                                             for k, n in degraded.items()))
     print(f"  node exit codes (after SIGINT): {exit_codes}")
     print(f"  summary: {run_dir / 'summary.json'}")
     return 0
