@@ -10,7 +10,7 @@ from builtin_interfaces.msg import Time
 from hybrid_planner_msgs.msg import Trajectory, TrajectoryPoint
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
 
 from conftest import executable
@@ -93,12 +93,16 @@ def test_existing_output_is_refused(tmp_path):
     assert result.returncode == 1 and "exists already" in result.stderr and "Traceback" not in result.stderr
 
 
-def test_sigkill_then_repair_loses_at_most_the_open_chunk(tmp_path):
+def test_sigkill_then_repair_loses_at_most_about_a_second(tmp_path):
+    """Trajectories at 75 Hz for 4 s (3.2 kB each, 0.96 MB: less than one 1 MiB chunk, so without the
+    recorder's flush every 0.5 s a SIGKILL would lose all of them); killed 0.2 s after the last one, the
+    repaired bag holds all but at most 1 s of them, in order."""
     from hybrid_planner_ros.tools.bag_cli import main as bag_main
 
     out = tmp_path / "bag"
     proc = subprocess.Popen([executable("recorder"), "--ros-args", "-p", f"output:={out}", "-p", "topics:=[/traj]"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rate_hz = 75
     rclpy.init()
     try:
         node = Node("recorder_kill_publisher")
@@ -110,22 +114,21 @@ def test_sigkill_then_repair_loses_at_most_the_open_chunk(tmp_path):
             assert time.monotonic() < deadline, "recorder never subscribed"
             rclpy.spin_once(node, timeout_sec=0.1)
         sent = []
-        for i in range(1600):  # ~2.4 kB each: about 3.7 MB, so several 1 MiB chunks are flushed
+        start = time.monotonic()
+        for i in range(4 * rate_hz):
             sent.append(trajectory(i))
             pub.publish(sent[-1])
-            if i % 50 == 0:
-                time.sleep(0.05)
-        time.sleep(1.5)
+            time.sleep(max(0.0, start + (i + 1) / rate_hz - time.monotonic()))
+        time.sleep(0.2)
+        proc.kill()
+        proc.wait(timeout=10)
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
-    proc.kill()
-    proc.wait(timeout=10)
     assert not (out / "metadata.yaml").exists()
     # The unfinished bag is refused with a pointer to repair.
     assert bag_main(["info", str(out)]) == 2
     assert bag_main(["repair", str(out), str(tmp_path / "repaired")]) == 0
     got = read_rosbags(tmp_path / "repaired")
-    chunk_messages = (2**20) // len(serialize_message(sent[0])) + 1
-    assert len(got) >= len(sent) - chunk_messages
+    assert len(got) >= len(sent) - rate_hz, f"lost {len(sent) - len(got)} of {len(sent)} messages (more than 1 s)"
     assert got == sent[: len(got)]

@@ -106,6 +106,17 @@ class SplitBagWriter:
         start = self._split_start_ns
         return bool(self.split_max_duration_ns and start is not None and timestamp_ns - start >= self.split_max_duration_ns)
 
+    def flush(self) -> None:
+        """Write the open MCAP chunk to the file and the file to the OS, so that a SIGKILL loses only what came
+        after (rosbags closes a chunk only at 1 MiB). Reaches into rosbags' MCAP writer (pinned version):
+        ``chunk``, ``close_chunk`` and ``bio`` of its storage."""
+        storage = getattr(self._writer, "storage", None) if self._writer is not None else None
+        if storage is None or not hasattr(storage, "close_chunk"):
+            return
+        if storage.chunk.bio.tell():
+            storage.close_chunk()
+        storage.bio.flush()
+
     def close(self) -> None:
         if self._writer is not None:
             self._writer.close()

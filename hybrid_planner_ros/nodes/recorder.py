@@ -36,6 +36,10 @@ class Recorder(Node):
         split_mb = declare(self, "split_max_mb", 0.0, "start a new split after this many MB of messages; 0 = no size split [MB]")
         split_s = declare(self, "split_max_duration_s", 0.0, "start a new split after this long (node clock); 0 = no time split [s]")
         self.discovery_period_s = declare(self, "discovery_period_s", 0.5, "how often the graph is searched for the topics [s]")
+        flush_period_s = declare(self, "flush_period_s", 0.5, "write what was received to disk this often (a SIGKILL loses at most "
+                                                           "about this much); 0 = only at 1 MiB chunks [s]")
+        if not (flush_period_s >= 0.0 and self.discovery_period_s > 0.0):
+            raise NodeStartupError(f"flush_period_s must be >= 0 and discovery_period_s > 0, got {flush_period_s}, {self.discovery_period_s}")
         self.wanted = {t if t.startswith("/") else "/" + t for t in topics if t}
         path = output or f"bags/recording_{time.strftime('%Y%m%d_%H%M%S')}"
         try:
@@ -46,6 +50,8 @@ class Recorder(Node):
         self.discover()
         # Wall clock: under use_sim_time the sim clock may not run yet while topics appear.
         self.create_timer(self.discovery_period_s, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if flush_period_s > 0.0:
+            self.create_timer(flush_period_s, self.writer.flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {'all topics' if not self.wanted else sorted(self.wanted)} to {path}")
 
     def discover(self) -> None:
