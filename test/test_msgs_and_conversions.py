@@ -145,3 +145,24 @@ def test_path_bytes_with_mixed_pose_frames_and_garbage():
     for garbage in (b"", b"\x00\x01\x00\x00", b"\x00\x01\x00\x00\x01\x02\x03", serialize_message(Path())[:-2]):
         with pytest.raises(ValueError):
             path_points_from_bytes(garbage)
+
+
+@pytest.mark.parametrize("field, value, words", [("s", 2.2e215, "not on a lap"), ("v", 1e6, "not a car's"), ("d", 500.0, "not a car's"),
+                                                 ("s_dot", 1e9, "not a car's"), ("d_ddot", 1e17, "not a car's")])
+def test_states_no_car_can_have_are_refused_like_non_finite_ones(yas, field, value, words):
+    from hybrid_planner_ros.nodes.conversions import agent_state_from_pose, frenet_from_pose, pose_from_vehicle_state
+
+    msg = VehicleState(id="x", v=40.0, s=100.0, d=0.5, s_dot=40.0, frenet_valid=True)
+    x, y = yas.to_cartesian(np.array([100.0]), np.array([0.5]))
+    msg.pose.position.x, msg.pose.position.y = float(x[0]), float(y[0])
+    assert frenet_from_pose(pose_from_vehicle_state(msg), yas).s_m == 100.0
+    setattr(msg, field, value)
+    with pytest.raises(ValueError, match=words):
+        agent_state_from_pose(pose_from_vehicle_state(msg), yas)
+
+
+def test_an_unwrapped_exact_state_is_wrapped_onto_the_lap(yas):
+    from hybrid_planner_ros.nodes.conversions import frenet_from_pose, pose_from_vehicle_state
+
+    msg = VehicleState(id="x", v=40.0, s=yas.length_m + 12.5, d=0.5, s_dot=40.0, frenet_valid=True)
+    assert frenet_from_pose(pose_from_vehicle_state(msg), yas).s_m == pytest.approx(12.5)

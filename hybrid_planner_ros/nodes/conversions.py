@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import math
 
 import numpy as np
@@ -53,10 +55,32 @@ def pose_from_vehicle_state(msg: VehicleState) -> dict:
             "v_mps": msg.v, "a_mps2": msg.a, "s_hint_m": hint, "frenet": frenet}
 
 
+# What a racing car's state can be. Beyond these a message is a fault, not a car: it is refused (ValueError)
+# like a non-finite one, before any of it reaches the planner or the game step.
+MAX_SPEED_MPS = 150.0        # |v|, |s_dot|, |d_dot|
+MAX_ACCELERATION_MPS2 = 200.0  # |a|, |s_ddot|, |d_ddot|
+MAX_OFFSET_M = 100.0         # |d| from the race line: farther, the car is not on this track
+
+
 def frenet_from_pose(pose: dict, ref: Reference) -> FrenetState:
-    """The exact Frenet state a pose dict carries, else its projection onto ``ref``; ValueError if not finite."""
-    return pose["frenet"] or frenet_state_from_pose(ref, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["a_mps2"],
-                                                    pose["s_hint_m"])
+    """The exact Frenet state a pose dict carries (s wrapped onto the lap), else its projection onto ``ref``;
+    ValueError if not finite or out of the ranges above."""
+    for name, limit in (("v_mps", MAX_SPEED_MPS), ("a_mps2", MAX_ACCELERATION_MPS2)):
+        if not abs(pose[name]) <= limit:
+            raise ValueError(f"{name} = {pose[name]!r} is not a car's (|{name}| <= {limit:g})")
+    frenet = pose["frenet"]
+    if frenet is not None:
+        if not abs(frenet.s_m) <= 10.0 * ref.length_m:
+            raise ValueError(f"s = {frenet.s_m!r} m is not on a lap of {ref.length_m:.0f} m")
+        frenet = replace(frenet, s_m=float(np.mod(frenet.s_m, ref.length_m)))
+    else:
+        frenet = frenet_state_from_pose(ref, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["a_mps2"], pose["s_hint_m"])
+    checks = (("d", frenet.d_m, MAX_OFFSET_M), ("s_dot", frenet.s_dot_mps, MAX_SPEED_MPS), ("d_dot", frenet.d_dot_mps, MAX_SPEED_MPS),
+              ("s_ddot", frenet.s_ddot_mps2, MAX_ACCELERATION_MPS2), ("d_ddot", frenet.d_ddot_mps2, MAX_ACCELERATION_MPS2))
+    for name, value, limit in checks:
+        if not abs(value) <= limit:
+            raise ValueError(f"{name} = {value!r} is not a car's on this track (|{name}| <= {limit:g})")
+    return frenet
 
 
 def agent_state_from_pose(pose: dict, ref: Reference) -> AgentState:

@@ -179,11 +179,16 @@ class IRPInference(Node):
         period = self.settings.node.solve_period_s
         due = period <= 0.0 or self.last_solve_t_s is None or t_s < self.last_solve_t_s or (
             _on_grid(t_s, 1.0 / period) if self.settings.node.sync_state else t_s - self.last_solve_t_s >= period - 1e-6)
-        if due:
-            guidance = engine.step(t_s, ego, opponents, opponents_t_s)
-            self.last_solve_t_s = t_s
-        else:
-            guidance = engine.refresh(t_s, ego, opponents, opponents_t_s)
+        try:
+            if due:
+                guidance = engine.step(t_s, ego, opponents, opponents_t_s)
+                self.last_solve_t_s = t_s
+            else:
+                guidance = engine.refresh(t_s, ego, opponents, opponents_t_s)
+        except ValueError as err:  # a state the checks passed but the game step cannot use: no IRP, never a crash
+            self.get_logger().error(f"no IRP for the state at t = {t_s:.3f} s: {err}", throttle_duration_sec=THROTTLE_S)
+            self.last_computed_t_s = t_s
+            return
         stamp = s_to_stamp(t_s)
         params = StrategyParams(header=Header(frame_id=self.settings.node.frame_id, stamp=stamp))
         if guidance.raceline_only:

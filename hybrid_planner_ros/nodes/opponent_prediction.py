@@ -18,8 +18,7 @@ from hybrid_planner_msgs.msg import PredictionArray, Track, VehicleStateArray
 from rclpy.node import Node
 
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, run_node
-from hybrid_planner_ros.nodes.conversions import pose_from_vehicle_state, prediction_to_msg, track_msg_to_reference
-from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
+from hybrid_planner_ros.nodes.conversions import frenet_from_pose, pose_from_vehicle_state, prediction_to_msg, track_msg_to_reference
 from hybrid_planner_ros.prediction import PredictionConfig, predict_opponents
 from hybrid_planner_ros.settings import setting
 
@@ -56,8 +55,7 @@ class OpponentPredictionNode(Node):
         for state in msg.states:
             pose = pose_from_vehicle_state(state)
             try:
-                frenet = pose["frenet"] or frenet_state_from_pose(self.reference, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], 0.0,
-                                                                  pose["s_hint_m"])
+                frenet = frenet_from_pose(pose, self.reference)
             except ValueError as err:
                 self.get_logger().warn(f"skipping opponent '{state.id}': {err}", throttle_duration_sec=THROTTLE_S)
                 continue
