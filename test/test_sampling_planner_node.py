@@ -127,6 +127,11 @@ def test_nan_state_brakes_from_the_last_good_state(ros, yas):
         assert braking is not None and braking.fallback
         v = np.array([p.v for p in braking.points])
         assert v[0] < 50.0 and np.all(np.diff(v) <= 1e-9)
+        # Beyond 1 s without a valid state the last one is too old to brake from: nothing is published.
+        stale = odometry(yas, 500.0, 0.0, 50.0, 2.5)
+        stale.pose.pose.position.x = float("nan")
+        assert h.plan(stale, timeout_s=1.0) is None
+        assert h.plan(odometry(yas, 600.0, 0.0, 50.0, 2.6)) is not None  # a valid state plans again
     finally:
         h.close()
 

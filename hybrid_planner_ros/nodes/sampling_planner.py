@@ -50,6 +50,7 @@ from hybrid_planner_ros.settings import setting
 from hybrid_planner_ros.vehicle import ConfigError, load_vehicle
 
 THROTTLE_S = 2.0
+LAST_GOOD_MAX_AGE_S = 1.0  # an invalid ego state brakes from the last valid one only while it is this recent [s]
 MODES = ("hybrid", "baseline")
 
 
@@ -97,6 +98,7 @@ class SamplingPlannerNode(Node):
         self.opponents: VehicleStateArray | None = None
         self.pending_pose: dict | None = None
         self.last_good_state: FrenetState | None = None
+        self.last_good_t_s = 0.0
         self.last_s: float | None = None
 
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
@@ -228,14 +230,19 @@ class SamplingPlannerNode(Node):
             # A source that knows the exact Frenet state (the simulator) sends it; otherwise project the pose.
             state = frenet_from_pose(pose, ref)
         except ValueError as err:
-            self.get_logger().error(f"invalid ego state ({err}): braking")
+            age = None if self.last_good_state is None else pose["t_s"] - self.last_good_t_s
+            if age is not None and age > LAST_GOOD_MAX_AGE_S:
+                self.get_logger().error(f"invalid ego state ({err}); the last valid one is {age:.1f} s old, too old to brake from: "
+                                        "not publishing", throttle_duration_sec=THROTTLE_S)
+                return
+            self.get_logger().error(f"invalid ego state ({err}): braking from the last valid one", throttle_duration_sec=THROTTLE_S)
             self.publish_braking(self.last_good_state, pose["t_s"], started)
             return
         if is_off_track(ref, state, self.settings.node.offtrack_tolerance_m):
             self.get_logger().error(f"ego off track at s = {state.s_m:.1f} m, d = {state.d_m:.2f} m: braking", throttle_duration_sec=THROTTLE_S)
             self.publish_braking(state, pose["t_s"], started)
             return
-        self.last_good_state, self.last_s = state, state.s_m
+        self.last_good_state, self.last_good_t_s, self.last_s = state, pose["t_s"], state.s_m
         self.note_unusual_motion(pose, state)
         w_strat, irp = self.current_irp(pose["t_s"])
         p_vel = self.current_p_vel(pose["t_s"])
@@ -316,7 +323,7 @@ class SamplingPlannerNode(Node):
 
     def publish_braking(self, state: FrenetState | None, t_s: float, started: float) -> None:
         if state is None:
-            self.get_logger().error("no valid ego state seen yet: nothing to brake from, not publishing")
+            self.get_logger().error("no valid ego state seen yet: nothing to brake from, not publishing", throttle_duration_sec=THROTTLE_S)
             return
         self.publish(self.current_planner().braking_trajectory(state), t_s, started)
 
