@@ -8,19 +8,32 @@
   <license>Apache-2.0</license>
 
   <depend>rclpy</depend>
+  <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>nav_msgs</depend>
   <depend>visualization_msgs</depend>
   <depend>rosgraph_msgs</depend>
+  <depend>rcl_interfaces</depend>
   <depend>hybrid_planner_msgs</depend>
 
+  <!-- Python libraries: rosdep keys where rosdistro has one (python3-X, or python3-X-pip), else the
+       pip-style key that requirements.txt installs (python3-osqp-pip, python3-mcap-pip: not in rosdistro;
+       rosdep install with those two as skip-keys, then pip install -r requirements.txt).
+       test/test_packaging.py checks that every import of the package and the tests is declared here and in setup.py. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-osqp-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

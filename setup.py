@@ -40,12 +40,14 @@ setup(
     ]
     + tree("config")
     + tree("models"),
-    install_requires=["setuptools", "numpy", "numba", "scipy", "PyYAML", "osqp"],
+    # Every import of the package (test/test_packaging.py); pinned versions in requirements.txt.
+    install_requires=["setuptools", "numpy", "numba", "scipy", "PyYAML", "osqp", "torch", "rosbags", "mcap", "matplotlib"],
+    # Imported only when asked for, each behind an ImportError that says what to install.
+    extras_require={"ray": ["ray"], "progress": ["tqdm"], "bench": ["threadpoolctl"], "test": ["pytest", "hypothesis", "mcap-ros2-support"]},
     zip_safe=True,
     maintainer="hybrid_planner_ros maintainers",
     maintainer_email="maintainers@hybrid-planner-ros.org",
     description="Hybrid sampling-based racing planner with game-theoretic guidance, as ROS 2 nodes.",
     license="Apache-2.0",
-    tests_require=["pytest"],
     entry_points={"console_scripts": [f"{name} = {target}" for name, target in {**NODE_ENTRY_POINTS, **TOOLS}.items()]},
 )
