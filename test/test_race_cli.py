@@ -3,6 +3,7 @@
 import json
 import os
 import subprocess
+import sys
 
 import pytest
 
@@ -84,3 +85,26 @@ def test_the_same_race_twice_gives_the_same_trajectories(tmp_path, planner):
         runs.append(recorded_trajectories(next(out.glob("race_*/bag"))))
     assert len(runs[0]) == 61  # one trajectory per state, t = 0 .. 3 s
     assert runs[0] == runs[1]
+
+
+def test_races_on_one_host_take_different_domains(tmp_path):
+    """Each hybrid-race holds a host-wide lease on its ROS_DOMAIN_ID (a lock file), so two races started at
+    the same time never share a graph; a lease held by another process is skipped, a closed one is free."""
+    from hybrid_planner_ros.tools.launcher import DomainLease
+
+    first = DomainLease(start=7, lock_dir=tmp_path)
+    second = DomainLease(start=7, lock_dir=tmp_path)
+    assert (first.domain_id, second.domain_id) == (7, 8)
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from pathlib import Path;"
+                               "from hybrid_planner_ros.tools.launcher import DomainLease;"
+                               f"lease = DomainLease(start=7, lock_dir=Path({str(tmp_path)!r})); print(lease.domain_id, flush=True);"
+                               "time.sleep(30)"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "9"
+        first.close()
+        assert DomainLease(start=7, lock_dir=tmp_path).domain_id == 7
+        assert DomainLease(start=9, lock_dir=tmp_path).domain_id == 10  # 9 is the other process's
+    finally:
+        holder.kill()
+        holder.wait()
+    assert DomainLease(start=101, lock_dir=tmp_path).domain_id == 101

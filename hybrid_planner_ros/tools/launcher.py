@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +48,37 @@ class NodeProcess:
         for source, target in self.remaps.items():
             args += ["-r", f"{source}:={target}"]
         return args
+
+
+# ROS 2 on Linux: domain ids 0-101 keep clear of the ephemeral ports; 0 is everyone's default, so not ours.
+FIRST_DOMAIN_ID, LAST_DOMAIN_ID = 1, 101
+
+
+class DomainLease:
+    """A ROS_DOMAIN_ID that no other hybrid-race (or holder of a lease) on this host uses while this lives: an
+    exclusive lock on <tmp>/hybrid_planner_domains/<id>.lock, taken from ``start`` on, wrapping round.
+    Released on ``close`` or when the process ends (the OS drops the lock, even after a SIGKILL)."""
+
+    def __init__(self, start: int, lock_dir: Path | None = None) -> None:
+        lock_dir = lock_dir if lock_dir is not None else Path(tempfile.gettempdir()) / "hybrid_planner_domains"
+        lock_dir.mkdir(parents=True, exist_ok=True)
+        span = LAST_DOMAIN_ID - FIRST_DOMAIN_ID + 1
+        for k in range(span):
+            domain = FIRST_DOMAIN_ID + (start - FIRST_DOMAIN_ID + k) % span
+            handle = open(lock_dir / f"{domain}.lock", "a")
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.close()
+                continue
+            self.domain_id, self._handle = domain, handle
+            return
+        raise RuntimeError(f"every ROS domain id {FIRST_DOMAIN_ID}-{LAST_DOMAIN_ID} is taken by another race on this host")
+
+    def close(self) -> None:
+        if self._handle is not None:
+            self._handle.close()
+            self._handle = None
 
 
 def graph_environment(domain_id: int) -> dict:

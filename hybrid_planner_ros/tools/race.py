@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid_planner_ros.tools.graph import FLAG_CHOICES, RACE_OPTIONS, race_graph
-from hybrid_planner_ros.tools.launcher import ProcessGroup
+from hybrid_planner_ros.tools.launcher import FIRST_DOMAIN_ID, LAST_DOMAIN_ID, DomainLease, ProcessGroup
 
 # Options of the graph description that hybrid-race fills itself (the run folder decides where they go).
 _RUN_FOLDER_OPTIONS = ("bag", "summary_file")
@@ -88,13 +88,11 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
         parser.add_argument(flag, default=option.default, choices=option.choices or None, help=option.help)
     parser.add_argument("--raceline-irp", action="store_true", help="hybrid ego with the race line as IRP (no model)")
     parser.add_argument("--no-record", dest="record", action="store_false", help="do not record a bag")
-    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the private graph (default: one picked from the process id)")
+    parser.add_argument("--domain-id", type=int, default=None,
+                        help="ROS_DOMAIN_ID of the private graph (default: one no other hybrid-race on this host holds, reported)")
     parser.add_argument("--out", default="bags", help="folder for the run")
     parser.add_argument("--timeout", type=float, default=600.0, help="wall seconds to wait for the episode")
-    args = parser.parse_args(argv)
-    if args.domain_id is None:
-        args.domain_id = 1 + os.getpid() % 200  # two races on one host do not see each other
-    return args
+    return parser.parse_args(argv)
 
 
 def race_options(args: argparse.Namespace, run_dir: Path) -> dict[str, str]:
@@ -113,6 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"hybrid-race: error: {err}", file=sys.stderr)
         return 2
+    lease = None
+    if args.domain_id is None:  # two races on one host must never see each other: a domain no other race holds
+        try:
+            lease = DomainLease(start=FIRST_DOMAIN_ID + os.getpid() % (LAST_DOMAIN_ID - FIRST_DOMAIN_ID + 1))
+        except RuntimeError as err:
+            print(f"hybrid-race: error: {err}; pass --domain-id", file=sys.stderr)
+            return 2
+        args.domain_id = lease.domain_id
     start = time.monotonic()
     # SIGTERM as Ctrl-C: either way every node gets SIGINT and the recorder closes the bag with its metadata.
     signal.signal(signal.SIGTERM, _interrupt)
@@ -136,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
               "guidance": guidance_text(args),
               "nodes": {n.executable: n.parameters for n in nodes if n.executable in ("sampling_planner", "irp_inference")},
               "wall_s": round(time.monotonic() - start, 1), "episode_wall_s": summary["wall_s"], "metrics": metrics,
-              "node_exit_codes": exit_codes}
+              "node_exit_codes": exit_codes, "domain_id": args.domain_id}
     if args.record:
         from hybrid_planner_ros.bag.reading import BagError
         from hybrid_planner_ros.tools.bag_cli import plot_race
@@ -168,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
             (run_dir / "summary.json").write_text(json.dumps({**summary, "race": report}, indent=2) + "\n")
             print("  DEGRADED: " + ", ".join(f"{n} of {bag['steps']} steps planned without the {k} of their instant"
                                              for k, n in degraded.items()))
-    print(f"  node exit codes (after SIGINT): {exit_codes}")
+    print(f"  node exit codes (after SIGINT): {exit_codes}; ROS_DOMAIN_ID {args.domain_id}")
     print(f"  summary: {run_dir / 'summary.json'}")
     return 0
 
