@@ -235,3 +235,32 @@ def test_a_failed_nodes_line_is_its_own_error_not_its_last_line():
     log = ["[INFO] [irp_inference]: loading model", "[ERROR] [irp_inference]: model has NaN weights", "[INFO] [rclpy]: shutdown"]
     assert last_error_line(log) == "[ERROR] [irp_inference]: model has NaN weights"
     assert last_error_line(["[INFO] a", "[INFO] b"]) == "[INFO] b" and last_error_line([]) == "(no output)"
+
+
+def test_bags_carry_the_fields_rosbag2_jazzy_writes(small_bag):
+    """metadata.yaml and the MCAP file as rosbag2 (jazzy) writes them: ros_distro, each channel's
+    topic_type_hash next to its offered QoS, the starting time and duration of the recorded stamps."""
+    import yaml
+    from mcap.reader import make_reader
+
+    info = yaml.safe_load((small_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["ros_distro"] == "jazzy"
+    assert info["starting_time"]["nanoseconds_since_epoch"] == 1_000_000_000  # the first stamp written
+    assert info["duration"]["nanoseconds"] == 39 * 50_000_000
+    hashes = {t["topic_metadata"]["name"]: t["topic_metadata"]["type_description_hash"] for t in info["topics_with_message_count"]}
+    assert all(h.startswith("RIHS01_") for h in hashes.values())
+    with open(next(small_bag.glob("*.mcap")), "rb") as stream:
+        reader = make_reader(stream)
+        channels = reader.get_summary().channels.values()
+        assert {c.topic: c.metadata["topic_type_hash"] for c in channels} == hashes
+        assert all("offered_qos_profiles" in c.metadata for c in channels)
+        embedded = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert "ros_distro: jazzy" in embedded["rosbag2"]["serialized_metadata"]
+    rclpy.init()  # the hash is the one ROS itself gives the type
+    try:
+        node = Node("type_hash_probe")
+        node.create_publisher(VehicleState, "/type_hash_probe", 1)
+        assert hashes["/ego/state"] == str(node.get_publishers_info_by_topic("/type_hash_probe")[0].topic_type_hash)
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

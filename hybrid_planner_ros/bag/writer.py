@@ -10,13 +10,49 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import struct
+
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.storage_mcap import McapWriter, write_channel
 from rosbags.typesys.store import Typestore
 
 from hybrid_planner_ros.bag.typestore import project_typestore
 
 _FOREVER = QosTime(sec=0x7FFFFFFF, nsec=0xFFFFFFFF)
+ROS_DISTRO = "jazzy"  # what rosbag2 writes as ros_distro; rosbags writes its own name there
+
+
+def _mcap_string(text: str) -> bytes:
+    data = text.encode()
+    return struct.pack("<I", len(data)) + data
+
+
+class _Rosbag2McapWriter(McapWriter):
+    """rosbags' MCAP storage with two fields as rosbag2 (jazzy) writes them: each channel's metadata holds
+    ``topic_type_hash`` (RIHS01) next to ``offered_qos_profiles``, and the embedded bag metadata names the
+    distribution. The rest (chunks, schemas, summary) is rosbags' own."""
+
+    def add_connection(self, connection, offered_qos_profiles: str) -> None:
+        start = self.chunk.bio.tell()
+        super().add_connection(connection, offered_qos_profiles)
+        if not connection.digest:
+            return
+        # The channel record just written (last in the open chunk) is written again with the hash in its map;
+        # the summary at close is written from self.channels, so it carries the hash too.
+        channel = self.channels[-1]
+        extra = _mcap_string("topic_type_hash") + _mcap_string(connection.digest)
+        self.channels[-1] = channel._replace(metadata=channel.metadata + extra)
+        self.chunk.bio.seek(start)
+        self.chunk.bio.truncate()
+        write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, metadata.replace("ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}"))
+
+
+class _Rosbag2Writer(Writer):
+    STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _Rosbag2McapWriter}
 
 
 def make_qos(reliable: bool, transient_local: bool, depth: int = 1) -> Qos:
@@ -78,7 +114,7 @@ class SplitBagWriter:
     def _open(self) -> None:
         path = self._split_path(len(self.paths))
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer = _Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
         self.paths.append(path)
         self._connections = {}
@@ -92,7 +128,7 @@ class SplitBagWriter:
         if self._writer is None:
             self._open()
         elif self.splitting and self._split_full(timestamp_ns):
-            self._writer.close()
+            self._finish()
             self._open()
         if self._split_start_ns is None:
             self._split_start_ns = timestamp_ns
@@ -117,7 +153,13 @@ class SplitBagWriter:
             storage.close_chunk()
         storage.bio.flush()
 
+    def _finish(self) -> None:
+        """Close the open bag; its metadata.yaml names the distribution as rosbag2 does (rosbags writes its own name)."""
+        self._writer.close()
+        metadata = self.paths[-1] / "metadata.yaml"
+        metadata.write_text(metadata.read_text().replace("ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}"))
+
     def close(self) -> None:
         if self._writer is not None:
-            self._writer.close()
+            self._finish()
             self._writer = None
