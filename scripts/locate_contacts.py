@@ -14,7 +14,7 @@ from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, scenar
 from hybrid_planner_ros.planning.config import load_planner_config
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle, episode_seeds
 from hybrid_planner_ros.sim.geometry import penetration_depth
-from hybrid_planner_ros.sim.metrics import wrap_distance
+from hybrid_planner_ros.laps import wrap_gap
 
 track = "Monza"
 ref, veh = cached_reference(track), cached_vehicle()
@@ -38,7 +38,7 @@ def contact(job):
     for t in range(x.shape[0]):
         for j in range(1, x.shape[1]):
             if penetration_depth(x[t, 0], y[t, 0], yaw[t, 0], x[t, j], y[t, j], yaw[t, j], veh.length_m, veh.width_m) > 0:
-                ahead = float(wrap_distance(np.array(s[t, j] - s[t, 0]), ref.length_m))
+                ahead = float(wrap_gap(np.array(s[t, j] - s[t, 0]), ref.length_m))
                 kappa = float(np.max(np.abs(ref.interp(ref.kappa_1pm, (s[t, 0] + np.arange(0, 200, 5)) % ref.length_m))))
                 return (job[3].name, job[0], round(float(s[t, 0]), 0), round(float(v[t, 0]), 1),
                         "hit from behind" if ahead < 0 else "ran into the car ahead", round(kappa, 3))

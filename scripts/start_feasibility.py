@@ -18,7 +18,7 @@ import numpy as np
 
 from hybrid_planner_ros.eval.studies import StudyOptions, scenario_set
 from hybrid_planner_ros.sim import cached_reference, cached_vehicle
-from hybrid_planner_ros.sim.metrics import wrap_distance
+from hybrid_planner_ros.laps import wrap_gap
 
 BRAKE_MPS2 = 15.0  # REFERENCE section 4: braking about 15-20 m/s^2
 LOOK_AHEAD_M = 200.0
@@ -32,7 +32,7 @@ def tight_start(states, length_m: float, car_length_m: float) -> bool:
         for ahead in range(len(states)):
             if behind == ahead or 0 not in (behind, ahead):
                 continue
-            gap = wrap_distance(s[ahead] - s[behind], length_m)
+            gap = wrap_gap(s[ahead] - s[behind], length_m)
             if 0.0 < gap < LOOK_AHEAD_M and max(v[behind] ** 2 - v[ahead] ** 2, 0.0) / (2.0 * BRAKE_MPS2) + car_length_m > gap:
                 return True
     return False

@@ -15,7 +15,7 @@ from hybrid_planner_ros.sim import (
     rectangle_clearance, rectangle_corners, run_episodes, separating_axis_overlap, step_bicycle, t1_defence, t5_defence,
     tracking_commands,
 )
-from hybrid_planner_ros.sim.metrics import wrap_distance
+from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.vehicle import ConfigError
 
 L, W = 5.2, 1.9
@@ -299,10 +299,10 @@ def test_randomized_set_is_balanced_inside_and_apart(ref, vehicle):
     for sc in scenarios:
         s = np.array([x.s_m for x in sc.initial_states])
         d = np.array([x.d_m for x in sc.initial_states])
-        start_ranks.append(int(ranks(wrap_distance(s - s[0], ref.length_m))[0]))
+        start_ranks.append(int(ranks(wrap_gap(s - s[0], ref.length_m))[0]))
         half = 0.5 * vehicle.width_m
         assert np.all(d <= ref.interp(ref.w_left_m, s) - half) and np.all(-d <= ref.interp(ref.w_right_m, s) - half)
-        gaps = np.sort(np.abs(wrap_distance(s[:, None] - s[None, :], ref.length_m))[np.triu_indices(3, 1)])
+        gaps = np.sort(np.abs(wrap_gap(s[:, None] - s[None, :], ref.length_m))[np.triu_indices(3, 1)])
         assert gaps[0] >= 15.0 - 1e-9
         init = initial_agent_states(ref, sc, vehicle.wheelbase_m)
         i, j = np.triu_indices(3, 1)

@@ -20,7 +20,8 @@ import numpy as np
 from hybrid_planner_ros.eval.runner import EvalSpec, metrics_from_entry
 from hybrid_planner_ros.planning.schedule import load_schedule
 from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
-from hybrid_planner_ros.sim.metrics import summarize, wrap_distance
+from hybrid_planner_ros.laps import wrap_gap
+from hybrid_planner_ros.sim.metrics import summarize
 from hybrid_planner_ros.sim.scenarios import Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
 
 PAPER_WEIGHTS = (0.0, 1e2, 1e4, 1e6, 1e8)
@@ -225,7 +226,7 @@ def scenario_outcome(document: dict, scenario: Scenario, length_m: float) -> dic
     throughout or lost and regained), collision, final and smallest lead [m], when it was first lost [s]."""
     entry = document["episodes"][0]
     m = metrics_from_entry(entry)
-    start_lead = float(wrap_distance(np.array(scenario.initial_states[0].s_m - scenario.initial_states[1].s_m), length_m))
+    start_lead = float(wrap_gap(np.array(scenario.initial_states[0].s_m - scenario.initial_states[1].s_m), length_m))
     out = {
         "position_kept": m.end_rank == 0, "end_rank": m.end_rank + 1, "start_rank": m.start_rank + 1,
         "collision": m.ego_collided, "ego_collision_events": m.ego_collision_events, "delta_position": m.delta_position,

@@ -27,7 +27,8 @@ from typing import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from hybrid_planner_ros.game.irp import THETA_HIGH, THETA_LOW, THETA_NAMES, wrap_gap
+from hybrid_planner_ros.game.irp import THETA_HIGH, THETA_LOW, THETA_NAMES
+from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.track import Reference
 
 FloatArray = NDArray[np.float64]

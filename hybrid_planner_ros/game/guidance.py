@@ -30,7 +30,8 @@ import numpy as np
 
 from hybrid_planner_ros.game import compiled
 from hybrid_planner_ros.game.inference import AscentConfig, load_ascent_config, solve
-from hybrid_planner_ros.game.irp import AgentState, IRPPath, Theta, build_irp, wrap_gap
+from hybrid_planner_ros.game.irp import AgentState, IRPPath, Theta, build_irp
+from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.game.model import GameModel
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference

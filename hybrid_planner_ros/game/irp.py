@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from hybrid_planner_ros.planning.types import IRP
 from hybrid_planner_ros.settings import check_fields, load_section, setting
+from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.track import Reference
 from hybrid_planner_ros.track.reference import ReferenceAt
 
@@ -168,11 +169,6 @@ class IRPPath:
     y_m: FloatArray
     yaw_rad: FloatArray
     d_raw_m: FloatArray
-
-
-def wrap_gap(gap_m: FloatArray | float, length_m: float) -> FloatArray:
-    """Arc-length difference wrapped to [-L/2, L/2): the signed gap on a closed track of length L [m]."""
-    return np.mod(np.asarray(gap_m, dtype=np.float64) + 0.5 * length_m, length_m) - 0.5 * length_m
 
 
 def lateral_shift(

@@ -16,7 +16,8 @@ import numpy as np
 
 from hybrid_planner_ros.game.dataset import GameDataset
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, make_rows
-from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, wrap_gap
+from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE
+from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.track import Reference
 
 HORIZON_S = 5.0

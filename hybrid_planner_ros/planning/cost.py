@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.planning.candidates import Candidates
 from hybrid_planner_ros.planning.config import PlannerConfig
 from hybrid_planner_ros.planning.types import IRP, Predictions
@@ -43,10 +44,9 @@ def opponents_at(predictions: Predictions, t_s: FloatArray, lap_length_m: float)
     n_opp = predictions.n_opponents
     s_out = np.empty((n_opp, t_s.size))
     d_out = np.empty((n_opp, t_s.size))
-    half = 0.5 * lap_length_m
     for i in range(n_opp):  # loop over opponents (a handful), not over candidates
         times = predictions.t_s[i]
-        steps = np.mod(np.diff(predictions.s_m[i]) + half, lap_length_m) - half
+        steps = wrap_gap(np.diff(predictions.s_m[i]), lap_length_m)
         s = predictions.s_m[i, 0] + np.concatenate([[0.0], np.cumsum(steps)])
         s_out[i] = np.interp(t_s, times, s)
         rate = (s[-1] - s[-2]) / (times[-1] - times[-2])
@@ -59,8 +59,7 @@ def proximity_along(cands: Candidates, config: PlannerConfig, lap_length_m: floa
     """The longitudinal factor of the proximity term, w_pr exp(-a ds_i^2) (n_opp, n_lon, n_t), and the
     opponents' d_i(t) (n_opp, n_t)."""
     s_opp, d_opp = opponents_at(predictions, cands.t_s, lap_length_m)
-    half = 0.5 * lap_length_m
-    ds = np.mod(cands.s_m[None] - s_opp[:, None, :] + half, lap_length_m) - half  # (n_opp, n_lon, n_t)
+    ds = wrap_gap(cands.s_m[None] - s_opp[:, None, :], lap_length_m)  # (n_opp, n_lon, n_t)
     return config.w_proximity * np.exp(-config.proximity_ds_coeff_1pm2 * ds * ds), d_opp
 
 

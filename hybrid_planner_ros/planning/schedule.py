@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 
 SCHEDULE_SECTION = "schedule"
@@ -97,8 +98,7 @@ class WStratSchedule:
 def _gaps_and_closing(ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike,
                       lap_length_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Wrapped gaps g_i [m] (> 0 ahead) and closing speeds c_i = s_dot_i - s_dot_e [m/s], flat arrays."""
-    half = 0.5 * lap_length_m
-    gaps = np.mod(np.asarray(others_s_m, dtype=np.float64).ravel() - ego_s_m + half, lap_length_m) - half
+    gaps = wrap_gap(np.asarray(others_s_m, dtype=np.float64).ravel() - ego_s_m, lap_length_m)
     closing = np.asarray(others_s_dot_mps, dtype=np.float64).ravel() - ego_s_dot_mps
     if gaps.shape != closing.shape:
         raise ValueError(f"gaps and closing speeds must have the same size, got {gaps.size} and {closing.size}")

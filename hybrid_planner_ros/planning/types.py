@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.laps import wrap_gap
+
 FloatArray = NDArray[np.float64]
 
 
@@ -127,7 +129,7 @@ class IRP:
             ds = np.concatenate([self.d_m[keep], self.d_m[:1]])
             return np.interp(base, xs, ds)
         centre = 0.5 * (s0 + s1)
-        mapped = centre + np.mod(query - centre + 0.5 * lap_length_m, lap_length_m) - 0.5 * lap_length_m
+        mapped = centre + wrap_gap(query - centre, lap_length_m)
         return np.interp(mapped, self.s_m, self.d_m)
 
 

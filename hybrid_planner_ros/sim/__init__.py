@@ -7,7 +7,8 @@ from hybrid_planner_ros.sim.controller import lookahead_points, tracking_command
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle, slip_angle, step_bicycle
 from hybrid_planner_ros.sim.geometry import pair_indices, penetration_depth, rectangle_clearance, rectangle_corners, separating_axis_overlap
-from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks, summarize, wrap_distance
+from hybrid_planner_ros.laps import wrap_gap
+from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks, summarize
 from hybrid_planner_ros.sim.policies import ConstantSpeedPolicy, IRPProvider, Observation, Policy, SamplingPolicy
 from hybrid_planner_ros.sim.runner import BaselinePolicyFactory, cached_planner, cached_reference, cached_vehicle, episode_seeds, run_episodes
 from hybrid_planner_ros.sim.scenarios import (
@@ -26,5 +27,5 @@ __all__ = [
     "find_main_straight", "frenet_derivatives", "initial_agent_states", "interp_rows", "load_scenario_settings", "load_sim_config",
     "lookahead_points", "low_curvature_stretches", "pair_indices", "penetration_depth", "randomized_scenarios", "ranks",
     "rear_axle", "rectangle_clearance", "slip_angle", "rectangle_corners", "run_episode", "run_episodes", "separating_axis_overlap",
-    "step_bicycle", "summarize", "t1_defence", "t5_defence", "tracking_commands", "wrap_angle", "wrap_distance",
+    "step_bicycle", "summarize", "t1_defence", "t5_defence", "tracking_commands", "wrap_angle", "wrap_gap",
 ]

@@ -16,11 +16,6 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 
 
-def wrap_distance(delta_m: FloatArray, length_m: float) -> FloatArray:
-    """Signed arc-length difference wrapped into [-L/2, L/2)."""
-    return np.mod(np.asarray(delta_m, dtype=np.float64) + 0.5 * length_m, length_m) - 0.5 * length_m
-
-
 def ranks(total_position_m: FloatArray) -> NDArray[np.int64]:
     """Rank of every agent (0 = furthest ahead); ties share the better rank."""
     p = np.asarray(total_position_m, dtype=np.float64)

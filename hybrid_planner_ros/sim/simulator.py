@@ -34,7 +34,8 @@ from hybrid_planner_ros.sim.controller import tracking_commands
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, slip_angle, step_bicycle
 from hybrid_planner_ros.sim.geometry import pair_indices, rectangle_clearance, separating_axis_overlap
-from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks, wrap_distance
+from hybrid_planner_ros.laps import wrap_gap
+from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks
 from hybrid_planner_ros.sim.policies import Observation, Policy
 from hybrid_planner_ros.sim.scenarios import Scenario
 from hybrid_planner_ros.sim.trajectory import Trajectory, TrajectoryBatch
@@ -130,7 +131,7 @@ class Simulator:
                                       [st.d_dot_mps for st in scenario.initial_states], [st.d_ddot_mps2 for st in scenario.initial_states]])
         self._frenet_from_plan = np.ones(n, dtype=bool)  # derivatives above valid (scenario or IDEAL plan)
         self.progress_m = np.zeros(n)
-        self._start_offset_m = wrap_distance(self.s_m - self.s_m[self.config.ego_index], ref.length_m)
+        self._start_offset_m = wrap_gap(self.s_m - self.s_m[self.config.ego_index], ref.length_m)
         self._trajectories: list[Trajectory | None] = [None] * n
         self._batch: TrajectoryBatch | None = None
         self._plan_time_s = np.zeros(n)
@@ -234,7 +235,7 @@ class Simulator:
         if cfg.tracking is TrackingMode.IDEAL:
             self._force_replan |= changed
             self._frenet_from_plan &= ~changed
-        self.progress_m = self.progress_m + wrap_distance(self.s_m - s_prev, ref.length_m)
+        self.progress_m = self.progress_m + wrap_gap(self.s_m - s_prev, ref.length_m)
         self._frenet_history.append((self.s_m.copy(), self.d_m.copy()))
         self.step_count += 1
         self.time_s = self.step_count * dt
@@ -286,7 +287,7 @@ class Simulator:
         self._update_gaps(overlap)
         if self.config.collision_mode is CollisionMode.DATA_GENERATION and contact.any():
             c = np.where(contact, overlap, 0.0)
-            j_ahead = wrap_distance(self.s_m[j] - self.s_m[i], self.ref.length_m) > 0.0
+            j_ahead = wrap_gap(self.s_m[j] - self.s_m[i], self.ref.length_m) > 0.0
             rear, front = np.where(j_ahead, i, j), np.where(j_ahead, j, i)
             log_factor = np.zeros(n)
             np.add.at(log_factor, rear, -self.config.rear_penalty_1pm * c)
@@ -306,8 +307,8 @@ class Simulator:
         lookback_s = len(self._frenet_history) * dt
         yaw_rel = wrap_angle(st.yaw_rad - ref.heading(self.s_m))
         for k, depth in zip(others.tolist(), overlap.tolist()):
-            gap = float(wrap_distance(np.array(self.s_m[k] - self.s_m[ego]), length))
-            gap_prev = float(wrap_distance(np.array(s_prev[k] - s_prev[ego]), length))
+            gap = float(wrap_gap(np.array(self.s_m[k] - self.s_m[ego]), length))
+            gap_prev = float(wrap_gap(np.array(s_prev[k] - s_prev[ego]), length))
             offset = float(self.d_m[k] - self.d_m[ego])
             offset_prev = float(d_prev[k] - d_prev[ego])
             self.contacts.append(ContactEvent(
@@ -317,7 +318,7 @@ class Simulator:
                 other_s_m=float(self.s_m[k]), other_d_m=float(self.d_m[k]), other_v_mps=float(st.v_mps[k]),
                 other_yaw_rel_rad=float(yaw_rel[k]), other_d_change_m=float(self.d_m[k] - d_back[k]),
                 ego_x_m=float(st.x_m[ego]), ego_y_m=float(st.y_m[ego]), gap_m=gap, lateral_offset_m=offset,
-                closing_s_mps=-float(np.sign(gap)) * float(wrap_distance(np.array(gap - gap_prev), length)) / dt,
+                closing_s_mps=-float(np.sign(gap)) * float(wrap_gap(np.array(gap - gap_prev), length)) / dt,
                 closing_d_mps=-float(np.sign(offset)) * (offset - offset_prev) / dt,
                 overlap_m=float(depth), lookback_s=float(lookback_s),
             ))

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.planning.types import FrenetState, PlanResult
 
 FloatArray = NDArray[np.float64]
@@ -67,7 +68,7 @@ class Trajectory:
                   a_mps2: float, lap_length_m: float) -> "Trajectory":
         """The plan with the planning-time state (Frenet ``start`` and map pose) prepended at t = 0."""
         s = np.concatenate([[start.s_m], plan.s_m])
-        s = start.s_m + np.concatenate([[0.0], np.cumsum(np.mod(np.diff(s) + 0.5 * lap_length_m, lap_length_m) - 0.5 * lap_length_m)])
+        s = start.s_m + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s), lap_length_m))])
         yaw = np.unwrap(np.concatenate([[yaw_rad], plan.yaw_rad]))
         return cls(
             t_s=np.concatenate([[0.0], plan.t_s]), x_m=np.concatenate([[x_m], plan.x_m]),

@@ -9,23 +9,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from typing import Callable
 
 import numpy as np
 
-
-def _pin_threads(threads: int) -> None:
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = str(threads)
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(threads)
-    except ImportError:
-        pass
+from hybrid_planner_ros.threads import pin_threads
 
 
 def time_it(func: Callable[[], object], repeat: int, warmup: int) -> dict:
@@ -115,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.repeat < 1 or args.warmup < 0:
         parser.error("--repeat must be >= 1 and --warmup >= 0")
-    _pin_threads(args.threads)
+    pin_threads(args.threads, override=True)
     result = BENCHES[args.name](args)
     result["threads"] = args.threads
     print(json.dumps(result))

@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
+from hybrid_planner_ros.threads import pin_threads
 from hybrid_planner_ros.planning.config import load_planner_config
 
 DEFAULT_MODEL = "models/game_model.pt"
@@ -37,17 +37,6 @@ class CliError(Exception):
 
 def _say(message: str) -> None:
     print(f"hybrid-eval: {message}", file=sys.stderr, flush=True)
-
-
-def _pin_threads() -> None:
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:
-        pass
 
 
 class Session:
@@ -420,7 +409,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
-    _pin_threads()
+    pin_threads(1)
     try:
         session = Session(args, argv)
         start = time.perf_counter()

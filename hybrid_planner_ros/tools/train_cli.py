@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from itertools import permutations
 from pathlib import Path
+
+from hybrid_planner_ros.threads import pin_threads
 
 PAPER_VALUE_REDUCTION_PCT = 99.92
 PAPER_POTENTIAL_REDUCTION_PCT = 99.82
@@ -28,17 +29,6 @@ GAME_MODEL = "game_model.pt"
 
 class CliError(Exception):
     """A user error: printed as 'hybrid-train: error: ...' with exit status 2."""
-
-
-def _pin_threads(threads: int) -> None:
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, str(threads))
-    try:
-        import torch
-
-        torch.set_num_threads(threads)
-    except ImportError:
-        pass
 
 
 def _say(message: str) -> None:
@@ -408,7 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    _pin_threads(getattr(args, "threads", 1) or 1)
+    pin_threads(getattr(args, "threads", 1) or 1)
     for name in ("iterations", "value_iterations", "potential_iterations", "batch"):
         if getattr(args, name, 1) is not None and getattr(args, name, 1) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
