@@ -17,11 +17,11 @@ ablation`` can run apart; its schema (tested) is
 from __future__ import annotations
 
 import json
-import os
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Sequence
 
+from hybrid_planner_ros.jsonfiles import write_json_atomic
 from hybrid_planner_ros.eval.studies import outcome_text
 
 REQUIRED_KEYS = ("episodes", "ablation", "scenarios")
@@ -49,10 +49,7 @@ def merge_results(path: str | Path, sections: dict) -> dict:
     document.setdefault("episodes", None)
     document.setdefault("ablation", [])
     document.setdefault("scenarios", {})
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(document, indent=1, allow_nan=False))
-    os.replace(tmp, path)
+    write_json_atomic(path, document, indent=1)
     return document
 
 

@@ -30,7 +30,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -40,6 +39,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.jsonfiles import write_json_atomic
 from hybrid_planner_ros.eval.contacts import guidance_at
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
@@ -245,13 +245,6 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
     return digest, settings
 
 
-def _write_json(path: Path, document: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(document, allow_nan=False))
-    os.replace(tmp, path)
-
-
 class Progress:
     """A progress line on stderr: '<prefix> k/n episodes, r episodes/min, ETA m min', at most every period_s."""
 
@@ -310,7 +303,7 @@ def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], contex
         document = {"key": key, "settings": settings, "complete": complete, "cached": False,
                     "wall_time_s": round(previous_wall + time.perf_counter() - start, 3),
                     "episodes": [done[k] for k in sorted(done)]}
-        _write_json(path, document)
+        write_json_atomic(path, document)
         return document
 
     warm_caches(context, [spec])

@@ -43,6 +43,7 @@ from typing import Callable, Iterator
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.jsonfiles import write_json_atomic
 from hybrid_planner_ros.game.dataset import GameDataset
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, make_rows
 from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, Theta, load_irp_config
@@ -277,12 +278,6 @@ def _check_manifest(out_dir: Path, settings: DatagenSettings) -> dict | None:
     return manifest
 
 
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, path)
-
-
 class Progress:
     """Progress on stderr (tqdm when installed, else one updating line: done/total, rate, ETA) and in a log file."""
 
@@ -388,7 +383,7 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
         "effective_configs": effective_configs(settings),
         "runs": list(previous.get("runs", [])) if previous else [],
     }
-    _write_json(out / MANIFEST, manifest)
+    write_json_atomic(out / MANIFEST, manifest, indent=2, sort_keys=True)
     jobs = [(settings, e) for k in todo for e in settings.shard_episodes(k)]
     pending: dict[int, dict[int, EpisodeRows]] = {k: {} for k in todo}
     summary = {"collision_events": 0, "offtrack_events": 0, "fallbacks": 0}
@@ -415,7 +410,7 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
     manifest.update({"status": "complete", "rows": rows, "episodes": settings.episodes,
                      "shards": [p.name for p in shards], "runs": manifest["runs"] + [run],
                      "wall_time_s_total": round(sum(r["wall_time_s"] for r in manifest["runs"] + [run]), 2)})
-    _write_json(out / MANIFEST, manifest)
+    write_json_atomic(out / MANIFEST, manifest, indent=2, sort_keys=True)
     tracker.log(f"done: {rows} rows, this run {wall:.1f} s for {len(jobs)} episodes")
     return manifest
 
