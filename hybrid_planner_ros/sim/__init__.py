@@ -15,7 +15,7 @@ from hybrid_planner_ros.sim.scenarios import (
     Hairpin, RandomSettings, Scenario, ScenarioSettings, T1Settings, T5Settings, balanced_grid_positions, find_hairpin,
     find_main_straight, load_scenario_settings, low_curvature_stretches, randomized_scenarios, t1_defence, t5_defence,
 )
-from hybrid_planner_ros.sim.simulator import EpisodeLog, EpisodeResult, Simulator, frenet_derivatives, initial_agent_states, run_episode
+from hybrid_planner_ros.sim.simulator import EpisodeLog, EpisodeResult, Simulator, frenet_derivatives, initial_agent_states
 from hybrid_planner_ros.sim.trajectory import Trajectory, TrajectoryBatch, interp_rows
 
 __all__ = [
@@ -26,6 +26,6 @@ __all__ = [
     "balanced_grid_positions", "cached_planner", "cached_reference", "cached_vehicle", "episode_seeds", "find_hairpin",
     "find_main_straight", "frenet_derivatives", "initial_agent_states", "interp_rows", "load_scenario_settings", "load_sim_config",
     "lookahead_points", "low_curvature_stretches", "pair_indices", "penetration_depth", "randomized_scenarios", "ranks",
-    "rear_axle", "rectangle_clearance", "slip_angle", "rectangle_corners", "run_episode", "run_episodes", "separating_axis_overlap",
+    "rear_axle", "rectangle_clearance", "slip_angle", "rectangle_corners", "run_episodes", "separating_axis_overlap",
     "step_bicycle", "summarize", "t1_defence", "t5_defence", "tracking_commands", "wrap_angle", "wrap_gap",
 ]

@@ -372,14 +372,3 @@ class Simulator:
             columns = list(zip(*self._log))
             log = EpisodeLog(np.array(columns[0]), *(np.stack(c) for c in columns[1:]))
         return EpisodeResult(self.scenario.name, self.seed, self.metrics(), log, tuple(self.contacts))
-
-
-def run_episode(scenario: Scenario, policies: Sequence[Policy], config: SimConfig | None = None, seed: int | None = None,
-                reference: Reference | None = None, vehicle: VehicleParams | None = None) -> EpisodeResult:
-    """Run one episode. seed None: the scenario's seed; reference / vehicle None: the scenario's track and
-    the default vehicle (loaded once per process)."""
-    from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
-
-    vehicle = vehicle if vehicle is not None else cached_vehicle()
-    reference = reference if reference is not None else cached_reference(scenario.track_name)
-    return Simulator(reference, vehicle, scenario, policies, config, scenario.seed if seed is None else seed).run()
