@@ -283,3 +283,13 @@ def test_a_set_larger_than_the_configured_one_is_a_new_draw_of_that_size():
     assert [s.name for s in small] == [s.name for s in randomized_scenarios(ref, vehicle)[:3]]
     large = scenario_set(ref, vehicle, "random", StudyOptions("game", 10.0, episodes=250))
     assert len(large) == 250 and len({s.name for s in large}) == 250
+
+
+def test_only_with_a_name_the_command_does_not_have_is_refused(tmp_path, capsys):
+    from hybrid_planner_ros.tools.eval_cli import main
+
+    code = main(["random", "--only", "w0,schedul", "--episodes", "2", "--duration", "1", "--cache", str(tmp_path / "c"),
+                 "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "no configuration named schedul" in err and "w0" in err
+    assert not (tmp_path / "c").exists()  # nothing ran

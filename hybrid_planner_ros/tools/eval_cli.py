@@ -142,7 +142,11 @@ def _random_docs(session: Session, specs) -> dict:
     from hybrid_planner_ros.eval.studies import scenario_set
 
     scenarios = scenario_set(session.ref, session.vehicle, "random", session.opts)
-    only = set(session.args.only.split(",")) if session.args.only else None
+    only = {name.strip() for name in session.args.only.split(",") if name.strip()} if session.args.only else None
+    unknown = sorted(only - {spec.name for spec in specs}) if only is not None else []
+    if unknown:
+        raise CliError(f"--only: no configuration named {', '.join(unknown)} in this command; its configurations: "
+                       f"{', '.join(spec.name for spec in specs)}")
     docs = {}
     for spec in specs:
         extra = _is_extra(spec)
