@@ -70,6 +70,21 @@ def test_plot_draws_the_race(small_bag, tmp_path):
     assert out.stat().st_size > 10_000 and out.read_bytes()[:4] == b"\x89PNG"
 
 
+def test_race_rows_and_the_gap_panel(small_bag, yas):
+    from hybrid_planner_ros.tools.bag_cli import nearest_gap, race_paths
+
+    paths = race_paths(small_bag)["paths"]
+    ego, opp = paths["ego"], paths["opp1"]
+    assert ego.shape == (40, 6) and np.all(ego[:, 3] == 40.0)  # t, x, y, v, s, d
+    assert np.all(np.isnan(ego[:, 4]))  # no exact Frenet state recorded: the plot projects the pose
+    s_ego, _ = yas.to_frenet(ego[:, 1], ego[:, 2])
+    s_opp, _ = yas.to_frenet(opp[:, 1], opp[:, 2])
+    np.testing.assert_allclose(nearest_gap(ego[:, 0], s_ego, [(opp[:, 0], s_opp)], yas.length_m), -20.0, atol=0.05)
+    # across the finish line: 10 m ahead, not a lap behind
+    assert nearest_gap(np.array([0.0]), np.array([yas.length_m - 4.0]), [(np.array([0.0, 1.0]), np.array([6.0, 7.0]))],
+                       yas.length_m)[0] == pytest.approx(10.0)
+
+
 def test_foreign_and_missing_bags_are_clear_errors(tmp_path, capsys):
     assert bag_main(["info", str(tmp_path / "none")]) == 2
     assert "no such bag" in capsys.readouterr().err
