@@ -100,9 +100,9 @@ def _state_row(timestamp_ns: int, msg) -> tuple:
 
 def race_paths(path: str | Path) -> dict:
     """Per agent id (from VehicleState topics and VehicleStateArray) rows (t, x, y, v, s, d), time-sorted;
-    the IRP samples and the Track."""
+    the IRP samples, the planned trajectories (t, agent id, s, d) and the Track."""
     paths: dict[str, list] = defaultdict(list)
-    irps, track = [], None
+    irps, plans, track = [], [], None
     for topic, msgtype, timestamp, raw in read_messages(path):
         if msgtype == "hybrid_planner_msgs/msg/VehicleState":
             msg = decode(raw, msgtype)
@@ -115,11 +115,14 @@ def race_paths(path: str | Path) -> dict:
             irps.append((timestamp * 1e-9, [(p.pose.position.x, p.pose.position.y) for p in msg.poses]))
         elif msgtype == "hybrid_planner_msgs/msg/Track" and track is None:
             track = decode(raw, msgtype)
+        elif msgtype == "hybrid_planner_msgs/msg/Trajectory":
+            msg = decode(raw, msgtype)
+            plans.append((timestamp * 1e-9, msg.agent_id, np.array([p.s for p in msg.points]), np.array([p.d for p in msg.points])))
     unique = {}
     for agent, samples in paths.items():
         samples = sorted(set(samples))
         unique[agent] = np.array(samples)
-    return {"paths": unique, "irps": irps, "track": track}
+    return {"paths": unique, "irps": irps, "plans": plans, "track": track}
 
 
 def plot_race(path: str | Path, out_png: str | Path, title: str | None = None, time_marks_s: float = 2.0) -> Path:
@@ -203,26 +206,38 @@ def _race_panels(fig, grid, data: dict) -> None:
     else:
         origin = min(rows.values(), key=lambda r: r[0][0])[1][0]  # the distance run counts from the first car's start
         lap = ref.length_m
+        runs = {}
         for agent, (t_s, s, d, v) in rows.items():
-            run = wrap_gap(s[0] - origin, lap) + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s), lap))])
-            frenet_ax.plot(run, d, lw=1.8, label=agent, zorder=3)
+            runs[agent] = wrap_gap(s[0] - origin, lap) + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s), lap))])
+            frenet_ax.plot(runs[agent], d, lw=1.8, label=agent, zorder=3)
+
+        def run_of(agent: str, t_s: float, s_path: np.ndarray) -> np.ndarray:
+            """Distance run of the points s_path of a path that ``agent`` had at t_s (IRP, plan)."""
+            run_now = float(np.interp(t_s, rows[agent][0], runs[agent]))
+            s_now = origin + run_now
+            return run_now + wrap_gap(s_path[0] - s_now, lap) + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s_path), lap))])
+
         low, high = frenet_ax.get_xlim()
         grid_run = np.linspace(low, high, 800)
         at = np.mod(origin + grid_run, lap)
         frenet_ax.fill_between(grid_run, -ref.interp(ref.w_right_m, at), ref.interp(ref.w_left_m, at), color="0.92", zorder=0)
         frenet_ax.axhline(0.0, color="0.6", ls="--", lw=0.8)
+        ego = "ego" if "ego" in rows else next(iter(rows))
         for t_s, poses in data["irps"][:: max(1, len(data["irps"]) // 10)]:
             if len(poses) > 1:
                 xy = np.array(poses)
                 s_irp, d_irp = ref.to_frenet(xy[:, 0], xy[:, 1])
-                run = wrap_gap(s_irp[0] - origin, lap) + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s_irp), lap))])
-                frenet_ax.plot(run, d_irp, color="tab:green", alpha=0.3, lw=1.2, zorder=2)
+                frenet_ax.plot(run_of(ego, t_s, s_irp), d_irp, color="tab:green", alpha=0.3, lw=1.2, zorder=2)
+        plans = [plan for plan in data["plans"] if plan[1] in rows and plan[2].size > 1]
+        for t_s, agent, s_plan, d_plan in plans[:: max(1, len(plans) // 10)]:
+            frenet_ax.plot(run_of(agent, t_s, s_plan), d_plan, color="k", ls="--", lw=0.8, alpha=0.6, zorder=4)
+        if plans:
+            frenet_ax.plot([], [], color="k", ls="--", lw=0.8, label="planned (every ~10th)")
         frenet_ax.set_xlim(low, high)
         frenet_ax.set_title("race-line frame: lateral offset d over the distance run (grey: track; green: IRP)", fontsize=9)
         frenet_ax.set_xlabel("distance along the race line from the first car's start [m]")
         frenet_ax.set_ylabel("d [m] (left +)")
         frenet_ax.legend(fontsize=7, loc="upper right")
-        ego = "ego" if "ego" in rows else next(iter(rows))
         t_ego, s_ego = rows[ego][0], rows[ego][1]
         others = [a for a in rows if a != ego]
         if others:
