@@ -7,64 +7,18 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 10000000000
-    message_count: 1611
+    message_count: 1603
     path: bag.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 1611
+  message_count: 1603
   relative_file_paths:
   - bag.mcap
-  ros_distro: rosbags
+  ros_distro: jazzy
   starting_time:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 201
-    topic_metadata:
-      name: /ego/trajectory
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/Trajectory
-      type_description_hash: 
-        RIHS01_f8325c8d493c83fe185e6ec2b1718fb3612c212aebbb5f344d543e06199ca27e
-  - message_count: 201
-    topic_metadata:
-      name: /predictions
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/PredictionArray
-      type_description_hash: 
-        RIHS01_3608158666dd413f28266d20245cf22807286fc5bfb4768ea9b6fd447989724e
   - message_count: 1
     topic_metadata:
       name: /raceline
@@ -111,6 +65,52 @@ rosbag2_bagfile_information:
       type: hybrid_planner_msgs/msg/Track
       type_description_hash: 
         RIHS01_56c6335f264b22125cb685ddce22ac5611b394f81019caa71fae58f7c366a7d3
+  - message_count: 201
+    topic_metadata:
+      name: /ego/trajectory
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/Trajectory
+      type_description_hash: 
+        RIHS01_f8325c8d493c83fe185e6ec2b1718fb3612c212aebbb5f344d543e06199ca27e
+  - message_count: 201
+    topic_metadata:
+      name: /predictions
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/PredictionArray
+      type_description_hash: 
+        RIHS01_3608158666dd413f28266d20245cf22807286fc5bfb4768ea9b6fd447989724e
   - message_count: 201
     topic_metadata:
       name: /clock
@@ -180,6 +180,29 @@ rosbag2_bagfile_information:
       type: hybrid_planner_msgs/msg/VehicleState
       type_description_hash: 
         RIHS01_a79af260ff2df2ac8c839f1186368bdd6c3e6b795492e999fc55a1aa3e5080f1
+  - message_count: 197
+    topic_metadata:
+      name: /irp
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: nav_msgs/msg/Path
+      type_description_hash: 
+        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
   - message_count: 201
     topic_metadata:
       name: /opponents
@@ -226,30 +249,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-  - message_count: 201
-    topic_metadata:
-      name: /irp
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: nav_msgs/msg/Path
-      type_description_hash: 
-        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 201
+  - message_count: 197
     topic_metadata:
       name: /strategy
       offered_qos_profiles:

@@ -93,9 +93,11 @@ def export_csv(path: str | Path, out_dir: str | Path) -> tuple[dict, dict]:
 
 
 def _state_row(timestamp_ns: int, msg) -> tuple:
-    """(t [s], x, y [m], v [m/s], s, d [m]) of a VehicleState; s and d NaN unless it carries its exact Frenet state."""
+    """(stamp [s], receive time [s], x, y [m], v [m/s], s, d [m]) of a VehicleState; s and d NaN unless it
+    carries its exact Frenet state."""
     exact = bool(msg.frenet_valid)
-    return (timestamp_ns * 1e-9, msg.pose.position.x, msg.pose.position.y, msg.v, msg.s if exact else np.nan, msg.d if exact else np.nan)
+    return (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, timestamp_ns * 1e-9, msg.pose.position.x, msg.pose.position.y,
+            msg.v, msg.s if exact else np.nan, msg.d if exact else np.nan)
 
 
 def race_paths(path: str | Path) -> dict:
@@ -120,8 +122,13 @@ def race_paths(path: str | Path) -> dict:
             plans.append((timestamp * 1e-9, msg.agent_id, np.array([p.s for p in msg.points]), np.array([p.d for p in msg.points])))
     unique = {}
     for agent, samples in paths.items():
-        samples = sorted(set(samples))
-        unique[agent] = np.array(samples)
+        rows = np.array(samples)
+        # A state's own stamp orders it (under lockstep one can be received after the clock moved on); the
+        # receive time only for states published without stamps.
+        times = rows[:, 0] if np.any(rows[:, 0] > 0.0) else rows[:, 1]
+        rows = np.column_stack([times, rows[:, 2:]])
+        _, first = np.unique(rows[:, 0], return_index=True)
+        unique[agent] = rows[first]
     return {"paths": unique, "irps": irps, "plans": plans, "track": track}
 
 
