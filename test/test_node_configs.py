@@ -13,7 +13,7 @@ DECLARE = re.compile(r'declare\(self,\s*"(\w+)"')
 
 # Nodes on the settings model (NodeSettings): their YAML, declared parameters and core values are compared
 # by value in test_parameters.py.
-SETTINGS_NODES = {"sampling_planner", "irp_inference", "opponent_prediction"}
+SETTINGS_NODES = {"sampling_planner", "irp_inference", "opponent_prediction", "simulator", "track_server"}
 
 
 @pytest.mark.parametrize("node", sorted(set(NODE_ENTRY_POINTS) - SETTINGS_NODES))

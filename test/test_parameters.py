@@ -15,6 +15,8 @@ from hybrid_planner_ros.game.irp import load_irp_config
 from hybrid_planner_ros.nodes.irp_inference import IRPInference
 from hybrid_planner_ros.nodes.opponent_prediction import OpponentPredictionNode
 from hybrid_planner_ros.nodes.sampling_planner import SamplingPlannerNode
+from hybrid_planner_ros.nodes.simulator import SimulatorNode
+from hybrid_planner_ros.nodes.track_server import TrackServer
 from hybrid_planner_ros.planning.config import load_planner_config
 from hybrid_planner_ros.planning.schedule import load_schedule
 from hybrid_planner_ros.prediction import load_prediction_config
@@ -25,6 +27,8 @@ NODES = {
     "sampling_planner": (SamplingPlannerNode, {"planner": load_planner_config, "schedule": load_schedule}),
     "irp_inference": (IRPInference, {"guidance": load_guidance_config, "ascent": load_ascent_config, "irp": load_irp_config}),
     "opponent_prediction": (OpponentPredictionNode, {"prediction": load_prediction_config}),
+    "simulator": (SimulatorNode, {}),
+    "track_server": (TrackServer, {}),
 }
 
 
@@ -134,3 +138,25 @@ def test_a_bad_start_value_is_one_line_and_exit_1(argument, fragment):
     assert "Traceback" not in result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("sampling_planner: error:") and fragment in lines[0], result.stderr
+
+
+@pytest.mark.parametrize("executable_name, argument, fragment", [
+    ("simulator", "trajectory_timeout_s:=-1.0", "trajectory_timeout_s"),
+    ("simulator", "max_consecutive_timeouts:=0", "max_consecutive_timeouts"),
+    ("simulator", "scenario:=T9", "scenario must be one of"),
+    ("track_server", "ds_m:=0.0", "ds_m"),
+])
+def test_the_simulator_and_track_server_refuse_bad_start_values_in_one_line(executable_name, argument, fragment):
+    result = subprocess.run([executable(executable_name), "--ros-args", "-p", argument], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 1, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert "Traceback" not in result.stderr and len(lines) == 1 and fragment in lines[0], result.stderr
+
+
+def test_a_live_change_of_a_start_only_setting_is_refused_as_read_only(ros):
+    node = make("simulator")
+    try:
+        [result] = node.set_parameters([Parameter("trajectory_timeout_s", value=5.0)])
+        assert not result.successful and "read-only" in result.reason.lower() and node.timeout_s == 2.0
+    finally:
+        node.destroy_node()

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -27,15 +27,48 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
 
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.conversions import odometry_msg, s_to_stamp, stamp_to_s, trajectory_msg_to_plan, vehicle_state_msg
 from hybrid_planner_ros.sim.config import CollisionMode, load_sim_config
 from hybrid_planner_ros.sim.episodes import ExternalPolicy, build_scenario, scenario_policies
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+from hybrid_planner_ros.settings import setting
 from hybrid_planner_ros.sim.simulator import Simulator
 
 
 MATCH_TIMEOUT_S = 5.0  # wall time to wait for the subscriptions to our topics to match before the first step
+
+
+@dataclass(frozen=True)
+class SimulatorNodeSettings:
+    """The simulator node's parameters (values in config/simulator.yaml); all are read at start (read-only:
+    a live change is refused, not ignored)."""
+
+    scenario: str = setting("'T1', 'T5' or 'random' (then episode_index picks one of the set)", choices=("T1", "T5", "random"), read_only=True)
+    episode_index: int = setting("index into the randomized set (scenario 'random')", "", 0, 1_000_000, read_only=True)
+    track: str = setting("vendored track name or centre-line CSV path (its safe race line is computed and cached)", read_only=True)
+    raceline_csv: str = setting("race-line CSV for a CSV track; '' = the computed safe line", read_only=True)
+    seed: int = setting("episode seed", "", 0, 2**31 - 1, read_only=True)
+    duration_s: float = setting("episode length; 0 = the scenario's own", "s", 0.0, 86_400.0, read_only=True)
+    ego_id: str = setting("id of the externally planned car (its trajectory comes over the graph)", read_only=True)
+    frame_id: str = setting("frame of the published poses", read_only=True)
+    trajectory_timeout_s: float = setting("wall time to wait for the ego's trajectory before reusing the last", "s", 0.01, 600.0, read_only=True)
+    max_consecutive_timeouts: int = setting("end the episode with an error after this many steps in a row without the ego's trajectory",
+                                            "", 1, 1_000_000, read_only=True)
+    wait_every_step: bool = setting("wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning "
+                                    "steps", read_only=True)
+    summary_file: str = setting("write the episode's metrics as JSON here ('' = do not)", read_only=True)
+    startup_timeout_s: float = setting("wall time to wait for the ego planner to appear", "s", 0.0, 3600.0, read_only=True)
+    settle_s: float = setting("wall time between the graph being ready and the first step (lets the other nodes match each other and a "
+                              "recorder subscribe)", "s", 0.0, 600.0, read_only=True)
+    wait_for_topics: str = setting("comma-separated topics that must have a publisher before the first step (e.g. 'irp,predictions': "
+                                   "nodes that load a model publish only once it is loaded); empty: none", read_only=True)
+    wait_for_subscriber: str = setting("a node (e.g. 'recorder') that must subscribe to wait_for_subscriber_topics before the first "
+                                       "step; '' = none", read_only=True)
+    wait_for_subscriber_topics: str = setting("comma-separated topics that wait_for_subscriber must subscribe to", read_only=True)
+    sim_config: str = setting("core simulator settings YAML; '' = config/sim.yaml", read_only=True)
+    collision_mode: str = setting("'evaluation' (count) or 'data_generation' (penalise speeds)", choices=("evaluation", "data_generation"),
+                                  read_only=True)
 
 
 class SimulatorNode(Node):
@@ -45,34 +78,17 @@ class SimulatorNode(Node):
     def __init__(self, executor=None, **kwargs) -> None:
         super().__init__("simulator", **kwargs)
         self.executor_ = executor
-        scenario_name = declare(self, "scenario", "T1", "'T1', 'T5' or 'random' (then episode_index picks one of the set)")
-        episode_index = declare(self, "episode_index", 0, "index into the randomized set (scenario 'random')")
-        track = declare(self, "track", "YasMarina", "vendored track name or centre-line CSV path (its safe race line is computed and cached)")
-        raceline_csv = declare(self, "raceline_csv", "", "race-line CSV for a CSV track; '' = the computed safe line")
-        self.seed = declare(self, "seed", 0, "episode seed")
-        duration_s = declare(self, "duration_s", 0.0, "episode length; 0 = the scenario's own [s]")
-        self.ego_id = declare(self, "ego_id", "ego", "id of the externally planned car (its trajectory comes over the graph)")
-        self.frame_id = declare(self, "frame_id", "map", "frame of the published poses")
-        self.timeout_s = declare(self, "trajectory_timeout_s", 2.0, "wall time to wait for the ego's trajectory before reusing the last [s]")
-        self.max_consecutive_timeouts = declare(self, "max_consecutive_timeouts", 5,
-                                                "end the episode with an error after this many steps in a row without the ego's trajectory")
-        if self.max_consecutive_timeouts < 1:
-            raise NodeStartupError(f"max_consecutive_timeouts must be >= 1, got {self.max_consecutive_timeouts}")
-        self.wait_every_step = declare(self, "wait_every_step", True,
-                                       "wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning steps")
-        self.summary_file = declare(self, "summary_file", "", "write the episode's metrics as JSON here ('' = do not)")
-        self.startup_timeout_s = declare(self, "startup_timeout_s", 60.0, "wall time to wait for the ego planner to appear [s]")
-        self.settle_s = declare(self, "settle_s", 1.5, "wall time between the graph being ready and the first step "
-                                "(lets the other nodes match each other and a recorder subscribe) [s]")
-        waits = declare(self, "wait_for_topics", "", "comma-separated topics that must have a publisher before the first step "
-                        "(e.g. 'irp,predictions': nodes that load a model publish only once it is loaded); empty: none")
-        self.wait_for_topics = [t.strip() for t in waits.split(",") if t.strip()]
-        self.wait_for_subscriber = declare(self, "wait_for_subscriber", "", "a node (e.g. 'recorder') that must subscribe to "
-                                           "wait_for_subscriber_topics before the first step; '' = none")
-        watched = declare(self, "wait_for_subscriber_topics", "", "comma-separated topics that wait_for_subscriber must subscribe to")
-        self.wait_for_subscriber_topics = [t.strip() for t in watched.split(",") if t.strip()]
-        sim_config_file = declare(self, "sim_config", "", "core simulator settings YAML; '' = config/sim.yaml")
-        collision_mode = declare(self, "collision_mode", "evaluation", "'evaluation' (count) or 'data_generation' (penalise speeds)")
+        self.settings = NodeSettings(self, "simulator", SimulatorNodeSettings, {})
+        own = self.settings.node
+        self.seed, self.ego_id, self.frame_id = own.seed, own.ego_id, own.frame_id
+        self.timeout_s, self.max_consecutive_timeouts = own.trajectory_timeout_s, own.max_consecutive_timeouts
+        self.wait_every_step, self.summary_file = own.wait_every_step, own.summary_file
+        self.startup_timeout_s, self.settle_s = own.startup_timeout_s, own.settle_s
+        self.wait_for_topics = [t.strip() for t in own.wait_for_topics.split(",") if t.strip()]
+        self.wait_for_subscriber = own.wait_for_subscriber
+        self.wait_for_subscriber_topics = [t.strip() for t in own.wait_for_subscriber_topics.split(",") if t.strip()]
+        scenario_name, episode_index, track, raceline_csv = own.scenario, own.episode_index, own.track, own.raceline_csv
+        duration_s, sim_config_file, collision_mode = own.duration_s, own.sim_config, own.collision_mode
         try:
             config = load_sim_config(sim_config_file or None)
             config = replace(config, collision_mode=CollisionMode(collision_mode))

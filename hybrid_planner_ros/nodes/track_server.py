@@ -3,29 +3,42 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import dataclass
 
 from hybrid_planner_msgs.msg import Track
 from nav_msgs.msg import Path
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.conversions import bounds_to_markers, reference_to_path, reference_to_track_msg
+from hybrid_planner_ros.settings import setting
 from hybrid_planner_ros.track import TrackFileError, resolve_track
 from hybrid_planner_ros.vehicle import ConfigError, load_vehicle
+
+
+@dataclass(frozen=True)
+class TrackServerSettings:
+    """The track server's parameters (values in config/track_server.yaml), read at start (read-only)."""
+
+    track: str = setting("vendored track name (config/tracks/centerlines/<name>.csv) or path of a centre-line CSV "
+                         "(x_m,y_m,w_tr_right_m,w_tr_left_m); a CSV track without raceline_csv gets its safe race line computed once "
+                         "and cached ($HYBRID_PLANNER_CACHE, docs/track.md)", read_only=True)
+    raceline: str = setting("vendored race line: 'safe' (ours, 1.45 m from the edges) or 'tum'; CSV tracks: 'safe'",
+                            choices=("safe", "tum"), read_only=True)
+    raceline_csv: str = setting("path of a race-line CSV (x_m,y_m); '' = vendored or computed", read_only=True)
+    vehicle_file: str = setting("vehicle YAML for the speed profile; '' = config/vehicle_eav24.yaml", read_only=True)
+    frame_id: str = setting("frame of every published pose", read_only=True)
+    ds_m: float = setting("sample spacing of the published reference", "m", 0.05, 50.0, read_only=True)
 
 
 class TrackServer(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("track_server", **kwargs)
-        track = declare(self, "track", "YasMarina", "vendored track name (config/tracks/centerlines/<name>.csv) or path of a centre-line "
-                        "CSV (x_m,y_m,w_tr_right_m,w_tr_left_m); a CSV track without raceline_csv gets its safe race line computed "
-                        "once and cached ($HYBRID_PLANNER_CACHE, docs/track.md)")
-        raceline = declare(self, "raceline", "safe", "vendored race line: 'safe' (ours, 1.45 m from the edges) or 'tum'; CSV tracks: 'safe'")
-        raceline_csv = declare(self, "raceline_csv", "", "path of a race-line CSV (x_m,y_m); '' = vendored or computed")
-        vehicle_file = declare(self, "vehicle_file", "", "vehicle YAML for the speed profile; '' = config/vehicle_eav24.yaml")
-        self.frame_id = declare(self, "frame_id", "map", "frame of every published pose")
-        ds_m = declare(self, "ds_m", 1.0, "sample spacing of the published reference [m]")
+        self.settings = NodeSettings(self, "track_server", TrackServerSettings, {})
+        own = self.settings.node
+        track, raceline, raceline_csv, vehicle_file, ds_m = own.track, own.raceline, own.raceline_csv, own.vehicle_file, own.ds_m
+        self.frame_id = own.frame_id
         try:
             vehicle = load_vehicle(vehicle_file or None)
             self.reference = resolve_track(track, raceline_csv or None, vehicle=vehicle, raceline=raceline, ds_m=ds_m)
