@@ -132,3 +132,11 @@ def test_sigkill_then_repair_loses_at_most_about_a_second(tmp_path):
     got = read_rosbags(tmp_path / "repaired")
     assert len(got) >= len(sent) - rate_hz, f"lost {len(sent) - len(got)} of {len(sent)} messages (more than 1 s)"
     assert got == sent[: len(got)]
+
+
+@pytest.mark.parametrize("argument, fragment", [("flush_period_s:=-1.0", "flush_period_s"), ("discovery_period_s:=0.0", "discovery_period_s"),
+                                                ("split_max_mb:=abc", "split_max_mb must be")])
+def test_a_bad_recorder_parameter_is_one_line_and_exit_1(tmp_path, argument, fragment):
+    result = subprocess.run([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}", "-p", argument],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1 and "Traceback" not in result.stderr and fragment in result.stderr, result.stderr

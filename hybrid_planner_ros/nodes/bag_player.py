@@ -26,17 +26,17 @@ THROTTLE_S = 2.0  # at most one line per this per kind of problem [s]
 class BagPlayer(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("bag_player", **kwargs)
-        self.bag = declare(self, "bag", "", "bag folder to play (required)")
-        self.rate = declare(self, "rate", 1.0, "playback speed factor (2.0 = twice as fast) [-]")
-        self.loop = declare(self, "loop", False, "start over at the end")
-        include = declare(self, "include_topics", [""], "only these topics; [''] = all")
-        exclude = declare(self, "exclude_topics", [""], "never these topics")
-        self.start_offset_s = declare(self, "start_offset_s", 0.0, "skip this much bag time from the start [s]")
-        self.publish_clock = declare(self, "publish_clock", True, "publish /clock from the bag time")
-        self.start_delay_s = declare(self, "start_delay_s", 0.0,
-                                     "wait up to this long (wall) before the first message, "
-                                     "ending early once every played topic has a subscriber [s]")
-        self.linger_s = declare(self, "linger_s", 1.0, "wall time to stay up after the last message (latched topics reach late subscribers) [s]")
+        self.bag = declare(self, "bag_player", "bag", "bag folder to play (required)")
+        self.rate = declare(self, "bag_player", "rate", "playback speed factor (2.0 = twice as fast) [-]", 0.001, 1000.0)
+        self.loop = declare(self, "bag_player", "loop", "start over at the end")
+        include = declare(self, "bag_player", "include_topics", "only these topics; [''] = all")
+        exclude = declare(self, "bag_player", "exclude_topics", "never these topics")
+        self.start_offset_s = declare(self, "bag_player", "start_offset_s", "skip this much bag time from the start [s]", 0.0, 1e9)
+        self.publish_clock = declare(self, "bag_player", "publish_clock", "publish /clock from the bag time")
+        self.start_delay_s = declare(self, "bag_player", "start_delay_s", "wait up to this long (wall) before the first message; ends "
+                                     "once every played topic has a subscriber [s]", 0.0, 3600.0)
+        self.linger_s = declare(self, "bag_player", "linger_s", "wall time to stay up after the last message (latched topics reach late "
+                                "subscribers) [s]", 0.0, 3600.0)
         self.ended_at = None
         if not self.bag:
             raise NodeStartupError("parameter 'bag' is required (a rosbag2 folder)")

@@ -47,11 +47,22 @@ def _declare(node: Node, name: str, default, descriptor: ParameterDescriptor, ki
         raise NodeStartupError(f"parameter {name}: {err}") from None
 
 
-def declare(node: Node, name: str, default, description: str):
-    """Declare a typed parameter with a description and return its value (lists: a non-empty default); a
-    start-up value of the wrong type is a NodeStartupError naming the parameter."""
+def declare(node: Node, node_name: str, name: str, description: str, low: float | None = None, high: float | None = None):
+    """Declare a read-only parameter of a node that is not on the settings model (list-valued ones: the
+    recorder, the bag player) and return its value: the default from config/<node_name>.yaml (the one
+    source), the type from that default (lists: from their first item), ``low``..``high`` as its range. A
+    start-up value of the wrong type or out of the range is a NodeStartupError naming the parameter."""
+    defaults = node_defaults(node_name)
+    if name not in defaults:
+        raise NodeStartupError(f"config/{node_name}.yaml has no default for {name}")
+    default = defaults[name]
     kind = _ARRAY_TYPES[type(default[0])] if isinstance(default, list) else _TYPES[type(default)]
-    descriptor = ParameterDescriptor(description=description, type=kind)
+    descriptor = ParameterDescriptor(description=description, type=kind, read_only=True)
+    if low is not None and high is not None:
+        if isinstance(default, float):
+            descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+        elif isinstance(default, int) and not isinstance(default, bool):
+            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
     return _declare(node, name, default, descriptor, _TYPE_NAMES.get(type(default), "a list"))
 
 

@@ -31,15 +31,16 @@ def message_class(type_name: str):
 class Recorder(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("recorder", **kwargs)
-        topics = declare(self, "topics", [""], "topics to record; [''] or [] = every topic on the graph")
-        output = declare(self, "output", "", "bag folder to create (must not exist); '' = bags/recording_<wall time>")
-        split_mb = declare(self, "split_max_mb", 0.0, "start a new split after this many MB of messages; 0 = no size split [MB]")
-        split_s = declare(self, "split_max_duration_s", 0.0, "start a new split after this long (node clock); 0 = no time split [s]")
-        self.discovery_period_s = declare(self, "discovery_period_s", 0.5, "how often the graph is searched for the topics [s]")
-        flush_period_s = declare(self, "flush_period_s", 0.5, "write what was received to disk this often (a SIGKILL loses at most "
-                                                           "about this much); 0 = only at 1 MiB chunks [s]")
-        if not (flush_period_s >= 0.0 and self.discovery_period_s > 0.0):
-            raise NodeStartupError(f"flush_period_s must be >= 0 and discovery_period_s > 0, got {flush_period_s}, {self.discovery_period_s}")
+        topics = declare(self, "recorder", "topics", "topics to record; [''] or [] = every topic on the graph")
+        output = declare(self, "recorder", "output", "bag folder to create (must not exist); '' = bags/recording_<wall time>")
+        split_mb = declare(self, "recorder", "split_max_mb", "start a new split after this many MB of messages; 0 = no size split [MB]",
+                           0.0, 1e6)
+        split_s = declare(self, "recorder", "split_max_duration_s", "start a new split after this long (node clock); 0 = no time split [s]",
+                          0.0, 1e7)
+        self.discovery_period_s = declare(self, "recorder", "discovery_period_s", "how often the graph is searched for the topics [s]",
+                                          0.01, 60.0)
+        flush_period_s = declare(self, "recorder", "flush_period_s", "write what was received to disk this often (a SIGKILL loses at "
+                                 "most about this much); 0 = only at 1 MiB chunks [s]", 0.0, 60.0)
         self.wanted = {t if t.startswith("/") else "/" + t for t in topics if t}
         path = output or f"bags/recording_{time.strftime('%Y%m%d_%H%M%S')}"
         try:
