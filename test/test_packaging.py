@@ -95,3 +95,14 @@ def test_every_import_of_the_tests_is_declared_as_a_test_dependency():
         elif kind == "pip":
             assert name in install | extras, f"tests import {module} ({name}): not in setup.py"
             assert ROSDEP_KEYS.get(name) in keys["exec_depend"] | keys["test_depend"], f"tests import {module}: no key in package.xml"
+
+
+def test_the_game_step_does_not_import_the_simulator():
+    """game/ (the guidance engine and its providers) is usable without sim/: a fresh interpreter that imports
+    it has loaded no module of the simulator."""
+    import subprocess
+
+    code = ("import sys, hybrid_planner_ros.game.providers, hybrid_planner_ros.game.guidance; "
+            "print(sorted(m for m in sys.modules if m.startswith('hybrid_planner_ros.sim')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True).stdout.strip()
+    assert out == "[]", out

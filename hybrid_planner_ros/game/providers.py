@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -32,8 +32,10 @@ from hybrid_planner_ros.game.inference import AscentConfig, load_ascent_config
 from hybrid_planner_ros.game.irp import AgentState, IRPConfig, Theta, build_irp, load_irp_config
 from hybrid_planner_ros.game.model import GameModel
 from hybrid_planner_ros.planning.types import IRP
-from hybrid_planner_ros.sim.policies import Observation
 from hybrid_planner_ros.track import Reference
+
+if TYPE_CHECKING:  # the simulator's observation type, for the annotations only: game/ does not import sim/
+    from hybrid_planner_ros.sim.policies import Observation
 
 
 def observation_agents(ref: Reference, observation: Observation) -> list[AgentState]:
@@ -51,13 +53,13 @@ class _CachedReference:
         self.name = name
 
     def resolve(self) -> Reference:
-        from hybrid_planner_ros.sim.runner import cached_reference
+        from hybrid_planner_ros.assets import cached_reference
 
         return cached_reference(self.name)
 
 
 def _pack_reference(ref: Reference) -> Reference | _CachedReference:
-    from hybrid_planner_ros.sim.runner import cached_reference
+    from hybrid_planner_ros.assets import cached_reference
 
     # The spec (a vendored name or a CSV path), not the name: a CSV track's name is only its file stem.
     try:

@@ -17,27 +17,13 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.assets import cached_reference, cached_vehicle
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.planning.planner import SamplingPlanner
 from hybrid_planner_ros.sim.config import SimConfig
 from hybrid_planner_ros.sim.policies import IRPProvider, Policy, SamplingPolicy
 from hybrid_planner_ros.sim.scenarios import Scenario
 from hybrid_planner_ros.sim.simulator import EpisodeResult, Simulator
-from hybrid_planner_ros.track import Reference, resolve_track
-from hybrid_planner_ros.vehicle import VehicleParams, load_vehicle
-
-
-@lru_cache(maxsize=2)
-def cached_vehicle() -> VehicleParams:
-    """The default vehicle (config/vehicle_eav24.yaml), loaded once per process."""
-    return load_vehicle()
-
-
-@lru_cache(maxsize=4)
-def cached_reference(track: str, raceline_csv: str | None = None) -> Reference:
-    """The track ``track`` (a vendored name or a centre-line CSV path, ``track.resolve_track``) with the
-    default vehicle, built once per process (it takes seconds); ``raceline_csv`` an explicit race line."""
-    return resolve_track(track, raceline_csv, vehicle=cached_vehicle())
 
 
 @lru_cache(maxsize=4)
