@@ -40,8 +40,10 @@ def test_hybrid_race_finishes_on_a_track_that_is_not_vendored(tmp_path):
     assert list((tmp_path / "cache" / "racelines_safe").glob("oval-*.csv"))
 
 
-def test_ctrl_c_stops_every_node_and_leaves_a_complete_bag(tmp_path):
-    """SIGINT to hybrid-race's process group, as Ctrl-C in a terminal sends it, mid-race."""
+@pytest.mark.parametrize("signal_name, to_group", [("SIGINT", True), ("SIGTERM", False)])
+def test_ctrl_c_stops_every_node_and_leaves_a_complete_bag(tmp_path, signal_name, to_group):
+    """SIGINT to hybrid-race's process group (Ctrl-C in a terminal), or SIGTERM to hybrid-race alone (a
+    supervisor), mid-race: every node stops, the bag is complete, summary.json says it was interrupted."""
     import signal
     import time
 
@@ -52,12 +54,17 @@ def test_ctrl_c_stops_every_node_and_leaves_a_complete_bag(tmp_path):
     while time.monotonic() < deadline and not list(tmp_path.glob("race_*/bag/*.mcap")):
         time.sleep(0.5)
     time.sleep(8.0)  # well into the race
-    os.killpg(proc.pid, signal.SIGINT)
+    number = getattr(signal, signal_name)
+    os.killpg(proc.pid, number) if to_group else proc.send_signal(number)
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, out + err
-    assert "Traceback" not in err and "interrupted; every node stopped" in err
+    assert proc.returncode == 128 + number, out + err
+    assert "Traceback" not in err and f"interrupted by {signal_name}; every node stopped" in err
     run = next(tmp_path.glob("race_*"))
     assert (run / "bag" / "metadata.yaml").is_file()  # the recorder closed the bag
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["signal"] == signal_name
+    assert set(summary["node_exit_codes"]) == {"track_server", "recorder", "opponent_prediction", "irp_inference", "sampling_planner",
+                                               "simulator"}
     for log in (run / "logs").glob("*.log"):
         assert "Traceback" not in log.read_text(), log
 

@@ -122,13 +122,21 @@ def main(argv: list[str] | None = None) -> int:
     start = time.monotonic()
     # SIGTERM as Ctrl-C: either way every node gets SIGINT and the recorder closes the bag with its metadata.
     signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGINT, _interrupt)
     with ProcessGroup(nodes, args.domain_id, run_dir / "logs") as group:
         try:
             code = group.wait_for("simulator", args.timeout)
         except KeyboardInterrupt:
             exit_codes = group.stop()
-            print(f"hybrid-race: interrupted; every node stopped {exit_codes}; logs and bag in {run_dir}", file=sys.stderr)
-            return 130
+            name = _INTERRUPTED_BY.get("signal", "SIGINT")
+            # What is there is kept: the bag (closed by the recorder on SIGINT), the logs, and a summary that says so.
+            (run_dir / "summary.json").write_text(json.dumps({"interrupted": True, "signal": name, "node_exit_codes": exit_codes,
+                                                              "bag": str(run_dir / "bag") if args.record else None,
+                                                              "domain_id": args.domain_id, "wall_s": round(time.monotonic() - start, 1)},
+                                                             indent=2) + "\n")
+            print(f"hybrid-race: interrupted by {name}; every node stopped {exit_codes}; logs, bag and summary.json in {run_dir}",
+                  file=sys.stderr)
+            return 128 + int(getattr(signal, name))
         failures = group.failed()
         exit_codes = group.stop()
     if code != 0 or failures:
@@ -179,7 +187,11 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+_INTERRUPTED_BY: dict[str, str] = {}
+
+
 def _interrupt(signum, frame) -> None:
+    _INTERRUPTED_BY["signal"] = signal.Signals(signum).name
     raise KeyboardInterrupt
 
 
