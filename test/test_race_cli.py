@@ -115,3 +115,10 @@ def test_races_on_one_host_take_different_domains(tmp_path):
         holder.kill()
         holder.wait()
     assert DomainLease(start=101, lock_dir=tmp_path).domain_id == 101
+
+
+def test_a_missing_model_fails_the_race_with_the_nodes_own_error(tmp_path):
+    result = subprocess.run([executable("hybrid-race"), "--model", str(tmp_path / "none.pt"), "--duration", "3", "--no-record",
+                             "--out", str(tmp_path)], capture_output=True, text=True, timeout=180)
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "irp_inference exited with 1" in result.stderr and "model file not found" in result.stderr
