@@ -68,18 +68,29 @@ def classify(module: str) -> tuple[str, str]:
     return "pip", dists[0]
 
 
+def undeclared(modules, ros_tags: tuple[str, ...], pip_names: set[str], key_tags: tuple[str, ...]) -> list[str]:
+    """What is wrong with the declaration of each of ``modules``: a ROS package must be under one of
+    ``ros_tags`` of package.xml, a Python library in ``pip_names`` (setup.py) and its rosdep key under one of
+    ``key_tags``; a module that is not installed is reported too."""
+    keys = package_xml_keys()
+    problems = []
+    for module in sorted(modules):
+        kind, name = classify(module)
+        if kind == "missing":
+            problems.append(f"{module} is imported without an ImportError guard but is not installed")
+        elif kind == "ros" and not any(name in keys[tag] for tag in ros_tags):
+            problems.append(f"ROS package {name} is not in package.xml ({', '.join(ros_tags)})")
+        elif kind == "pip" and name not in pip_names:
+            problems.append(f"{module} ({name}) is not in setup.py")
+        elif kind == "pip" and not any(ROSDEP_KEYS.get(name) in keys[tag] for tag in key_tags):
+            problems.append(f"{module} ({name}) has no key in package.xml ({', '.join(key_tags)})")
+    return problems
+
+
 def test_every_import_of_the_package_is_declared_in_package_xml_and_setup_py():
     required, guarded = imports(REPO / "hybrid_planner_ros")
     install, extras = declared_setup()
-    keys = package_xml_keys()
-    for module in sorted(required):
-        kind, name = classify(module)
-        assert kind != "missing", f"{module} is imported without an ImportError guard but is not installed"
-        if kind == "ros":
-            assert name in keys["depend"] | keys["exec_depend"], f"ROS package {name} is not a depend of package.xml"
-        else:
-            assert name in install, f"{module} ({name}) is not in setup.py's install_requires"
-            assert ROSDEP_KEYS.get(name) in keys["exec_depend"], f"{module} ({name}) has no exec_depend key in package.xml"
+    assert not undeclared(required, ("depend", "exec_depend"), install, ("exec_depend",))
     for module in sorted(guarded):
         assert module in extras, f"{module} is imported behind an ImportError guard but is not in setup.py's extras_require"
 
@@ -87,14 +98,7 @@ def test_every_import_of_the_package_is_declared_in_package_xml_and_setup_py():
 def test_every_import_of_the_tests_is_declared_as_a_test_dependency():
     required, _ = imports(REPO / "test")
     install, extras = declared_setup()
-    keys = package_xml_keys()
-    for module in sorted(required):
-        kind, name = classify(module)
-        if kind == "ros":
-            assert name in keys["depend"] | keys["exec_depend"] | keys["test_depend"], f"tests use ROS package {name}: not in package.xml"
-        elif kind == "pip":
-            assert name in install | extras, f"tests import {module} ({name}): not in setup.py"
-            assert ROSDEP_KEYS.get(name) in keys["exec_depend"] | keys["test_depend"], f"tests import {module}: no key in package.xml"
+    assert not undeclared(required, ("depend", "exec_depend", "test_depend"), install | extras, ("exec_depend", "test_depend"))
 
 
 def test_the_game_step_does_not_import_the_simulator():

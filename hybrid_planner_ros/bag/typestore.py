@@ -26,13 +26,8 @@ def msg_definition_dir() -> Path:
 
 @lru_cache(maxsize=1)
 def project_typestore() -> Typestore:
-    """Jazzy's type store plus every hybrid_planner_msgs/msg/* type, parsed from the .msg files."""
-    store = get_typestore(Stores.ROS2_JAZZY)
-    types = {}
-    for file in sorted(msg_definition_dir().glob("*.msg")):
-        types.update(get_types_from_msg(file.read_text(), f"{MSG_PACKAGE}/msg/{file.stem}"))
-    store.register(types)
-    return store
+    """Jazzy's type store plus every hybrid_planner_msgs/msg/* type, parsed from the .msg files (built once)."""
+    return typestore_with({})
 
 
 SCHEMA_SEPARATOR = "=" * 80
@@ -56,9 +51,12 @@ def types_from_ros2msg_schema(name: str, text: str) -> dict:
 
 
 def typestore_with(extra: dict) -> Typestore:
-    """A new type store: the project's types plus ``extra`` (types a bag brings in its own schemas)."""
+    """A new type store: Jazzy's types, every hybrid_planner_msgs/msg/* type parsed from the .msg files, and
+    ``extra`` (types a bag brings in its own schemas; the known ones win)."""
     store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
     for file in sorted(msg_definition_dir().glob("*.msg")):
-        store.register(get_types_from_msg(file.read_text(), f"{MSG_PACKAGE}/msg/{file.stem}"))
+        types.update(get_types_from_msg(file.read_text(), f"{MSG_PACKAGE}/msg/{file.stem}"))
+    store.register(types)
     store.register({k: v for k, v in extra.items() if k not in store.fielddefs})
     return store

@@ -194,10 +194,16 @@ def nearest_gap(t_s: np.ndarray, s_m: np.ndarray, others: list[tuple[np.ndarray,
     return np.take_along_axis(gaps, np.argmin(np.abs(gaps), axis=0)[None], axis=0)[0]
 
 
+def _distance_run(s_m: np.ndarray, start_m: float, lap_m: float) -> np.ndarray:
+    """Distance along the track from ``start_m`` of the points s_m of a path, unwrapped over the finish line."""
+    from hybrid_planner_ros.laps import wrap_gap
+
+    return wrap_gap(s_m[0] - start_m, lap_m) + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s_m), lap_m))])
+
+
 def _race_panels(fig, grid, data: dict) -> None:
     """Right of the map: the race in the race line's Frenet frame (d over the distance run, with the track
     edges and every ~10th IRP), the ego's gap to its nearest car along the track, and every car's speed."""
-    from hybrid_planner_ros.laps import wrap_gap
     from hybrid_planner_ros.nodes.conversions import track_msg_to_reference
 
     ref = track_msg_to_reference(data["track"]) if data["track"] is not None else None
@@ -215,14 +221,14 @@ def _race_panels(fig, grid, data: dict) -> None:
         lap = ref.length_m
         runs = {}
         for agent, (t_s, s, d, v) in rows.items():
-            runs[agent] = wrap_gap(s[0] - origin, lap) + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s), lap))])
+            runs[agent] = _distance_run(s, origin, lap)
             frenet_ax.plot(runs[agent], d, lw=1.8, label=agent, zorder=3)
 
         def run_of(agent: str, t_s: float, s_path: np.ndarray) -> np.ndarray:
             """Distance run of the points s_path of a path that ``agent`` had at t_s (IRP, plan)."""
             run_now = float(np.interp(t_s, rows[agent][0], runs[agent]))
             s_now = origin + run_now
-            return run_now + wrap_gap(s_path[0] - s_now, lap) + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s_path), lap))])
+            return run_now + _distance_run(s_path, s_now, lap)
 
         low, high = frenet_ax.get_xlim()
         grid_run = np.linspace(low, high, 800)
