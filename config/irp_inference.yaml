@@ -13,6 +13,7 @@ irp_inference:
     stale_after_s: 0.5          # an ego state older than this (node clock) gives no IRP [s]
     solve_period_s: 0.0         # solve theta* on ticks at multiples of this; ticks between rebuild the IRP with the last theta*; 0 = every tick [s]
     wait_for_opponents_s: 0.0   # lockstep: hold a tick until opponents as new as the ego state arrive (wall, at most); 0 = never [s]
+    autostart: true            # read-only. configure (load the model) and activate at start; false = wait for the lifecycle transitions
     sync_state: false           # read-only. lockstep (sim time): compute on every ego state stamped k / rate_hz (t = 0 included), not on a timer
     guidance:                   # opponent selection (hybrid_planner_ros.game.guidance)
       opponent_range_m: 0.0     # opponents farther than this along the track are ignored; 0 = every opponent (as evaluated) [m]
@@ -33,3 +34,5 @@ irp_inference:
       decay_length_m: 10.0      # L_s, the length unit of p_decay [m]
       clip_margin_m: 1.15       # the IRP stays this far inside the edges (half the car width + 0.2 m) [m]
       side_deadband_m: 0.5      # closer offsets pass on the roomier side [m]
+      block_overlap_gap_m: 0.0  # G: no blocking shift while the car behind is within G along s, full at 2 G; 0 = off [m]
+      pass_clearance_m: 0.0     # C: a passing shift keeps at least C beside the opponent's offset; 0 = off [m]

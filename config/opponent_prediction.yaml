@@ -5,6 +5,7 @@
 opponent_prediction:
   ros__parameters:
     frame_id: map             # frame of the predicted x, y
+    autostart: true           # read-only. configure and activate at start; false = wait for the lifecycle transitions
     prediction:
       horizon_s: 3.0          # prediction horizon [s] (the planner's)
       n_steps: 30             # samples over the horizon, at dt .. T [-]
@@ -13,3 +14,6 @@ opponent_prediction:
       substeps: 4             # RK2 steps per sample of the 'raceline' model [-]
       min_v_ref_mps: 1.0      # floor of v_ref in the speed ratio [m/s]
       lateral_time_constant_s: 1.0  # tau of the lateral model d0 + d_dot0 tau (1 - exp(-t/tau)); 0 = d held [s]
+      lateral_bounds: edges   # 'edges': inside the edges at s(t) or no further out than d0, only with a lateral speed; 'track': edge_clearance_m inside the edges at s(t), always
+      edge_clearance_m: 0.95  # with lateral_bounds 'track': the predicted centre stays this far inside the edges (half the car width) [m]
+      track_hold_offset_m: 0.0  # a car this far off the race line holds its place on the track (the centre line's shift added; less off: that share); 0 = off [m]

@@ -20,6 +20,7 @@ sampling_planner:
     prediction_timeout_s: 0.5  # predictions older than this are ignored [s]
     offtrack_tolerance_m: 1.0  # car centre this far beyond an edge counts as off track [m]
     plan_rate_hz: 0.0          # read-only. 0 = plan on each new ego state (lockstep); > 0 = fixed rate [Hz]
+    autostart: true            # read-only. configure and activate at start; false = wait for the lifecycle transitions (docs/integration.md)
     # Frenet sampling planner (hybrid_planner_ros.planning.PlannerConfig): the published baseline's settings
     # where it has one (REFERENCE section 3). Time integrals are sums over t = dt .. T times dt.
     planner:
@@ -40,6 +41,8 @@ sampling_planner:
       gg_margin_mps2: 0.8          # every acceleration limit reduced by this margin [m/s^2]
       speed_tolerance_mps: 0.5     # speeds above v_max + tolerance violate the acceleration check [m/s]
       fallback_bounds_relief_m: 0.5  # no feasible candidate: the cheapest within curvature and gg whose bounds violation is within this of the least [m]
+      collision_horizon_s: 0.0     # choose among feasible candidates clear of every predicted opponent over this first part of the horizon, if any; 0 = off [s]
+      collision_margin_m: 0.3      # clear: centres a car length along s or a car width across apart, plus this [m]
       # -- cost J = w_v c_v + w_k c_k + w_rl c_rl + w_pr sum_i c_pr,i + w J_strat ----------------------
       w_velocity: 100.0            # c_v = int ((v - p_vel v_ref(s)) / v_ref(s))^2 dt   [s]  -> weight [1/s]
       w_curvature: 1000.0          # c_k = int (kappa - kappa_ref(s))^2 dt           [s/m^2] -> [m^2/s]

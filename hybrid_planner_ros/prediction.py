@@ -16,6 +16,15 @@ cross the track), kept between the track's edges at s(t) (or where the car alrea
 The offset held (tau = 0) is blind to a car that is moving across: the cars that then ran into the ego
 had been predicted to stay where they were (docs/evaluation.md).
 
+With ``lateral_bounds`` 'track' the bounds are the track's at s(t), ``edge_clearance_m`` inside the edges,
+for the held offset too (a car already beyond keeps only its present excess): the offset is from the race
+line, which crosses the track in a chicane, so an offset held through one would leave the track where the
+car must in fact turn back towards the line ('edges' keeps such a car where it is, off the track).
+
+With ``track_hold_offset_m`` > 0 a car at least that far off the race line is predicted to hold its place
+on the track instead of its offset from the race line (the centre line's shift relative to the race line,
+c = (w_l - w_r) / 2, is added; a car less far off gets that share of it, one on the line follows the line).
+
 Samples are at t_k = k dt, k = 1..n_steps (dt = horizon / n_steps, the planner's grid), with t = 0 prepended
 when ``include_start`` is set. s is wrapped into [0, lap length); the planner's ``Predictions`` unwraps it
 before interpolating. No clock is read: times are relative to the states given.
@@ -38,6 +47,9 @@ from hybrid_planner_ros.track import Reference
 FloatArray = NDArray[np.float64]
 
 
+LATERAL_BOUNDS = ("edges", "track")
+
+
 class SpeedModel(str, Enum):
     """How an opponent's speed evolves over the prediction horizon."""
 
@@ -58,6 +70,13 @@ class PredictionConfig:
     substeps: int = setting("RK2 steps per sample of the 'raceline' model", "", 1, 100)
     min_v_ref_mps: float = setting("floor of v_ref in the speed ratio (avoids a division by ~0)", "m/s", 0.01, 100.0)
     lateral_time_constant_s: float = setting("tau of the lateral model d0 + d_dot0 tau (1 - exp(-t/tau)); 0 = d held", "s", 0.0, 10.0)
+    lateral_bounds: str = setting("'edges': inside the edges at s(t) or no further out than d0, with a lateral speed only; "
+                                  "'track': edge_clearance_m inside the edges at s(t), always, beyond only by the excess now", "",
+                                  choices=LATERAL_BOUNDS)
+    edge_clearance_m: float = setting("with lateral_bounds 'track': the predicted centre stays this far inside the edges", "m", 0.0, 10.0)
+    track_hold_offset_m: float = setting("a car this far (or more) off the race line holds its place on the track, not its offset "
+                                         "from the race line (the shift of the centre line is added; less off: that share of it); 0 = off",
+                                         "m", 0.0, 20.0)
 
     def __post_init__(self) -> None:
         try:
@@ -176,6 +195,10 @@ def predict_opponents(
                             config.n_steps, config.substeps, s[:, column:], s_dot[:, column:])
     s = np.mod(s, length)
     d, d_dot = _lateral(ref, s, d0, lateral, t, config.lateral_time_constant_s)
+    if config.track_hold_offset_m > 0.0:
+        d = _hold_on_track(ref, s0, s, d0, d, config.track_hold_offset_m)
+    if config.lateral_bounds == "track":
+        d, d_dot = _keep_on_track(ref, s0, s, d0, d, d_dot, config.edge_clearance_m)
     x, y = ref.to_cartesian(s, d)
     along = s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d)
     v = along if d_dot is None else np.hypot(along, d_dot)
@@ -194,6 +217,30 @@ def _lateral(ref: Reference, s: FloatArray, d0: FloatArray, d_dot0: FloatArray, 
     clipped = np.clip(d, right, left)
     d_dot = np.where(clipped == d, d_dot0[:, None] * decay, 0.0)
     return clipped, d_dot
+
+
+def _hold_on_track(ref: Reference, s0: FloatArray, s: FloatArray, d0: FloatArray, d: FloatArray, offset_m: float) -> FloatArray:
+    """d plus share * (c(s(t)) - c(s0)), c = (w_l - w_r) / 2 the centre line's offset from the race line and
+    share = min(|d0| / offset_m, 1): a car on the race line follows it, one clearly off it keeps its place on
+    the track where the race line sweeps across (Monza's first chicane), kept between the edges at s(t)."""
+    share = np.minimum(np.abs(d0) / offset_m, 1.0)[:, None]
+    held = d + share * (ref.centre_offset(s) - ref.centre_offset(s0)[:, None])
+    return np.clip(held, np.minimum(-ref.interp(ref.w_right_m, s), d), np.maximum(ref.interp(ref.w_left_m, s), d))
+
+
+def _keep_on_track(ref: Reference, s0: FloatArray, s: FloatArray, d0: FloatArray, d: FloatArray, d_dot: FloatArray | None,
+                   clearance_m: float):
+    """d kept ``clearance_m`` inside the edges at s(t) (lateral_bounds 'track'); a car already further out
+    keeps only that excess. The race line crosses the track in a chicane: a car holding its offset from it
+    would be predicted off the track, where it must in fact turn back towards the line."""
+    left_now = ref.interp(ref.w_left_m, s0) - clearance_m
+    right_now = -ref.interp(ref.w_right_m, s0) + clearance_m
+    left = ref.interp(ref.w_left_m, s) - clearance_m + np.maximum(d0 - left_now, 0.0)[:, None]
+    right = -ref.interp(ref.w_right_m, s) + clearance_m + np.minimum(d0 - right_now, 0.0)[:, None]
+    clipped = np.clip(d, right, np.maximum(left, right))
+    if d_dot is None:
+        return clipped, None
+    return clipped, np.where(clipped == d, d_dot, 0.0)
 
 
 def load_prediction_config(path=None) -> PredictionConfig:

@@ -3,10 +3,17 @@
 with settings laid over the shipped ones. Not a study: no decision is taken on these; they pick what the
 pre-registered 1000-episode study then tests.
 
-    .venv/bin/python scripts/safety_trials.py TRACK N NAME [GROUP.KEY=VALUE ...] [rows=w0,schedule]
+    .venv/bin/python scripts/safety_trials.py TRACK N NAME [GROUP.KEY=VALUE ...] [rows=w0,schedule] [set=SEED]
 
-GROUP is pred (config/opponent_prediction.yaml's prediction), plan (sampling_planner's planner) or sched
-(its schedule). Prints one line per row (collisions, at-fault collisions, avg dP, contacts by kind) and
+set=SEED draws the 1000-episode set (scenarios and episode seeds) from another seed than the study's 0, so
+that screening does not look at the episodes a later study decides on.
+
+GROUP is pred (config/opponent_prediction.yaml's prediction, for every car), opp (the prediction the
+simulated opponents plan against, SimConfig.opponents_prediction: the shipped prediction with these keys laid
+over it, while pred then applies to the ego alone), plan (sampling_planner's planner), sched (its schedule)
+irp (irp_inference's IRP construction) or sim (the core simulator's SimConfig, e.g. sim.collision_mode=data_generation:
+contacts slow the cars involved, as in the game data, instead of only being counted).
+Prints one line per row (collisions, at-fault collisions, avg dP, contacts by kind) and
 writes runs/trials/TRACK-NAME.json (per-episode collided and dP, for paired comparisons).
 """
 import json
@@ -24,26 +31,67 @@ from hybrid_planner_ros.eval.contacts import ContactEvent, classify_contact
 from hybrid_planner_ros.eval.runner import EvalContext, run_episode_job, warm_caches
 from hybrid_planner_ros.eval.studies import StudyOptions, scenario_set, study_specs
 from hybrid_planner_ros.sim.config import load_sim_config
+from hybrid_planner_ros.sim.scenarios import load_scenario_settings, randomized_scenarios
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle, episode_seeds
 
 STUDY_EPISODES = 1000  # the pre-registered study's set; the first N of it are run
 
 
 def parse(arguments: list[str]) -> tuple[dict, list[str] | None]:
-    overrides: dict = {"pred": {}, "plan": {}, "sched": {}}
+    overrides: dict = {"pred": {}, "opp": {}, "plan": {}, "sched": {}, "irp": {}, "sim": {}}
     rows = None
     for argument in arguments:
         key, _, value = argument.partition("=")
         if key == "rows":
             rows = value.split(",")
             continue
+        if key == "set":
+            overrides["set"] = int(value)
+            continue
         group, _, name = key.partition(".")
         if group not in overrides or not name or not value:
-            sys.exit(f"bad override {argument!r}: expected pred.KEY=VALUE, plan.KEY=VALUE, sched.KEY=VALUE or rows=...")
+            sys.exit(f"bad override {argument!r}: expected GROUP.KEY=VALUE (pred, opp, plan, sched, irp, sim) or rows=...")
         overrides[group][name] = {"true": True, "false": False}.get(value, None)
         if overrides[group][name] is None:
-            overrides[group][name] = float(value)
+            try:
+                overrides[group][name] = float(value)
+            except ValueError:
+                overrides[group][name] = value  # a choice, e.g. pred.lateral_bounds=track
     return overrides, rows
+
+
+def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] | None, record_log: bool = False):
+    """(specs, scenarios, seeds, context) of a screening run: the first n episodes of the set ``over['set']``
+    with the overrides laid over the shipped settings (also used by scripts/trace_divergence.py)."""
+    over = {**over, **{g: dict(over.get(g, {})) for g in ("pred", "opp", "plan", "sched", "irp", "sim")}}
+    ref, vehicle = cached_reference(track), cached_vehicle()
+    options = StudyOptions(guidance="game", w_default=10.0, episodes=STUDY_EPISODES)
+    specs = [replace(s, schedule=replace(s.schedule, **over["sched"])) if s.schedule is not None and over["sched"] else s
+             for s in study_specs(options) if rows is None or s.name in rows]
+    set_seed = over.get("set", 0)
+    if set_seed == 0:  # the study's own set
+        scenarios = scenario_set(ref, vehicle, "random", options)[:n]
+    else:
+        random_settings = replace(load_scenario_settings().random, n_episodes=STUDY_EPISODES, seed=set_seed)
+        scenarios = randomized_scenarios(ref, vehicle, random_settings)[:n]
+    seeds = episode_seeds(STUDY_EPISODES, set_seed)[:n]  # the set's seeds of these episodes
+    sim = load_sim_config()
+    sim = replace(sim, prediction=replace(sim.prediction, **over["pred"]),
+                  opponents_prediction=replace(sim.prediction, **over["opp"]) if over["opp"] else None, **over["sim"])
+    planner_file = None
+    if over["plan"]:
+        planner_file = Path("runs/trials") / f"{track}-{name}-planner.yaml"
+        planner_file.parent.mkdir(parents=True, exist_ok=True)
+        planner_file.write_text(yaml.safe_dump({"sampling_planner": {"ros__parameters": {"planner": over["plan"]}}}))
+    irp_file = None
+    if over["irp"]:
+        irp_file = Path("runs/trials") / f"{track}-{name}-irp.yaml"
+        irp_file.parent.mkdir(parents=True, exist_ok=True)
+        irp_file.write_text(yaml.safe_dump({"irp_inference": {"ros__parameters": {"irp": over["irp"]}}}))
+    context = EvalContext(track=track, model_path="models/game_model.pt", sim_config=sim, record_log=record_log,
+                          planner_config_path=None if planner_file is None else str(planner_file),
+                          irp_config_path=None if irp_file is None else str(irp_file))
+    return specs, scenarios, seeds, context
 
 
 def main() -> None:
@@ -52,20 +100,8 @@ def main() -> None:
     track, n, name = sys.argv[1], int(sys.argv[2]), sys.argv[3]
     over, rows = parse(sys.argv[4:])
     ref, vehicle = cached_reference(track), cached_vehicle()
-    options = StudyOptions(guidance="game", w_default=10.0, episodes=STUDY_EPISODES)
-    specs = [replace(s, schedule=replace(s.schedule, **over["sched"])) if s.schedule is not None and over["sched"] else s
-             for s in study_specs(options) if rows is None or s.name in rows]
-    scenarios = scenario_set(ref, vehicle, "random", options)[:n]
-    seeds = episode_seeds(STUDY_EPISODES, 0)[:n]  # the study's seeds of these episodes
-    sim = load_sim_config()
-    sim = replace(sim, prediction=replace(sim.prediction, **over["pred"]))
-    planner_file = None
-    if over["plan"]:
-        planner_file = Path("runs/trials") / f"{track}-{name}-planner.yaml"
-        planner_file.parent.mkdir(parents=True, exist_ok=True)
-        planner_file.write_text(yaml.safe_dump({"sampling_planner": {"ros__parameters": {"planner": over["plan"]}}}))
-    context = EvalContext(track=track, model_path="models/game_model.pt", sim_config=sim,
-                          planner_config_path=None if planner_file is None else str(planner_file))
+    specs, scenarios, seeds, context = screening_setup(track, n, name, over, rows)
+    set_seed = over.pop("set", 0)
     warm_caches(context, specs)
     out = {}
     for spec in specs:
@@ -76,16 +112,27 @@ def main() -> None:
         dp = [e["metrics"]["delta_position"] for e in entries]
         kinds: Counter = Counter()
         at_fault = 0
+        contacts = []  # per episode: (s of the ego [m], kind, kind in the track frame) of each contact
+        track_kinds: Counter = Counter()
+        track_at_fault = 0
         for entry in entries:
-            classes = [classify_contact(ContactEvent.from_dict(c), ref, vehicle.length_m, vehicle.width_m) for c in entry["contacts"]]
-            kinds.update(c.kind if c.mover is None else f"{c.kind}_by_{c.mover}" for c in classes)
+            events = [ContactEvent.from_dict(c) for c in entry["contacts"]]
+            classes = [classify_contact(e, ref, vehicle.length_m, vehicle.width_m) for e in events]
+            in_track = [classify_contact(e, ref, vehicle.length_m, vehicle.width_m, frame="track") for e in events]
+            labels = [c.kind if c.mover is None else f"{c.kind}_by_{c.mover}" for c in classes]
+            track_labels = [c.kind if c.mover is None else f"{c.kind}_by_{c.mover}" for c in in_track]
+            kinds.update(labels)
+            track_kinds.update(track_labels)
             at_fault += any(c.at_fault for c in classes)
-        out[spec.name] = {"collided": collided, "dp": dp, "at_fault_episodes": at_fault, "kinds": dict(kinds)}
+            track_at_fault += any(c.at_fault for c in in_track)
+            contacts.append([(round(e.ego_s_m, 1), a, b) for e, a, b in zip(events, labels, track_labels)])
+        out[spec.name] = {"collided": collided, "dp": dp, "at_fault_episodes": at_fault, "kinds": dict(kinds), "contacts": contacts,
+                          "at_fault_episodes_track_frame": track_at_fault, "kinds_track_frame": dict(track_kinds)}
         print(f"{track} {name} {spec.name}: collisions {sum(collided)}/{n}, at-fault {at_fault}, avg dP {np.mean(dp):+.3f}, "
-              f"contacts {dict(kinds)}, {time.time() - start:.0f} s", flush=True)
-    path = Path("runs/trials") / f"{track}-{name}.json"
+              f"contacts {dict(kinds)}; track frame: at-fault {track_at_fault}, {dict(track_kinds)}; {time.time() - start:.0f} s", flush=True)
+    path = Path("runs/trials") / f"{track}-{name}{'' if set_seed == 0 else f'-set{set_seed}'}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"overrides": over, "results": out}))
+    path.write_text(json.dumps({"overrides": over, "set": set_seed, "results": out}))
 
 
 if __name__ == "__main__":

@@ -124,6 +124,19 @@ def test_baseline_config_equals_run_episodes_and_is_deterministic(tiny_set, tmp_
         assert len(ea["plan_ms"]) == 20  # 2 s at 10 Hz, timed
 
 
+def test_a_logged_guided_episode_holds_the_guidance_of_every_ego_plan(tiny_set):
+    from hybrid_planner_ros.eval.runner import run_episode_job
+
+    spec = EvalSpec("sched", 10.0, guidance="fixed", schedule=load_schedule())
+    entry = run_episode_job((0, tiny_set[0], 5, spec, EvalContext(record_log=True)))
+    guidance = entry["log"]["ego_guidance"]
+    n = len(entry["plan_ms"])  # 2 s at 10 Hz
+    assert n == 20 and all(len(guidance[key]) == n for key in ("t_s", "p_vel", "irp_shift_m", "w_strat"))
+    np.testing.assert_allclose(guidance["t_s"], 0.1 * np.arange(n), atol=1e-9)
+    assert all(p > 0.0 for p in guidance["p_vel"]) and all(0.0 <= w <= 10.0 for w in guidance["w_strat"])
+    assert "ego_guidance" not in (run_episode_job((0, tiny_set[0], 5, EvalSpec("w0"), EvalContext(record_log=True)))["log"])
+
+
 def test_guided_config_is_deterministic_and_records_timing(tiny_set, tmp_path):
     spec = EvalSpec("sched", 10.0, guidance="fixed", schedule=load_schedule())
     runs = [run_config("t", spec, tiny_set, EvalContext(), seed=0, workers=1, cache_dir=tmp_path / str(k), progress=False) for k in range(2)]

@@ -228,7 +228,8 @@ def test_report_table_and_figure(ref, tmp_path):
                                     "test", THRESHOLDS)
     assert "| baseline | 2 | 2 | 1 | 1 | 2 | 1 | 1 |" in text
     assert "| baseline | 1 / 0 | 0 / 1 | 0 / 0 | 0 | 0 |" in text
-    assert "| schedule | 1 / 0 | 0 / 1 |" in text and text.count("| baseline |") == 3  # no IRP row for the baseline
+    assert "| schedule | 1 / 0 | 0 / 1 |" in text and text.count("| baseline |") == 4  # no IRP row for the baseline
+    assert "| baseline | 1 | 1 | 0 | 0 |" in text  # the track-frame table: on this synthetic lap both frames agree
     png = plots.plot_contacts(tmp_path / "contacts.png", "test", ref, [("baseline", study["w0"][0]), ("schedule", [])])
     assert png.is_file() and png.stat().st_size > 10_000
 
@@ -245,3 +246,28 @@ def test_cache_entries_join_each_contact_with_the_egos_guidance_of_its_last_repl
     assert [(e["irp_shift_m"], e["w_strat"]) for e in entries] == [(1.2346, 7.5), (0.4, 10.0)]
     assert ContactEvent.from_dict(entries[0]) == contact(t_s=0.2)
     assert [(e["irp_shift_m"], e["w_strat"]) for e in _contacts(events, None, timed, 0.05)] == [(None, 0.0), (None, 0.0)]
+
+
+def test_in_the_track_frame_the_car_following_a_sweeping_race_line_is_the_mover():
+    """The race line sweeps from 3 m left of the centre to 3 m right of it over 400-440 m (Monza's first
+    chicane in miniature: c = (w_l - w_r) / 2 rises 0.15 m per metre). A slow car on the right holding its
+    place on the track moves left against the race line; the ego on the race line moves right against the
+    track. The race-line frame blames the slow car, the track frame the ego."""
+    n = 2000
+    s = np.arange(n, dtype=float)
+    w_left = np.interp(s, [0, 400, 440, 2000], [2.0, 2.0, 8.0, 8.0])
+    theta = 2 * np.pi * s / n
+    sweep = Reference("sweep", s, 318.3 * np.cos(theta), 318.3 * np.sin(theta), theta + np.pi / 2, np.zeros(n), w_left, 10.0 - w_left,
+                      np.full(n, 30.0), float(n))
+    c = contact(ego_s_m=420.0, ego_v_mps=11.0, other_s_m=420.5, other_v_mps=4.0, gap_m=0.5, ego_d_m=0.0, other_d_m=-2.6,
+                lateral_offset_m=-2.6, closing_s_mps=-7.0, closing_d_mps=1.2, other_d_change_m=0.6, ego_d_change_m=0.0)
+    raceline = classify(c, sweep)
+    assert (raceline.kind, raceline.mover, raceline.at_fault) == ("lateral_move", "other", False)
+    track = classify(c, sweep, frame="track")
+    assert (track.kind, track.mover, track.at_fault) == ("lateral_move", "ego", True)
+    assert track.ego_move_m == pytest.approx(0.15 * 11.0 * 0.5) and track.other_move_m == pytest.approx(0.6 - 0.15 * 4.0 * 0.5)
+    # Where the race line runs parallel to the track the two frames agree.
+    straight = replace(c, ego_s_m=1000.0, other_s_m=1000.5)
+    assert classify(straight, sweep, frame="track") == classify(straight, sweep)
+    with pytest.raises(ValueError, match="frame"):
+        classify(c, sweep, frame="centre")

@@ -113,6 +113,37 @@ def test_overtaking_shift_away_from_the_opponent(yas):
     np.testing.assert_allclose(left.irp.d_m, 0.3 * yas.interp(yas.w_left_m, s) * gauss(s, S0 + 30.0, 0.1), rtol=1e-12)
 
 
+def test_blocking_fades_out_while_the_car_behind_overlaps(yas):
+    """block_overlap_gap_m = G: no blocking shift within G behind the ego, the full shift from 2 G, linear between."""
+    config = replace(load_irp_config(), block_overlap_gap_m=5.0)
+    ego = AgentState(S0, 0.0, 45.0)
+    full = (1.0 - math.exp(-0.5 * 5.0))
+    for behind, scale in ((3.0, 0.0), (5.0, 0.0), (7.5, 0.5), (10.0, 1.0), (20.0, 1.0)):
+        path = build_irp(yas, ego, [AgentState(S0 - behind, 1.0, 50.0)], THETA, config)
+        np.testing.assert_allclose(path.irp.d_m, scale * full * gauss(path.irp.s_m, S0 - behind, 0.1), rtol=1e-12, atol=1e-15)
+    # Off (G = 0), an overlapping car behind is blocked in full: the published construction.
+    path = build_irp(yas, ego, [AgentState(S0 - 3.0, 1.0, 50.0)], THETA)
+    assert path.irp.d_m[0] == pytest.approx(full * math.exp(-0.1 * 0.3**2), rel=1e-12)
+
+
+def test_passing_shift_keeps_clear_of_the_opponent(yas):
+    """pass_clearance_m = C: the passing offset is at least C beside the opponent's own offset."""
+    config = replace(load_irp_config(), pass_clearance_m=2.5)
+    ego = AgentState(S0, -2.0, 50.0)
+    opp = AgentState(S0 + 30.0, -1.0, 45.0)  # ahead and 1 m to the right: the ego (right of it) passes right
+    path = build_irp(yas, ego, [opp], THETA, config)
+    s = path.irp.s_m
+    w_right = yas.interp(yas.w_right_m, s)
+    # p_amp w_r = 0.3 w_r (about 2 m here) would leave the ego 1 m from the opponent: C pushes it to d_i - C = -3.5.
+    expected = -np.maximum(0.3 * w_right, -(-1.0) + 2.5) * gauss(s, S0 + 30.0, 0.1)
+    np.testing.assert_allclose(path.irp.d_m, expected, rtol=1e-12)
+    k = int(np.argmin(np.abs(s - (S0 + 30.0))))
+    assert abs(path.irp.d_m[k] - opp.d_m) >= 2.5 - 1e-9
+    # An opponent on the other side of the race line already leaves room: the published shift is kept.
+    far = build_irp(yas, AgentState(S0, -2.0, 50.0), [AgentState(S0 + 30.0, 2.0, 45.0)], THETA, config)
+    np.testing.assert_allclose(far.irp.d_m, -0.3 * w_right * gauss(s, S0 + 30.0, 0.1), rtol=1e-12)
+
+
 def test_overtaking_level_with_the_opponent_takes_the_roomier_side(yas):
     s_opp = S0 + 30.0
     w_l = float(yas.interp(yas.w_left_m, np.array(s_opp)))

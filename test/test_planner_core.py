@@ -310,3 +310,29 @@ def test_config_file_holds_the_defaults_and_rejects_bad_keys(tmp_path):
         load_planner_config().replace(n_steps=1)
     small = load_planner_config().replace(track_relative_set=False, n_end_offsets=5, n_end_speeds=6)
     assert small.n_candidates == 30
+
+
+@pytest.mark.parametrize("evaluation", ["fused", "numpy"])
+def test_collision_horizon_chooses_a_candidate_clear_of_the_predicted_car(ref, vehicle, evaluation):
+    """An IRP on the line of a slower car 20 m ahead pulls the published choice into it within 1.5 s; with
+    collision_horizon_s = 1.5 the choice is the cheapest feasible candidate that stays a car length along or
+    a car width across (plus the margin) from the prediction, and off (0) the choice is the published one."""
+    from hybrid_planner_ros.planning.planner import predicted_contact
+
+    off = dataclasses.replace(load_planner_config(), evaluation=evaluation, collision_horizon_s=0.0)
+    on = dataclasses.replace(off, collision_horizon_s=1.5)
+    state = FrenetState(STRAIGHT_S_M, 50.0, 0.0, 0.0, 0.0, 0.0)
+    t_pred = np.arange(0.1, 3.05, 0.1)
+    predictions = Predictions(t_pred, (STRAIGHT_S_M + 20.0 + 40.0 * t_pred)[None, :], np.full((1, t_pred.size), 1.0))
+    irp = IRP(STRAIGHT_S_M + np.arange(0.0, 300.0, 2.0), np.full(150, 1.0))
+    published = SamplingPlanner.create(ref, vehicle, off).plan(state, predictions, irp, 1.0, 1e4)
+    chosen = SamplingPlanner.create(ref, vehicle, on).plan(state, predictions, irp, 1.0, 1e4)
+    cands = SamplingPlanner.create(ref, vehicle, on).candidates(state)
+    contact = predicted_contact(cands, predictions, ref.length_m, vehicle, on)
+    assert contact[published.index] and not contact[chosen.index]
+    assert not chosen.fallback and chosen.cost >= published.cost
+    feasible = check_feasibility(cands, vehicle, on).feasible
+    assert np.any(feasible & ~contact)
+    # No opponent near: the same choice as the published planner.
+    far = Predictions(t_pred, (STRAIGHT_S_M + 400.0 + 40.0 * t_pred)[None, :], np.zeros((1, t_pred.size)))
+    assert SamplingPlanner.create(ref, vehicle, on).plan(state, far).index == SamplingPlanner.create(ref, vehicle, off).plan(state, far).index

@@ -6,7 +6,7 @@ import pytest
 
 from hybrid_planner_ros.planning import IRP, FrenetState, Predictions, SamplingPlanner, candidate_costs, check_feasibility, load_planner_config
 from hybrid_planner_ros.planning.candidates import generate_candidates
-from hybrid_planner_ros.planning.fused import fused_evaluation
+from hybrid_planner_ros.planning.fused import exp_nonpositive, fused_evaluation
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
 
 N_STATES = 50
@@ -65,3 +65,11 @@ def test_fused_and_numpy_planners_choose_the_same_trajectory(track):
         assert a.cost == pytest.approx(b.cost, rel=1e-9, abs=1e-12) and a.strategy_cost == pytest.approx(b.strategy_cost, rel=1e-9, abs=1e-12)
         for name in ("x_m", "y_m", "yaw_rad", "kappa_1pm", "v_mps", "ax_mps2", "ay_mps2", "d_m", "s_m"):
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-9)
+
+
+def test_the_kernels_exp_matches_libm_on_the_exponents_it_sees():
+    x = np.concatenate([-np.geomspace(1e-12, 700.0, 4000), [0.0, -1e-300]])
+    ours = np.array([exp_nonpositive(v) for v in x])
+    np.testing.assert_allclose(ours, np.exp(x), rtol=1e-12, atol=0)
+    assert exp_nonpositive(0.0) == 1.0
+    assert 0.0 < exp_nonpositive(-5000.0) <= 1.1 * np.exp(-700.0)  # floored at e^-700, far below anything a cost tells

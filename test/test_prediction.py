@@ -85,6 +85,42 @@ def test_lateral_model_stays_between_the_edges(ref):
     np.testing.assert_allclose(outside.d_m, left + 1.0)  # beyond an edge: no further out than it is
 
 
+def test_track_bounds_turn_a_car_back_where_the_track_narrows_around_the_race_line(monza):
+    """Monza's first chicane: at s = 900 m the track reaches 7 m right of the race line, at 932 m 1.55 m. A
+    car 3.5 m right of the line holding that offset would be predicted 2 m off the track; with lateral_bounds
+    'track' it stays edge_clearance_m inside the right edge, as a car there must."""
+    config = replace(CONSTANT, lateral_time_constant_s=1.0, lateral_bounds="track", edge_clearance_m=0.95)
+    pred = predict_opponents(monza, [900.0], [-3.5], [12.0], config)  # 36 m in 3 s: through s = 932
+    right = -monza.interp(monza.w_right_m, pred.s_m[0]) + 0.95
+    np.testing.assert_allclose(pred.d_m[0], np.maximum(-3.5, right))
+    assert pred.d_m[0, -1] > -1.0
+    edges = predict_opponents(monza, [900.0], [-3.5], [12.0], replace(config, lateral_bounds="edges"))
+    np.testing.assert_allclose(edges.d_m, -3.5)  # the 'edges' rule (second study) holds it off the track
+    # A car already 0.5 m beyond the clearance keeps that excess, no more.
+    w_r0 = float(monza.interp(monza.w_right_m, np.array([900.0]))[0])
+    beyond = predict_opponents(monza, [900.0], [-(w_r0 - 0.95) - 0.5], [12.0], config)
+    np.testing.assert_allclose(beyond.d_m[0], np.maximum(-(w_r0 - 0.95) - 0.5, right - 0.5))
+
+
+def test_a_car_off_the_race_line_holds_its_place_on_the_track(monza):
+    """track_hold_offset_m: through Monza's first chicane the race line sweeps right across the track; a car
+    4 m right of it (>= the 2 m offset) keeps its place on the track, so its offset from the line rises by
+    the centre line's shift; a car on the line follows the line (d stays 0); half as far off, half the shift."""
+    config = replace(CONSTANT, lateral_time_constant_s=1.0, track_hold_offset_m=2.0)
+    s0 = np.array([905.0, 905.0, 905.0])
+    pred = predict_opponents(monza, s0, [-4.0, 0.0, -1.0], [10.0, 10.0, 10.0], config)
+    centre = 0.5 * (monza.interp(monza.w_left_m, pred.s_m) - monza.interp(monza.w_right_m, pred.s_m))
+    c0 = 0.5 * (monza.interp(monza.w_left_m, s0) - monza.interp(monza.w_right_m, s0))
+    shift = centre - c0[:, None]
+    edges = np.minimum(-monza.interp(monza.w_right_m, pred.s_m[0]), -4.0), np.maximum(monza.interp(monza.w_left_m, pred.s_m[0]), -4.0)
+    np.testing.assert_allclose(pred.d_m[0], np.clip(-4.0 + shift[0], *edges))
+    assert pred.d_m[0, -1] > -1.0  # 30 m on it is back near the race line's offset, still in its place on the track
+    np.testing.assert_allclose(pred.d_m[1], 0.0)
+    np.testing.assert_allclose(pred.d_m[2], -1.0 + 0.5 * shift[2], atol=1e-12)
+    off = predict_opponents(monza, s0, [-4.0, 0.0, -1.0], [10.0, 10.0, 10.0], replace(config, track_hold_offset_m=0.0))
+    np.testing.assert_allclose(off.d_m[0], -4.0)
+
+
 def test_held_offset_ignores_the_lateral_speed(ref):
     held = replace(CONSTANT, lateral_time_constant_s=0.0)
     moving = predict_opponents(ref, [500.0], [1.0], [25.0], held, d_dot_mps=[2.0])

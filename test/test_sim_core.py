@@ -349,3 +349,22 @@ def test_short_t1_episode_with_baseline_planners(ref, vehicle):
     assert m.start_rank == 0 and m.offtrack_events == (0, 0) and not m.ego_collided
     assert 0.0 < m.min_clearance_m < m.min_centre_distance_m <= 40.0 + 1e-9
     assert res.log.x_m.shape == (41, 2)
+
+
+def test_the_opponents_can_predict_with_their_own_model(monza, vehicle):
+    """SimConfig.opponents_prediction: the opponents plan against their own prediction; the ego's is unchanged."""
+    from dataclasses import replace
+
+    from hybrid_planner_ros.prediction import load_prediction_config
+
+    # Monza's first chicane, where the race line sweeps across the track: both cars off the line.
+    scenario = Scenario("chicane", monza.name, ("ego", "opp1"),
+                        (FrenetState(880.0, 15.0, 0, 3.0, 0, 0), FrenetState(900.0, 12.0, 0, -3.0, 0, 0)), 1.0, (1.0, 1.0))
+    theirs = replace(load_prediction_config(), track_hold_offset_m=2.0)
+    same = Simulator(monza, vehicle, scenario, [ConstantSpeedPolicy(monza)] * 2, SimConfig()).observation()
+    own = Simulator(monza, vehicle, scenario, [ConstantSpeedPolicy(monza)] * 2, SimConfig(opponents_prediction=theirs)).observation()
+    ego_view, ego_view_before = own.predictions_of_others(0), same.predictions_of_others(0)
+    np.testing.assert_array_equal(ego_view.d_m, ego_view_before.d_m)
+    opp_view, opp_view_before = own.predictions_of_others(1), same.predictions_of_others(1)
+    np.testing.assert_array_equal(opp_view.s_m, opp_view_before.s_m)
+    assert np.max(np.abs(opp_view.d_m - opp_view_before.d_m)) > 0.3  # the ego predicted to hold its place on the track

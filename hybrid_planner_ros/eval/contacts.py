@@ -31,6 +31,9 @@ rectangle, psi a car's yaw relative to the race line. Every threshold is a named
 5. Lap zone, at the ego's s: ``corner`` if |kappa| of the race line reaches ``CORNER_KAPPA_1PM`` within
    +- ``CORNER_WINDOW_M`` (chicanes included); else ``braking`` if the race line's speed profile falls
    ahead, dv_ref/ds < -``BRAKING_DVDS_1PS`` somewhere in the next ``BRAKING_LOOKAHEAD_M``; else ``straight``.
+   The same rules with the moves of rule 2 measured against the track (``track_frame_move``) give the
+   track-frame columns of the report: where the race line sweeps across the track, a car that holds its
+   place moves in the race-line frame and one that follows the race line does not.
 6. IRP shifting: at the ego's last replan before the contact the planner weighed an IRP (w_strat > 0) whose
    largest |d_IRP| over the next 50 m (``RecordingIRP.shift_m``) was at least ``IRP_SHIFT_MIN_M``; None for
    an ego without guidance (the baseline).
@@ -106,18 +109,35 @@ def lap_zone(ref, s_m: float) -> str:
     return "straight"
 
 
+def track_frame_move(ref, d_change_m: float, s_m: float, v_mps: float, lookback_s: float) -> float:
+    """A car's lateral move over the lookback measured against the track instead of the race line:
+    d_change minus the shift of the centre line relative to the race line, c = (w_l - w_r) / 2, over the
+    stretch the car covered (about v * lookback). Where the race line sweeps across the track (Monza's
+    first chicane: from the left edge to 1.55 m off the right one in 32 m) a car holding its place on the
+    track moves in the race-line frame, and a car following the race line does not."""
+    centre = ref.centre_offset(np.mod(np.array([s_m - v_mps * lookback_s, s_m]), ref.length_m))
+    return float(d_change_m - (centre[1] - centre[0]))
+
+
 def classify_contact(contact: ContactEvent, ref, length_m: float, width_m: float, irp_shift_m: float | None = None,
-                     w_strat: float | None = None) -> ContactClass:
+                     w_strat: float | None = None, frame: str = "raceline") -> ContactClass:
     """Classify one contact (module doc, rules 1-6). ref: the race-line Reference (zone); length_m, width_m:
-    the cars' rectangle [m]; irp_shift_m, w_strat: the ego's guidance at its last replan (None: no guidance)."""
+    the cars' rectangle [m]; irp_shift_m, w_strat: the ego's guidance at its last replan (None: no guidance);
+    frame: 'raceline' (the moves of rule 2 as recorded) or 'track' (``track_frame_move``: against the track)."""
+    if frame not in ("raceline", "track"):
+        raise ValueError(f"frame must be 'raceline' or 'track', got {frame!r}")
     if not (length_m > 0.0 and width_m > 0.0):
         raise ValueError(f"length_m and width_m must be > 0, got {length_m}, {width_m}")
     (hs_e, hd_e), (hs_o, hd_o) = (_half_extents(y, length_m, width_m) for y in (contact.ego_yaw_rel_rad, contact.other_yaw_rel_rad))
     p_s = hs_e + hs_o - abs(contact.gap_m)
     p_d = hd_e + hd_o - abs(contact.lateral_offset_m)
     side_sign = float(np.sign(contact.lateral_offset_m))
-    m_e = side_sign * contact.ego_d_change_m
-    m_o = -side_sign * contact.other_d_change_m
+    ego_change, other_change = contact.ego_d_change_m, contact.other_d_change_m
+    if frame == "track":
+        ego_change = track_frame_move(ref, ego_change, contact.ego_s_m, contact.ego_v_mps, contact.lookback_s)
+        other_change = track_frame_move(ref, other_change, contact.other_s_m, contact.other_v_mps, contact.lookback_s)
+    m_e = side_sign * ego_change
+    m_o = -side_sign * other_change
     ego_behind = contact.gap_m > 0.0
     mover = None
     if _in_line(p_s, p_d, contact.closing_s_mps, contact.closing_d_mps):
@@ -162,7 +182,9 @@ def classified_contacts(document: Mapping, ref, length_m: float, width_m: float)
         for c in entry["contacts"]:
             event = ContactEvent.from_dict(c)
             cls = classify_contact(event, ref, length_m, width_m, c.get("irp_shift_m"), c.get("w_strat"))
-            rows.append({"episode": int(entry["index"]), **c, **cls.__dict__})
+            track = classify_contact(event, ref, length_m, width_m, frame="track")
+            rows.append({"episode": int(entry["index"]), **c, **cls.__dict__,
+                         "track_kind": track.kind, "track_mover": track.mover, "track_at_fault": track.at_fault})
     return rows
 
 
@@ -183,6 +205,8 @@ def tally(rows: Sequence[Mapping], episodes: Sequence[Mapping]) -> dict:
             movers[r["mover"]] += 1
     fault_eps = {r["episode"] for r in rows if r["at_fault"]}
     contact_eps = {r["episode"] for r in rows}
+    track_rows = [r for r in rows if "track_at_fault" in r]
+    track_movers = {"ego": sum(r["track_mover"] == "ego" for r in track_rows), "other": sum(r["track_mover"] == "other" for r in track_rows)}
     return {
         "episodes": len(episodes), "contacts": len(rows),
         "at_fault": sum(bool(r["at_fault"]) for r in rows), "not_at_fault": sum(not r["at_fault"] for r in rows),
@@ -190,6 +214,9 @@ def tally(rows: Sequence[Mapping], episodes: Sequence[Mapping]) -> dict:
         "episodes_not_at_fault_only": len(contact_eps - fault_eps),
         "by_kind": by_kind, "lateral_move_by": movers, "by_zone": by_zone,
         "irp_shifting": shifting,
+        "track_frame": {"at_fault": sum(bool(r["track_at_fault"]) for r in track_rows),
+                        "episodes_at_fault": len({r["episode"] for r in track_rows if r["track_at_fault"]}),
+                        "lateral_move_by": track_movers},
     }
 
 

@@ -206,6 +206,14 @@ def contacts_markdown(tallies: dict, labels: dict, guided: Sequence[str], comman
             s = t["irp_shifting"]
             rest = {"at_fault": t["at_fault"] - s["at_fault"], "not_at_fault": t["not_at_fault"] - s["not_at_fault"]}
             lines.append(f"| {labels.get(name, name)} | {_af(s)} | {_af(rest)} |")
+    lines += ["", "The same contacts with the lateral moves measured against the track instead of the race line (rule 2 in the "
+                  "track frame; where the race line sweeps across the track, the car following it is the one that moves):", "",
+              "| configuration | collisions with an at-fault contact | at-fault contacts | lateral move by the ego | "
+              "lateral move by the other car |", "|---|---|---|---|---|"]
+    for name, t in tallies.items():
+        f = t["track_frame"]
+        lines.append(f"| {labels.get(name, name)} | {f['episodes_at_fault']} | {f['at_fault']} | {f['lateral_move_by']['ego']} | "
+                     f"{f['lateral_move_by']['other']} |")
     lines += ["", "Figure: `contacts.png` (each contact at the ego's position on the track: colour = fault, marker = kind)."]
     return "\n".join(lines) + "\n"
 

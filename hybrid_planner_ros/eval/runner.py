@@ -30,7 +30,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
@@ -39,6 +38,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.progress import Progress
 from hybrid_planner_ros.jsonfiles import write_json_atomic
 from hybrid_planner_ros.eval.contacts import guidance_at
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
@@ -90,6 +90,7 @@ class EvalContext:
     model_path: str | None = None
     fixed_theta: tuple[float, float, float, float] = MIDDLE_THETA
     planner_config_path: str | None = None
+    irp_config_path: str | None = None
     sim_config: SimConfig = field(default_factory=SimConfig)
     record_log: bool = False
     irp_record_period_s: float = 0.0
@@ -101,6 +102,13 @@ class EvalContext:
 @lru_cache(maxsize=4)
 def _planner_config(path: str | None) -> PlannerConfig:
     return load_planner_config(Path(path) if path else None)
+
+
+@lru_cache(maxsize=4)
+def _ascent_config(path: str | None):
+    from hybrid_planner_ros.game.inference import load_ascent_config
+
+    return load_ascent_config(Path(path) if path else None)
 
 
 @lru_cache(maxsize=2)
@@ -136,12 +144,12 @@ def _provider(spec: EvalSpec, context: EvalContext, scenario: Scenario):
     if spec.guidance == "game":
         from hybrid_planner_ros.game.providers import GameIRP
 
-        inner = GameIRP(cached_model(str(context.model_path)), ref)
+        inner = GameIRP(cached_model(str(context.model_path)), ref, ascent_config=_ascent_config(context.irp_config_path))
     else:
         from hybrid_planner_ros.game.irp import Theta
         from hybrid_planner_ros.game.providers import FixedThetaIRP
 
-        inner = FixedThetaIRP(ref, Theta(*context.fixed_theta))
+        inner = FixedThetaIRP(ref, Theta(*context.fixed_theta), _ascent_config(context.irp_config_path).irp)
     own_p_vel = float(scenario.p_vel[0])
     return RecordingIRP(inner, context.irp_record_period_s, None if spec.strategy_speed else own_p_vel, default_p_vel=own_p_vel,
                         lap_m=ref.length_m)
@@ -208,6 +216,10 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
         log = result.log
         entry["log"] = {name: np.round(getattr(log, name), 4).tolist()
                         for name in ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "s_m", "d_m", "progress_m")}
+        if provider is not None:  # the guidance at each of the ego's plans (one plan per provider call)
+            entry["log"]["ego_guidance"] = {"t_s": [round(t, 4) for t in provider.call_t_s], "p_vel": [round(v, 5) for v in provider.p_vel],
+                                            "irp_shift_m": [round(v, 4) for v in provider.shift_m],
+                                            "w_strat": [round(w, 5) for w in timed.w_strat]}
     return entry
 
 
@@ -233,6 +245,8 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
         guidance["model_path"] = str(context.model_path)
     elif spec.guidance == "fixed":
         guidance["theta"] = list(context.fixed_theta)
+    if spec.guidance != "none":
+        guidance["ascent_config"] = json.loads(json.dumps(asdict(_ascent_config(context.irp_config_path)), default=str))
     settings = {
         "cache_version": CACHE_VERSION, "spec": spec.as_dict(), "track": context.track, "guidance": guidance, "seed": int(seed),
         "planner_config": asdict(_planner_config(context.planner_config_path)),
@@ -243,26 +257,6 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
     hashed = {**settings, "scenarios": [json.loads(json.dumps(asdict(s), default=str)) for s in scenarios]}
     digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()
     return digest, settings
-
-
-class Progress:
-    """A progress line on stderr: '<prefix> k/n episodes, r episodes/min, ETA m min', at most every period_s."""
-
-    def __init__(self, prefix: str, total: int, enabled: bool = True, period_s: float = 5.0) -> None:
-        self.prefix, self.total, self.enabled, self.period_s = prefix, total, enabled, period_s
-        self.start = time.perf_counter()
-        self._last = -math.inf
-
-    def update(self, done: int, new: int) -> None:
-        now = time.perf_counter()
-        if not self.enabled or (now - self._last < self.period_s and done < self.total):
-            return
-        self._last = now
-        minutes = (now - self.start) / 60.0
-        rate = new / minutes if minutes > 0 else 0.0
-        eta = (self.total - done) / rate if rate > 0 else float("nan")
-        print(f"hybrid-eval: {self.prefix} {done}/{self.total} episodes, {rate:.1f} episodes/min, elapsed {minutes:.1f} min, "
-              f"ETA {eta:.1f} min", file=sys.stderr, flush=True)
 
 
 def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], context: EvalContext, seed: int = 0, workers: int = 2,
@@ -296,7 +290,7 @@ def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], contex
     jobs = [(k, sc, s, spec, context) for k, (sc, s) in enumerate(zip(scenarios, seeds)) if k not in done]
     if log:
         log(f"{study}/{spec.name}: running {len(jobs)} of {len(scenarios)} episodes on {min(workers, len(jobs))} worker(s)")
-    meter = Progress(f"[{study}/{spec.name}]", len(scenarios), progress)
+    meter = Progress(len(scenarios), len(done), f"hybrid-eval: [{study}/{spec.name}]", progress)
     start = time.perf_counter()
 
     def save(complete: bool) -> dict:
@@ -313,18 +307,17 @@ def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], contex
             entry = run_episode_job(job)
             done[entry["index"]] = entry
             new += 1
-            meter.update(len(done), new)
+            meter.update()
             if new % checkpoint_every == 0:
                 save(False)
     else:
-        from hybrid_planner_ros.sim.runner import process_context  # fork unless rclpy is loaded
+        from hybrid_planner_ros.sim.runner import worker_pool  # fork unless rclpy is loaded
 
-        ctx = process_context()
-        with ctx.Pool(processes=min(workers, len(jobs))) as pool:
+        with worker_pool(min(workers, len(jobs))) as pool:
             for entry in pool.imap_unordered(run_episode_job, jobs, chunksize=1):
                 done[entry["index"]] = entry
                 new += 1
-                meter.update(len(done), new)
+                meter.update()
                 if new % checkpoint_every == 0:
                     save(False)
     return save(True)

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -43,6 +42,7 @@ from typing import Callable, Iterator
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.progress import Progress
 from hybrid_planner_ros.jsonfiles import write_json_atomic
 from hybrid_planner_ros.game.dataset import GameDataset
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, make_rows
@@ -278,65 +278,14 @@ def _check_manifest(out_dir: Path, settings: DatagenSettings) -> dict | None:
     return manifest
 
 
-class Progress:
-    """Progress on stderr (tqdm when installed, else one updating line: done/total, rate, ETA) and in a log file."""
-
-    def __init__(self, total: int, done: int, log_file: Path, enabled: bool = True) -> None:
-        self.total, self.done, self.start_done = total, done, done
-        self.start = time.perf_counter()
-        self.log_file = log_file
-        self.enabled = enabled
-        self._bar = None
-        self._last_line = 0.0
-        if enabled:
-            try:
-                from tqdm import tqdm
-
-                self._bar = tqdm(total=total, initial=done, unit="episode", file=sys.stderr)
-            except ImportError:
-                self._bar = None
-
-    def rate_per_min(self) -> float:
-        elapsed = time.perf_counter() - self.start
-        return 60.0 * (self.done - self.start_done) / elapsed if elapsed > 0 else 0.0
-
-    def line(self) -> str:
-        rate = self.rate_per_min()
-        left = self.total - self.done
-        eta = f"{left / rate:.1f} min" if rate > 0 else "?"
-        return (f"{self.done}/{self.total} episodes, {rate:.1f} episodes/min, elapsed {(time.perf_counter() - self.start) / 60.0:.1f} min, "
-                f"ETA {eta}")
-
-    def update(self, n: int = 1) -> None:
-        self.done += n
-        if not self.enabled:
-            return
-        if self._bar is not None:
-            self._bar.update(n)
-        elif time.perf_counter() - self._last_line > 2.0 or self.done == self.total:
-            self._last_line = time.perf_counter()
-            print("\r" + self.line(), end="", file=sys.stderr, flush=True)
-
-    def log(self, message: str) -> None:
-        with self.log_file.open("a") as handle:
-            handle.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {message}\n")
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-        elif self.enabled:
-            print(file=sys.stderr)
-
-
 def _local_results(jobs: list[tuple[DatagenSettings, int]], workers: int) -> Iterator[EpisodeRows]:
     if workers == 1 or len(jobs) <= 1:
         for job in jobs:
             yield _simulate_job(job)
         return
-    from hybrid_planner_ros.sim.runner import process_context  # fork unless rclpy is loaded
+    from hybrid_planner_ros.sim.runner import worker_pool  # fork unless rclpy is loaded
 
-    context = process_context()
-    with context.Pool(processes=min(workers, len(jobs))) as pool:
+    with worker_pool(min(workers, len(jobs))) as pool:
         yield from pool.imap_unordered(_simulate_job, jobs, chunksize=1)
 
 
@@ -370,7 +319,7 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
     done_shards = [k for k in range(settings.n_shards) if shard_is_valid(shard_path(out, k), settings, k)]
     todo = [k for k in range(settings.n_shards) if k not in set(done_shards)]
     episodes_done = sum(len(settings.shard_episodes(k)) for k in done_shards)
-    tracker = Progress(settings.episodes, episodes_done, out / PROGRESS_LOG, progress)
+    tracker = Progress(settings.episodes, episodes_done, "hybrid-train data:", progress, out / PROGRESS_LOG)
     say = log or (lambda msg: None)
     backend = f"ray {ray_address}" if ray_address else f"{workers} local worker(s)"
     tracker.log(f"start: {settings.episodes} episodes in {settings.n_shards} shards, {len(done_shards)} shard(s) valid already "
@@ -389,18 +338,15 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
     summary = {"collision_events": 0, "offtrack_events": 0, "fallbacks": 0}
     start = time.perf_counter()
     results = _ray_results(jobs, ray_address) if ray_address else _local_results(jobs, workers)
-    try:
-        for item in results:
-            shard = item.episode // settings.shard_size
-            pending[shard][item.episode] = item
-            for key in summary:
-                summary[key] += getattr(item, key)
-            tracker.update()
-            if len(pending[shard]) == len(settings.shard_episodes(shard)):
-                _write_shard(out, settings, shard, pending.pop(shard))
-                tracker.log(f"shard {shard:04d} written; {tracker.line()}")
-    finally:
-        tracker.close()
+    for item in results:
+        shard = item.episode // settings.shard_size
+        pending[shard][item.episode] = item
+        for key in summary:
+            summary[key] += getattr(item, key)
+        tracker.update()
+        if len(pending[shard]) == len(settings.shard_episodes(shard)):
+            _write_shard(out, settings, shard, pending.pop(shard))
+            tracker.log(f"shard {shard:04d} written; {tracker.line()}")
     wall = time.perf_counter() - start
     shards = [shard_path(out, k) for k in range(settings.n_shards)]
     rows = sum(len(GameDataset.load(p)) for p in shards)

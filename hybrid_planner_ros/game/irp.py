@@ -144,6 +144,10 @@ class IRPConfig:
     decay_length_m: float = setting("L_s: length unit of p_decay in the shift's Gaussian", "m", 0.1, 1000.0)
     clip_margin_m: float = setting("the IRP stays this far inside the track edges", "m", 0.0, 10.0)
     side_deadband_m: float = setting("lateral offsets closer than this pass on the roomier side", "m", 0.0, 10.0)
+    block_overlap_gap_m: float = setting("G: no blocking shift while the car behind is within G along s, full at 2 G; 0 = off",
+                                         "m", 0.0, 100.0)
+    pass_clearance_m: float = setting("C: a passing shift keeps at least C beside the opponent's offset; 0 = off",
+                                      "m", 0.0, 20.0)
 
     def __post_init__(self) -> None:
         check_fields(self, "IRPConfig")
@@ -206,6 +210,8 @@ def _lateral_shift(ref: Reference, grid: ReferenceAt, s_grid: FloatArray, ego: A
             gauss = np.exp(-theta.p_decay * z * z)  # (n_active, n)
             # Blocking: towards the opponent's lateral offset, saturating in the closing speed.
             blocking = d_i * (1.0 - np.exp(-theta.p_block * np.maximum(dv, 0.0)))
+            if config.block_overlap_gap_m > 0.0:
+                blocking = blocking * _overlap_fade(-gap, config.block_overlap_gap_m)
             # Overtaking: the ego's side of the opponent, or the roomier side when level with it.
             rel = ego.d_m - d_i
             room_left = ref.interp(ref.w_left_m, s_i) - d_i
@@ -213,10 +219,18 @@ def _lateral_shift(ref: Reference, grid: ReferenceAt, s_grid: FloatArray, ego: A
             roomier = np.where(room_left >= room_right, 1.0, -1.0)
             side = np.where(np.abs(rel) >= config.side_deadband_m, np.sign(rel), roomier)
             w_side = np.where(side[:, None] > 0.0, w_left[None, :], w_right[None, :])
-            amplitude = np.where(block[:, None], blocking[:, None], side[:, None] * theta.p_amp * w_side)
+            passing = theta.p_amp * w_side  # how far to the ego's side of the race line, >= 0
+            if config.pass_clearance_m > 0.0:
+                passing = np.maximum(passing, (side * d_i + config.pass_clearance_m)[:, None])
+            amplitude = np.where(block[:, None], blocking[:, None], side[:, None] * passing)
             d_raw = (amplitude * gauss).sum(axis=0)
     low, high = _bounds(w_left, w_right, config.clip_margin_m)
     return d_raw, np.clip(d_raw, low, high)
+
+
+def _overlap_fade(behind_m: FloatArray, gap_m: float) -> FloatArray:
+    """0 while a car behind is within ``gap_m`` along s (overlapping the ego), 1 from 2 ``gap_m``, linear between."""
+    return np.clip((behind_m - gap_m) / gap_m, 0.0, 1.0)
 
 
 def clip_bounds(ref: Reference, s_m: FloatArray, margin_m: float) -> tuple[FloatArray, FloatArray]:

@@ -47,6 +47,11 @@ class PlannerConfig:
     speed_tolerance_mps: float = setting("speeds above v_max + tolerance violate the acceleration check", "m/s", 0.0, 20.0)
     fallback_bounds_relief_m: float = setting("with no feasible candidate: the cheapest within curvature and gg whose bounds "
                                               "violation is within this of the least (0: least violation only)", "m", 0.0, 5.0)
+    collision_horizon_s: float = setting("choose among the feasible candidates that keep clear of every predicted opponent "
+                                         "over this first part of the horizon, when there are any (0: off, the published choice)",
+                                         "s", 0.0, 20.0)
+    collision_margin_m: float = setting("a candidate keeps clear when its centre is at least a car length (along s) or a car "
+                                        "width (across) plus this from the opponent's", "m", 0.0, 10.0)
     # -- cost -----------------------------------------------------------------------------------------
     w_velocity: float = setting("w_v on int ((v - p_vel v_ref) / v_ref)^2 dt", "1/s", 0.0, 1e9)
     w_curvature: float = setting("w_k on int (kappa - kappa_ref)^2 dt", "m^2/s", 0.0, 1e9)

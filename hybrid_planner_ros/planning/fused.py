@@ -4,12 +4,14 @@
 kinematics.py, feasibility.py and cost.py (same equations, same floors, same order of operations), and
 reduces them per candidate to what the planner needs: the curvature, bounds and acceleration violations,
 J_perf and J_strat. Per candidate, the step values go to small buffers in a loop without reductions or
-calls (so the compiler vectorises it) and the maxima and sums follow; the proximity term's lateral
-Gaussians come from numpy's vectorised exp, far faster than the scalar exp of a compiled loop. That is
-what makes it faster than the numpy path (about 90 full-array passes, each a trip through memory,
-docs/benchmarks.md); the numpy path stays the reference (test/test_planner_fused.py checks the same feasible set, the same choice and
-costs equal to 1e-9 relative on random states of both tracks). Sums run in time order, so costs differ
-from numpy's pairwise sums in the last bits only.
+calls (so the compiler vectorises it) and the maxima and sums follow. The proximity term's lateral
+Gaussians exp(-b dd^2) use ``exp_nonpositive``, plain arithmetic that vectorises, not libm's exp: a
+scalar libm call in a compiled loop, or numpy's exp on a host without AVX-512, costs about 5 ns a value
+(72,000 values a cycle with two opponents). That is what makes it faster than the numpy path (about 90
+full-array passes, each a trip through memory, docs/benchmarks.md); the numpy path stays the reference
+(test/test_planner_fused.py checks the same feasible set, the same choice and costs equal to 1e-9
+relative on random states of both tracks). Sums run in time order, so costs differ from numpy's pairwise
+sums in the last bits only.
 
 Layout: longitudinal arrays (n_lon, n_t); lateral arrays (n_lat_all, n_lon, n_t) with n_lat_all = n_sets *
 n_lat; results (n_lat_all * n_lon,) in the planner's candidate order. Compiled by numba on first use and
@@ -38,11 +40,25 @@ PARAMETERS = ("min_s_dot", "kappa_max", "half_width", "drag_per_mass", "ax_max",
               "proximity_dd", "dt", "strat_scale", "has_irp", "mass")
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def exp_nonpositive(x):
+    """exp(x) for x <= 0 to about 3e-13 relative, in multiplications only: exp(x / 2048) by its Taylor
+    series to degree 12 (|x / 2048| <= 0.342 once x is floored at -700), squared 11 times. Below -700 it
+    gives e^-700 (1e-304) where libm gives less: nothing a cost of order 1 can tell."""
+    y = max(x, -700.0) * (1.0 / 2048.0)
+    p = 1.0 + y * (1.0 + y * (1.0 / 2.0 + y * (1.0 / 6.0 + y * (1.0 / 24.0 + y * (1.0 / 120.0 + y * (1.0 / 720.0 + y * (
+        1.0 / 5040.0 + y * (1.0 / 40320.0 + y * (1.0 / 362880.0 + y * (1.0 / 3628800.0 + y * (1.0 / 39916800.0 + y * (
+            1.0 / 479001600.0))))))))))))
+    for _ in range(11):
+        p = p * p
+    return p
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, irp_offset, d, d_dot, d_ddot, along, lateral, prm):
+def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, irp_offset, d, d_dot, d_ddot, along, d_opp, prm):
     """Per-candidate (curvature violation, bounds violation [m], acceleration violation, J_perf, J_strat)
-    (module doc). along (n_opp, n_lon, n_t): w_pr exp(-a ds_i^2); lateral (n_opp, n_lat_all, n_lon, n_t):
-    exp(-b dd_i^2), from numpy's vectorised exp (ten times the speed of the scalar one a compiled loop calls)."""
+    (module doc). along (n_opp, n_lon, n_t): w_pr exp(-a ds_i^2); d_opp (n_opp, n_t): the opponents'
+    offsets, for the lateral factor exp(-b dd_i^2)."""
     n_lat, n_lon, n_t = d.shape
     n_opp = along.shape[0]
     n = n_lat * n_lon
@@ -54,7 +70,7 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
     min_s_dot, kappa_max, h = prm[0], prm[1], prm[2]
     drag_per_mass, ax_max, power, margin, min_limit, mass = prm[3], prm[4], prm[5], prm[6], prm[7], prm[21]
     brake_lim, inv_ay_lim, ellipse, v_max, speed_tol = prm[8], prm[9], prm[10] > 0.5, prm[11], prm[12]
-    w_v, w_k, w_rl, p_vel, _, dt, strat_scale, has_irp = prm[13], prm[14], prm[15], prm[16], prm[17], prm[18], prm[19], prm[20] > 0.5
+    w_v, w_k, w_rl, p_vel, b_dd, dt, strat_scale, has_irp = prm[13], prm[14], prm[15], prm[16], prm[17], prm[18], prm[19], prm[20] > 0.5
     backwards = np.empty(n_lon)
     for j in range(n_lon):
         worst = 0.0
@@ -110,7 +126,8 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
                 value_b[t] = w_v * (rel * rel) + w_k * (dk * dk) + w_rl * (dd0 * dd0)
             for o in range(n_opp):
                 for t in range(n_t):
-                    value_b[t] = value_b[t] + along[o, j, t] * lateral[o, i, j, t]
+                    gap = d[i, j, t] - d_opp[o, t]
+                    value_b[t] = value_b[t] + along[o, j, t] * exp_nonpositive(-b_dd * (gap * gap))
             max_abs_kappa = -np.inf
             max_bounds = -np.inf
             max_usage = -np.inf
@@ -131,21 +148,6 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
             performance[k] = integral * dt
             strategy[k] = deviation * strat_scale
     return curvature, bounds, acceleration, performance, strategy
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def lateral_exponents(d, d_opp, b_dd):
-    """-b (d - d_i)^2 for every opponent i, candidate and step (n_opp, n_lat_all, n_lon, n_t), as the
-    reference computes it: (-b) * (dd * dd)."""
-    n_lat, n_lon, n_t = d.shape
-    out = np.empty((d_opp.shape[0], n_lat, n_lon, n_t))
-    for o in range(d_opp.shape[0]):
-        for i in range(n_lat):
-            for j in range(n_lon):
-                for t in range(n_t):
-                    gap = d[i, j, t] - d_opp[o, t]
-                    out[o, i, j, t] = -b_dd * (gap * gap)
-    return out
 
 
 _P_VEL, _DT, _STRAT_SCALE, _HAS_IRP = (PARAMETERS.index(name) for name in ("p_vel", "dt", "strat_scale", "has_irp"))
@@ -171,8 +173,7 @@ def warm_up() -> None:
     """Compile (or load from the disk cache) the kernel on a tiny pool."""
     lon = np.ones((1, 2))
     lat = np.zeros((1, 1, 2))
-    evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, lat, lat, lat, np.zeros((1, 1, 2)), np.zeros((1, 1, 1, 2)), np.ones(len(PARAMETERS)))
-    lateral_exponents(lat, lon, 1.0)
+    evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, lat, lat, lat, np.zeros((1, 1, 2)), np.zeros((1, 2)), np.ones(len(PARAMETERS)))
 
 
 def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerConfig, lap_length_m: float,
@@ -186,10 +187,8 @@ def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerC
     d = cands.d_m.reshape(shape)
     if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
         along, d_opp = proximity_along(cands, config, lap_length_m, predictions)
-        lateral = lateral_exponents(d, np.ascontiguousarray(d_opp), config.proximity_dd_coeff_1pm2)
-        np.exp(lateral, out=lateral)
     else:
-        along, lateral = np.zeros((0, n_lon, n_t)), np.zeros((0, *shape))
+        along, d_opp = np.zeros((0, n_lon, n_t)), np.zeros((0, n_t))
     irp_offset = irp.offset_at(cands.s_m, lap_length_m) if irp is not None else cands.s_m  # the latter is not read
     prm = _static_parameters(vehicle, config).copy()
     prm[_P_VEL], prm[_DT], prm[_HAS_IRP] = float(p_vel), dt, float(irp is not None)
@@ -197,7 +196,7 @@ def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerC
     lon = [np.ascontiguousarray(a) for a in (cands.s_dot_mps, cands.s_ddot_mps2, cands.kappa_ref_1pm, cands.dkappa_ref_1pm2,
                                              cands.w_left_m, cands.w_right_m, 1.0 / cands.v_ref_mps, irp_offset)]
     curvature, bounds, acceleration, performance, strategy = evaluate_pool(
-        *lon, d, cands.d_dot_mps.reshape(shape), cands.d_ddot_mps2.reshape(shape), np.ascontiguousarray(along), lateral, prm)
+        *lon, d, cands.d_dot_mps.reshape(shape), cands.d_ddot_mps2.reshape(shape), np.ascontiguousarray(along), np.ascontiguousarray(d_opp), prm)
     if irp is None:
         strategy = np.zeros_like(performance)
     total = performance + w_strat * strategy if w_strat else performance

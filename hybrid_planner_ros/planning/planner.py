@@ -1,6 +1,8 @@
 """The sampling planner's cycle: generate candidates, check them, cost them, pick the cheapest feasible one.
 
     tau* = argmin_{tau feasible} J_perf(tau) + w_strat J_strat(tau)
+With ``collision_horizon_s`` > 0 the choice is among the feasible candidates that keep clear of every
+predicted opponent over that first part of the horizon (``predicted_contact``), when there are any.
 If no candidate is feasible, tau* is flagged ``fallback``: among the candidates that pass the curvature and
 acceleration checks, the cheapest whose bounds violation is within ``fallback_bounds_relief_m`` of the
 least of them; if none passes those two checks (or the relief is 0), the candidate with the least total
@@ -22,7 +24,8 @@ import numpy as np
 
 from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, generate_candidates
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
-from hybrid_planner_ros.planning.cost import candidate_costs
+from hybrid_planner_ros.laps import wrap_gap
+from hybrid_planner_ros.planning.cost import candidate_costs, opponents_at
 from hybrid_planner_ros.planning.feasibility import check_feasibility
 from hybrid_planner_ros.planning.fused import fused_evaluation, warm_up
 from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
@@ -85,7 +88,11 @@ class SamplingPlanner:
             feas = check_feasibility(cands, self.vehicle, self.config)
             costs = candidate_costs(cands, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
         if feas.counts.feasible:
-            index = int(np.argmin(np.where(feas.feasible, costs.total, np.inf)))
+            allowed = feas.feasible
+            if self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents:
+                clear = allowed & ~predicted_contact(cands, predictions, self.tables.length_m, self.vehicle, self.config)
+                allowed = clear if clear.any() else allowed
+            index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
         else:
             index = self._fallback_index(feas, costs.total)
@@ -162,3 +169,19 @@ def plan(
 def braking_trajectory(ref: Reference, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState) -> PlanResult:
     """``SamplingPlanner.braking_trajectory`` with the planner's tables cached per (ref, vehicle, config)."""
     return _planner(ref, vehicle, config).braking_trajectory(state)
+
+
+def predicted_contact(cands: Candidates, predictions: Predictions, lap_length_m: float, vehicle: VehicleParams,
+                      config: PlannerConfig) -> np.ndarray:
+    """(n_candidates,) True where a candidate comes within a car length along s and a car width across (each
+    plus ``collision_margin_m``) of a predicted opponent at a step within ``collision_horizon_s``: the
+    rectangles of two cars aligned with the race line overlap. The proximity cost alone trades such a
+    trajectory against speed and, in the hybrid, J_strat."""
+    steps = cands.t_s <= config.collision_horizon_s + 1e-9
+    t = cands.t_s[steps]
+    s_opp, d_opp = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
+    n_sets, n_lat, n_lon = cands.grid_shape
+    d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
+    along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
+    across = np.abs(d[None] - d_opp[:, None, None, :]) < vehicle.width_m + config.collision_margin_m
+    return (across & along[:, None]).any(axis=(0, 3)).ravel()

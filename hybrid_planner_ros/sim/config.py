@@ -74,6 +74,10 @@ class SimConfig:
     record_log: bool = False               # keep (n_steps, n_agents) arrays of the states in the result
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     prediction: PredictionConfig = field(default_factory=load_prediction_config)  # config/opponent_prediction.yaml
+    # The prediction the simulated opponents' planners plan against; None: the ego's (``prediction``). Opponents
+    # are other teams' cars: how they predict the ego is not ours to choose, and a gain that needs them to
+    # mispredict it is worth checking with another model of them.
+    opponents_prediction: PredictionConfig | None = None
 
     def __post_init__(self) -> None:
         for name, enum in (("tracking", TrackingMode), ("collision_mode", CollisionMode), ("start_acceleration", StartAcceleration)):
@@ -113,7 +117,7 @@ class SimConfig:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "simulator config") -> "SimConfig":
         """Build from a flat mapping; ``controller_*`` and ``prediction_*`` keys go to the nested configs."""
-        top = {f.name for f in fields(cls)} - {"controller", "prediction"}
+        top = {f.name for f in fields(cls)} - {"controller", "prediction", "opponents_prediction"}
         ctrl_names = {f.name for f in fields(ControllerConfig)}
         pred_names = {f.name for f in fields(PredictionConfig)}
         top_vals: dict[str, Any] = {}

@@ -31,6 +31,8 @@ class Observation:
     Frenet (race-line frame): s [m] in [0, lap), s_dot [m/s], s_ddot [m/s^2], d [m] (left +), d_dot [m/s],
     d_ddot [m/s^2]. Map: x, y [m], yaw [rad], v [m/s], a [m/s^2]. progress_m [m]: distance along s since the
     start (laps included). prediction: every agent's predicted motion (row i is agent i; None from Simulator.observation(predict=False)).
+    opponents_prediction: the same as the opponents (every agent but ``ego_index``) predict it, where their
+    model differs (SimConfig.opponents_prediction); None: they use ``prediction``.
     """
 
     time_s: float
@@ -48,6 +50,8 @@ class Observation:
     a_mps2: FloatArray
     progress_m: FloatArray
     prediction: OpponentPrediction | None
+    opponents_prediction: OpponentPrediction | None = None
+    ego_index: int = 0
 
     @property
     def n_agents(self) -> int:
@@ -60,8 +64,9 @@ class Observation:
                            float(self.d_m[i]), float(self.d_dot_mps[i]), float(self.d_ddot_mps2[i]))
 
     def predictions_of_others(self, agent_index: int) -> Predictions:
-        """The planner's Predictions of every other agent."""
-        return predictions_for_agent(self.prediction, agent_index)
+        """The planner's Predictions of every other agent, as agent ``agent_index`` predicts them."""
+        own = self.opponents_prediction is not None and agent_index != self.ego_index
+        return predictions_for_agent(self.opponents_prediction if own else self.prediction, agent_index)
 
 
 @runtime_checkable

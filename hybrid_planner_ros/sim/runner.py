@@ -64,6 +64,15 @@ def process_context():
     return multiprocessing.get_context("fork" if use_fork else "spawn")
 
 
+def worker_pool(processes: int):
+    """A pool of episode workers (``process_context``), each pinned to one math thread at its start. A
+    forked child of a parent whose torch ran on its OpenMP pool hangs in its first parallel torch call
+    (seen loading the game model in a worker of a test session); with one thread torch never enters it."""
+    from hybrid_planner_ros.threads import pin_threads
+
+    return process_context().Pool(processes=processes, initializer=pin_threads, initargs=(1, True))
+
+
 def episode_seeds(n_episodes: int, seed: int) -> list[int]:
     """Deterministic per-episode seeds: the first word of each child of SeedSequence(seed)."""
     return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(n_episodes)]
@@ -92,8 +101,7 @@ def run_timed_episodes(
     jobs = [(sc, policy_factory, config, s) for sc, s in zip(scenarios, episode_seeds(len(scenarios), seed))]
     if workers == 1 or len(jobs) <= 1:
         return [_run_one_timed(job) for job in jobs]
-    context = process_context()
-    with context.Pool(processes=min(workers, len(jobs))) as pool:
+    with worker_pool(min(workers, len(jobs))) as pool:
         return pool.map(_run_one_timed, jobs, chunksize=1)
 
 

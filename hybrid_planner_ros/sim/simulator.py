@@ -174,13 +174,16 @@ class Simulator:
         return np.where(self._frenet_from_plan[None, :], self._plan_frenet, derived)
 
     def observation(self, predict: bool = True) -> Observation:
-        """All agents' states now, with every car's prediction (config.prediction; None with ``predict`` off,
-        for a caller that only publishes the states)."""
+        """All agents' states now, with every car's prediction (config.prediction, and config.opponents_prediction
+        where set; None with ``predict`` off, for a caller that only publishes the states)."""
         s_dot, s_ddot, d_dot, d_ddot = self._frenet_now()
         st = self.states
         prediction = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, self.config.prediction, d_dot) if predict else None
+        theirs = self.config.opponents_prediction
+        opponents = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, theirs, d_dot) if predict and theirs is not None else None
         return Observation(self.time_s, self.scenario.agent_ids, self.s_m.copy(), s_dot, s_ddot, self.d_m.copy(), d_dot, d_ddot,
-                           st.x_m.copy(), st.y_m.copy(), st.yaw_rad.copy(), st.v_mps.copy(), st.a_mps2.copy(), self.progress_m.copy(), prediction)
+                           st.x_m.copy(), st.y_m.copy(), st.yaw_rad.copy(), st.v_mps.copy(), st.a_mps2.copy(), self.progress_m.copy(), prediction,
+                           opponents, self.config.ego_index)
 
     def _replan(self, due: NDArray[np.bool_]) -> None:
         obs = self.observation()

@@ -90,6 +90,12 @@ class Reference:
     def _interp_at(self, values: FloatArray, k: NDArray[np.int64], u: FloatArray) -> FloatArray:
         return values[k] * (1.0 - u) + values[(k + 1) % self.n] * u
 
+    def centre_offset(self, s_m: FloatArray) -> FloatArray:
+        """c(s) = (w_l - w_r) / 2 [m]: where the track's centre line is, left of the race line. Its change
+        along s is how fast the race line sweeps across the track (a car holding its place on the track
+        moves by that much relative to the race line)."""
+        return 0.5 * (self.interp(self.w_left_m, s_m) - self.interp(self.w_right_m, s_m))
+
     def at(self, s_m: FloatArray) -> "ReferenceAt":
         """The reference at fixed arc lengths: interp, heading and to_cartesian there with the segment lookup
         done once (the same helpers as the methods here, so the same values)."""

@@ -1,0 +1,54 @@
+"""The screening table of docs/evaluation.md from runs/trials/*.json (scripts/safety_trials.py's output):
+one line per run and row, with the paired difference to a baseline run on the same episodes.
+
+    .venv/bin/python scripts/screening_table.py TRACK SET BASELINE_RUN [RUN ...]
+
+BASELINE_RUN names the run whose w0 row the schedule rows are compared with (e.g. default); a run with
+its own w0 row (settings for every car) is also compared with that row. The 95 % interval is a paired
+bootstrap over the episodes (2000 resamples, seed 0), as in the studies. avg dP is split into the episodes
+without an ego collision ("clean") and those with one: in the evaluation a contact costs no speed, so a
+place gained through one counts as much as a clean pass.
+"""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def load(track: str, name: str, set_seed: int) -> dict:
+    suffix = "" if set_seed == 0 else f"-set{set_seed}"
+    return json.loads((Path("runs/trials") / f"{track}-{name}{suffix}.json").read_text())["results"]
+
+
+def paired(a: list[bool], b: list[bool]) -> str:
+    diff = np.asarray(a, dtype=int) - np.asarray(b, dtype=int)
+    draws = np.random.default_rng(0).integers(0, diff.size, (2000, diff.size))
+    low, high = np.percentile(diff[draws].sum(axis=1), [2.5, 97.5])
+    return f"{int(diff.sum()):+d} [{low:.0f}, {high:.0f}]"
+
+
+def main() -> None:
+    if len(sys.argv) < 4:
+        sys.exit(__doc__)
+    track, set_seed, base_name, names = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[3:]
+    base = load(track, base_name, set_seed)["w0"]
+    print("| run | row | collisions | vs the published baseline | vs the run's own baseline | at fault (race-line / track frame) "
+          "| avg dP | dP clean / with a collision |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name in names:
+        results = load(track, name, set_seed)
+        own = results.get("w0")
+        for row, r in results.items():
+            versus_own = paired(r["collided"], own["collided"]) if own is not None and row != "w0" else ""
+            track_fault = r.get("at_fault_episodes_track_frame")
+            fault = f"{r['at_fault_episodes']} / {'-' if track_fault is None else track_fault}"
+            collided, dp = np.asarray(r["collided"], dtype=bool), np.asarray(r["dp"], dtype=float)
+            split = f"{dp[~collided].mean():+.3f} / {dp[collided].mean() if collided.any() else 0.0:+.3f}"
+            print(f"| {name} | {row} | {sum(r['collided'])} | {paired(r['collided'], base['collided'])} | {versus_own} | {fault} | "
+                  f"{np.mean(r['dp']):+.3f} | {split} |")
+
+
+if __name__ == "__main__":
+    main()
