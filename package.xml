@@ -15,6 +15,8 @@
   <depend>visualization_msgs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>rcl_interfaces</depend>
+  <depend>diagnostic_msgs</depend>
+  <depend>lifecycle_msgs</depend>
   <depend>hybrid_planner_msgs</depend>
 
   <!-- Python libraries: rosdep keys where rosdistro has one (python3-X, or python3-X-pip), else the

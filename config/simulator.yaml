@@ -18,5 +18,6 @@ simulator:
     wait_for_topics: ""          # comma-separated topics that need a publisher before the first step, e.g. "irp,predictions"
     wait_for_subscriber: ""      # a node (e.g. recorder) that must subscribe to wait_for_subscriber_topics first; "" = none
     wait_for_subscriber_topics: ""  # comma-separated topics that node must subscribe to
+    manage_nodes: ""             # comma-separated lifecycle nodes to configure and activate before the first step (started with autostart false)
     sim_config: ""               # core simulator settings; "" = config/sim.yaml
     collision_mode: evaluation   # 'evaluation' (count) or 'data_generation' (penalise speeds)

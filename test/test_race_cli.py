@@ -36,6 +36,9 @@ def test_hybrid_race_finishes_on_a_track_that_is_not_vendored(tmp_path):
     assert "track: oval" in result.stdout and "hybrid ego (w_strat = 10 with the schedule)" in result.stdout
     summary = json.loads(next((tmp_path / "runs").glob("race_T1_hybrid_*/summary.json")).read_text())
     assert summary["metrics"]["duration_s"] == 15.0 and summary["trajectory_timeouts"] == 0
+    # the managed nodes were started unconfigured and brought up through their lifecycle services
+    managed = ("opponent_prediction", "irp_inference", "sampling_planner")
+    assert summary["lifecycle_transitions"] == {name: ["configure", "activate"] for name in managed}
     assert min(summary["metrics"]["progress_m"]) > 300.0  # both cars drove on
     assert list((tmp_path / "cache" / "racelines_safe").glob("oval-*.csv"))
 
@@ -121,4 +124,29 @@ def test_a_missing_model_fails_the_race_with_the_nodes_own_error(tmp_path):
     result = subprocess.run([executable("hybrid-race"), "--model", str(tmp_path / "none.pt"), "--duration", "3", "--no-record",
                              "--out", str(tmp_path)], capture_output=True, text=True, timeout=180)
     assert result.returncode == 1, result.stdout + result.stderr
-    assert "irp_inference exited with 1" in result.stderr and "model file not found" in result.stderr
+    # irp_inference starts unconfigured; the simulator's configure call is refused and the race ends with the reason
+    assert "irp_inference refused configure" in result.stderr and "model file not found" in result.stderr
+
+
+def test_two_races_started_together_each_record_only_their_own(tmp_path):
+    """Two hybrid-race runs started at the same moment, with no --domain-id, lease two domains and each bag
+    holds its own race alone: 61 ego states (t = 0 .. 3 s at 20 Hz), one per stamp, from its own episode."""
+    from hybrid_planner_ros.bag.reading import deserialize, read_messages
+
+    procs = []
+    for index in (0, 1):
+        procs.append(subprocess.Popen([executable("hybrid-race"), "--scenario", "random", "--episode-index", str(index), "--duration", "3",
+                                       "--raceline-irp", "--out", str(tmp_path / str(index)), "--topics", "/ego/state,/clock"],
+                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+    outputs = [proc.communicate(timeout=300)[0] for proc in procs]
+    assert [proc.returncode for proc in procs] == [0, 0], outputs
+    domains, first_s = [], []
+    for index in (0, 1):
+        run = next((tmp_path / str(index)).glob("race_*"))
+        domains.append(json.loads((run / "summary.json").read_text())["race"]["domain_id"])
+        states = [deserialize(raw, msgtype) for topic, msgtype, _, raw in read_messages(run / "bag") if topic == "/ego/state"]
+        stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in states]
+        assert len(states) == 61 and len(set(stamps)) == 61, (index, len(states), len(set(stamps)))
+        first_s.append(states[0].s)
+    assert domains[0] != domains[1]
+    assert first_s[0] != first_s[1]  # episodes 0 and 1 start the ego at different places: no bag holds the other's

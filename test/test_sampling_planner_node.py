@@ -27,10 +27,10 @@ from hybrid_planner_ros.nodes.conversions import (
 from hybrid_planner_ros.nodes.sampling_planner import SamplingPlannerNode
 
 
-def odometry(ref, s, d, v, t_s, dyaw=0.0):
+def odometry(ref, s, d, v, t_s, dyaw=0.0, frame_id="map"):
     x, y = ref.to_cartesian(np.array([s]), np.array([d]))
     yaw = float(ref.heading(np.array([s]))[0]) + dyaw
-    msg = Odometry(header=Header(frame_id="map", stamp=s_to_stamp(t_s)), child_frame_id="ego")
+    msg = Odometry(header=Header(frame_id=frame_id, stamp=s_to_stamp(t_s)), child_frame_id="ego")
     msg.pose.pose = Pose(position=Point(x=float(x[0]), y=float(y[0])), orientation=yaw_to_quaternion(yaw))
     msg.twist.twist.linear.x = v
     return msg
@@ -79,6 +79,18 @@ class Harness:
         self.executor.shutdown()
         self.planner.destroy_node()
         self.node.destroy_node()
+
+
+class ConsoleLines:
+    """The planner's log lines as its console (stderr, at the file descriptor) printed them. /rosout is not read:
+    in a loaded CI run its first lines can be gone before a test's subscription matches."""
+
+    def __init__(self, capfd, logger_name="sampling_planner"):
+        self.capfd, self.tag, self.lines = capfd, f"[{logger_name}]:", []
+
+    def __iter__(self):
+        self.lines += [line for line in self.capfd.readouterr().err.splitlines() if self.tag in line]
+        return iter(list(self.lines))
 
 
 @pytest.fixture
@@ -185,12 +197,9 @@ def test_prediction_times_are_relative_to_the_ego_state():
     assert predictions_from_msg(PredictionArray(), 0.0).n_opponents == 0
 
 
-def test_a_car_moving_against_the_race_line_is_planned_from_rest_and_said_once(ros, yas):
-    from rcl_interfaces.msg import Log
-
+def test_a_car_moving_against_the_race_line_is_planned_from_rest_and_said_once(ros, yas, capfd):
     h = Harness()
-    logs = []
-    h.node.create_subscription(Log, "/rosout", lambda m: logs.append(m.msg) if m.name == "sampling_planner" else None, 100)
+    logs = ConsoleLines(capfd)
     try:
         h.send_track(yas)
         backwards = [h.plan(odometry(yas, 100.0 + k, 0.0, 20.0, 1.0 + 0.1 * k, dyaw=math.pi)) for k in range(3)]
@@ -198,5 +207,22 @@ def test_a_car_moving_against_the_race_line_is_planned_from_rest_and_said_once(r
         assert all(t is not None and t.points[0].s_dot < 0.5 for t in backwards)
         h.spin_until(lambda: any("against the race line" in m for m in logs), 3.0)
         assert sum("against the race line" in m for m in logs) == 1
+    finally:
+        h.close()
+
+
+def test_odometry_in_another_frame_is_not_planned_and_said_once(ros, yas, capfd):
+    """A localisation in its odom frame (or with no frame) is not the track's map frame: no plan from it,
+    one error line per wrong frame, and planning goes on once the poses come in the map frame."""
+    h = Harness()
+    logs = ConsoleLines(capfd)
+    try:
+        h.send_track(yas)
+        for k, frame in enumerate(("odom", "odom", "odom", "")):
+            assert h.plan(odometry(yas, 100.0 + k, 0.0, 40.0, 1.0 + 0.1 * k, frame_id=frame), timeout_s=0.5) is None
+        assert h.spin_until(lambda: sum("frame" in m for m in logs) >= 2, 10.0)
+        wrong = [m for m in logs if "frame" in m]
+        assert len(wrong) == 2 and "'odom'" in wrong[0] and "'map'" in wrong[0] and "''" in wrong[1]
+        assert h.plan(odometry(yas, 110.0, 0.0, 40.0, 2.0)) is not None
     finally:
         h.close()

@@ -11,4 +11,5 @@ NODE_ENTRY_POINTS = {
     "bag_player": "hybrid_planner_ros.nodes.bag_player:main",
     "simulator": "hybrid_planner_ros.nodes.simulator:main",
     "irp_inference": "hybrid_planner_ros.nodes.irp_inference:main",
+    "opponent_adapter": "hybrid_planner_ros.nodes.opponent_adapter:main",
 }

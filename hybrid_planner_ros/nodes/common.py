@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import rclpy
+from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
@@ -18,6 +19,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hybrid_planner_ros.errors import ConfigError
+from hybrid_planner_ros.nodes.conversions import WrongFrameError, pose_from_odometry
 from hybrid_planner_ros.settings import ParamSpec, build, node_defaults, specs
 
 # How often a node that holds a state for its inputs re-checks whether the wait ran out (only while it holds one).
@@ -198,3 +200,34 @@ def _dump_profile(profile, name: str) -> None:
     directory = Path(os.environ[PROFILE_DIR_ENV])
     directory.mkdir(parents=True, exist_ok=True)
     profile.dump_stats(str(directory / f"{name}.prof"))
+
+
+class WrongFrameLog:
+    """One error line per wrong frame: a stream of poses in another frame than the track's says so once
+    per frame name, not at its message rate. ``noted`` is passed each text first (a node's Health.noted:
+    its last error on /diagnostics)."""
+
+    def __init__(self, node: Node, noted: Callable[[str], str] = str) -> None:
+        self.node, self.noted, self.reported = node, noted, set()
+
+    def error(self, frame_id: str, text: str) -> None:
+        if frame_id not in self.reported:
+            self.reported.add(frame_id)
+            self.node.get_logger().error(self.noted(text))
+
+
+def subscribe_odometry(node: Node, topic: str, frame_id: str, callback: Callable[[dict], None],
+                       noted: Callable[[str], str] = str) -> None:
+    """Odometry on ``topic`` to ``callback`` as conversions.pose_from_odometry's dict. A pose in another
+    frame than ``frame_id`` is dropped (nothing planned from it), said once per wrong frame (WrongFrameLog)."""
+    wrong_frames = WrongFrameLog(node, noted)
+
+    def on_odometry(msg: Odometry) -> None:
+        try:
+            pose = pose_from_odometry(msg, frame_id)
+        except WrongFrameError as err:
+            wrong_frames.error(msg.header.frame_id, str(err))
+            return
+        callback(pose)
+
+    node.create_subscription(Odometry, topic, on_odometry, LATEST_QOS)

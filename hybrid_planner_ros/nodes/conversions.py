@@ -33,8 +33,20 @@ def s_to_stamp(t_s: float) -> Time:
     return Time(sec=int(sec), nanosec=min(int(round((t_s - sec) * 1e9)), 999_999_999))
 
 
-def pose_from_odometry(msg: Odometry) -> dict:
-    """Stamp [s], x, y [m], yaw [rad], speed [m/s] (twist is in the body frame: forward + sideways)."""
+class WrongFrameError(ValueError):
+    """A pose in another frame than the track's: taking it as the track's would plan from the wrong place."""
+
+
+def pose_from_odometry(msg: Odometry, frame_id: str) -> dict:
+    """Stamp [s], x, y [m], yaw [rad], speed [m/s] (twist is in the body frame: forward + sideways).
+
+    The pose must be in ``frame_id`` (the track's frame): any other header.frame_id, the empty one
+    included, raises WrongFrameError. There is no TF lookup (tf2 is not installed from the package index):
+    publish the localisation in the map frame, or transform it before the planner.
+    """
+    if msg.header.frame_id != frame_id:
+        raise WrongFrameError(f"odometry pose is in frame {msg.header.frame_id!r}, the track is in {frame_id!r}: not planned "
+                              f"(no TF lookup; publish {msg.child_frame_id or 'the ego'} in {frame_id!r})")
     p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
     return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(q),
             "v_mps": math.hypot(v.x, v.y), "a_mps2": 0.0, "s_hint_m": None, "frenet": None}

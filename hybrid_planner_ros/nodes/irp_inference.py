@@ -18,18 +18,19 @@ import time
 from dataclasses import dataclass, replace
 
 from hybrid_planner_msgs.msg import StrategyParams, Track, VehicleState, VehicleStateArray
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from std_msgs.msg import Header
 
 from hybrid_planner_ros.game.guidance import GuidanceConfig, GuidanceEngine
 from hybrid_planner_ros.game.inference import AscentConfig
 from hybrid_planner_ros.game.irp import IRPConfig
 from hybrid_planner_ros.game.model import GameModel
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node, subscribe_odometry
+from hybrid_planner_ros.nodes.health import Health
+from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import (
-    agent_state_from_pose, agent_states_from_msg, pose_from_odometry, pose_from_vehicle_state, s_to_stamp, stamp_to_s, track_msg_to_reference)
+    agent_state_from_pose, agent_states_from_msg, pose_from_vehicle_state, s_to_stamp, stamp_to_s, track_msg_to_reference)
 from hybrid_planner_ros.nodes.cdr import path_cdr
 from hybrid_planner_ros.paths import default_model_path
 from hybrid_planner_ros.settings import setting
@@ -54,13 +55,31 @@ class IRPNodeSettings:
                                     "from the newest states with the last theta*; 0 = solve on every tick", "s", 0.0, 10.0)
     wait_for_opponents_s: float = setting("lockstep: hold a tick until opponents as new as the ego state arrive, at most this long (wall); "
                                           "0 = never wait", "s", 0.0, 60.0)
+    autostart: bool = setting("configure and activate at start (false: wait for the lifecycle transitions)", read_only=True)
 
 
-class IRPInference(Node):
+class IRPInference(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("irp_inference", **kwargs)
         self.settings = NodeSettings(self, "irp_inference", IRPNodeSettings,
                                      {"guidance": GuidanceConfig, "ascent": AscentConfig, "irp": IRPConfig})
+        self.model = None
+        self.health = Health(self, inputs=("ego", "opponents"))
+        self.health.fact("model", "not loaded (unconfigured)")
+        self.start(self.settings.node.autostart)
+
+    def reset_state(self) -> None:
+        self.engine: GuidanceEngine | None = None
+        self.engine_version = -1
+        self.reference = None
+        self.ego: dict | None = None
+        self.opponents: VehicleStateArray | None = None
+        self.last_computed_t_s: float | None = None
+        self.last_solve_t_s: float | None = None
+        self.pending: dict | None = None  # lockstep: the ego state of a tick that waits for its opponents
+        self.pending_since = 0.0
+
+    def configure(self) -> None:
         own = self.settings.node
         self.model = None
         if not own.raceline_only:
@@ -69,23 +88,15 @@ class IRPInference(Node):
                 self.model = GameModel.load(path)
             except (FileNotFoundError, ValueError) as err:
                 raise NodeStartupError(f"{err} (set raceline_only:=true to run without a model)") from None
-        self.engine: GuidanceEngine | None = None
-        self.engine_version = -1
-        self.reference = None
-        self.ego: dict | None = None
-        self.opponents: VehicleStateArray | None = None
-        self.last_computed_t_s: float | None = None
-        self.last_solve_t_s: float | None = None
+        self.health.fact("model", "none (raceline_only)" if self.model is None else (own.model_file or str(default_model_path())))
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
         if own.ego_input == "odom":
-            self.create_subscription(Odometry, "ego/odom", lambda m: self.on_ego(pose_from_odometry(m)), LATEST_QOS)
+            subscribe_odometry(self, "ego/odom", own.frame_id, self.on_ego, self.health.noted)
         else:
             self.create_subscription(VehicleState, "ego/state", lambda m: self.on_ego(pose_from_vehicle_state(m)), LATEST_QOS)
         self.create_subscription(VehicleStateArray, "opponents", self.on_opponents, LATEST_QOS)
-        self.irp_pub = self.create_publisher(Path, "irp", LATEST_QOS)
-        self.strategy_pub = self.create_publisher(StrategyParams, "strategy", LATEST_QOS)
-        self.pending: dict | None = None  # lockstep: the ego state of a tick that waits for its opponents
-        self.pending_since = 0.0
+        self.irp_pub = self.create_lifecycle_publisher(Path, "irp", LATEST_QOS)
+        self.strategy_pub = self.create_lifecycle_publisher(StrategyParams, "strategy", LATEST_QOS)
         if not own.sync_state:
             self.create_timer(1.0 / own.rate_hz, self.on_tick)
         else:
@@ -113,15 +124,18 @@ class IRPInference(Node):
         try:
             self.reference = track_msg_to_reference(msg)
         except ValueError as err:
-            self.get_logger().error(f"ignoring invalid Track message: {err}")
+            self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
             return
+        self.health.fact("track", f"{self.reference.name} ({self.reference.length_m:.1f} m)")
         self.engine = None
 
     def on_opponents(self, msg: VehicleStateArray) -> None:
+        self.health.received("opponents")
         self.opponents = msg
         self.compute_when_ready()
 
     def on_ego(self, pose: dict) -> None:
+        self.health.received("ego")
         self.ego = pose
         if self.settings.node.sync_state and _on_grid(pose["t_s"], self.settings.node.rate_hz):
             self.pending, self.pending_since = pose, time.monotonic()
@@ -159,6 +173,8 @@ class IRPInference(Node):
         self.compute_and_publish()
 
     def compute_and_publish(self) -> None:
+        if not self.active:
+            return  # inactive: inputs are kept, no IRP is computed or published
         pose = self.ego
         t_s = pose["t_s"]
         if self.last_computed_t_s == t_s:
@@ -166,7 +182,7 @@ class IRPInference(Node):
         try:
             ego = agent_state_from_pose(pose, self.reference)
         except ValueError as err:
-            self.get_logger().error(f"invalid ego state ({err}): no IRP", throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(self.health.noted(f"invalid ego state ({err}): no IRP"), throttle_duration_sec=THROTTLE_S)
             return
         opponents, opponents_t_s = [], None
         if self.opponents is not None:
@@ -186,7 +202,7 @@ class IRPInference(Node):
             else:
                 guidance = engine.refresh(t_s, ego, opponents, opponents_t_s)
         except ValueError as err:  # a state the checks passed but the game step cannot use: no IRP, never a crash
-            self.get_logger().error(f"no IRP for the state at t = {t_s:.3f} s: {err}", throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(self.health.noted(f"no IRP for the state at t = {t_s:.3f} s: {err}"), throttle_duration_sec=THROTTLE_S)
             self.last_computed_t_s = t_s
             return
         stamp = s_to_stamp(t_s)
@@ -198,6 +214,8 @@ class IRPInference(Node):
             params.p_vel, params.p_amp, params.p_decay, params.p_block = theta.p_vel, theta.p_amp, theta.p_decay, theta.p_block
             params.potential, params.iterations = guidance.phi, guidance.iterations
         params.solve_time_ms = (time.perf_counter() - started) * 1e3
+        self.health.latency(params.solve_time_ms)
+        self.health.count("raceline-only IRPs" if guidance.raceline_only else "game IRPs")
         self.last_computed_t_s = t_s
         path = guidance.irp
         # As CDR bytes (nodes/cdr.py): a Path of Python objects per pose took milliseconds per IRP.

@@ -21,19 +21,19 @@ import time
 from dataclasses import dataclass
 
 from hybrid_planner_msgs.msg import PredictionArray, StrategyParams, Track, Trajectory, VehicleState, VehicleStateArray
-from nav_msgs.msg import Odometry, Path
+from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 
 from hybrid_planner_ros.nodes.cdr import PathPoints
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node
+from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node, subscribe_odometry
+from hybrid_planner_ros.nodes.health import Health
+from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import (
     frenet_from_pose,
     path_points_from_bytes,
     path_to_irp,
     plan_to_path_bytes,
     plan_to_trajectory_msg,
-    pose_from_odometry,
     pose_from_vehicle_state,
     predictions_from_msg,
     s_to_stamp,
@@ -76,9 +76,10 @@ class PlannerNodeSettings:
     offtrack_tolerance_m: float = setting("car centre this far beyond an edge counts as off track", "m", 0.0, 50.0)
     plan_rate_hz: float = setting("0 = plan on each new ego state (lockstep); > 0 = plan at this rate on the newest state", "Hz",
                                   0.0, 1000.0, read_only=True)
+    autostart: bool = setting("configure and activate at start (false: wait for the lifecycle transitions)", read_only=True)
 
 
-class SamplingPlannerNode(Node):
+class SamplingPlannerNode(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("sampling_planner", **kwargs)
         self.settings = NodeSettings(self, "sampling_planner", PlannerNodeSettings, {"planner": PlannerConfig, "schedule": WStratSchedule})
@@ -87,7 +88,12 @@ class SamplingPlannerNode(Node):
             self.vehicle = load_vehicle(own.vehicle_file or None)
         except (ConfigError, ValueError) as err:
             raise NodeStartupError(str(err)) from None
+        optional = ("irp", "strategy") if own.mode == "hybrid" else ()
+        self.health = Health(self, inputs=("ego", "predictions", "opponents", *optional), warn_counters=("fallbacks", "braking"))
+        self.lockstep = own.plan_rate_hz <= 0.0
+        self.start(own.autostart)
 
+    def reset_state(self) -> None:
         self.reference = None
         self.planner: SamplingPlanner | None = None
         self.planner_version = -1
@@ -100,20 +106,21 @@ class SamplingPlannerNode(Node):
         self.last_good_state: FrenetState | None = None
         self.last_good_t_s = 0.0
         self.last_s: float | None = None
+        self.held_since = 0.0
 
+    def configure(self) -> None:
+        own = self.settings.node
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)
         if own.ego_input == "odom":
-            self.create_subscription(Odometry, "ego/odom", lambda m: self.on_pose(pose_from_odometry(m)), LATEST_QOS)
+            subscribe_odometry(self, "ego/odom", own.frame_id, self.on_pose, self.health.noted)
         else:
             self.create_subscription(VehicleState, "ego/state", lambda m: self.on_pose(pose_from_vehicle_state(m)), LATEST_QOS)
         self.create_subscription(Path, "irp", self.on_irp, LATEST_QOS, raw=True)  # read as arrays (nodes/cdr.py)
         self.create_subscription(StrategyParams, "strategy", self.on_strategy, LATEST_QOS)
         self.create_subscription(PredictionArray, "predictions", self.on_predictions, LATEST_QOS)
         self.create_subscription(VehicleStateArray, "opponents", self.on_opponents, LATEST_QOS)
-        self.traj_pub = self.create_publisher(Trajectory, "trajectory", LATEST_QOS)
-        self.path_pub = self.create_publisher(Path, "trajectory_path", LATEST_QOS)
-        self.lockstep = own.plan_rate_hz <= 0.0
-        self.held_since = 0.0
+        self.traj_pub = self.create_lifecycle_publisher(Trajectory, "trajectory", LATEST_QOS)
+        self.path_pub = self.create_lifecycle_publisher(Path, "trajectory_path", LATEST_QOS)
         if not self.lockstep:
             self.create_timer(1.0 / own.plan_rate_hz, self.on_timer)
         else:
@@ -143,8 +150,9 @@ class SamplingPlannerNode(Node):
         try:
             self.reference = track_msg_to_reference(msg)
         except ValueError as err:
-            self.get_logger().error(f"ignoring invalid Track message: {err}")
+            self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
             return
+        self.health.fact("track", f"{self.reference.name} ({self.reference.length_m:.1f} m)")
         self.planner, self.irp = None, None
         self.current_planner()  # its tables take seconds on a long track: build them now, not in the first cycle
         w = self.settings["planner"].w_strat
@@ -153,6 +161,7 @@ class SamplingPlannerNode(Node):
                                f"{self.settings.node.mode} planner, w_strat = {w:g}{schedule}")
 
     def on_irp(self, data: bytes) -> None:
+        self.health.received("irp")
         try:
             points = path_points_from_bytes(data)
         except ValueError as err:
@@ -162,18 +171,22 @@ class SamplingPlannerNode(Node):
         self.plan_when_ready()
 
     def on_strategy(self, msg: StrategyParams) -> None:
+        self.health.received("strategy")
         self.strategy = msg
         self.plan_when_ready()
 
     def on_predictions(self, msg: PredictionArray) -> None:
+        self.health.received("predictions")
         self.predictions = msg
         self.plan_when_ready()
 
     def on_opponents(self, msg: VehicleStateArray) -> None:
+        self.health.received("opponents")
         self.opponents = msg
         self.plan_when_ready()
 
     def on_pose(self, pose: dict) -> None:
+        self.health.received("ego")
         self.pending_pose = pose
         self.held_since = time.monotonic()
         if self.lockstep:
@@ -218,6 +231,8 @@ class SamplingPlannerNode(Node):
 
     # -- planning -------------------------------------------------------------------------------------
     def plan_and_publish(self, pose: dict) -> None:
+        if not self.active:
+            return  # inactive: inputs are kept, nothing is planned or published
         planner = self.current_planner()
         if planner is None:
             self.get_logger().warn("no track received yet: not planning", throttle_duration_sec=THROTTLE_S)
@@ -232,14 +247,16 @@ class SamplingPlannerNode(Node):
         except ValueError as err:
             age = None if self.last_good_state is None else pose["t_s"] - self.last_good_t_s
             if age is not None and age > LAST_GOOD_MAX_AGE_S:
-                self.get_logger().error(f"invalid ego state ({err}); the last valid one is {age:.1f} s old, too old to brake from: "
-                                        "not publishing", throttle_duration_sec=THROTTLE_S)
+                self.get_logger().error(self.health.noted(f"invalid ego state ({err}); the last valid one is {age:.1f} s old, too old to brake from: "
+                                        "not publishing"), throttle_duration_sec=THROTTLE_S)
                 return
-            self.get_logger().error(f"invalid ego state ({err}): braking from the last valid one", throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(self.health.noted(f"invalid ego state ({err}): braking from the last valid one"),
+                                    throttle_duration_sec=THROTTLE_S)
             self.publish_braking(self.last_good_state, pose["t_s"], started)
             return
         if is_off_track(ref, state, self.settings.node.offtrack_tolerance_m):
-            self.get_logger().error(f"ego off track at s = {state.s_m:.1f} m, d = {state.d_m:.2f} m: braking", throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(self.health.noted(f"ego off track at s = {state.s_m:.1f} m, d = {state.d_m:.2f} m: braking"),
+                                    throttle_duration_sec=THROTTLE_S)
             self.publish_braking(state, pose["t_s"], started)
             return
         self.last_good_state, self.last_good_t_s, self.last_s = state, pose["t_s"], state.s_m
@@ -252,10 +269,11 @@ class SamplingPlannerNode(Node):
         try:
             result = planner.plan(state, predictions, irp, p_vel, w_strat)
         except ValueError as err:
-            self.get_logger().error(f"planning failed ({err}): braking")
+            self.get_logger().error(self.health.noted(f"planning failed ({err}): braking"))
             self.publish_braking(state, pose["t_s"], started)
             return
         if result.fallback:
+            self.health.count("fallbacks")
             self.get_logger().warn("no feasible candidate: took the least-violating one", throttle_duration_sec=THROTTLE_S)
         self.publish(result, pose["t_s"], started)
 
@@ -323,14 +341,18 @@ class SamplingPlannerNode(Node):
 
     def publish_braking(self, state: FrenetState | None, t_s: float, started: float) -> None:
         if state is None:
-            self.get_logger().error("no valid ego state seen yet: nothing to brake from, not publishing", throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(self.health.noted("no valid ego state seen yet: nothing to brake from, not publishing"),
+                                    throttle_duration_sec=THROTTLE_S)
             return
+        self.health.count("braking")
         self.publish(self.current_planner().braking_trajectory(state), t_s, started)
 
     def publish(self, result, t_s: float, started: float) -> None:
         stamp = s_to_stamp(t_s)
         elapsed_ms = (time.perf_counter() - started) * 1e3
         own = self.settings.node
+        self.health.count("plans")
+        self.health.latency(elapsed_ms)
         self.traj_pub.publish(plan_to_trajectory_msg(result, own.agent_id, own.frame_id, stamp, elapsed_ms))
         self.path_pub.publish(plan_to_path_bytes(result, own.frame_id, stamp))
 

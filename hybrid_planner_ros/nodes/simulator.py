@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from hybrid_planner_msgs.msg import Trajectory, VehicleState, VehicleStateArray
+from lifecycle_msgs.msg import Transition as LifecycleTransition
+from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -66,6 +68,9 @@ class SimulatorNodeSettings:
     wait_for_subscriber: str = setting("a node (e.g. 'recorder') that must subscribe to wait_for_subscriber_topics before the first "
                                        "step; '' = none", read_only=True)
     wait_for_subscriber_topics: str = setting("comma-separated topics that wait_for_subscriber must subscribe to", read_only=True)
+    manage_nodes: str = setting("comma-separated managed (lifecycle) nodes that the simulator configures and activates before the "
+                                "first step, in this order, through their change_state services (started with autostart false); "
+                                "'' = none", read_only=True)
     sim_config: str = setting("core simulator settings YAML; '' = config/sim.yaml", read_only=True)
     collision_mode: str = setting("'evaluation' (count) or 'data_generation' (penalise speeds)", choices=("evaluation", "data_generation"),
                                   read_only=True)
@@ -87,6 +92,8 @@ class SimulatorNode(Node):
         self.wait_for_topics = [t.strip() for t in own.wait_for_topics.split(",") if t.strip()]
         self.wait_for_subscriber = own.wait_for_subscriber
         self.wait_for_subscriber_topics = [t.strip() for t in own.wait_for_subscriber_topics.split(",") if t.strip()]
+        self.manage_nodes = [n.strip() for n in own.manage_nodes.split(",") if n.strip()]
+        self.lifecycle_transitions: dict[str, list[str]] = {}
         scenario_name, episode_index, track, raceline_csv = own.scenario, own.episode_index, own.track, own.raceline_csv
         duration_s, sim_config_file, collision_mode = own.duration_s, own.sim_config, own.collision_mode
         try:
@@ -168,6 +175,8 @@ class SimulatorNode(Node):
         """Until the ego planner subscribes to the ego state and publishes trajectories, every topic of
         ``wait_for_topics`` has a publisher and every subscription to our topics has matched, then ``settle_s``."""
         deadline = time.monotonic() + self.startup_timeout_s
+        for name in self.manage_nodes:
+            self.bring_up(name, deadline)
         topic_state, topic_traj = f"{self.ego_id}/state", f"{self.ego_id}/trajectory"
         while not (self.count_subscribers(topic_state) > 0 and self.count_publishers(topic_traj) > 0):
             if time.monotonic() > deadline:
@@ -199,6 +208,31 @@ class SimulatorNode(Node):
         end = time.monotonic() + self.settle_s
         while time.monotonic() < end:
             self.spin(0.05)
+
+    def bring_up(self, name: str, deadline: float) -> None:
+        """configure then activate the managed node ``name`` (in our namespace) through its change_state
+        service, as ``ros2 lifecycle set`` does; a node that is not there or refuses stops the race with one line."""
+        service = f"{name}/change_state"
+        client = self.create_client(ChangeState, service)
+        try:
+            while not client.service_is_ready():
+                if time.monotonic() > deadline:
+                    raise NodeStartupError(f"no lifecycle service {client.srv_name} after {self.startup_timeout_s:.0f} s "
+                                           f"(manage_nodes): is {name} running on this graph with autostart false?")
+                self.spin(0.05)
+            done = []
+            for label, transition in (("configure", LifecycleTransition.TRANSITION_CONFIGURE), ("activate", LifecycleTransition.TRANSITION_ACTIVATE)):
+                future = client.call_async(ChangeState.Request(transition=LifecycleTransition(id=transition)))
+                while not future.done():
+                    if time.monotonic() > deadline:
+                        raise NodeStartupError(f"{name} did not answer {client.srv_name} after {self.startup_timeout_s:.0f} s")
+                    self.spin(0.02)
+                if not future.result().success:
+                    raise NodeStartupError(f"{name} refused {label} (its log says why)")
+                done.append(label)
+            self.lifecycle_transitions[name] = done
+        finally:
+            self.destroy_client(client)
 
     def unsubscribed_topics(self) -> list[str]:
         """wait_for_subscriber_topics that the node wait_for_subscriber does not subscribe to yet."""
@@ -242,6 +276,7 @@ class SimulatorNode(Node):
         summary = {"scenario": self.scenario.name, "seed": self.seed, "wall_s": round(time.monotonic() - wall_start, 2),
                    "first_step_unix_s": first_step_unix_s,
                    "trajectory_timeouts": self.timeouts, "agent_ids": list(self.scenario.agent_ids),
+                   "lifecycle_transitions": self.lifecycle_transitions,
                    "step_wall_ms": {name: _median_p95_ms(values) for name, values in phases.items()},
                    "metrics": asdict(self.sim.metrics())}
         text = json.dumps(summary)

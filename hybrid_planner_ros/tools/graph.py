@@ -82,6 +82,9 @@ def check_options(options: dict[str, str]) -> dict[str, str]:
     return values
 
 
+MANAGED_NODES = ("opponent_prediction", "irp_inference", "sampling_planner")  # in the order they are brought up
+
+
 def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     """The nodes of one race (module doc): track_server, recorder (with record), opponent_prediction,
     irp_inference, sampling_planner (the ego, on ego/trajectory) and the simulator, which owns /clock."""
@@ -119,10 +122,14 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     if o["record"] == "true":
         topics = [t.strip() for t in o["topics"].split(",") if t.strip()]
         nodes.append(NodeProcess("recorder", {**sim_time, **({"output": o["bag"]} if o["bag"] else {}), **({"topics": topics} if topics else {})}))
+    # The managed nodes start unconfigured; the simulator configures and activates them (lifecycle services)
+    # before its first step, as a team's lifecycle manager would.
+    managed = {"autostart": False}
+    simulator["manage_nodes"] = ",".join(MANAGED_NODES)
     nodes += [
-        NodeProcess("opponent_prediction", sim_time),
-        NodeProcess("irp_inference", irp),
-        NodeProcess("sampling_planner", planner, remaps={"trajectory": "ego/trajectory", "trajectory_path": "ego/trajectory_path"}),
+        NodeProcess("opponent_prediction", {**sim_time, **managed}),
+        NodeProcess("irp_inference", {**irp, **managed}),
+        NodeProcess("sampling_planner", {**planner, **managed}, remaps={"trajectory": "ego/trajectory", "trajectory_path": "ego/trajectory_path"}),
         NodeProcess("simulator", simulator),
     ]
     params_file = o["params_file"]

@@ -125,6 +125,18 @@ class ProcessGroup:
                 out.append(f"{node.executable} exited with {code}: {last_error_line(lines)}")
         return out
 
+    def logged_errors(self) -> list[str]:
+        """The last [ERROR] / [FATAL] log line of each node that ``failed`` does not report (still running, or
+        ended cleanly): a managed node that refused configure stays up, unconfigured, and says why only in its log."""
+        out = []
+        for node, proc in self.procs:
+            if proc.poll() not in (None, 0):
+                continue
+            lines = [line for line in (self.log_dir / f"{node.executable}.log").read_text().splitlines() if "[ERROR]" in line or "[FATAL]" in line]
+            if lines:
+                out.append(f"{node.executable}: {lines[-1].strip()}")
+        return out
+
     def wait_for(self, executable: str, timeout_s: float) -> int | None:
         """Exit code of the node ``executable`` once it ends, None if it is still running after timeout_s,
         or as soon as another node fails."""

@@ -138,10 +138,13 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return 128 + int(getattr(signal, name))
         failures = group.failed()
+        logged = group.logged_errors() if code != 0 or failures else []  # before stop: the other nodes' own reasons
         exit_codes = group.stop()
     if code != 0 or failures:
         for line in failures or [f"simulator did not finish (exit {code})"]:
             print(f"hybrid-race: error: {line}", file=sys.stderr)
+        for line in logged:
+            print(f"hybrid-race: logged: {line}", file=sys.stderr)
         print(f"hybrid-race: logs in {run_dir / 'logs'}", file=sys.stderr)
         return 1
     summary = json.loads((run_dir / "summary.json").read_text())

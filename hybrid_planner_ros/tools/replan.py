@@ -59,15 +59,17 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
 
     bag = Path(bag)
     data = recorded_inputs(bag)
-    sim_time = {"use_sim_time": True}
+    # The nodes here run in this process and must plan at once: a race's recorded parameters say autostart
+    # false (its simulator drove their lifecycle), which here would leave them unconfigured.
+    sim_time = {"use_sim_time": True, "autostart": True}
     rclpy.init()
     try:
         executor = SingleThreadedExecutor()
         to_params = lambda d: [Parameter(k, value=v) for k, v in d.items()]  # noqa: E731
         nodes = [
             OpponentPredictionNode(parameter_overrides=to_params(sim_time)),
-            IRPInference(parameter_overrides=to_params({**sim_time, "sync_state": True, **irp_params})),
-            SamplingPlannerNode(parameter_overrides=to_params({**sim_time, "wait_for_predictions_s": timeout_s, **planner_params}),
+            IRPInference(parameter_overrides=to_params({"sync_state": True, **irp_params, **sim_time})),
+            SamplingPlannerNode(parameter_overrides=to_params({"wait_for_predictions_s": timeout_s, **planner_params, **sim_time}),
                                 cli_args=["--ros-args", "-r", f"trajectory:={TRAJECTORY_TOPIC}", "-r", "trajectory_path:=/ego/trajectory_path"]),
         ]
         driver = Node("replan_driver")

@@ -1,0 +1,88 @@
+"""/diagnostics over real rclpy: input ages and rates, counters, latency, facts and the last error."""
+
+import math
+import time
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from hybrid_planner_ros.nodes.irp_inference import IRPInference
+from hybrid_planner_ros.nodes.opponent_prediction import OpponentPredictionNode
+from test_sampling_planner_node import Harness, odometry
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+def values(status: DiagnosticStatus) -> dict:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def next_status(executor, inbox: list, name: str, timeout_s: float = 5.0) -> DiagnosticStatus:
+    """The next DiagnosticStatus named ``name`` that arrives after this call."""
+    before = len(inbox)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+        for array in inbox[before:]:
+            for status in array.status:
+                if status.name == name:
+                    return status
+    raise AssertionError(f"no /diagnostics from {name} in {timeout_s} s")
+
+
+def test_the_planner_reports_inputs_plans_latency_and_its_last_error(ros, yas):
+    h = Harness()
+    inbox = []
+    h.node.create_subscription(DiagnosticArray, "/diagnostics", inbox.append, 50)
+    try:
+        first = next_status(h.executor, inbox, "/sampling_planner")
+        assert first.level == DiagnosticStatus.WARN and "no ego" in first.message
+        assert values(first)["ego age [s]"] == "never"
+        h.send_track(yas)
+        for k in range(5):
+            assert h.plan(odometry(yas, 500.0 + 5 * k, 0.0, 50.0, 1.0 + 0.1 * k)) is not None
+        status = next_status(h.executor, inbox, "/sampling_planner")
+        v = values(status)
+        assert int(v["plans"]) == 5 and float(v["ego age [s]"]) < 1.5 and float(v["latency median [ms]"]) > 0.0
+        assert v["track"].startswith("YasMarina") and v["predictions age [s]"] == "never"
+        assert status.level == DiagnosticStatus.WARN and "no predictions" in status.message  # never came: a warning, not an error
+        bad = odometry(yas, 530.0, 0.0, 50.0, 1.6)
+        bad.pose.pose.position.x = math.nan
+        assert h.plan(bad) is not None  # braking from the last good state
+        status = next_status(h.executor, inbox, "/sampling_planner")
+        v = values(status)
+        assert status.level == DiagnosticStatus.ERROR and "invalid ego state" in status.message
+        assert "invalid ego state" in v["last error"] and int(v["braking"]) == 1
+    finally:
+        h.close()
+
+
+def test_irp_inference_and_prediction_report_their_model_and_inputs(ros):
+    executor = SingleThreadedExecutor()
+    irp = IRPInference(parameter_overrides=[Parameter("use_sim_time", value=True)])
+    prediction = OpponentPredictionNode()
+    listener = Node("diagnostics_listener")
+    inbox = []
+    listener.create_subscription(DiagnosticArray, "/diagnostics", inbox.append, 50)
+    for node in (irp, prediction, listener):
+        executor.add_node(node)
+    try:
+        status = next_status(executor, inbox, "/irp_inference")
+        v = values(status)
+        assert v["model"].endswith("game_model.pt") and v["ego age [s]"] == "never" and v["opponents age [s]"] == "never"
+        assert status.level == DiagnosticStatus.WARN
+        status = next_status(executor, inbox, "/opponent_prediction")
+        assert values(status)["opponents rate [Hz]"] == "0.0"
+    finally:
+        executor.shutdown()
+        for node in (irp, prediction, listener):
+            node.destroy_node()
