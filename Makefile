@@ -3,7 +3,8 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.setup-stamp
 SETUP_INPUTS := scripts/setup.sh requirements.txt requirements-lock.txt setup.py setup.cfg package.xml hybrid_planner_ros/nodes/__init__.py \
-	msg_defs/package.xml msg_defs/CMakeLists.txt $(wildcard msg_defs/msg/*.msg)
+	msg_defs/package.xml msg_defs/CMakeLists.txt $(wildcard msg_defs/msg/*.msg) \
+	$(wildcard msg_defs/compat/*/package.xml msg_defs/compat/*/CMakeLists.txt msg_defs/compat/*/msg/*.msg)
 LINT_PATHS := hybrid_planner_ros test scripts launch setup.py
 
 .PHONY: setup lint test race bench clean

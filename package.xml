@@ -17,6 +17,9 @@
   <depend>rcl_interfaces</depend>
   <depend>diagnostic_msgs</depend>
   <depend>lifecycle_msgs</depend>
+  <!-- ackermann_msgs and tf2_msgs: the installed ones where a workspace has them, else built by setup from msg_defs/compat/ -->
+  <depend>ackermann_msgs</depend>
+  <depend>tf2_msgs</depend>
   <depend>hybrid_planner_msgs</depend>
 
   <!-- Python libraries: rosdep keys where rosdistro has one (python3-X, or python3-X-pip), else the

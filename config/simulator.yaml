@@ -21,3 +21,4 @@ simulator:
     manage_nodes: ""             # comma-separated lifecycle nodes to configure and activate before the first step (started with autostart false)
     sim_config: ""               # core simulator settings; "" = config/sim.yaml
     collision_mode: evaluation   # 'evaluation' (count) or 'data_generation' (penalise speeds)
+    ego_control: trajectory      # 'trajectory' (the simulator tracks the plan) or 'drive' (AckermannDriveStamped on <ego>/drive from tracking_controller)

@@ -67,6 +67,24 @@ command -v cmake >/dev/null || { step_name="find cmake"; echo "setup: FAILED: cm
 command -v ninja >/dev/null || "${PIP[@]}" install -q ninja >/dev/null 2>&1 || true
 run_step "build msg_defs (hybrid_planner_msgs)" build_msgs
 run_step "check hybrid_planner_msgs import" "$VENV/bin/python" -c 'from hybrid_planner_msgs.msg import Trajectory, Track; Trajectory(); Track()'
+# Interface packages the package index lacks (msg_defs/compat/README.md): built the same way, only where
+# the real package is not importable already (a ROS install or a sourced workspace that has it).
+build_compat() {
+  local name="$1" dir="$ROOT/msg_defs/compat/$1"
+  rm -rf "$ROOT/build/compat/$name"
+  cmake -S "$dir" -B "$ROOT/build/compat/$name" -G Ninja -DCMAKE_INSTALL_PREFIX="$VENV" \
+    -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python"
+  cmake --build "$ROOT/build/compat/$name" --target install
+}
+for compat in ackermann_msgs tf2_msgs; do
+  if "$VENV/bin/python" -c "import $compat.msg" >/dev/null 2>&1 && [ ! -f "$VENV/share/$compat/hybrid_planner_ros_compat" ]; then
+    echo "setup: $compat is installed already: using it"
+    continue
+  fi
+  run_step "build msg_defs/compat/$compat" build_compat "$compat"
+  touch "$VENV/share/$compat/hybrid_planner_ros_compat"  # ours: rebuilt when its definition changes
+done
+run_step "check compat interfaces import" "$VENV/bin/python" -c 'from ackermann_msgs.msg import AckermannDriveStamped; from tf2_msgs.msg import TFMessage; AckermannDriveStamped(); TFMessage()'
 
 run_step "install hybrid_planner_ros (editable)" "${PIP[@]}" install --no-deps --no-build-isolation -e "$ROOT"
 run_step "check hybrid_planner_ros import" "$VENV/bin/python" -c 'import hybrid_planner_ros.track'

@@ -368,3 +368,37 @@ def test_the_opponents_can_predict_with_their_own_model(monza, vehicle):
     opp_view, opp_view_before = own.predictions_of_others(1), same.predictions_of_others(1)
     np.testing.assert_array_equal(opp_view.s_m, opp_view_before.s_m)
     assert np.max(np.abs(opp_view.d_m - opp_view_before.d_m)) > 0.3  # the ego predicted to hold its place on the track
+
+
+def test_an_outside_command_drives_the_ego_and_track_one_is_the_simulators_law(ref, vehicle):
+    """Simulator.step(ego_command): the ego drives the given steering and acceleration (a controller node
+    outside the simulator); with the simulator's own law computed by track_one for the ego, the episode is
+    the one the simulator drives itself."""
+    from dataclasses import replace
+
+    from hybrid_planner_ros.sim.config import TrackingMode
+    from hybrid_planner_ros.sim.controller import track_one
+
+    scenario = t1_defence(ref)
+    scenario = Scenario(scenario.name, scenario.track_name, scenario.agent_ids, scenario.initial_states, 1.0, scenario.p_vel)
+    own = Simulator(ref, vehicle, scenario, BaselinePolicyFactory()(scenario), SimConfig())
+    outside = Simulator(ref, vehicle, scenario, BaselinePolicyFactory()(scenario), SimConfig())
+    for _ in range(20):
+        own.step()
+        if outside.step_count % outside.config.replan_steps == 0:
+            outside._replan(np.ones(scenario.n_agents, dtype=bool))  # the plan the command follows, as step() would make it
+        traj = outside._trajectories[0]
+        st = outside.states
+        steer, accel, _ = track_one(traj, st.x_m[0], st.y_m[0], st.yaw_rad[0], st.v_mps[0], outside.time_s - outside._plan_time_s[0],
+                                    outside.params, outside.config.controller, outside.config.dt_s)
+        outside._force_replan[:] = False
+        outside.step(ego_command=(steer, accel))
+    np.testing.assert_allclose(outside.states.x_m, own.states.x_m, atol=1e-9)
+    np.testing.assert_allclose(outside.states.v_mps, own.states.v_mps, atol=1e-9)
+    braked = Simulator(ref, vehicle, scenario, BaselinePolicyFactory()(scenario), SimConfig())
+    v0 = braked.states.v_mps[0]
+    braked.step(ego_command=(0.0, -8.0))
+    assert braked.states.v_mps[0] == pytest.approx(v0 - 8.0 * braked.config.dt_s)
+    ideal = Simulator(ref, vehicle, scenario, BaselinePolicyFactory()(scenario), replace(SimConfig(), tracking=TrackingMode.IDEAL))
+    with pytest.raises(ValueError, match="kinematic"):
+        ideal.step(ego_command=(0.0, 0.0))

@@ -12,4 +12,5 @@ NODE_ENTRY_POINTS = {
     "simulator": "hybrid_planner_ros.nodes.simulator:main",
     "irp_inference": "hybrid_planner_ros.nodes.irp_inference:main",
     "opponent_adapter": "hybrid_planner_ros.nodes.opponent_adapter:main",
+    "tracking_controller": "hybrid_planner_ros.nodes.tracking_controller:main",
 }

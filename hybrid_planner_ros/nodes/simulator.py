@@ -5,7 +5,13 @@ opponents array (every agent but the ego); at a replanning step wait for the ego
 (on <ego>/trajectory; after ``trajectory_timeout_s`` of wall time the last one is reused and a warning
 logged); then step the core Simulator. The other cars drive the baseline planner inside the simulator
 (w_strat = 0), exactly as in a core run. At the end the episode's metrics go to ``race_summary``
-(std_msgs/String, JSON, latched) and to ``summary_file``. The same seed gives the same result as the
+(std_msgs/String, JSON, latched) and to ``summary_file``. Every step also publishes /tf: map -> <id>/base_link
+for every car (tf2_msgs/TFMessage).
+
+``ego_control`` 'drive': the ego is driven by the AckermannDriveStamped commands on <ego>/drive (a
+tracking_controller node between planner and simulator, as on a car): every step waits for the command
+stamped with its state and applies its steering angle and acceleration; the trajectory is still waited for
+at replanning steps (the Frenet start of the next plan comes from it). The same seed gives the same result as the
 core run of the same scenario (see docs/simulator.md for the one caveat).
 """
 
@@ -19,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from ackermann_msgs.msg import AckermannDriveStamped
+from geometry_msgs.msg import TransformStamped
 from hybrid_planner_msgs.msg import Trajectory, VehicleState, VehicleStateArray
 from lifecycle_msgs.msg import Transition as LifecycleTransition
 from lifecycle_msgs.srv import ChangeState
@@ -28,10 +36,11 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
+from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
-from hybrid_planner_ros.nodes.conversions import odometry_msg, s_to_stamp, stamp_to_s, trajectory_msg_to_plan, vehicle_state_msg
-from hybrid_planner_ros.sim.config import CollisionMode, load_sim_config
+from hybrid_planner_ros.nodes.conversions import odometry_msg, s_to_stamp, stamp_to_s, trajectory_msg_to_plan, vehicle_state_msg, yaw_to_quaternion
+from hybrid_planner_ros.sim.config import CollisionMode, TrackingMode, load_sim_config
 from hybrid_planner_ros.sim.episodes import ExternalPolicy, build_scenario, scenario_policies
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
 from hybrid_planner_ros.settings import setting
@@ -74,6 +83,9 @@ class SimulatorNodeSettings:
     sim_config: str = setting("core simulator settings YAML; '' = config/sim.yaml", read_only=True)
     collision_mode: str = setting("'evaluation' (count) or 'data_generation' (penalise speeds)", choices=("evaluation", "data_generation"),
                                   read_only=True)
+    ego_control: str = setting("'trajectory': the simulator tracks the ego's trajectory itself; 'drive': it applies the "
+                               "AckermannDriveStamped commands on <ego>/drive (a tracking_controller node), one per step",
+                               choices=("trajectory", "drive"), read_only=True)
 
 
 class SimulatorNode(Node):
@@ -96,6 +108,7 @@ class SimulatorNode(Node):
         self.lifecycle_transitions: dict[str, list[str]] = {}
         scenario_name, episode_index, track, raceline_csv = own.scenario, own.episode_index, own.track, own.raceline_csv
         duration_s, sim_config_file, collision_mode = own.duration_s, own.sim_config, own.collision_mode
+        self.drive_control = own.ego_control == "drive"
         try:
             config = load_sim_config(sim_config_file or None)
             config = replace(config, collision_mode=CollisionMode(collision_mode))
@@ -103,6 +116,8 @@ class SimulatorNode(Node):
             self.scenario = build_scenario(scenario_name, self.ref, self.vehicle, episode_index, duration_s)
         except (ValueError, FileNotFoundError) as err:
             raise NodeStartupError(str(err)) from None
+        if self.drive_control and config.tracking is not TrackingMode.KINEMATIC:
+            raise NodeStartupError("ego_control 'drive' needs the kinematic tracking of config/sim.yaml (tracking: kinematic)")
         if self.ego_id != self.scenario.agent_ids[config.ego_index]:
             raise NodeStartupError(f"ego_id '{self.ego_id}' is not the scenario's ego '{self.scenario.agent_ids[config.ego_index]}'")
         self.external = ExternalPolicy()
@@ -114,6 +129,11 @@ class SimulatorNode(Node):
         self.state_pubs = {a: self.create_publisher(VehicleState, f"{a}/state", LATEST_QOS) for a in self.scenario.agent_ids}
         self.opponents_pub = self.create_publisher(VehicleStateArray, "opponents", LATEST_QOS)
         self.summary_pub = self.create_publisher(String, "race_summary", LATCHED_QOS)
+        self.tf_pub = self.create_publisher(TFMessage, "/tf", QoSProfile(depth=100))
+        self.drive = None
+        self.drive_timeouts = 0
+        if self.drive_control:
+            self.create_subscription(AckermannDriveStamped, f"{self.ego_id}/drive", self.on_drive, LATEST_QOS)
         self.trajectory = None
         self.create_subscription(Trajectory, f"{self.ego_id}/trajectory", self.on_trajectory, LATEST_QOS)
         self.timeouts = 0
@@ -129,6 +149,23 @@ class SimulatorNode(Node):
     def on_trajectory(self, msg: Trajectory) -> None:
         self.trajectory = msg
 
+    def on_drive(self, msg: AckermannDriveStamped) -> None:
+        self.drive = msg
+
+    def wait_for_drive(self, t_s: float) -> tuple[float, float] | None:
+        """The ego's (steering angle, acceleration) commanded for the state at t; None after the timeout (then the
+        simulator tracks the plan itself for this step, warned)."""
+        deadline = time.monotonic() + self.timeout_s
+        while time.monotonic() < deadline:
+            msg = self.drive
+            if msg is not None and abs(stamp_to_s(msg.header.stamp) - t_s) < 1e-6:
+                return float(msg.drive.steering_angle), float(msg.drive.acceleration)
+            self.spin(0.002)
+        self.drive_timeouts += 1
+        self.get_logger().warn(f"no drive command for t = {t_s:.2f} s after {self.timeout_s:.1f} s: tracking the plan in the simulator "
+                               "for this step")
+        return None
+
     def publish_states(self, t_s: float) -> None:
         stamp = s_to_stamp(t_s)
         obs = self.sim.observation(predict=False)  # the prediction node predicts; the core's is for its own opponents
@@ -140,11 +177,20 @@ class SimulatorNode(Node):
                 opponents.states.append(state)
         # The opponents first: prediction and IRP nodes react to them before the ego state triggers the plan.
         self.opponents_pub.publish(opponents)
+        self.tf_pub.publish(TFMessage(transforms=[self.base_link(agent, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i])
+                                                  for i, agent in enumerate(self.scenario.agent_ids)]))
         for i, agent in enumerate(self.scenario.agent_ids):
             if self.odom_pubs[agent].get_subscription_count():  # built only for a listener
                 self.odom_pubs[agent].publish(odometry_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i]))
             self.state_pubs[agent].publish(vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i],
                                                              obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)))
+
+    def base_link(self, agent: str, stamp, x: float, y: float, yaw: float) -> TransformStamped:
+        """map -> <agent>/base_link: the car's centre and heading (z = 0)."""
+        transform = TransformStamped(header=Header(frame_id=self.frame_id, stamp=stamp), child_frame_id=f"{agent}/base_link")
+        transform.transform.translation.x, transform.transform.translation.y = float(x), float(y)
+        transform.transform.rotation = yaw_to_quaternion(float(yaw))
+        return transform
 
     def wait_for_trajectory(self, t_s: float, use: bool) -> None:
         """Wait for the ego's trajectory stamped t; ``use`` hands it to the simulator (a replanning step)."""
@@ -182,6 +228,12 @@ class SimulatorNode(Node):
             if time.monotonic() > deadline:
                 raise NodeStartupError(f"no planner on the graph after {self.startup_timeout_s:.0f} s "
                                        f"(nobody subscribes to {topic_state} and publishes {topic_traj})")
+            self.spin(0.05)
+        topic_odom, topic_drive = f"{self.ego_id}/odom", f"{self.ego_id}/drive"
+        while self.drive_control and not (self.count_subscribers(topic_odom) > 0 and self.count_publishers(topic_drive) > 0):
+            if time.monotonic() > deadline:
+                raise NodeStartupError(f"no controller on the graph after {self.startup_timeout_s:.0f} s (ego_control drive: nobody "
+                                       f"subscribes to {topic_odom} and publishes {topic_drive}); is tracking_controller running?")
             self.spin(0.05)
         while missing := [t for t in self.wait_for_topics if self.count_publishers(t) == 0]:
             if time.monotonic() > deadline:
@@ -245,7 +297,7 @@ class SimulatorNode(Node):
 
     def unmatched_topics(self) -> list[str]:
         """Our topics with subscriptions on the graph that our publisher has not matched yet."""
-        publishers = [self.clock_pub, self.opponents_pub, *self.state_pubs.values(), *self.odom_pubs.values()]
+        publishers = [self.clock_pub, self.opponents_pub, self.tf_pub, *self.state_pubs.values(), *self.odom_pubs.values()]
         return [p.topic_name for p in publishers if p.get_subscription_count() < self.count_subscribers(p.topic_name)]
 
     def run(self) -> dict:
@@ -266,16 +318,18 @@ class SimulatorNode(Node):
             replan = self.sim.step_count % replan_every == 0
             if replan or self.wait_every_step:
                 self.wait_for_trajectory(t_s, use=replan)
+            command = self.wait_for_drive(t_s) if self.drive_control else None
             self.spin(0.0)
             answered = time.perf_counter()
-            self.sim.step()
+            self.sim.step(ego_command=command)
             for name, seconds in zip(phases, (published - started, answered - published, time.perf_counter() - answered)):
                 phases[name].append(seconds)
         self.clock_pub.publish(Clock(clock=s_to_stamp(self.sim.time_s)))
         self.publish_states(self.sim.time_s)
         summary = {"scenario": self.scenario.name, "seed": self.seed, "wall_s": round(time.monotonic() - wall_start, 2),
                    "first_step_unix_s": first_step_unix_s,
-                   "trajectory_timeouts": self.timeouts, "agent_ids": list(self.scenario.agent_ids),
+                   "trajectory_timeouts": self.timeouts, "agent_ids": list(self.scenario.agent_ids), "ego_control": self.settings.node.ego_control,
+                   **({"drive_timeouts": self.drive_timeouts} if self.drive_control else {}),
                    "lifecycle_transitions": self.lifecycle_transitions,
                    "step_wall_ms": {name: _median_p95_ms(values) for name, values in phases.items()},
                    "metrics": asdict(self.sim.metrics())}

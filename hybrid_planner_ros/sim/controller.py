@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from hybrid_planner_ros.sim.config import ControllerConfig
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle
-from hybrid_planner_ros.sim.trajectory import TrajectoryBatch
+from hybrid_planner_ros.sim.trajectory import Trajectory, TrajectoryBatch
 
 FloatArray = NDArray[np.float64]
 
@@ -61,3 +61,16 @@ def tracking_commands(
     a_plan = batch.sample_map(elapsed_s + 0.5 * dt_s)[4]
     accel = a_plan + config.speed_gain_1ps * (v_plan - states.v_mps)
     return steer, accel
+
+
+def track_one(trajectory: Trajectory, x_m: float, y_m: float, yaw_rad: float, v_mps: float, elapsed_s: float, params: BicycleParams,
+              config: ControllerConfig, dt_s: float) -> tuple[float, float, float]:
+    """One car following ``trajectory`` (``elapsed_s`` after its t = 0) from the pose x, y, yaw at speed v:
+    (steering angle [rad], acceleration [m/s^2], the plan's speed at elapsed + dt [m/s]), by the same law as
+    ``tracking_commands`` (a batch of one), so a controller outside the simulator commands what it would."""
+    state = AgentStates(x_m=np.array([x_m]), y_m=np.array([y_m]), yaw_rad=np.array([yaw_rad]), v_mps=np.array([v_mps]),
+                        a_mps2=np.zeros(1), steer_rad=np.zeros(1))
+    batch = TrajectoryBatch.stack([trajectory])
+    elapsed = np.array([elapsed_s])
+    steer, accel = tracking_commands(state, batch, elapsed, params, config, dt_s)
+    return float(steer[0]), float(accel[0]), float(batch.sample_map(elapsed + dt_s)[3][0])

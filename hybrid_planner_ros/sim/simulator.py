@@ -208,8 +208,13 @@ class Simulator:
         self._force_replan[:] = False
 
     # -- one step -------------------------------------------------------------------------------------
-    def step(self) -> None:
+    def step(self, ego_command: tuple[float, float] | None = None) -> None:
+        """One step of dt. ``ego_command`` (steering angle [rad], acceleration [m/s^2]): the ego drives these
+        instead of the simulator's own tracking of its plan (a controller outside the simulator, e.g. the
+        tracking_controller node); kinematic tracking only."""
         cfg, ref, dt = self.config, self.ref, self.config.dt_s
+        if ego_command is not None and cfg.tracking is not TrackingMode.KINEMATIC:
+            raise ValueError("an ego command needs tracking 'kinematic' (with 'ideal' the cars are placed on their plans)")
         due = self._force_replan.copy()
         if self.step_count % cfg.replan_steps == 0:
             due[:] = True
@@ -219,6 +224,8 @@ class Simulator:
         s_prev = self.s_m
         if cfg.tracking is TrackingMode.KINEMATIC:
             steer, accel = tracking_commands(self.states, self._batch, elapsed, self.params, cfg.controller, dt)
+            if ego_command is not None:
+                steer[cfg.ego_index], accel[cfg.ego_index] = ego_command
             self.states = step_bicycle(self.states, steer, accel, self.params, dt)
             s, d = ref.to_frenet(self.states.x_m, self.states.y_m, s_hint_m=s_prev + self.states.v_mps * dt)
             self._frenet_from_plan[:] = False

@@ -80,6 +80,16 @@ class Trajectory:
             d_ddot_mps2=np.concatenate([[start.d_ddot_mps2], plan.d_ddot_mps2]),
         )
 
+    @classmethod
+    def from_plan_pose(cls, plan: PlanResult, x_m: float, y_m: float, yaw_rad: float, v_mps: float, a_mps2: float) -> "Trajectory":
+        """The plan's map arrays with the planning-time pose prepended at t = 0 (no Frenet arrays): what a
+        controller that sees only the car's pose follows."""
+        return cls(
+            t_s=np.concatenate([[0.0], plan.t_s]), x_m=np.concatenate([[x_m], plan.x_m]), y_m=np.concatenate([[y_m], plan.y_m]),
+            yaw_rad=np.unwrap(np.concatenate([[yaw_rad], plan.yaw_rad])), v_mps=np.concatenate([[v_mps], plan.v_mps]),
+            a_mps2=np.concatenate([[a_mps2], plan.ax_mps2]),
+        )
+
     def resampled(self, n_points: int) -> "Trajectory":
         """The same trajectory at n_points uniform times over [t_0, t_end] (linear interpolation; yaw unwrapped)."""
         t = np.linspace(self.t_s[0], self.t_s[-1], n_points)

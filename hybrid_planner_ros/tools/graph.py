@@ -45,6 +45,8 @@ RACE_OPTIONS: tuple[Option, ...] = (
     Option("ego_p_vel", "", "ego speed scale when the IRP carries none; '' = the scenario's"),
     Option("model", "", "game model file; '' = models/game_model.pt"),
     Option("raceline_irp", "false", "hybrid ego with the race line as IRP (no model)", FLAG_CHOICES),
+    Option("controller", "false", "drive the ego through the tracking_controller node (AckermannDriveStamped on ego/drive)",
+           FLAG_CHOICES),
     Option("record", "true", "record a bag", FLAG_CHOICES),
     Option("bag", "", "bag folder to record into ('' = the recorder's default)"),
     Option("topics", "", "comma-separated topics to record ('' = every topic)"),
@@ -87,7 +89,8 @@ MANAGED_NODES = ("opponent_prediction", "irp_inference", "sampling_planner")  # 
 
 def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     """The nodes of one race (module doc): track_server, recorder (with record), opponent_prediction,
-    irp_inference, sampling_planner (the ego, on ego/trajectory) and the simulator, which owns /clock."""
+    irp_inference, sampling_planner (the ego, on ego/trajectory), tracking_controller (with controller) and
+    the simulator, which owns /clock."""
     o = check_options(options)
     hybrid = o["planner"] == "hybrid"
     raceline_only = not hybrid or o["raceline_irp"] == "true"
@@ -132,6 +135,11 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         NodeProcess("sampling_planner", {**planner, **managed}, remaps={"trajectory": "ego/trajectory", "trajectory_path": "ego/trajectory_path"}),
         NodeProcess("simulator", simulator),
     ]
+    if o["controller"] == "true":
+        # Planner -> controller -> simulator, as on a car: the simulator applies the controller's commands.
+        simulator["ego_control"] = "drive"
+        # It waits for the trajectory planned from each state as long as the planner may wait for its inputs.
+        nodes.insert(-1, NodeProcess("tracking_controller", {**sim_time, "agent_id": "ego", "wait_for_trajectory_s": 1.5}))
     params_file = o["params_file"]
     if params_file and not Path(params_file).is_file():
         raise ValueError(f"params_file not found: {params_file}")

@@ -1,6 +1,6 @@
 """hybrid-race: a race over the real node graph, every node its own process, on loopback with a domain of its own.
 
-Starts track_server, recorder, opponent_prediction, irp_inference, sampling_planner (the ego) and the
+Starts track_server, recorder, opponent_prediction, irp_inference, sampling_planner (the ego), with --controller tracking_controller, and the
 simulator (which owns /clock and drives the opponents with the baseline planner), waits for the episode,
 stops everything with SIGINT, and prints a summary: positions, collisions, the IRP rate and the planner's
 latency, both read back from the recorded bag. Writes under --out/race_<scenario>_<planner>_<time>/: the
@@ -87,6 +87,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
             continue  # booleans below, as flags
         parser.add_argument(flag, default=option.default, choices=option.choices or None, help=option.help)
     parser.add_argument("--raceline-irp", action="store_true", help="hybrid ego with the race line as IRP (no model)")
+    parser.add_argument("--controller", action="store_true",
+                        help="drive the ego through the tracking_controller node (AckermannDriveStamped on ego/drive)")
     parser.add_argument("--no-record", dest="record", action="store_false", help="do not record a bag")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID of the private graph (default: one no other hybrid-race on this host holds, reported)")
@@ -97,7 +99,8 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
 
 def race_options(args: argparse.Namespace, run_dir: Path) -> dict[str, str]:
     options = {o.name: getattr(args, o.name) for o in RACE_OPTIONS if o.name not in _RUN_FOLDER_OPTIONS and o.choices != FLAG_CHOICES}
-    options.update(raceline_irp=str(args.raceline_irp).lower(), record=str(args.record).lower(), bag=str(run_dir / "bag"),
+    options.update(raceline_irp=str(args.raceline_irp).lower(), controller=str(args.controller).lower(), record=str(args.record).lower(),
+                   bag=str(run_dir / "bag"),
                    summary_file=str(run_dir / "summary.json"))
     return options
 
@@ -170,8 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"hybrid-race: {summary['scenario']}, {args.planner} ego ({report['guidance']}), track: {track_label}, "
           f"{metrics['duration_s']:.1f} s sim in {report['wall_s']:.1f} s wall")
     print(f"  positions: {ranks}; progress {', '.join(f'{a} {p:.0f} m' for a, p in zip(summary['agent_ids'], metrics['progress_m']))}")
+    drive = f"; driven through tracking_controller, drive timeouts {summary['drive_timeouts']}" if "drive_timeouts" in summary else ""
     print(f"  collisions (ego): {metrics['ego_collision_events']}; min clearance {metrics['min_clearance_m']:.2f} m; "
-          f"trajectory timeouts {summary['trajectory_timeouts']}")
+          f"trajectory timeouts {summary['trajectory_timeouts']}{drive}")
     if args.record:
         bag = report["bag"]
         print(f"  IRP rate {bag['irp_rate_hz']:.2f} Hz (sim time); trajectories for {bag['steps_with_trajectory']}/{bag['steps']} steps; "
