@@ -8,5 +8,6 @@ bag_player:
     exclude_topics: [""]       # never these topics
     start_offset_s: 0.0        # skip this much bag time from the start [s]
     publish_clock: true        # publish /clock from the bag time (unless the bag has its own /clock)
+    publish_tf: true           # a bag without /tf: publish map -> <id>/base_link from its vehicle states
     start_delay_s: 0.0         # wait up to this long (wall) before the first message; ends once every played topic has a subscriber [s]
     linger_s: 1.0              # wall time to stay up after the last message (latched topics reach late subscribers) [s]

@@ -103,8 +103,11 @@ def test_bag_player_replays_messages_and_clock(small_bag):
     rclpy.init()
     try:
         node = Node("player_listener")
-        states, clocks, tracks = [], [], []
+        from tf2_msgs.msg import TFMessage
+
+        states, clocks, tracks, transforms = [], [], [], []
         node.create_subscription(VehicleState, "/ego/state", states.append, QoSProfile(depth=100))
+        node.create_subscription(TFMessage, "/tf", lambda m: transforms.extend(m.transforms), QoSProfile(depth=100))
         node.create_subscription(Clock, "/clock", clocks.append, 10)
         node.create_subscription(Track, "/track", tracks.append, LATCHED_QOS)
         proc = subprocess.Popen([executable("bag_player"), "--ros-args", "-p", f"bag:={small_bag}", "-p", "rate:=2.0",
@@ -123,6 +126,10 @@ def test_bag_player_replays_messages_and_clock(small_bag):
         assert len(states) == 40
         assert [m.s for m in states] == sorted(m.s for m in states)
         assert clocks and clocks[-1].clock.sec == 2 and clocks[-1].clock.nanosec == 950_000_000
+        # The bag has no /tf: map -> ego/base_link from each replayed state (the opponents were excluded)
+        assert [(t.header.frame_id, t.child_frame_id) for t in transforms] == [("map", "ego/base_link")] * 40
+        assert [(t.transform.translation.x, t.transform.translation.y) for t in transforms] == \
+            [(m.pose.position.x, m.pose.position.y) for m in states]
         node.destroy_node()
     finally:
         rclpy.try_shutdown()

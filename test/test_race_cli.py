@@ -150,3 +150,42 @@ def test_two_races_started_together_each_record_only_their_own(tmp_path):
         first_s.append(states[0].s)
     assert domains[0] != domains[1]
     assert first_s[0] != first_s[1]  # episodes 0 and 1 start the ego at different places: no bag holds the other's
+
+
+def test_a_race_driven_through_the_controller_node_keeps_the_lead_and_its_bag_is_rosbag2s(tmp_path):
+    """T1 with --controller: planner -> tracking_controller (AckermannDriveStamped on /ego/drive) -> simulator.
+    The hybrid ego keeps the lead; the bag holds the commands and /tf, and its metadata.yaml is what rosbag2
+    (jazzy) writes: ros_distro jazzy, the wall-clock starting time of the first message, a type hash per topic."""
+    import time
+
+    import yaml
+
+    from hybrid_planner_ros.bag.reading import deserialize, read_messages
+
+    domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 9) % 200)
+    started_ns = time.time_ns()
+    result = subprocess.run([executable("hybrid-race"), "--scenario", "T1", "--controller", "--out", str(tmp_path), "--domain-id", domain],
+                            capture_output=True, text=True, timeout=400)
+    assert result.returncode == 0, result.stdout + result.stderr
+    run = next(tmp_path.glob("race_*"))
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["ego_control"] == "drive" and summary["drive_timeouts"] == 0, summary
+    metrics = summary["metrics"]
+    assert metrics["start_rank"] == 0 and metrics["end_rank"] == 0 and metrics["ego_collision_events"] == 0, metrics
+    drives, transforms = [], []
+    for topic, msgtype, _, raw in read_messages(run / "bag"):
+        if topic == "/ego/drive":
+            drives.append(deserialize(raw, msgtype))
+        elif topic == "/tf":
+            transforms.extend(deserialize(raw, msgtype).transforms)
+    assert len({(m.header.stamp.sec, m.header.stamp.nanosec) for m in drives}) == 401  # one command per state, t = 0 .. 20 s
+    assert max(abs(m.drive.steering_angle) for m in drives) > 0.0 and max(m.drive.speed for m in drives) > 40.0
+    assert {t.child_frame_id for t in transforms} == {"ego/base_link", "opponent_1/base_link"}
+    assert {t.header.frame_id for t in transforms} == {"map"}
+    info = yaml.safe_load((run / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["ros_distro"] == "jazzy"
+    assert started_ns < info["starting_time"]["nanoseconds_since_epoch"] < time.time_ns()  # receive time on the wall clock
+    assert info["duration"]["nanoseconds"] > 0
+    topics = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in info["topics_with_message_count"]}
+    assert {"/ego/drive", "/tf", "/clock", "/ego/trajectory"} <= set(topics)
+    assert all(t["type_description_hash"].startswith("RIHS01_") for t in topics.values())

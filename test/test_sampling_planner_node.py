@@ -226,3 +226,40 @@ def test_odometry_in_another_frame_is_not_planned_and_said_once(ros, yas, capfd)
         assert h.plan(odometry(yas, 110.0, 0.0, 40.0, 2.0)) is not None
     finally:
         h.close()
+
+
+def test_odometry_in_odom_is_planned_through_the_transform_on_tf(ros, yas):
+    """With map -> odom on /tf_static (a rotation and a shift), the pose in odom is moved into map: the
+    trajectory is the one planned from the same pose sent in map."""
+    import math
+
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+
+    from hybrid_planner_ros.nodes.common import LATCHED_STATIC_QOS
+
+    h = Harness()
+    try:
+        h.send_track(yas)
+        in_map = odometry(yas, 300.0, 0.8, 45.0, 3.0)
+        expected = h.plan(in_map)
+        # odom sits at (120, -40) in map, turned by 30 degrees: p_map = R p_odom + t, so p_odom = R^T (p_map - t)
+        angle, tx, ty = math.radians(30.0), 120.0, -40.0
+        transform = TransformStamped(child_frame_id="odom")
+        transform.header.frame_id = "map"
+        transform.transform.translation.x, transform.transform.translation.y = tx, ty
+        transform.transform.rotation = yaw_to_quaternion(angle)
+        h.node.create_publisher(TFMessage, "/tf_static", LATCHED_STATIC_QOS).publish(TFMessage(transforms=[transform]))
+        p = in_map.pose.pose.position
+        dx, dy = p.x - tx, p.y - ty
+        in_odom = odometry(yas, 300.0, 0.8, 45.0, 3.0, frame_id="odom")
+        in_odom.pose.pose.position.x = math.cos(angle) * dx + math.sin(angle) * dy
+        in_odom.pose.pose.position.y = -math.sin(angle) * dx + math.cos(angle) * dy
+        yaw_map = float(yas.heading(np.array([300.0]))[0])
+        in_odom.pose.pose.orientation = yaw_to_quaternion(yaw_map - angle)
+        assert h.spin_until(lambda: "odom" in h.planner._hybrid_frame_tree.parents, 10.0)
+        got = h.plan(in_odom)
+        assert got is not None and got.header.frame_id == "map"
+        np.testing.assert_allclose([(q.x, q.y, q.v) for q in got.points], [(q.x, q.y, q.v) for q in expected.points], atol=1e-6)
+    finally:
+        h.close()

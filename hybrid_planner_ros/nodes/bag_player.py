@@ -2,7 +2,10 @@
 
 /clock follows the bag time (from the bag's own /clock if it has one, else each message's log time), so
 nodes with use_sim_time run on the recorded time. Options: rate factor, loop, topic include/exclude, start
-offset. A missing, foreign or corrupt bag stops the node with one clear line.
+offset. A missing, foreign or corrupt bag stops the node with one clear line. /tf: a bag that recorded it
+(a race since the simulator publishes it) replays it as it is; for one without it, ``publish_tf`` derives
+map -> <id>/base_link from each replayed VehicleState (and each car of a VehicleStateArray), as the
+simulator publishes it.
 """
 
 from __future__ import annotations
@@ -12,7 +15,9 @@ import time
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from geometry_msgs.msg import TransformStamped
 from rosgraph_msgs.msg import Clock
+from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.bag.reading import BagError, UndecodableMessage, decode, open_reader, read_messages
 from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
@@ -20,6 +25,7 @@ from hybrid_planner_ros.nodes.conversions import s_to_stamp
 from hybrid_planner_ros.nodes.recorder import message_class
 
 TICK_S = 0.005
+STATE_TYPES = ("hybrid_planner_msgs/msg/VehicleState", "hybrid_planner_msgs/msg/VehicleStateArray")
 THROTTLE_S = 2.0  # at most one line per this per kind of problem [s]
 
 
@@ -33,6 +39,7 @@ class BagPlayer(Node):
         exclude = declare(self, "bag_player", "exclude_topics", "never these topics")
         self.start_offset_s = declare(self, "bag_player", "start_offset_s", "skip this much bag time from the start [s]", 0.0, 1e9)
         self.publish_clock = declare(self, "bag_player", "publish_clock", "publish /clock from the bag time")
+        publish_tf = declare(self, "bag_player", "publish_tf", "a bag without /tf: publish map -> <id>/base_link from its vehicle states")
         self.start_delay_s = declare(self, "bag_player", "start_delay_s", "wait up to this long (wall) before the first message; ends "
                                      "once every played topic has a subscriber [s]", 0.0, 3600.0)
         self.linger_s = declare(self, "bag_player", "linger_s", "wall time to stay up after the last message (latched topics reach late "
@@ -65,6 +72,8 @@ class BagPlayer(Node):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             self.publishers_by_topic[conn.topic] = self.create_publisher(cls, conn.topic, qos)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.publish_clock and not self.has_clock else None
+        has_tf = any(c.topic == "/tf" for c in connections)
+        self.tf_pub = self.create_publisher(TFMessage, "/tf", 100) if publish_tf and not has_tf else None
         self.published = 0
         self.damaged = 0
         self.restart()
@@ -89,6 +98,21 @@ class BagPlayer(Node):
             self.get_logger().error(f"{topic}: message at {timestamp_ns} ns not published: {err}", throttle_duration_sec=THROTTLE_S)
             return True
         return False
+
+    def publish_tf(self, msg, msgtype: str) -> None:
+        """map (the state's frame) -> <id>/base_link for the state, or for every car of an array."""
+        states = msg.states if msgtype.endswith("VehicleStateArray") else [msg]
+        transforms = []
+        for state in states:
+            t = TransformStamped(child_frame_id=f"{state.id}/base_link")
+            t.header.frame_id = state.header.frame_id or "map"  # a state without a frame is in the track's
+            t.header.stamp.sec, t.header.stamp.nanosec = state.header.stamp.sec, state.header.stamp.nanosec
+            p, q = state.pose.position, state.pose.orientation
+            t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = p.x, p.y, p.z
+            t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q.x, q.y, q.z, q.w
+            transforms.append(t)
+        if transforms:
+            self.tf_pub.publish(TFMessage(transforms=transforms))
 
     def tick(self) -> None:
         if self.ended_at is not None:
@@ -117,6 +141,8 @@ class BagPlayer(Node):
                     self.clock_pub.publish(Clock(clock=s_to_stamp(timestamp * 1e-9)))
                 self.publishers_by_topic[topic].publish(raw)
                 self.published += 1
+                if self.tf_pub is not None and msgtype in STATE_TYPES:
+                    self.publish_tf(decode(raw, msgtype), msgtype)
                 self.pending = None
         except StopIteration:
             if self.loop:

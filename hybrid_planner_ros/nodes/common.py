@@ -17,8 +17,10 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.errors import ConfigError
+from hybrid_planner_ros.frames import FrameTree
 from hybrid_planner_ros.nodes.conversions import WrongFrameError, pose_from_odometry
 from hybrid_planner_ros.settings import ParamSpec, build, node_defaults, specs
 
@@ -27,6 +29,9 @@ WAIT_CHECK_S = 0.005
 # Track topics: reliable and latched, so a subscriber that starts late still gets them.
 LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# /tf_static: latched, and every transform kept (each publisher sends its own once).
+LATCHED_STATIC_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # State, IRP and trajectories: only the newest matters.
 LATEST_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
@@ -216,15 +221,37 @@ class WrongFrameLog:
             self.node.get_logger().error(self.noted(text))
 
 
+def frame_tree(node: Node) -> FrameTree:
+    """The node's /tf tree: /tf and /tf_static (latched) subscribed on first use, one tree per node."""
+    tree = getattr(node, "_hybrid_frame_tree", None)
+    if tree is None:
+        tree = FrameTree()
+        node._hybrid_frame_tree = tree
+
+        def on_tf(msg: TFMessage) -> None:
+            for t in msg.transforms:
+                r, v = t.transform.rotation, t.transform.translation
+                try:
+                    tree.set_transform(t.header.frame_id, t.child_frame_id, (v.x, v.y, v.z), (r.x, r.y, r.z, r.w))
+                except ValueError as err:
+                    node.get_logger().error(f"/tf: {err}: ignored", throttle_duration_sec=2.0)
+
+        node.create_subscription(TFMessage, "/tf", on_tf, QoSProfile(depth=100))
+        node.create_subscription(TFMessage, "/tf_static", on_tf, LATCHED_STATIC_QOS)
+    return tree
+
+
 def subscribe_odometry(node: Node, topic: str, frame_id: str, callback: Callable[[dict], None],
                        noted: Callable[[str], str] = str) -> None:
     """Odometry on ``topic`` to ``callback`` as conversions.pose_from_odometry's dict. A pose in another
-    frame than ``frame_id`` is dropped (nothing planned from it), said once per wrong frame (WrongFrameLog)."""
+    frame than ``frame_id`` is transformed through /tf when the tree connects the two (``frame_tree``);
+    otherwise it is dropped (nothing planned from it), said once per wrong frame (WrongFrameLog)."""
     wrong_frames = WrongFrameLog(node, noted)
+    frames = frame_tree(node)
 
     def on_odometry(msg: Odometry) -> None:
         try:
-            pose = pose_from_odometry(msg, frame_id)
+            pose = pose_from_odometry(msg, frame_id, frames)
         except WrongFrameError as err:
             wrong_frames.error(msg.header.frame_id, str(err))
             return

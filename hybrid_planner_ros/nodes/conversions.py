@@ -16,6 +16,7 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hybrid_planner_ros.angles import wrap_angle
+from hybrid_planner_ros.frames import FrameTree
 from hybrid_planner_ros.game.irp import AgentState
 from hybrid_planner_ros.nodes.cdr import PathPoints, path_cdr, path_points_from_cdr
 from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
@@ -37,16 +38,23 @@ class WrongFrameError(ValueError):
     """A pose in another frame than the track's: taking it as the track's would plan from the wrong place."""
 
 
-def pose_from_odometry(msg: Odometry, frame_id: str) -> dict:
+def pose_from_odometry(msg: Odometry, frame_id: str, frames: FrameTree | None = None) -> dict:
     """Stamp [s], x, y [m], yaw [rad], speed [m/s] (twist is in the body frame: forward + sideways).
 
-    The pose must be in ``frame_id`` (the track's frame): any other header.frame_id, the empty one
-    included, raises WrongFrameError. There is no TF lookup (tf2 is not installed from the package index):
-    publish the localisation in the map frame, or transform it before the planner.
+    The pose must be in ``frame_id`` (the track's frame) or in a frame that ``frames`` (the /tf tree)
+    connects to it; then it is transformed with the newest transform (not interpolated at the stamp). Any
+    other header.frame_id, the empty one included, raises WrongFrameError.
     """
     if msg.header.frame_id != frame_id:
-        raise WrongFrameError(f"odometry pose is in frame {msg.header.frame_id!r}, the track is in {frame_id!r}: not planned "
-                              f"(no TF lookup; publish {msg.child_frame_id or 'the ego'} in {frame_id!r})")
+        transform = frames.lookup(frame_id, msg.header.frame_id) if frames is not None and msg.header.frame_id else None
+        if transform is None:
+            raise WrongFrameError(f"odometry pose is in frame {msg.header.frame_id!r}, the track is in {frame_id!r}: not planned "
+                                  f"(no transform {msg.header.frame_id!r} -> {frame_id!r} on /tf; publish "
+                                  f"{msg.child_frame_id or 'the ego'} in {frame_id!r} or that transform)")
+        p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
+        x, y, yaw = transform.apply_pose(p.x, p.y, quaternion_to_yaw(q))
+        return {"t_s": stamp_to_s(msg.header.stamp), "x_m": x, "y_m": y, "yaw_rad": yaw, "v_mps": math.hypot(v.x, v.y), "a_mps2": 0.0,
+                "s_hint_m": None, "frenet": None}
     p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
     return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(q),
             "v_mps": math.hypot(v.x, v.y), "a_mps2": 0.0, "s_hint_m": None, "frenet": None}

@@ -9,9 +9,10 @@ Two inputs (``input``):
   but one (/perception/opp1/odom -> opp1; a child_frame_id is often just base_link). Each message publishes
   the newest state of every car heard within ``max_age_s`` of it.
 
-Poses must be in ``frame_id`` (the track's frame): another frame is dropped with one error line per frame
-(no TF lookup). Published states carry pose, speed and stamp with frenet_valid false: every node projects
-them onto the track itself, as it does for any perception input.
+Poses must be in ``frame_id`` (the track's frame) or in a frame /tf connects to it (then they are
+transformed with the newest transform); an unconnected frame is dropped with one error line per frame.
+Published states carry pose, speed and stamp with frenet_valid false: every node projects them onto the
+track itself, as it does for any perception input.
 """
 
 from __future__ import annotations
@@ -19,14 +20,14 @@ from __future__ import annotations
 import math
 import sys
 
-from geometry_msgs.msg import PoseArray
+from geometry_msgs.msg import Point, Pose, PoseArray
 from hybrid_planner_msgs.msg import VehicleState, VehicleStateArray
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from hybrid_planner_ros.nodes.common import LATEST_QOS, NodeStartupError, declare, run_node, WrongFrameLog, subscribe_odometry
+from hybrid_planner_ros.nodes.common import LATEST_QOS, NodeStartupError, declare, frame_tree, run_node, WrongFrameLog, subscribe_odometry
 from hybrid_planner_ros.nodes.health import Health
-from hybrid_planner_ros.nodes.conversions import s_to_stamp, stamp_to_s, yaw_to_quaternion
+from hybrid_planner_ros.nodes.conversions import quaternion_to_yaw, s_to_stamp, stamp_to_s, yaw_to_quaternion
 
 INPUTS = ("pose_array", "odometry")
 
@@ -52,6 +53,7 @@ class OpponentAdapterNode(Node):
         self.previous: PoseArray | None = None
         self.latest: dict[str, dict] = {}
         self.wrong_frames = WrongFrameLog(self, self.health.noted)
+        self.frames = frame_tree(self)
         if self.input == "pose_array":
             self.create_subscription(PoseArray, "tracks", self.on_pose_array, LATEST_QOS)
         else:
@@ -66,9 +68,16 @@ class OpponentAdapterNode(Node):
     def on_pose_array(self, msg: PoseArray) -> None:
         self.health.received("tracks")
         if msg.header.frame_id != self.frame_id:
-            self.wrong_frames.error(msg.header.frame_id, f"tracks are in frame {msg.header.frame_id!r}, the track is in "
-                                                         f"{self.frame_id!r}: dropped (no TF lookup)")
-            return
+            transform = self.frames.lookup(self.frame_id, msg.header.frame_id) if msg.header.frame_id else None
+            if transform is None:
+                self.wrong_frames.error(msg.header.frame_id, f"tracks are in frame {msg.header.frame_id!r}, the track is in "
+                                                             f"{self.frame_id!r}: dropped (no transform between them on /tf)")
+                return
+            moved = PoseArray(header=Header(frame_id=self.frame_id, stamp=msg.header.stamp))
+            for pose in msg.poses:
+                x, y, yaw = transform.apply_pose(pose.position.x, pose.position.y, quaternion_to_yaw(pose.orientation))
+                moved.poses.append(Pose(position=Point(x=x, y=y, z=0.0), orientation=yaw_to_quaternion(yaw)))
+            msg = moved
         previous, self.previous = self.previous, msg
         if previous is None or len(previous.poses) != len(msg.poses):
             return  # no speed yet: it takes two arrays of the same cars

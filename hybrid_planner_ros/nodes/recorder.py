@@ -1,8 +1,10 @@
 """recorder: writes topics as serialized CDR into a rosbag2-layout MCAP bag (no deserialisation).
 
 Topics come from the ``topics`` parameter, or every topic on the graph when it is empty (rediscovered every
-``discovery_period_s``). The receive time on the node clock stamps each message (sim time with
-use_sim_time). SIGINT or SIGTERM closes the bag cleanly (summary and metadata.yaml written).
+``discovery_period_s``). Each message is stamped with its receive time on ``stamp_clock``: 'system' (the
+default, as ``ros2 bag record`` does without --use-sim-time: the bag's starting_time is the wall time of
+the first message, and a simulated race keeps its sim time in its recorded /clock and the headers) or
+'node' (the node clock: sim time with use_sim_time). SIGINT or SIGTERM closes the bag cleanly (summary and metadata.yaml written).
 """
 
 from __future__ import annotations
@@ -35,12 +37,17 @@ class Recorder(Node):
         output = declare(self, "recorder", "output", "bag folder to create (must not exist); '' = bags/recording_<wall time>")
         split_mb = declare(self, "recorder", "split_max_mb", "start a new split after this many MB of messages; 0 = no size split [MB]",
                            0.0, 1e6)
-        split_s = declare(self, "recorder", "split_max_duration_s", "start a new split after this long (node clock); 0 = no time split [s]",
+        split_s = declare(self, "recorder", "split_max_duration_s", "start a new split after this long (stamp_clock); 0 = no time split [s]",
                           0.0, 1e7)
         self.discovery_period_s = declare(self, "recorder", "discovery_period_s", "how often the graph is searched for the topics [s]",
                                           0.01, 60.0)
         flush_period_s = declare(self, "recorder", "flush_period_s", "write what was received to disk this often (a SIGKILL loses at "
                                  "most about this much); 0 = only at 1 MiB chunks [s]", 0.0, 60.0)
+        stamp_clock = declare(self, "recorder", "stamp_clock", "'system' (receive time on the wall clock, as ros2 bag record) or 'node' "
+                              "(the node clock: sim time with use_sim_time)")
+        if stamp_clock not in ("system", "node"):
+            raise NodeStartupError(f"parameter stamp_clock must be 'system' or 'node', got {stamp_clock!r}")
+        self.stamp_clock = Clock(clock_type=ClockType.SYSTEM_TIME) if stamp_clock == "system" else self.get_clock()
         self.wanted = {t if t.startswith("/") else "/" + t for t in topics if t}
         path = output or f"bags/recording_{time.strftime('%Y%m%d_%H%M%S')}"
         try:
@@ -84,7 +91,7 @@ class Recorder(Node):
             )
 
     def on_message(self, topic: str, data: bytes) -> None:
-        self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        self.writer.write(topic, self.stamp_clock.now().nanoseconds, data)
 
     def destroy_node(self) -> None:
         self.writer.close()

@@ -89,10 +89,12 @@ class TrackingControllerNode(Node):
             self.get_logger().error(self.health.noted(f"unusable trajectory ({err}): ignored"), throttle_duration_sec=THROTTLE_S)
             return
         if start is None:  # planned from a pose this node did not see: start the path at the plan's first point
-            start = {"x_m": plan.x_m[0], "y_m": plan.y_m[0], "yaw_rad": plan.yaw_rad[0], "v_mps": plan.v_mps[0], "a_mps2": plan.ax_mps2[0]}
+            start = {"x_m": plan.x_m[0], "y_m": plan.y_m[0], "yaw_rad": plan.yaw_rad[0], "v_mps": plan.v_mps[0]}
             t_plan -= float(plan.t_s[0])
+        # Odometry carries no acceleration: the plan's first one stands for its start (a 0 there would feed
+        # forward a fraction of the planned acceleration over the first step).
         self.trajectory = (t_plan, PlannedTrajectory.from_plan_pose(plan, start["x_m"], start["y_m"], start["yaw_rad"], start["v_mps"],
-                                                                    start["a_mps2"]))
+                                                                    float(plan.ax_mps2[0])))
         if self.pending is not None and self.has_trajectory_for(self.pending["t_s"]):
             self.command_pending()
 

@@ -92,11 +92,16 @@ def export_csv(path: str | Path, out_dir: str | Path) -> tuple[dict, dict]:
     return dict(counts), skipped
 
 
+def _stamp_s(msg) -> float:
+    """A message's header stamp [s]: the time it is about (sim time in a race), whatever clock stamped the bag."""
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
 def _state_row(timestamp_ns: int, msg) -> tuple:
     """(stamp [s], receive time [s], x, y [m], v [m/s], s, d [m]) of a VehicleState; s and d NaN unless it
     carries its exact Frenet state."""
     exact = bool(msg.frenet_valid)
-    return (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, timestamp_ns * 1e-9, msg.pose.position.x, msg.pose.position.y,
+    return (_stamp_s(msg), timestamp_ns * 1e-9, msg.pose.position.x, msg.pose.position.y,
             msg.v, msg.s if exact else np.nan, msg.d if exact else np.nan)
 
 
@@ -114,12 +119,12 @@ def race_paths(path: str | Path) -> dict:
                 paths[state.id].append(_state_row(timestamp, state))
         elif msgtype == "nav_msgs/msg/Path" and topic.endswith("irp"):
             msg = decode(raw, msgtype)
-            irps.append((timestamp * 1e-9, [(p.pose.position.x, p.pose.position.y) for p in msg.poses]))
+            irps.append((_stamp_s(msg), [(p.pose.position.x, p.pose.position.y) for p in msg.poses]))
         elif msgtype == "hybrid_planner_msgs/msg/Track" and track is None:
             track = decode(raw, msgtype)
         elif msgtype == "hybrid_planner_msgs/msg/Trajectory":
             msg = decode(raw, msgtype)
-            plans.append((timestamp * 1e-9, msg.agent_id, np.array([p.s for p in msg.points]), np.array([p.d for p in msg.points])))
+            plans.append((_stamp_s(msg), msg.agent_id, np.array([p.s for p in msg.points]), np.array([p.d for p in msg.points])))
     unique = {}
     for agent, samples in paths.items():
         rows = np.array(samples)
