@@ -321,7 +321,10 @@ class SimulatorNode(Node):
             command = self.wait_for_drive(t_s) if self.drive_control else None
             self.spin(0.0)
             answered = time.perf_counter()
-            self.sim.step(ego_command=command)
+            if command is None:
+                self.sim.step()
+            else:
+                self.sim.step(ego_command=command)
             for name, seconds in zip(phases, (published - started, answered - published, time.perf_counter() - answered)):
                 phases[name].append(seconds)
         self.clock_pub.publish(Clock(clock=s_to_stamp(self.sim.time_s)))
