@@ -15,9 +15,11 @@ $(STAMP): $(SETUP_INPUTS)
 
 setup: $(STAMP)
 
-# ruff.toml: pyflakes, syntax errors, lines over 150, deprecated escapes. `make test` runs it first and fails on it.
+# ruff.toml: pyflakes, syntax errors, lines over 150, deprecated escapes; then mypy, the static type check of the package
+# (settings and the files it checks: setup.cfg [mypy]). `make test` runs both first and fails on either.
 lint: $(STAMP)
 	$(VENV)/bin/ruff check $(LINT_PATHS)
+	$(VENV)/bin/mypy
 
 test: $(STAMP) lint
 	$(PY) -m pytest -q -p no:cacheprovider test
