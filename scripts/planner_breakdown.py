@@ -8,7 +8,7 @@ import pstats
 
 from hybrid_planner_ros.planning.candidates import generate_candidates
 from hybrid_planner_ros.planning.fused import fused_evaluation
-from hybrid_planner_ros.tools.bench import time_it
+from hybrid_planner_ros.tools.timing import time_it
 from hybrid_planner_ros.tools.bench_planner import planner_scenario
 
 

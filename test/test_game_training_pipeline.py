@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hybrid_planner_ros.game import THETA_HIGH, THETA_LOW, GameDataset, GameModel, Normaliser, Theta, clip_bounds, load_irp_config
-from hybrid_planner_ros.game.datagen import (
+from hybrid_planner_ros.studies.datagen import (
     PROGRESS_LOG, DatagenSettings, deviating_agent, generate, load_dataset, shard_is_valid, shard_path, theta_chain)
 from hybrid_planner_ros.game.features import FeatureLayout
 from hybrid_planner_ros.game.providers import FixedThetaIRP, GameIRP, observation_agents

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -31,11 +31,9 @@ from hybrid_planner_ros.game.guidance import Guidance, GuidanceConfig, GuidanceE
 from hybrid_planner_ros.game.inference import AscentConfig, load_ascent_config
 from hybrid_planner_ros.game.irp import AgentState, IRPConfig, Theta, build_irp, load_irp_config
 from hybrid_planner_ros.game.model import GameModel
+from hybrid_planner_ros.observation import Observation
 from hybrid_planner_ros.planning.types import IRP
 from hybrid_planner_ros.track import Reference
-
-if TYPE_CHECKING:  # the simulator's observation type, for the annotations only: game/ does not import sim/
-    from hybrid_planner_ros.sim.policies import Observation
 
 
 def observation_agents(ref: Reference, observation: Observation) -> list[AgentState]:

@@ -10,35 +10,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
-from typing import Callable
 
 import numpy as np
 
 from hybrid_planner_ros.threads import pin_threads
-
-
-def time_it(func: Callable[[], object], repeat: int, warmup: int) -> dict:
-    for _ in range(warmup):
-        func()
-    samples = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        func()
-        samples.append((time.perf_counter() - start) * 1e3)
-    return summarize_ms(samples)
-
-
-def summarize_ms(samples) -> dict:
-    """n, median, p95, p99 and min of timings [ms] (the fields every entry reports)."""
-    arr = np.asarray(samples, dtype=float)
-    return {
-        "n": int(arr.size),
-        "median_ms": round(float(np.median(arr)), 4),
-        "p95_ms": round(float(np.percentile(arr, 95)), 4),
-        "p99_ms": round(float(np.percentile(arr, 99)), 4),
-        "min_ms": round(float(arr.min()), 4),
-    }
+from hybrid_planner_ros.tools.timing import time_it
 
 
 def bench_track(args: argparse.Namespace) -> dict:

@@ -29,7 +29,7 @@ def bench_irp(args: argparse.Namespace) -> dict:
     from hybrid_planner_ros.game import compiled
     from hybrid_planner_ros.game import (
         AgentState, FeatureLayout, GameModel, Normaliser, Theta, load_ascent_config, numpy_potential, solve, synthetic_dataset)
-    from hybrid_planner_ros.tools.bench import time_it
+    from hybrid_planner_ros.tools.timing import time_it
     from hybrid_planner_ros.track import load_track
 
     torch.set_num_threads(1)

@@ -13,7 +13,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from hybrid_planner_ros.tools.bench import time_it
+from hybrid_planner_ros.tools.timing import time_it
 
 
 def planner_scenario(track: str, seed: int) -> SimpleNamespace:

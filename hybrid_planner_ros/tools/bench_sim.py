@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from hybrid_planner_ros.tools.bench import summarize_ms
+from hybrid_planner_ros.tools.timing import summarize_ms
 
 
 def bench_sim(args: argparse.Namespace) -> dict:

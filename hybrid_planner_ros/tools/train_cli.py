@@ -39,7 +39,7 @@ def _say(message: str) -> None:
 
 
 def _settings(args: argparse.Namespace):
-    from hybrid_planner_ros.game.datagen import DatagenSettings
+    from hybrid_planner_ros.studies.datagen import DatagenSettings
 
     try:
         return DatagenSettings(episodes=args.episodes, seed=args.seed, scenario_seed=args.scenario_seed, duration_s=args.duration,
@@ -51,7 +51,7 @@ def _settings(args: argparse.Namespace):
 
 
 def cmd_data(args: argparse.Namespace) -> dict:
-    from hybrid_planner_ros.game.datagen import generate
+    from hybrid_planner_ros.studies.datagen import generate
     from hybrid_planner_ros.track import TrackFileError
     from hybrid_planner_ros.track.resolve import centerline_file
 
@@ -92,7 +92,7 @@ def permute_agents(dataset):
 
 
 def _load_split(data_dir: str, holdout: float, seed: int, augment: bool):
-    from hybrid_planner_ros.game.datagen import load_dataset
+    from hybrid_planner_ros.studies.datagen import load_dataset
 
     if not 0.0 < holdout < 1.0:
         raise CliError(f"--holdout must be in (0, 1), got {holdout}")
@@ -327,7 +327,7 @@ def cmd_release(args: argparse.Namespace) -> dict:
 
 
 def _data_options(p: argparse.ArgumentParser) -> None:
-    from hybrid_planner_ros.game.datagen import DatagenSettings
+    from hybrid_planner_ros.studies.datagen import DatagenSettings
 
     d = DatagenSettings()
     p.add_argument("--episodes", type=int, default=d.episodes, help="number of episodes (paper: 2247)")

@@ -3,7 +3,8 @@
 from hybrid_planner_ros.track.builder import build_reference, load_track
 from hybrid_planner_ros.track.io import Centerline, TrackFileError, load_centerline, load_raceline, vendored_track_names
 from hybrid_planner_ros.track.reference import Reference
-from hybrid_planner_ros.track.resolve import CACHE_ENV, resolve_track, track_cache_dir
+from hybrid_planner_ros.track.cache import CACHE_ENV, track_cache_dir
+from hybrid_planner_ros.track.resolve import resolve_track
 
 __all__ = [
     "CACHE_ENV",

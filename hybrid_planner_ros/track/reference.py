@@ -18,6 +18,8 @@ from numpy.typing import NDArray
 from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
+from hybrid_planner_ros.track.cache import track_cache_dir
+
 FloatArray = NDArray[np.float64]
 
 # Lookup grid for Cartesian -> Frenet without a hint: cell size and padding around the reference [m].
@@ -45,7 +47,16 @@ class Reference:
     v_ref_mps: FloatArray
     length_m: float
     _tree: cKDTree = field(init=False, repr=False, compare=False)
-    _grid: tuple | None = field(init=False, repr=False, compare=False, default=None)
+    # Per-segment constants of the Frenet map, set by __post_init__.
+    _nx: FloatArray = field(init=False, repr=False, compare=False)
+    _ny: FloatArray = field(init=False, repr=False, compare=False)
+    _seg_dx: FloatArray = field(init=False, repr=False, compare=False)
+    _seg_dy: FloatArray = field(init=False, repr=False, compare=False)
+    _seg_dnx: FloatArray = field(init=False, repr=False, compare=False)
+    _seg_dny: FloatArray = field(init=False, repr=False, compare=False)
+    _seg_a2: FloatArray = field(init=False, repr=False, compare=False)
+    _seg_cross_dn0: FloatArray = field(init=False, repr=False, compare=False)
+    _grid: tuple[float, float, NDArray[np.int32]] | None = field(init=False, repr=False, compare=False, default=None)
     spec: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -148,9 +159,11 @@ class Reference:
 
     def _coarse_s(self, px: FloatArray, py: FloatArray) -> FloatArray:
         """Arc length of the sample nearest to each point's grid cell (points off the grid: KD-tree)."""
-        if self._grid is None:
-            object.__setattr__(self, "_grid", self._lookup_grid())
-        x0, y0, grid = self._grid
+        lookup = self._grid
+        if lookup is None:
+            lookup = self._lookup_grid()
+            object.__setattr__(self, "_grid", lookup)
+        x0, y0, grid = lookup
         ix = np.floor((px - x0) / GRID_CELL_M).astype(np.int64)
         iy = np.floor((py - y0) / GRID_CELL_M).astype(np.int64)
         inside = (ix >= 0) & (ix < grid.shape[0]) & (iy >= 0) & (iy < grid.shape[1])
@@ -164,8 +177,6 @@ class Reference:
         """The nearest-sample grid of _coarse_s: loaded from the track cache (track_cache_dir()/frenet_grids,
         keyed by the reference's samples), else built by the KD-tree (about 0.4 s for Yas Marina, in every node
         that projects poses, at every start) and stored there."""
-        from hybrid_planner_ros.track.resolve import track_cache_dir
-
         x0, y0 = self.x_m.min() - GRID_PAD_M, self.y_m.min() - GRID_PAD_M
         nx = int(np.ceil((self.x_m.max() + GRID_PAD_M - x0) / GRID_CELL_M))
         ny = int(np.ceil((self.y_m.max() + GRID_PAD_M - y0) / GRID_CELL_M))

@@ -18,13 +18,13 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.track import raceline as qp
+from hybrid_planner_ros.track.cache import track_cache_dir
 from hybrid_planner_ros.track.builder import DEFAULT_DS_M, build_reference
 from hybrid_planner_ros.track.io import (
     TrackFileError, load_centerline, load_raceline, vendored_paths, vendored_track_names, write_raceline_csv,
@@ -34,19 +34,10 @@ from hybrid_planner_ros.vehicle import VehicleParams
 
 FloatArray = NDArray[np.float64]
 
-CACHE_ENV = "HYBRID_PLANNER_CACHE"
 # Part of every cache key: bump it when the safe-line QP changes in a way its settings below do not show.
 CACHE_FORMAT = 1
 
 _log = logging.getLogger(__name__)
-
-
-def track_cache_dir() -> Path:
-    """Cache folder: $HYBRID_PLANNER_CACHE, else $XDG_CACHE_HOME/hybrid_planner_ros, else ~/.cache/hybrid_planner_ros."""
-    if os.environ.get(CACHE_ENV):
-        return Path(os.environ[CACHE_ENV]).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base).expanduser() / "hybrid_planner_ros"
 
 
 def is_vendored(spec: str | Path) -> bool:

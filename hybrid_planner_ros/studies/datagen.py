@@ -49,6 +49,13 @@ from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, make_rows
 from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, Theta, load_irp_config
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.game.providers import FixedThetaIRP
+from hybrid_planner_ros.planning.config import load_planner_config
+from hybrid_planner_ros.sim import (CollisionMode, RandomSettings, SamplingPolicy, Simulator, cached_planner, cached_reference, cached_vehicle,
+                                    episode_seeds, load_sim_config, randomized_scenarios)
+from hybrid_planner_ros.sim.runner import worker_pool  # fork unless rclpy is loaded
+
+# The manifest's format id, as first written (when this module lived in game/): kept so old manifests match.
+MANIFEST_FORMAT = "hybrid_planner_ros.game.datagen"
 
 FloatArray = NDArray[np.float64]
 MANIFEST = "manifest.json"
@@ -159,10 +166,6 @@ def _episode_inputs(settings: DatagenSettings):
     key = tuple(sorted(settings.to_dict().items()))
     cached = _INPUTS.get(key)
     if cached is None:
-        from hybrid_planner_ros.planning.config import load_planner_config
-        from hybrid_planner_ros.sim import (CollisionMode, RandomSettings, cached_planner, cached_reference, cached_vehicle,
-                                            episode_seeds, load_sim_config, randomized_scenarios)
-
         ref, vehicle = cached_reference(settings.track), cached_vehicle()
         scenario_seed = settings.seed if settings.scenario_seed is None else settings.scenario_seed
         scenarios = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=settings.episodes, n_opponents=N_AGENTS - 1,
@@ -193,7 +196,6 @@ class EpisodeRows:
 
 def simulate_episode(settings: DatagenSettings, episode: int) -> EpisodeRows:
     """Run episode ``episode`` (module doc) and turn its log into rows."""
-    from hybrid_planner_ros.sim import SamplingPolicy, Simulator
 
     if not 0 <= episode < settings.episodes:
         raise ValueError(f"episode {episode} out of range for {settings.episodes} episodes")
@@ -248,8 +250,6 @@ def shard_is_valid(path: Path, settings: DatagenSettings, shard: int) -> bool:
 def effective_configs(settings: DatagenSettings) -> dict:
     """The planner and simulator settings the episodes actually run with (the YAML files' contents, not
     their paths), so that a changed default in config/ is caught on resume like a changed option."""
-    from hybrid_planner_ros.planning.config import load_planner_config
-    from hybrid_planner_ros.sim import load_sim_config
 
     planner = load_planner_config(Path(settings.planner_config) if settings.planner_config else None)
     sim = load_sim_config(settings.sim_config)
@@ -283,7 +283,6 @@ def _local_results(jobs: list[tuple[DatagenSettings, int]], workers: int) -> Ite
         for job in jobs:
             yield _simulate_job(job)
         return
-    from hybrid_planner_ros.sim.runner import worker_pool  # fork unless rclpy is loaded
 
     with worker_pool(min(workers, len(jobs))) as pool:
         yield from pool.imap_unordered(_simulate_job, jobs, chunksize=1)
@@ -326,7 +325,7 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
                 f"({episodes_done} episodes), {len(todo)} to run on {backend}")
     say(f"{len(done_shards)} of {settings.n_shards} shards exist and are valid; running {len(todo)} on {backend}")
     manifest = {
-        "format": "hybrid_planner_ros.game.datagen", "version": 1, "settings": settings.to_dict(), "status": "running",
+        "format": MANIFEST_FORMAT, "version": 1, "settings": settings.to_dict(), "status": "running",
         "scenario_seed": settings.seed if settings.scenario_seed is None else settings.scenario_seed,
         "sample_times_s": settings.sample_times_s().tolist(), "n_shards": settings.n_shards,
         "effective_configs": effective_configs(settings),
@@ -362,7 +361,6 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
 
 
 def _write_shard(out: Path, settings: DatagenSettings, shard: int, items: dict[int, EpisodeRows]) -> Path:
-    from hybrid_planner_ros.sim import cached_reference
 
     ref = cached_reference(settings.track)
     parts = [GameDataset.from_rows(items[e].rows, settings.track, ref.length_m, settings.lookahead_m) for e in sorted(items)]
