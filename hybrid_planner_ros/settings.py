@@ -137,10 +137,11 @@ def build(cls: type, values: Mapping[str, Any], source: str = "settings"):
         raise ConfigError(f"{source}: {err}") from None
 
 
-def check_fields(instance, source: str) -> None:
+def check_fields(instance: object, source: str) -> None:
     """Types and ranges of every setting field of ``instance`` (call it from ``__post_init__``, so a direct
     construction is checked like a file); Enum fields are converted from their strings in place."""
-    for name, kind, meta, hint in _fields(type(instance)):
+    cls: type = type(instance)  # as a plain type: mypy does not take type[object] as the lru_cache's Hashable
+    for name, kind, meta, hint in _fields(cls):
         value = getattr(instance, name)
         raw = value.value if isinstance(value, Enum) else value
         if kind is float and isinstance(raw, int) and not isinstance(raw, bool):
@@ -149,10 +150,11 @@ def check_fields(instance, source: str) -> None:
         object.__setattr__(instance, name, hint(parsed) if isinstance(hint, type) and issubclass(hint, Enum) else parsed)
 
 
-def values_of(instance) -> dict[str, Any]:
+def values_of(instance: object) -> dict[str, Any]:
     """Field name -> plain value (Enums as their strings) of a settings dataclass instance."""
+    cls: type = type(instance)  # as in check_fields
     return {name: (getattr(instance, name).value if isinstance(getattr(instance, name), Enum) else getattr(instance, name))
-            for name, *_ in _fields(type(instance))}
+            for name, *_ in _fields(cls)}
 
 
 # -- the parameter files ---------------------------------------------------------------------------------

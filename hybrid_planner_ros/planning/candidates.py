@@ -66,7 +66,7 @@ class PlannerTables:
     @classmethod
     def build(cls, ref: Reference, vehicle: VehicleParams, config: PlannerConfig) -> "PlannerTables":
         T = config.horizon_s
-        t = config.dt_s * np.arange(1, config.n_steps + 1)
+        t = config.dt_s * np.arange(1, config.n_steps + 1, dtype=np.float64)
         tau = t / T
         blend = np.stack([
             10 * tau**3 - 15 * tau**4 + 6 * tau**5,
@@ -128,10 +128,18 @@ class Candidates:
     dkappa_ref_1pm2: FloatArray | None = None  # d kappa_ref / ds at s (n_lon, n_t) [1/m^2]
     min_s_dot_mps: float | None = None         # the config's floor of s_dot in the kinematics [m/s]
 
-    def kinematics_of(self, pick: tuple[int, int, int]) -> PathKinematics:
+    def computed_kin(self, user: str) -> PathKinematics:
+        """kin, for ``user`` (a function that reads every candidate's kinematics); ValueError when it was not computed."""
+        if self.kin is None:
+            raise ValueError(f"{user} needs the candidates' kinematics (kin), which were not computed (fused evaluation)")
+        return self.kin
+
+    def kinematics_of(self, pick: tuple[int | np.integer, int | np.integer, int | np.integer]) -> PathKinematics:
         """PathKinematics of one candidate (n_t,), from kin or computed for that row alone."""
         if self.kin is not None:
             return PathKinematics(*(getattr(self.kin, f.name)[pick] for f in fields(PathKinematics)))
+        if self.dkappa_ref_1pm2 is None or self.min_s_dot_mps is None:
+            raise ValueError("Candidates without kin need dkappa_ref_1pm2 and min_s_dot_mps to compute a candidate's kinematics")
         k_lon = pick[2]
         return frenet_kinematics(self.s_dot_mps[k_lon], self.s_ddot_mps2[k_lon], self.d_m[pick], self.d_dot_mps[pick], self.d_ddot_mps2[pick],
                                  self.kappa_ref_1pm[k_lon], self.dkappa_ref_1pm2[k_lon], self.min_s_dot_mps)

@@ -69,7 +69,7 @@ def candidate_costs(
 ) -> Costs:
     """Costs of every candidate (module doc). ``w_strat`` weights J_strat; without an IRP J_strat is 0."""
     dt = float(cands.t_s[1] - cands.t_s[0]) if cands.t_s.size > 1 else config.dt_s
-    kin = cands.kin
+    kin = cands.computed_kin("candidate_costs")
     d = cands.d_m
     inv_vref = 1.0 / cands.v_ref_mps
     rel = kin.v_mps * inv_vref - p_vel

@@ -23,8 +23,8 @@ def frenet_state_from_pose(
     values = (x_m, y_m, yaw_rad, v_mps, a_mps2)
     if not all(math.isfinite(float(v)) for v in values):
         raise ValueError(f"vehicle state must be finite, got x={x_m}, y={y_m}, yaw={yaw_rad}, v={v_mps}, a={a_mps2}")
-    s, d = ref.to_frenet(np.array([x_m]), np.array([y_m]), s_hint_m=None if s_hint_m is None else np.array([s_hint_m]))
-    s, d = float(s[0]), float(d[0])
+    s_arr, d_arr = ref.to_frenet(np.array([x_m]), np.array([y_m]), s_hint_m=None if s_hint_m is None else np.array([s_hint_m]))
+    s, d = float(s_arr[0]), float(d_arr[0])
     dpsi = yaw_rad - float(ref.heading(np.array([s]))[0])
     scale = 1.0 - float(ref.interp(ref.kappa_1pm, np.array([s]))[0]) * d
     scale = max(scale, 0.1)  # inside of a bend beyond the centre of curvature: keep finite

@@ -49,7 +49,7 @@ class Feasibility:
 
 def check_feasibility(cands: Candidates, vehicle: VehicleParams, config: PlannerConfig) -> Feasibility:
     """Run the three checks (module doc) on every candidate; returns masks, violations and sequential counts."""
-    kin = cands.kin
+    kin = cands.computed_kin("check_feasibility")
     h = 0.5 * vehicle.width_m + config.bound_margin_m
     kappa_max = vehicle.max_curvature_1pm
     curvature = (np.abs(kin.kappa_1pm).max(axis=-1) - kappa_max).ravel() / kappa_max

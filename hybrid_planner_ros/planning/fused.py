@@ -193,10 +193,13 @@ def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerC
     prm = _static_parameters(vehicle, config).copy()
     prm[_P_VEL], prm[_DT], prm[_HAS_IRP] = float(p_vel), dt, float(irp is not None)
     prm[_STRAT_SCALE] = max(cands.s_dot0_mps, config.min_s_dot_mps) * dt
-    lon = [np.ascontiguousarray(a) for a in (cands.s_dot_mps, cands.s_ddot_mps2, cands.kappa_ref_1pm, cands.dkappa_ref_1pm2,
-                                             cands.w_left_m, cands.w_right_m, 1.0 / cands.v_ref_mps, irp_offset)]
+    # Unpacked by name (not *list) so that the type checker sees evaluate_pool's 14 arguments.
+    s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, offset = (np.ascontiguousarray(a) for a in (
+        cands.s_dot_mps, cands.s_ddot_mps2, cands.kappa_ref_1pm, cands.dkappa_ref_1pm2, cands.w_left_m, cands.w_right_m,
+        1.0 / cands.v_ref_mps, irp_offset))
     curvature, bounds, acceleration, performance, strategy = evaluate_pool(
-        *lon, d, cands.d_dot_mps.reshape(shape), cands.d_ddot_mps2.reshape(shape), np.ascontiguousarray(along), np.ascontiguousarray(d_opp), prm)
+        s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, offset,
+        d, cands.d_dot_mps.reshape(shape), cands.d_ddot_mps2.reshape(shape), np.ascontiguousarray(along), np.ascontiguousarray(d_opp), prm)
     if irp is None:
         strategy = np.zeros_like(performance)
     total = performance + w_strat * strategy if w_strat else performance

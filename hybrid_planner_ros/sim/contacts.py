@@ -18,6 +18,7 @@ overlap_m is the separating-axis penetration depth at that step (sim.geometry).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Any
 
 CONTACT_LOOKBACK_S = 0.5  # window of ContactEvent.*_d_change_m [s]: part of the record's definition, not a setting
 
@@ -59,4 +60,6 @@ class ContactEvent:
     def from_dict(cls, values: dict) -> "ContactEvent":
         """The event of ``as_dict`` (other keys are ignored)."""
         names = cls.__dataclass_fields__
-        return cls(**{k: (int(v) if k == "other_index" else float(v)) for k, v in values.items() if k in names})
+        # Any: each field's own type (other_index int, the rest float), which one dict type cannot say.
+        typed: dict[str, Any] = {k: (int(v) if k == "other_index" else float(v)) for k, v in values.items() if k in names}
+        return cls(**typed)

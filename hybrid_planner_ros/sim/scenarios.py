@@ -204,7 +204,9 @@ def load_scenario_settings(path: str | Path | None = None) -> ScenarioSettings:
         unknown = sorted(set(values) - set(known))
         if unknown:
             raise ConfigError(f"{file}: unknown scenarios.{key} keys {unknown}")
-        parts[key] = cls(**{k: (int(v) if known[k].type in ("int", int) else float(v)) for k, v in values.items()})
+        # Any: each field's own type (int or float), which one dict type cannot say.
+        typed: dict[str, Any] = {k: (int(v) if known[k].type in ("int", int) else float(v)) for k, v in values.items()}
+        parts[key] = cls(**typed)
     if body:
         raise ConfigError(f"{file}: unknown scenario groups {sorted(body)}")
     return ScenarioSettings(**parts)

@@ -200,11 +200,15 @@ class Simulator:
                 raise ValueError(f"policy of agent {i} returned {type(result).__name__}, expected PlanResult or Trajectory")
             self._trajectories[i] = trajectory
             self._plan_time_s[i] = self.time_s
-        lengths = {tr.n_points for tr in self._trajectories}
+        planned = [tr for tr in self._trajectories if tr is not None]
+        if len(planned) < len(self._trajectories):
+            raise RuntimeError("an agent has no plan after replanning (the first step plans for every agent)")
+        lengths = {tr.n_points for tr in planned}
         if len(lengths) > 1:
             m = self.config.trajectory_points
-            self._trajectories = [tr if tr.n_points == m else tr.resampled(m) for tr in self._trajectories]
-        self._batch = TrajectoryBatch.stack(self._trajectories)
+            planned = [tr if tr.n_points == m else tr.resampled(m) for tr in planned]
+            self._trajectories = list(planned)
+        self._batch = TrajectoryBatch.stack(planned)
         self._force_replan[:] = False
 
     # -- one step -------------------------------------------------------------------------------------
@@ -220,20 +224,23 @@ class Simulator:
             due[:] = True
         if due.any():
             self._replan(due)
+        batch = self._batch
+        if batch is None:
+            raise RuntimeError("no plans to follow (the first step plans for every agent)")
         elapsed = self.time_s - self._plan_time_s
         s_prev = self.s_m
         if cfg.tracking is TrackingMode.KINEMATIC:
-            steer, accel = tracking_commands(self.states, self._batch, elapsed, self.params, cfg.controller, dt)
+            steer, accel = tracking_commands(self.states, batch, elapsed, self.params, cfg.controller, dt)
             if ego_command is not None:
                 steer[cfg.ego_index], accel[cfg.ego_index] = ego_command
             self.states = step_bicycle(self.states, steer, accel, self.params, dt)
             s, d = ref.to_frenet(self.states.x_m, self.states.y_m, s_hint_m=s_prev + self.states.v_mps * dt)
             self._frenet_from_plan[:] = False
         else:
-            x, y, yaw, v, a = self._batch.sample_map(elapsed + dt)
+            x, y, yaw, v, a = batch.sample_map(elapsed + dt)
             self.states = self.states.with_values(x_m=x, y_m=y, yaw_rad=wrap_angle(yaw), v_mps=np.maximum(v, 0.0), a_mps2=a)
-            frenet = self._batch.sample_frenet(elapsed + dt)
-            has = self._batch.has_frenet
+            frenet = batch.sample_frenet(elapsed + dt)
+            has = batch.has_frenet
             s_hint = np.where(has, np.nan_to_num(frenet[0]), s_prev + self.states.v_mps * dt)
             s_pose, d_pose = ref.to_frenet(x, y, s_hint_m=s_hint)
             s = np.where(has, np.mod(np.nan_to_num(frenet[0]), ref.length_m), s_pose)
@@ -272,7 +279,7 @@ class Simulator:
         self.s_m, self.d_m = s, d
         return off
 
-    def _pair_poses(self) -> tuple[FloatArray, ...]:
+    def _pair_poses(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         i, j = self._pairs
         st = self.states
         return st.x_m[i], st.y_m[i], st.yaw_rad[i], st.x_m[j], st.y_m[j], st.yaw_rad[j]

@@ -45,7 +45,8 @@ def cmd_raceline(args: argparse.Namespace) -> int:
 
 def cmd_laptimes(args: argparse.Namespace) -> int:
     vehicle = load_vehicle(args.vehicle)
-    report = {"vehicle": vehicle.name, "required_edge_distance_m": 0.5 * vehicle.width_m + SAFE_CLEARANCE_M, "tracks": {}}
+    tracks: dict[str, dict[str, dict[str, float]]] = {}
+    report = {"vehicle": vehicle.name, "required_edge_distance_m": 0.5 * vehicle.width_m + SAFE_CLEARANCE_M, "tracks": tracks}
     for name in args.track or vendored_track_names():
         entry = {}
         for kind in ("tum", "safe") if is_vendored(name) else ("safe",):
@@ -58,7 +59,7 @@ def cmd_laptimes(args: argparse.Namespace) -> int:
                 "v_min_mps": round(float(ref.v_ref_mps.min()), 2),
                 "v_max_mps": round(float(ref.v_ref_mps.max()), 2),
             }
-        report["tracks"][ref.name] = entry
+        tracks[ref.name] = entry
     text = json.dumps(report, indent=2)
     print(text)
     if args.json:

@@ -18,7 +18,7 @@ def centre_reference(centerline: Centerline, ds_m: float = 1.0) -> Reference:
     """The centre line as a Reference whose w_left / w_right are the track widths (v_ref unused, zero)."""
     cx, cy, yaw, kappa, length = resample_closed_curve(centerline.x_m, centerline.y_m, ds_m)
     n = cx.size
-    s = np.arange(n) * (length / n)
+    s = np.arange(n, dtype=np.float64) * (length / n)
     zeros = np.zeros(n)
     plain = Reference("centre", s, cx, cy, yaw, kappa, zeros, zeros, zeros, length)
     # Widths are given at the data points: place them at their arc length and interpolate periodically.

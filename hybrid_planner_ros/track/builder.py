@@ -39,7 +39,7 @@ def build_reference(name: str, centerline: Centerline, raceline_xy: FloatArray, 
     w_left, w_right = np.maximum(w_left, 0.0), np.maximum(w_right, 0.0)
     ds = length / x.size
     v_ref = speed_profile(kappa, ds, vehicle)
-    return Reference(name, np.arange(x.size) * ds, x, y, yaw, kappa, w_left, w_right, v_ref, length, spec=spec)
+    return Reference(name, np.arange(x.size, dtype=np.float64) * ds, x, y, yaw, kappa, w_left, w_right, v_ref, length, spec=spec)
 
 
 def load_track(
