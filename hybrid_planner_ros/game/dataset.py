@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,7 +44,7 @@ class GameDataset:
         if not (np.isfinite(self.length_m) and self.length_m > 0.0):
             raise ValueError(f"GameDataset.length_m must be > 0, got {self.length_m}")
         batch = int(np.asarray(self.rows["s_m"]).shape[0])
-        shapes = {k: (batch, N_AGENTS) for k in ROW_AGENT_KEYS + ("progress_m",)}
+        shapes: dict[str, tuple[int, ...]] = {k: (batch, N_AGENTS) for k in ROW_AGENT_KEYS + ("progress_m",)}
         shapes["theta"] = (batch, N_AGENTS, N_THETA)
         shapes["episode"] = (batch,)
         frozen = {}
@@ -121,8 +121,10 @@ class GameDataset:
         if file.suffix != ".npz":
             file = file.with_name(file.name + ".npz")
         file.parent.mkdir(parents=True, exist_ok=True)
+        # Any: typed as a Mapping, **rows could hold savez's allow_pickle (bool) for mypy; its keys are ROW_KEYS.
+        rows: dict[str, Any] = dict(self.rows)
         np.savez_compressed(file, format_version=np.array(DATASET_VERSION), track=np.array(self.track),
-                            length_m=np.array(self.length_m), lookahead_m=np.array(self.lookahead_m), **self.rows)
+                            length_m=np.array(self.length_m), lookahead_m=np.array(self.lookahead_m), **rows)
         return file
 
     @classmethod

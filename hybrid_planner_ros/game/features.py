@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from hybrid_planner_ros.game.irp import THETA_HIGH, THETA_LOW, THETA_NAMES
 from hybrid_planner_ros.laps import wrap_gap
@@ -158,7 +158,7 @@ class Normaliser:
                    float(data["target_offset_m"]), float(data["target_scale_m"]))
 
 
-def _agent_array(name: str, value: object, batch: int | None = None) -> FloatArray:
+def _agent_array(name: str, value: ArrayLike, batch: int | None = None) -> FloatArray:
     try:
         array = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):
@@ -174,7 +174,7 @@ def _agent_array(name: str, value: object, batch: int | None = None) -> FloatArr
     return array
 
 
-def _theta_array(value: object, batch: int) -> FloatArray:
+def _theta_array(value: ArrayLike, batch: int) -> FloatArray:
     array = np.array(value, dtype=np.float64)
     if array.ndim == 2:
         array = array[None]

@@ -134,7 +134,7 @@ class GuidanceEngine:
         """The IRP for the newest states with the last theta* (no ascent; the warm start is left as it is):
         what a tick between two solves publishes. Without a theta* yet, or after a fallback, a full ``step``."""
         last = self._last
-        if last is None or last.theta is None or time_s < self._last_time_s:
+        if last is None or last.theta is None or self._last_time_s is None or time_s < self._last_time_s:
             return self.step(time_s, ego, opponents, opponents_time_s)
         start = time.perf_counter()
         selected = self.select_opponents(ego, opponents, time_s, opponents_time_s)

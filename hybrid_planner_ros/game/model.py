@@ -59,8 +59,8 @@ def block_diagonal_potential(values: Sequence[nn.Sequential]) -> nn.Sequential:
     potential = mlp(in_dim, [N_AGENTS * l.out_features for l in layers[0][:-1]])
     with torch.no_grad():
         for depth, target in enumerate(linear_layers(potential)):
-            weights = [lay[depth].weight for lay in layers]
-            biases = [lay[depth].bias for lay in layers]
+            weights: list[torch.Tensor] = [lay[depth].weight for lay in layers]
+            biases: list[torch.Tensor] = [lay[depth].bias for lay in layers]
             if depth == 0:
                 target.weight.copy_(torch.cat(weights, dim=0))
                 target.bias.copy_(torch.cat(biases))
@@ -98,14 +98,21 @@ class GameModel:
     def width(self) -> int:
         return self.layout.width
 
+    def value_networks(self) -> list[nn.Sequential]:
+        """The value networks (mlp stacks) as a list; TypeError for another kind of module."""
+        nets = [v for v in self.values if isinstance(v, nn.Sequential)]
+        if len(nets) != len(self.values):
+            raise TypeError("GameModel.values must hold nn.Sequential value networks")
+        return nets
+
     @classmethod
     def create(cls, layout: FeatureLayout = FeatureLayout(), normaliser: Normaliser | None = None, seed: int = 0,
                info: dict | None = None) -> "GameModel":
         """Randomly initialised value networks (torch.manual_seed(seed)) and their block-diagonal potential."""
         torch.manual_seed(seed)
-        values = nn.ModuleList([mlp(layout.width, VALUE_HIDDEN) for _ in range(N_AGENTS)])
+        nets = [mlp(layout.width, VALUE_HIDDEN) for _ in range(N_AGENTS)]
         norm = normaliser if normaliser is not None else Normaliser.identity(layout.width)
-        return cls(layout, norm, values, block_diagonal_potential(list(values)), dict(info or {}))
+        return cls(layout, norm, nn.ModuleList(nets), block_diagonal_potential(nets), dict(info or {}))
 
     def with_potential(self, potential: nn.Sequential, info: dict | None = None) -> "GameModel":
         """A copy holding ``potential`` (and ``info`` merged into the training info)."""
@@ -170,7 +177,7 @@ class GameModel:
             value_states, potential_state = blob["values"], blob["potential"]
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f"model file {file}: bad metadata ({err})") from None
-        scales = [normaliser.feature_mean, normaliser.feature_std, normaliser.target_offset_m, normaliser.target_scale_m]
+        scales: list[FloatArray | float] = [normaliser.feature_mean, normaliser.feature_std, normaliser.target_offset_m, normaliser.target_scale_m]
         if not all(np.all(np.isfinite(v)) for v in scales) or not np.all(np.asarray(normaliser.feature_std) > 0.0):
             raise ValueError(f"model file {file}: the normaliser has non-finite values or a standard deviation <= 0")
         expected = FeatureLayout().width

@@ -151,7 +151,7 @@ def train_value(
     info = {"value": {"iterations": iterations, "lr": lr, "batch": batch, "seed": seed, "optimizer": optimizer,
                       "momentum": momentum, "rows": len(dataset), "track": dataset.track,
                       "loss_reduction_pct": loss_reduction_pct(history)}}
-    model = GameModel(layout, normaliser, model.values, block_diagonal_potential(list(model.values)), info)
+    model = GameModel(layout, normaliser, model.values, block_diagonal_potential(model.value_networks()), info)
     return model, history
 
 
@@ -208,7 +208,7 @@ def train_potential(
         raise ValueError("train_potential needs at least 1 row")
     torch.manual_seed(seed)
     generator = torch.Generator().manual_seed(seed)
-    potential = block_diagonal_potential(list(model.values))
+    potential = block_diagonal_potential(model.value_networks())
     z = model.normalised_tensor(dataset.features())
     value_params = list(model.values.parameters())
     flags = [p.requires_grad for p in value_params]
@@ -224,7 +224,7 @@ def train_potential(
         window = smoothing_window(iterations)
         for k in range(iterations):
             idx = torch.randint(len(dataset), (batch,), generator=generator)
-            if method == "gradient":
+            if target_grads is not None:  # method == "gradient"
                 zb = z[idx].clone().requires_grad_(True)
                 (grad,) = torch.autograd.grad(potential(zb).sum(), zb, create_graph=True)
                 dphi = grad[:, theta_cols].reshape(-1, N_AGENTS, N_THETA) * dz_du
