@@ -39,6 +39,8 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-mcap-ros2-support-pip</test_depend>
+  <!-- ray: optional at run time (--ray on the batch commands), a test dependency (test/test_batch.py). -->
+  <test_depend>python3-ray-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -14,7 +14,8 @@ from conftest import REPO
 ROSDEP_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "scipy": "python3-scipy", "PyYAML": "python3-yaml",
                "matplotlib": "python3-matplotlib", "torch": "python3-torch", "rosbags": "python3-rosbags-pip",
                "osqp": "python3-osqp-pip", "mcap": "python3-mcap-pip", "pytest": "python3-pytest",
-               "hypothesis": "python3-hypothesis", "mcap-ros2-support": "python3-mcap-ros2-support-pip"}
+               "hypothesis": "python3-hypothesis", "mcap-ros2-support": "python3-mcap-ros2-support-pip",
+               "ray": "python3-ray-pip"}
 OWN = {"hybrid_planner_ros", "conftest"}
 
 

@@ -38,6 +38,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.batch import backend_text, check_workers, run_jobs
 from hybrid_planner_ros.progress import Progress
 from hybrid_planner_ros.jsonfiles import write_json_atomic
 from hybrid_planner_ros.eval.contacts import guidance_at
@@ -261,12 +262,12 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
 
 def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], context: EvalContext, seed: int = 0, workers: int = 2,
                cache_dir: str | Path = "runs/eval", force: bool = False, progress: bool = True, checkpoint_every: int = 20,
-               log: Callable[[str], None] | None = None, cached_only: bool = False) -> dict | None:
+               log: Callable[[str], None] | None = None, cached_only: bool = False, ray_address: str | None = None) -> dict | None:
     """Run (or load from the cache) one configuration on ``scenarios``; returns the cache document
     {key, settings, complete, wall_time_s, cached, episodes: [entry, ...] in set order}. With ``cached_only``
-    nothing runs: the document if the cache is complete, else None."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    nothing runs: the document if the cache is complete, else None. Episodes run on ``workers`` local
+    processes or on the Ray cluster at ``ray_address`` (hybrid_planner_ros.batch); the results are the same."""
+    check_workers(workers)
     key, settings = cache_key(spec, context, scenarios, seed)
     path = Path(cache_dir) / study / f"{spec.name}.json"
     done: dict[int, dict] = {}
@@ -289,7 +290,7 @@ def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], contex
     seeds = episode_seeds(len(scenarios), seed)
     jobs = [(k, sc, s, spec, context) for k, (sc, s) in enumerate(zip(scenarios, seeds)) if k not in done]
     if log:
-        log(f"{study}/{spec.name}: running {len(jobs)} of {len(scenarios)} episodes on {min(workers, len(jobs))} worker(s)")
+        log(f"{study}/{spec.name}: running {len(jobs)} of {len(scenarios)} episodes on {backend_text(min(workers, len(jobs)), ray_address)}")
     meter = Progress(len(scenarios), len(done), f"hybrid-eval: [{study}/{spec.name}]", progress)
     start = time.perf_counter()
 
@@ -302,22 +303,10 @@ def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], contex
 
     warm_caches(context, [spec])
     new = 0
-    if workers == 1 or len(jobs) <= 1:
-        for job in jobs:
-            entry = run_episode_job(job)
-            done[entry["index"]] = entry
-            new += 1
-            meter.update()
-            if new % checkpoint_every == 0:
-                save(False)
-    else:
-        from hybrid_planner_ros.sim.runner import worker_pool  # fork unless rclpy is loaded
-
-        with worker_pool(min(workers, len(jobs))) as pool:
-            for entry in pool.imap_unordered(run_episode_job, jobs, chunksize=1):
-                done[entry["index"]] = entry
-                new += 1
-                meter.update()
-                if new % checkpoint_every == 0:
-                    save(False)
+    for entry in run_jobs(run_episode_job, jobs, workers, ray_address):
+        done[entry["index"]] = entry
+        new += 1
+        meter.update()
+        if new % checkpoint_every == 0:
+            save(False)
     return save(True)

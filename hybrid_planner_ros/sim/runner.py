@@ -8,7 +8,6 @@ builds sampling-planner policies (one planner per process, cached).
 
 from __future__ import annotations
 
-import multiprocessing
 import time
 from dataclasses import dataclass
 from functools import lru_cache
@@ -18,6 +17,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from hybrid_planner_ros.assets import cached_reference, cached_vehicle
+from hybrid_planner_ros.batch import check_workers, run_jobs
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.planning.planner import SamplingPlanner
 from hybrid_planner_ros.sim.config import SimConfig
@@ -53,26 +53,6 @@ class BaselinePolicyFactory:
         ]
 
 
-def process_context():
-    """multiprocessing context for episode workers: fork (workers share the parent's cached track and
-    planner) unless rclpy is loaded in this process. Forking a process whose DDS threads hold locks can
-    deadlock the child, so then (e.g. in a test session that also ran nodes) workers are spawned."""
-    import sys
-
-    methods = multiprocessing.get_all_start_methods()
-    use_fork = "fork" in methods and not any(name == "rclpy" or name.startswith("rclpy.") for name in sys.modules)
-    return multiprocessing.get_context("fork" if use_fork else "spawn")
-
-
-def worker_pool(processes: int):
-    """A pool of episode workers (``process_context``), each pinned to one math thread at its start. A
-    forked child of a parent whose torch ran on its OpenMP pool hangs in its first parallel torch call
-    (seen loading the game model in a worker of a test session); with one thread torch never enters it."""
-    from hybrid_planner_ros.threads import pin_threads
-
-    return process_context().Pool(processes=processes, initializer=pin_threads, initargs=(1, True))
-
-
 def episode_seeds(n_episodes: int, seed: int) -> list[int]:
     """Deterministic per-episode seeds: the first word of each child of SeedSequence(seed)."""
     return [int(child.generate_state(1)[0]) for child in np.random.SeedSequence(seed).spawn(n_episodes)]
@@ -92,26 +72,22 @@ def _run_one_timed(job) -> tuple[EpisodeResult, float]:
 
 def run_timed_episodes(
     scenarios: Sequence[Scenario], policy_factory: Callable[[Scenario], Sequence[Policy]], config: SimConfig | None = None,
-    workers: int = 2, seed: int = 0,
+    workers: int = 2, seed: int = 0, ray_address: str | None = None,
 ) -> list[tuple[EpisodeResult, float]]:
     """``run_episodes`` with each episode's own wall time in its worker [ms] (the results are the same)."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    check_workers(workers)
     config = config if config is not None else SimConfig()
     jobs = [(sc, policy_factory, config, s) for sc, s in zip(scenarios, episode_seeds(len(scenarios), seed))]
-    if workers == 1 or len(jobs) <= 1:
-        return [_run_one_timed(job) for job in jobs]
-    with worker_pool(min(workers, len(jobs))) as pool:
-        return pool.map(_run_one_timed, jobs, chunksize=1)
+    return list(run_jobs(_run_one_timed, jobs, workers, ray_address, ordered=True))
 
 
 def run_episodes(
     scenarios: Sequence[Scenario], policy_factory: Callable[[Scenario], Sequence[Policy]], config: SimConfig | None = None,
-    workers: int = 2, seed: int = 0,
+    workers: int = 2, seed: int = 0, ray_address: str | None = None,
 ) -> list[EpisodeResult]:
-    """Run every scenario (in order of the input) over ``workers`` processes (1: in this process).
+    """Run every scenario (in order of the input) over ``workers`` processes (1: in this process) or on the
+    Ray cluster at ``ray_address`` (hybrid_planner_ros.batch).
 
-    Results are the same for any number of workers. Workers are forked where the platform allows it
-    (the parent's cached track and planner are then shared), else spawned.
+    Results are the same for any number of workers and either backend.
     """
-    return [result for result, _ in run_timed_episodes(scenarios, policy_factory, config, workers, seed)]
+    return [result for result, _ in run_timed_episodes(scenarios, policy_factory, config, workers, seed, ray_address)]

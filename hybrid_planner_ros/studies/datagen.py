@@ -26,8 +26,8 @@ collision and off-track speed penalties. ``features.make_rows`` builds them (kap
 Output folder: ``shard_XXXX.npz`` (``GameDataset``, ``shard_size`` consecutive episodes each), ``manifest.json``
 (settings, seeds, counts, wall times) and ``progress.log``. A run skips shards that already load as valid
 shards of the expected episodes, so an interrupted run resumes and gives the same data. Workers: local
-processes (``workers``) or a Ray cluster (``ray_address``; ray imported only then); the per-episode work is
-a pure function of (settings, k), so both give identical shards.
+processes (``workers``) or a Ray cluster (``ray_address``), through hybrid_planner_ros.batch; the per-episode
+work is a pure function of (settings, k), so both give identical shards.
 """
 
 from __future__ import annotations
@@ -37,11 +37,12 @@ import os
 import time
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.batch import backend_text, check_workers, run_jobs
 from hybrid_planner_ros.progress import Progress
 from hybrid_planner_ros.jsonfiles import write_json_atomic
 from hybrid_planner_ros.game.dataset import GameDataset
@@ -52,7 +53,6 @@ from hybrid_planner_ros.game.providers import FixedThetaIRP
 from hybrid_planner_ros.planning.config import load_planner_config
 from hybrid_planner_ros.sim import (CollisionMode, RandomSettings, SamplingPolicy, Simulator, cached_planner, cached_reference, cached_vehicle,
                                     episode_seeds, load_sim_config, randomized_scenarios)
-from hybrid_planner_ros.sim.runner import worker_pool  # fork unless rclpy is loaded
 
 # The manifest's format id, as first written (when this module lived in game/): kept so old manifests match.
 MANIFEST_FORMAT = "hybrid_planner_ros.game.datagen"
@@ -278,31 +278,6 @@ def _check_manifest(out_dir: Path, settings: DatagenSettings) -> dict | None:
     return manifest
 
 
-def _local_results(jobs: list[tuple[DatagenSettings, int]], workers: int) -> Iterator[EpisodeRows]:
-    if workers == 1 or len(jobs) <= 1:
-        for job in jobs:
-            yield _simulate_job(job)
-        return
-
-    with worker_pool(min(workers, len(jobs))) as pool:
-        yield from pool.imap_unordered(_simulate_job, jobs, chunksize=1)
-
-
-def _ray_results(jobs: list[tuple[DatagenSettings, int]], address: str) -> Iterator[EpisodeRows]:
-    try:
-        import ray
-    except ImportError:
-        raise RuntimeError("--ray needs the 'ray' package (pip install 'ray[default]'), which is not installed") from None
-    if not ray.is_initialized():
-        ray.init(address=address, ignore_reinit_error=True)
-    remote = ray.remote(_simulate_job)
-    pending = [remote.remote(job) for job in jobs]
-    while pending:
-        ready, pending = ray.wait(pending, num_returns=1)
-        for ref in ready:
-            yield ray.get(ref)
-
-
 def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, ray_address: str | None = None,
              progress: bool = True, log: Callable[[str], None] | None = None) -> dict:
     """Generate (or resume) the dataset of ``settings`` into ``out_dir`` (module doc); returns the manifest.
@@ -310,8 +285,7 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
     workers: local processes (1: this process); ray_address: run the episodes on that Ray cluster instead;
     progress: a progress bar / line on stderr. Shards that exist and are valid are skipped.
     """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    check_workers(workers)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     previous = _check_manifest(out, settings)
@@ -320,7 +294,7 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
     episodes_done = sum(len(settings.shard_episodes(k)) for k in done_shards)
     tracker = Progress(settings.episodes, episodes_done, "hybrid-train data:", progress, out / PROGRESS_LOG)
     say = log or (lambda msg: None)
-    backend = f"ray {ray_address}" if ray_address else f"{workers} local worker(s)"
+    backend = backend_text(workers, ray_address)
     tracker.log(f"start: {settings.episodes} episodes in {settings.n_shards} shards, {len(done_shards)} shard(s) valid already "
                 f"({episodes_done} episodes), {len(todo)} to run on {backend}")
     say(f"{len(done_shards)} of {settings.n_shards} shards exist and are valid; running {len(todo)} on {backend}")
@@ -336,7 +310,7 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
     pending: dict[int, dict[int, EpisodeRows]] = {k: {} for k in todo}
     summary = {"collision_events": 0, "offtrack_events": 0, "fallbacks": 0}
     start = time.perf_counter()
-    results = _ray_results(jobs, ray_address) if ray_address else _local_results(jobs, workers)
+    results = run_jobs(_simulate_job, jobs, workers, ray_address)
     for item in results:
         shard = item.episode // settings.shard_size
         pending[shard][item.episode] = item

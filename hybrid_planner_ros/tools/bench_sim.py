@@ -28,6 +28,7 @@ def bench_sim(args: argparse.Namespace) -> dict:
     workers = int(getattr(args, "workers", 1) or 1)
     seed = int(getattr(args, "seed", 0) or 0)
     track = getattr(args, "track", "YasMarina") or "YasMarina"
+    ray_address = getattr(args, "ray", None)
     if episodes < 1 or duration <= 0.0 or workers < 1:
         raise ValueError(f"episodes and workers must be >= 1 and duration > 0, got {episodes}, {workers}, {duration}")
 
@@ -38,9 +39,10 @@ def bench_sim(args: argparse.Namespace) -> dict:
     config = SimConfig()
     n_agents = scenarios[0].n_agents
     out = {"name": "sim", "track": track, "episodes": episodes, "agents": n_agents, "duration_s": duration,
-           "workers": workers, "dt_s": config.dt_s, "replan_period_s": config.replan_period_s, "tracking": config.tracking.value}
+           "workers": workers, "backend": "ray" if ray_address else "local",
+           "dt_s": config.dt_s, "replan_period_s": config.replan_period_s, "tracking": config.tracking.value}
     start = time.perf_counter()
-    timed = run_timed_episodes(scenarios, factory, config, workers=workers, seed=seed)
+    timed = run_timed_episodes(scenarios, factory, config, workers=workers, seed=seed, ray_address=ray_address)
     wall_ms = (time.perf_counter() - start) * 1e3
     results = [r for r, _ in timed]
     out.update(summarize_ms([ms for _, ms in timed]))

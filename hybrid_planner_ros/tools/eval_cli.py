@@ -98,7 +98,8 @@ class Session:
 
         context = replace(self.context, **context_changes) if context_changes else self.context
         doc = run_config(study, spec, scenarios, context, seed=self.args.seed, workers=self.args.workers, cache_dir=self.args.cache,
-                         force=self.args.force and not cached_only, progress=not self.args.quiet, log=_say, cached_only=cached_only)
+                         force=self.args.force and not cached_only, progress=not self.args.quiet, log=_say, cached_only=cached_only,
+                         ray_address=self.args.ray)
         if doc is not None:
             self.walls[f"{study}/{spec.name}"] = doc["wall_time_s"]
         return doc
@@ -388,6 +389,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="first N episodes of the randomized set; beyond its size in config/scenarios.yaml, a set of N (default 200)")
     parser.add_argument("--duration", type=float, default=0.0, help="override every episode's duration [s] (0: the scenario's)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument("--ray", metavar="ADDRESS", default=None,
+                        help="run the episodes on the Ray cluster at ADDRESS (e.g. 10.0.0.5:6379 or auto) instead of local workers")
     parser.add_argument("--guidance", choices=("game", "fixed"), default="game",
                         help="game: GameIRP with --model; fixed: FixedThetaIRP with --fixed-theta (preliminary)")
     parser.add_argument("--model", default=DEFAULT_MODEL, help=f"game model file (default {DEFAULT_MODEL})")
