@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import shutil
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +46,7 @@ def open_reader(path: str | Path) -> Reader:
     return reader
 
 
-def read_messages(path: str | Path, topics: list[str] | None = None):
+def read_messages(path: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, str, int, bytes]]:
     """Yield (topic, msgtype, timestamp_ns, raw CDR bytes) in log-time order."""
     reader = open_reader(path)
     try:

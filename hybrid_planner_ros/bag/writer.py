@@ -104,35 +104,38 @@ class SplitBagWriter:
             raise ValueError(f"unknown message type {spec.msgtype!r} for topic {spec.name}")
         self.topics[spec.name] = spec
         if self._writer is not None:
-            self._add_connection(spec)
+            self._add_connection(self._writer, spec)
 
-    def _add_connection(self, spec: TopicSpec) -> None:
-        self._connections[spec.name] = self._writer.add_connection(
+    def _add_connection(self, writer: Writer, spec: TopicSpec) -> None:
+        self._connections[spec.name] = writer.add_connection(
             spec.name, spec.msgtype, typestore=self.typestore, serialization_format="cdr", offered_qos_profiles=[spec.qos]
         )
 
-    def _open(self) -> None:
+    def _open(self) -> Writer:
+        """Open the next bag of the split; returns its writer (also in _writer)."""
         path = self._split_path(len(self.paths))
         path.parent.mkdir(parents=True, exist_ok=True)
-        self._writer = _Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self._writer.open()
+        writer = self._writer = _Rosbag2Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        writer.open()
         self.paths.append(path)
         self._connections = {}
         for spec in self.topics.values():
-            self._add_connection(spec)
+            self._add_connection(writer, spec)
         self._split_bytes = 0
         self._split_start_ns = None
+        return writer
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Append one serialized message (the topic must have been added)."""
-        if self._writer is None:
-            self._open()
+        writer = self._writer
+        if writer is None:
+            writer = self._open()
         elif self.splitting and self._split_full(timestamp_ns):
-            self._finish()
-            self._open()
+            self._finish(writer)
+            writer = self._open()
         if self._split_start_ns is None:
             self._split_start_ns = timestamp_ns
-        self._writer.write(self._connections[topic], int(timestamp_ns), bytes(data))
+        writer.write(self._connections[topic], int(timestamp_ns), bytes(data))
         self._split_bytes += len(data)
         self.message_count += 1
 
@@ -153,13 +156,13 @@ class SplitBagWriter:
             storage.close_chunk()
         storage.bio.flush()
 
-    def _finish(self) -> None:
-        """Close the open bag; its metadata.yaml names the distribution as rosbag2 does (rosbags writes its own name)."""
-        self._writer.close()
+    def _finish(self, writer: Writer) -> None:
+        """Close the open bag (``writer``); its metadata.yaml names the distribution as rosbag2 does (rosbags writes its own name)."""
+        writer.close()
         metadata = self.paths[-1] / "metadata.yaml"
         metadata.write_text(metadata.read_text().replace("ros_distro: rosbags", f"ros_distro: {ROS_DISTRO}"))
 
     def close(self) -> None:
         if self._writer is not None:
-            self._finish()
+            self._finish(self._writer)
             self._writer = None

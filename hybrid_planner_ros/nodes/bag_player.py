@@ -14,8 +14,10 @@ import sys
 import time
 
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from geometry_msgs.msg import TransformStamped
+from rosbags.interfaces import ConnectionExtRosbag2
 from rosgraph_msgs.msg import Clock
 from tf2_msgs.msg import TFMessage
 
@@ -44,7 +46,7 @@ class BagPlayer(Node):
                                      "once every played topic has a subscriber [s]", 0.0, 3600.0)
         self.linger_s = declare(self, "bag_player", "linger_s", "wall time to stay up after the last message (latched topics reach late "
                                 "subscribers) [s]", 0.0, 3600.0)
-        self.ended_at = None
+        self.ended_at: float | None = None
         if not self.bag:
             raise NodeStartupError("parameter 'bag' is required (a rosbag2 folder)")
         if not self.rate > 0:
@@ -60,12 +62,14 @@ class BagPlayer(Node):
         self.exclude = {t for t in exclude if t}
         self.topics = [c for c in connections if (not self.include or c.topic in self.include) and c.topic not in self.exclude]
         self.has_clock = any(c.topic == "/clock" for c in self.topics)
-        self.publishers_by_topic = {}
+        self.publishers_by_topic: dict[str, Publisher] = {}
         for conn in self.topics:
             try:
                 cls = message_class(conn.msgtype)
             except (ImportError, AttributeError, ValueError):
                 raise NodeStartupError(f"{self.bag}: topic {conn.topic} has type {conn.msgtype}, which is not installed") from None
+            if not isinstance(conn.ext, ConnectionExtRosbag2):  # what a rosbag2 reader's connections have
+                raise NodeStartupError(f"{self.bag}: topic {conn.topic} is not a rosbag2 connection")
             qos_list = conn.ext.offered_qos_profiles
             latched = bool(qos_list) and qos_list[0].durability.name == "TRANSIENT_LOCAL"
             qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
@@ -82,7 +86,7 @@ class BagPlayer(Node):
 
     def restart(self) -> None:
         self.messages = read_messages(self.bag, [c.topic for c in self.topics])
-        self.pending = None
+        self.pending: tuple[str, str, int, bytes] | None = None  # the next message, once read
         self.start_ns = self.bag_start_ns + int(self.start_offset_s * 1e9)
         self.wall_start = time.monotonic() + (self.start_delay_s if self.published == 0 else 0.0)
 
@@ -112,6 +116,8 @@ class BagPlayer(Node):
             t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q.x, q.y, q.z, q.w
             transforms.append(t)
         if transforms:
+            if self.tf_pub is None:
+                raise RuntimeError("publish_tf without a /tf publisher (there is one where the bag has no /tf and publish_tf is set)")
             self.tf_pub.publish(TFMessage(transforms=transforms))
 
     def tick(self) -> None:

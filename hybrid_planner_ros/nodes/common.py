@@ -8,7 +8,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, TypeVar
 
 import rclpy
 from nav_msgs.msg import Odometry
@@ -23,6 +23,8 @@ from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.frames import FrameTree
 from hybrid_planner_ros.nodes.conversions import WrongFrameError, pose_from_odometry
 from hybrid_planner_ros.settings import ParamSpec, build, node_defaults, specs
+
+NodeT = TypeVar("NodeT", bound=Node)  # run_node: the factory's node is the one its body gets
 
 # How often a node that holds a state for its inputs re-checks whether the wait ran out (only while it holds one).
 WAIT_CHECK_S = 0.005
@@ -156,8 +158,8 @@ class NodeStartupError(RuntimeError):
     """Raised in a node's constructor for a bad configuration; main() prints it as one line and exits 1."""
 
 
-def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = None,
-             body: Callable[[Node], None] | None = None) -> int:
+def run_node(name: str, factory: Callable[[], NodeT], args: list[str] | None = None,
+             body: Callable[[NodeT], None] | None = None) -> int:
     """Jazzy idiom: init, construct, spin until shutdown (or run ``body(node)``), destroy; startup errors
     become one line + exit 1."""
     # rclpy's own SIGINT handler shuts the context down and then chains to Python's; a KeyboardInterrupt
@@ -165,7 +167,7 @@ def run_node(name: str, factory: Callable[[], Node], args: list[str] | None = No
     # part is a no-op and the shutdown alone ends the spin.
     signal.signal(signal.SIGINT, lambda *_: None)
     rclpy.init(args=args)
-    node = None
+    node: NodeT | None = None
     profile = _profiler()
     try:
         node = factory()
@@ -213,7 +215,8 @@ class WrongFrameLog:
     its last error on /diagnostics)."""
 
     def __init__(self, node: Node, noted: Callable[[str], str] = str) -> None:
-        self.node, self.noted, self.reported = node, noted, set()
+        self.node, self.noted = node, noted
+        self.reported: set[str] = set()
 
     def error(self, frame_id: str, text: str) -> None:
         if frame_id not in self.reported:
@@ -226,7 +229,7 @@ def frame_tree(node: Node) -> FrameTree:
     tree = getattr(node, "_hybrid_frame_tree", None)
     if tree is None:
         tree = FrameTree()
-        node._hybrid_frame_tree = tree
+        setattr(node, "_hybrid_frame_tree", tree)  # a Node has no slot for it (read by getattr above)
 
         def on_tf(msg: TFMessage) -> None:
             for t in msg.transforms:

@@ -24,7 +24,7 @@ from std_msgs.msg import Header
 
 from hybrid_planner_ros.game.guidance import GuidanceConfig, GuidanceEngine
 from hybrid_planner_ros.game.inference import AscentConfig
-from hybrid_planner_ros.game.irp import IRPConfig
+from hybrid_planner_ros.game.irp import AgentState, IRPConfig
 from hybrid_planner_ros.game.model import GameModel
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node, subscribe_odometry
 from hybrid_planner_ros.nodes.health import Health
@@ -34,6 +34,7 @@ from hybrid_planner_ros.nodes.conversions import (
 from hybrid_planner_ros.nodes.cdr import path_cdr
 from hybrid_planner_ros.paths import default_model_path
 from hybrid_planner_ros.settings import setting
+from hybrid_planner_ros.track import Reference
 
 THROTTLE_S = 2.0
 
@@ -63,7 +64,7 @@ class IRPInference(ManagedNode):
         super().__init__("irp_inference", **kwargs)
         self.settings = NodeSettings(self, "irp_inference", IRPNodeSettings,
                                      {"guidance": GuidanceConfig, "ascent": AscentConfig, "irp": IRPConfig})
-        self.model = None
+        self.model: GameModel | None = None
         self.health = Health(self, inputs=("ego", "opponents"))
         self.health.fact("model", "not loaded (unconfigured)")
         self.start(self.settings.node.autostart)
@@ -71,7 +72,7 @@ class IRPInference(ManagedNode):
     def reset_state(self) -> None:
         self.engine: GuidanceEngine | None = None
         self.engine_version = -1
-        self.reference = None
+        self.reference: Reference | None = None
         self.ego: dict | None = None
         self.opponents: VehicleStateArray | None = None
         self.last_computed_t_s: float | None = None
@@ -111,6 +112,8 @@ class IRPInference(ManagedNode):
         """The engine for the track and the current game settings (settings swapped in after a change,
         keeping the warm start)."""
         if self.engine is None:
+            if self.reference is None:
+                raise RuntimeError("irp_inference: the guidance engine was asked for before the track arrived")
             self.engine = GuidanceEngine(self.model, self.reference, self._ascent(), self.settings["guidance"])
         elif self.engine_version != self.settings.version:
             self.engine.ascent, self.engine.config = self._ascent(), self.settings["guidance"]
@@ -122,11 +125,11 @@ class IRPInference(ManagedNode):
 
     def on_track(self, msg: Track) -> None:
         try:
-            self.reference = track_msg_to_reference(msg)
+            ref = self.reference = track_msg_to_reference(msg)
         except ValueError as err:
             self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
             return
-        self.health.fact("track", f"{self.reference.name} ({self.reference.length_m:.1f} m)")
+        self.health.fact("track", f"{ref.name} ({ref.length_m:.1f} m)")
         self.engine = None
 
     def on_opponents(self, msg: VehicleStateArray) -> None:
@@ -175,18 +178,21 @@ class IRPInference(ManagedNode):
     def compute_and_publish(self) -> None:
         if not self.active:
             return  # inactive: inputs are kept, no IRP is computed or published
-        pose = self.ego
+        pose, ref = self.ego, self.reference
+        if pose is None or ref is None:  # the callers wait for both
+            raise RuntimeError("irp_inference: an IRP was asked for before the track and an ego state arrived")
         t_s = pose["t_s"]
         if self.last_computed_t_s == t_s:
             return  # one IRP per ego state
         try:
-            ego = agent_state_from_pose(pose, self.reference)
+            ego = agent_state_from_pose(pose, ref)
         except ValueError as err:
             self.get_logger().error(self.health.noted(f"invalid ego state ({err}): no IRP"), throttle_duration_sec=THROTTLE_S)
             return
-        opponents, opponents_t_s = [], None
+        opponents: list[AgentState] = []
+        opponents_t_s: float | None = None
         if self.opponents is not None:
-            opponents, skipped = agent_states_from_msg(self.opponents, self.reference)
+            opponents, skipped = agent_states_from_msg(self.opponents, ref)
             opponents_t_s = stamp_to_s(self.opponents.header.stamp)
             if skipped:
                 self.get_logger().warn(f"ignoring opponents with invalid states: {', '.join(skipped)}", throttle_duration_sec=THROTTLE_S)
@@ -207,10 +213,10 @@ class IRPInference(ManagedNode):
             return
         stamp = s_to_stamp(t_s)
         params = StrategyParams(header=Header(frame_id=self.settings.node.frame_id, stamp=stamp))
-        if guidance.raceline_only:
+        theta = guidance.theta
+        if theta is None:  # guidance.raceline_only
             params.p_vel, params.raceline_only = 1.0, True
         else:
-            theta = guidance.theta
             params.p_vel, params.p_amp, params.p_decay, params.p_block = theta.p_vel, theta.p_amp, theta.p_decay, theta.p_block
             params.potential, params.iterations = guidance.phi, guidance.iterations
         params.solve_time_ms = (time.perf_counter() - started) * 1e3

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import sys
+from functools import partial
 
 from geometry_msgs.msg import Point, Pose, PoseArray
 from hybrid_planner_msgs.msg import VehicleState, VehicleStateArray
@@ -60,7 +61,7 @@ class OpponentAdapterNode(Node):
             if not topics:
                 raise NodeStartupError("input odometry needs odometry_topics (one Odometry topic per car)")
             for topic in topics:
-                subscribe_odometry(self, topic, self.frame_id, lambda pose, car=odometry_id(topic): self.on_car(pose, car), self.health.noted)
+                subscribe_odometry(self, topic, self.frame_id, partial(self.on_car, car=odometry_id(topic)), self.health.noted)
 
     def car_id(self, index: int) -> str:
         return self.ids[index] if index < len(self.ids) else f"opp{index + 1}"

@@ -23,6 +23,7 @@ from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import frenet_from_pose, pose_from_vehicle_state, prediction_to_msg, track_msg_to_reference
 from hybrid_planner_ros.prediction import PredictionConfig, predict_opponents
 from hybrid_planner_ros.settings import setting
+from hybrid_planner_ros.track import Reference
 
 THROTTLE_S = 2.0
 
@@ -43,7 +44,7 @@ class OpponentPredictionNode(ManagedNode):
         self.start(self.settings.node.autostart)
 
     def reset_state(self) -> None:
-        self.reference = None
+        self.reference: Reference | None = None
 
     def configure(self) -> None:
         self.create_subscription(Track, "track", self.on_track, LATCHED_QOS)

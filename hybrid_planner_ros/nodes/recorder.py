@@ -12,10 +12,12 @@ from __future__ import annotations
 import importlib
 import sys
 import time
+from functools import partial
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from hybrid_planner_ros.bag.writer import SplitBagWriter, TopicSpec, make_qos
 from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
@@ -54,7 +56,7 @@ class Recorder(Node):
             self.writer = SplitBagWriter(path, int(split_mb * 1e6), int(split_s * 1e9))
         except (FileExistsError, OSError) as err:
             raise NodeStartupError(str(err)) from None
-        self.subscriptions_by_topic = {}
+        self.subscriptions_by_topic: dict[str, Subscription | None] = {}  # None: a topic not recorded
         self.discover()
         # Wall clock: under use_sim_time the sim clock may not run yet while topics appear.
         self.create_timer(self.discovery_period_s, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -87,7 +89,7 @@ class Recorder(Node):
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
             )
             self.subscriptions_by_topic[topic] = self.create_subscription(
-                cls, topic, lambda data, topic=topic: self.on_message(topic, data), qos, raw=True
+                cls, topic, partial(self.on_message, topic), qos, raw=True
             )
 
     def on_message(self, topic: str, data: bytes) -> None:

@@ -45,8 +45,9 @@ from hybrid_planner_ros.planning.config import PlannerConfig
 from hybrid_planner_ros.planning.ego_state import is_off_track
 from hybrid_planner_ros.planning.planner import SamplingPlanner
 from hybrid_planner_ros.planning.schedule import WStratSchedule
-from hybrid_planner_ros.planning.types import FrenetState
+from hybrid_planner_ros.planning.types import IRP, FrenetState
 from hybrid_planner_ros.settings import setting
+from hybrid_planner_ros.track import Reference
 from hybrid_planner_ros.vehicle import ConfigError, load_vehicle
 
 THROTTLE_S = 2.0
@@ -94,11 +95,11 @@ class SamplingPlannerNode(ManagedNode):
         self.start(own.autostart)
 
     def reset_state(self) -> None:
-        self.reference = None
+        self.reference: Reference | None = None
         self.planner: SamplingPlanner | None = None
         self.planner_version = -1
         self.irp_msg: PathPoints | None = None
-        self.irp = None
+        self.irp: IRP | None = None
         self.strategy: StrategyParams | None = None
         self.predictions: PredictionArray | None = None
         self.opponents: VehicleStateArray | None = None
@@ -145,19 +146,25 @@ class SamplingPlannerNode(ManagedNode):
             self.planner_version = self.settings.version
         return self.planner
 
+    def track_reference(self) -> Reference:
+        """The track, for the steps of a plan (planning starts only once it is known)."""
+        if self.reference is None:
+            raise RuntimeError("sampling_planner: a plan step ran before the track arrived")
+        return self.reference
+
     # -- inputs ---------------------------------------------------------------------------------------
     def on_track(self, msg: Track) -> None:
         try:
-            self.reference = track_msg_to_reference(msg)
+            ref = self.reference = track_msg_to_reference(msg)
         except ValueError as err:
             self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
             return
-        self.health.fact("track", f"{self.reference.name} ({self.reference.length_m:.1f} m)")
+        self.health.fact("track", f"{ref.name} ({ref.length_m:.1f} m)")
         self.planner, self.irp = None, None
         self.current_planner()  # its tables take seconds on a long track: build them now, not in the first cycle
         w = self.settings["planner"].w_strat
         schedule = " with the schedule" if self.settings["schedule"].enabled else ""
-        self.get_logger().info(f"planning on track '{self.reference.name}' ({self.reference.length_m:.1f} m), "
+        self.get_logger().info(f"planning on track '{ref.name}' ({ref.length_m:.1f} m), "
                                f"{self.settings.node.mode} planner, w_strat = {w:g}{schedule}")
 
     def on_irp(self, data: bytes) -> None:
@@ -298,7 +305,7 @@ class SamplingPlannerNode(ManagedNode):
             return 0.0, None
         if self.irp is None:
             try:
-                self.irp = path_to_irp(self.irp_msg, self.reference)
+                self.irp = path_to_irp(self.irp_msg, self.track_reference())
             except ValueError as err:
                 self.get_logger().warn(f"unusable IRP ({err}): planning with w_strat = 0", throttle_duration_sec=THROTTLE_S)
                 self.irp_msg = None
@@ -314,10 +321,11 @@ class SamplingPlannerNode(ManagedNode):
         msg = self.opponents
         if msg is None or now_s - stamp_to_s(msg.header.stamp) > self.settings.node.irp_timeout_s:
             return 0.0, p_vel
-        _, others, skipped = states_to_frenet(msg, self.reference)
+        ref = self.track_reference()
+        _, others, skipped = states_to_frenet(msg, ref)
         if skipped:
             self.get_logger().warn(f"ignoring opponents with invalid states: {', '.join(skipped)}", throttle_duration_sec=THROTTLE_S)
-        situation = (state.s_m, state.s_dot_mps, [o.s_m for o in others], [o.s_dot_mps for o in others], self.reference.length_m)
+        situation = (state.s_m, state.s_dot_mps, [o.s_m for o in others], [o.s_dot_mps for o in others], ref.length_m)
         return schedule.weight(w_strat, *situation), schedule.speed_scale(p_vel, *situation)
 
     def current_p_vel(self, now_s: float) -> float:
@@ -344,8 +352,11 @@ class SamplingPlannerNode(ManagedNode):
             self.get_logger().error(self.health.noted("no valid ego state seen yet: nothing to brake from, not publishing"),
                                     throttle_duration_sec=THROTTLE_S)
             return
+        planner = self.current_planner()
+        if planner is None:
+            raise RuntimeError("sampling_planner: braking before the track arrived (there is no planner)")
         self.health.count("braking")
-        self.publish(self.current_planner().braking_trajectory(state), t_s, started)
+        self.publish(planner.braking_trajectory(state), t_s, started)
 
     def publish(self, result, t_s: float, started: float) -> None:
         stamp = s_to_stamp(t_s)

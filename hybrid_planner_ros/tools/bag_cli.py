@@ -62,7 +62,8 @@ def export_csv(path: str | Path, out_dir: str | Path) -> tuple[dict, dict]:
     removed and BagError raised (no partial export is left behind)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    files, writers, counts = {}, {}, defaultdict(int)
+    files, writers = {}, {}
+    counts: defaultdict[str, int] = defaultdict(int)
     skipped: dict[str, dict] = {}
     try:
         for topic, msgtype, timestamp, raw in read_messages(path):
@@ -335,12 +336,12 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "plot":
             print(plot_race(args.bag, args.out_png))
         elif args.command == "repair":
-            report = repair_mcap(args.source, args.output)
-            print(json.dumps({"source": str(report.source), "output": str(report.output), "messages": report.messages,
-                              "topics": report.topics, "stopped_early": report.stopped_early, "skipped_topics": report.skipped_topics},
+            repaired = repair_mcap(args.source, args.output)
+            print(json.dumps({"source": str(repaired.source), "output": str(repaired.output), "messages": repaired.messages,
+                              "topics": repaired.topics, "stopped_early": repaired.stopped_early, "skipped_topics": repaired.skipped_topics},
                              indent=2))
-            if report.skipped_topics:
-                print(f"hybrid-bag: warning: topics not recovered: {report.skipped_topics}", file=sys.stderr)
+            if repaired.skipped_topics:
+                print(f"hybrid-bag: warning: topics not recovered: {repaired.skipped_topics}", file=sys.stderr)
         elif args.command == "replan":
             from hybrid_planner_ros.tools.replan import replan_bag
 

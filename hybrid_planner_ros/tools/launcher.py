@@ -11,6 +11,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,8 @@ class DomainLease:
     """A ROS_DOMAIN_ID that no other hybrid-race (or holder of a lease) on this host uses while this lives: an
     exclusive lock on <tmp>/hybrid_planner_domains/<id>.lock, taken from ``start`` on, wrapping round.
     Released on ``close`` or when the process ends (the OS drops the lock, even after a SIGKILL)."""
+
+    _handle: TextIO | None  # the open lock file; None once closed
 
     def __init__(self, start: int, lock_dir: Path | None = None) -> None:
         lock_dir = lock_dir if lock_dir is not None else Path(tempfile.gettempdir()) / "hybrid_planner_domains"

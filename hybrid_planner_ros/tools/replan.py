@@ -66,7 +66,7 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
     try:
         executor = SingleThreadedExecutor()
         to_params = lambda d: [Parameter(k, value=v) for k, v in d.items()]  # noqa: E731
-        nodes = [
+        nodes: list[OpponentPredictionNode | IRPInference | SamplingPlannerNode] = [
             OpponentPredictionNode(parameter_overrides=to_params(sim_time)),
             IRPInference(parameter_overrides=to_params({"sync_state": True, **irp_params, **sim_time})),
             SamplingPlannerNode(parameter_overrides=to_params({"wait_for_predictions_s": timeout_s, **planner_params, **sim_time}),
@@ -77,9 +77,12 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
         track_pub = driver.create_publisher(Track, "/track", LATCHED_QOS)
         state_pub = driver.create_publisher(VehicleState, "/ego/state", LATEST_QOS)
         opp_pub = driver.create_publisher(VehicleStateArray, "/opponents", LATEST_QOS)
-        answers = {}
-        driver.create_subscription(Trajectory, TRAJECTORY_TOPIC, lambda m: answers.__setitem__((m.header.stamp.sec, m.header.stamp.nanosec), m),
-                                   LATEST_QOS)
+        answers: dict[tuple[int, int], Trajectory] = {}
+
+        def on_trajectory(m: Trajectory) -> None:
+            answers[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+
+        driver.create_subscription(Trajectory, TRAJECTORY_TOPIC, on_trajectory, LATEST_QOS)
         for node in nodes + [driver]:
             executor.add_node(node)
         track_pub.publish(data["track"])
