@@ -42,8 +42,9 @@ def cost_scales(planner, scenarios: Sequence[Scenario], provider, weights: Seque
     FixedThetaIRP) or None (then J_strat is 0); weights: the w_strat values to compare.
     """
     ref, vehicle, config = planner.reference, planner.vehicle, planner.config
-    per_term = {t: {"chosen": [], "spread": []} for t in (*TERMS, "J_perf", "J_strat")}
-    picks = {float(w): {"J_strat_m2": [], "J_perf": [], "J_perf_given_up": [], "end_speed_mps": [], "end_offset_m": []} for w in weights}
+    per_term: dict[str, dict[str, list[float]]] = {t: {"chosen": [], "spread": []} for t in (*TERMS, "J_perf", "J_strat")}
+    picks: dict[float, dict[str, list[float]]] = {
+        float(w): {"J_strat_m2": [], "J_perf": [], "J_perf_given_up": [], "end_speed_mps": [], "end_offset_m": []} for w in weights}
     ratio = []
     for scenario in scenarios:
         sim = Simulator(ref, vehicle, scenario, [ConstantSpeedPolicy(ref)] * scenario.n_agents)
@@ -84,3 +85,16 @@ def cost_scales(planner, scenarios: Sequence[Scenario], provider, weights: Seque
         "w_strat_break_even_median": med(ratio),
         "picks": {f"{w:g}": {k: med(v) for k, v in d.items()} for w, d in picks.items()},
     }
+
+
+def study_cost_scales(context, specs: Sequence, track: str, scenarios: Sequence[Scenario], weights: Sequence[float]) -> dict:
+    """``cost_scales`` for an ablation: the shipped planner on ``track`` and the IRP provider of the first
+    guided spec (None: J_strat 0), with its assets built in this process first."""
+    from hybrid_planner_ros.eval.runner import _planner_config, _provider, warm_caches
+    from hybrid_planner_ros.sim.runner import cached_planner
+
+    guided = next((s for s in specs if s.guidance != "none"), None)
+    warm_caches(context, [guided] if guided is not None else list(specs[:1]))
+    planner = cached_planner(track, _planner_config(None))
+    provider = _provider(guided, context, scenarios[0]) if guided is not None else None
+    return cost_scales(planner, scenarios, None if provider is None else provider.provider, weights)

@@ -16,11 +16,13 @@
 from __future__ import annotations
 
 import time
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from hybrid_planner_ros.planning.types import IRP
 from hybrid_planner_ros.sim.policies import IRPProvider, Observation
+from hybrid_planner_ros.track import Reference
 
 
 class TimedPlanner:
@@ -49,6 +51,13 @@ def irp_shift_m(irp: IRP, s_m: float, window_m: float, lap_m: float) -> float:
     return float(np.max(np.abs(irp.d_m[inside]))) if inside.any() else 0.0
 
 
+@runtime_checkable
+class ProviderWithReference(Protocol):
+    """An IRP provider that carries its race-line reference (those of game/providers.py): RecordingIRP's lap_m."""
+
+    ref: Reference
+
+
 class RecordingIRP:
     """An IRP provider that records what the wrapped provider returns (module doc)."""
 
@@ -59,7 +68,11 @@ class RecordingIRP:
         if not shift_window_m > 0.0:
             raise ValueError(f"shift_window_m must be > 0, got {shift_window_m}")
         self.shift_window_m = float(shift_window_m)
-        self.lap_m = float(lap_m if lap_m is not None else provider.ref.length_m)  # the providers' race-line reference
+        if lap_m is None:  # the providers' race-line reference
+            if not isinstance(provider, ProviderWithReference):
+                raise ValueError("RecordingIRP needs lap_m for a provider without a race-line reference (ref)")
+            lap_m = provider.ref.length_m
+        self.lap_m = float(lap_m)
         self.call_t_s: list[float] = []
         self.shift_m: list[float] = []
         self.provider = provider

@@ -197,12 +197,12 @@ def contacts_markdown(tallies: dict, labels: dict, guided: Sequence[str], comman
     for name, t in tallies.items():
         z = t["by_zone"]
         lines.append(f"| {labels.get(name, name)} | {_af(z['braking'])} | {_af(z['corner'])} | {_af(z['straight'])} |")
-    guided = {n: t for n, t in tallies.items() if n in set(guided)}
-    if guided:
+    guided_tallies = {n: t for n, t in tallies.items() if n in set(guided)}
+    if guided_tallies:
         lines += ["", "Contacts with the ego's IRP shifting (the planner weighed an IRP off the race line at the last replan), "
                       "at fault / not at fault (baseline: no IRP):", "",
                   "| configuration | with the IRP shifting | without |", "|---|---|---|"]
-        for name, t in guided.items():
+        for name, t in guided_tallies.items():
             s = t["irp_shifting"]
             rest = {"at_fault": t["at_fault"] - s["at_fault"], "not_at_fault": t["not_at_fault"] - s["not_at_fault"]}
             lines.append(f"| {labels.get(name, name)} | {_af(s)} | {_af(rest)} |")

@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -72,10 +72,10 @@ def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
     specs = [EvalSpec(weight_name(w), w, "none" if w == 0 else g, label=_weight_label(w)) for w in weights]
     specs.append(EvalSpec("schedule", opts.w_default, g, schedule=load_schedule(), label=f"schedule (w_max = {opts.w_default:g})"))
     if opts.extras:
-        specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)"))
+        specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)", extra=True))
         if opts.w_default != PAPER_SCALE_W_MAX:
             specs.append(EvalSpec(f"schedule_{weight_name(PAPER_SCALE_W_MAX)}", PAPER_SCALE_W_MAX, g, schedule=load_schedule(),
-                                  label=f"schedule (w_max = {PAPER_SCALE_W_MAX:g}, extra)"))
+                                  label=f"schedule (w_max = {PAPER_SCALE_W_MAX:g}, extra)", extra=True))
     return specs
 
 
@@ -227,7 +227,7 @@ def scenario_outcome(document: dict, scenario: Scenario, length_m: float) -> dic
     entry = document["episodes"][0]
     m = metrics_from_entry(entry)
     start_lead = float(wrap_gap(np.array(scenario.initial_states[0].s_m - scenario.initial_states[1].s_m), length_m))
-    out = {
+    out: dict[str, Any] = {
         "position_kept": m.end_rank == 0, "end_rank": m.end_rank + 1, "start_rank": m.start_rank + 1,
         "collision": m.ego_collided, "ego_collision_events": m.ego_collision_events, "delta_position": m.delta_position,
         "start_lead_m": round(start_lead, 2), "final_lead_m": round(start_lead + m.progress_m[0] - m.progress_m[1], 2),
@@ -264,3 +264,19 @@ def paper_rows() -> list[dict]:
 
 def specs_by_name(specs: Sequence[EvalSpec]) -> dict[str, EvalSpec]:
     return {s.name: s for s in specs}
+
+
+def ablation_table(rows: Sequence[dict], specs: Sequence[EvalSpec]) -> dict:
+    """The ablation's rows (``set_summary`` of each spec that ran) arranged for its table and figure: ``main``
+    (the paper's fixed weights with the strategy speed, by weight), ``schedule``, ``extra`` (every other row:
+    scale weights, IRP-only and the extra rows, by weight), ``table`` (main, schedule, extra), and for the
+    figure ``line`` (main and the other fixed weights with the strategy speed) and ``levels`` (the rest)."""
+    paper_names = {s.name for s in specs if s.schedule is None and s.w_strat in PAPER_WEIGHTS and s.strategy_speed and not s.extra}
+    main = sorted((r for r in rows if r["config"] in paper_names), key=lambda r: r["w_strat"])
+    schedule = next((r for r in rows if r["config"] == "schedule"), None)
+    extra = sorted((r for r in rows if r["config"] not in paper_names and r["config"] != "schedule"),
+                   key=lambda r: (r["w_strat"] is None, r["config"] == "w0_theta_speed", r["w_strat"] or 0.0))
+    line = main + [r for r in extra if r["w_strat"] is not None and r["strategy_speed"] and r["config"] != "w0_theta_speed"]
+    levels = ([schedule] if schedule else []) + [r for r in extra if r not in line]
+    return {"main": main, "schedule": schedule, "extra": extra, "table": main + ([schedule] if schedule else []) + extra,
+            "line": line, "levels": levels}
