@@ -59,7 +59,9 @@ MIDDLE_THETA = (0.975, 0.65, 0.255, 0.5)  # the middle of every Table I range (p
 
 @dataclass(frozen=True)
 class EvalSpec:
-    """How the ego drives in one configuration (module doc). ``name`` is the cache file's stem."""
+    """How the ego drives in one configuration (module doc). ``name`` is the cache file's stem; ``extra``: a
+    row that explains a result rather than one of the study's own (run only with --extras). Neither the
+    label nor ``extra`` enters the cache key."""
 
     name: str
     w_strat: float = 0.0
@@ -67,6 +69,7 @@ class EvalSpec:
     strategy_speed: bool = True
     schedule: WStratSchedule | None = None
     label: str = ""
+    extra: bool = False
 
     def __post_init__(self) -> None:
         if self.guidance not in GUIDANCE:
@@ -79,6 +82,7 @@ class EvalSpec:
     def as_dict(self) -> dict:
         d = asdict(self)
         d.pop("label")
+        d.pop("extra")
         return d
 
 

@@ -153,3 +153,23 @@ class GameDataset:
     def load_many(cls, paths: Sequence[str | Path]) -> "GameDataset":
         """Read and concatenate several shards."""
         return cls.concatenate([cls.load(p) for p in paths])
+
+
+# -- a dataset folder (hybrid-train data's output: shard_XXXX.npz files) ------------------------------------
+
+
+def dataset_shards(folder: str | Path) -> list[Path]:
+    """The shard files of a dataset folder (sorted); FileNotFoundError / ValueError with a clear message."""
+    path = Path(folder)
+    if not path.is_dir():
+        raise FileNotFoundError(f"dataset folder not found: {path}")
+    shards = sorted(path.glob("shard_*.npz"))
+    shards = [p for p in shards if ".tmp" not in p.name]
+    if not shards:
+        raise ValueError(f"dataset folder {path} holds no shard_*.npz files (run `hybrid-train data` first)")
+    return shards
+
+
+def load_dataset(folder: str | Path) -> GameDataset:
+    """All shards of a dataset folder as one GameDataset."""
+    return GameDataset.load_many(dataset_shards(folder))

@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 from hybrid_planner_ros.batch import backend_text, check_workers, run_jobs
 from hybrid_planner_ros.progress import Progress
 from hybrid_planner_ros.jsonfiles import write_json_atomic
-from hybrid_planner_ros.game.dataset import GameDataset
+from hybrid_planner_ros.game.dataset import GameDataset, load_dataset  # noqa: F401 (load_dataset: re-exported for callers of datagen)
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, make_rows
 from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, Theta, load_irp_config
 from hybrid_planner_ros.angles import wrap_angle
@@ -344,21 +344,4 @@ def _write_shard(out: Path, settings: DatagenSettings, shard: int, items: dict[i
     data.save(tmp)
     os.replace(tmp, final)
     return final
-
-
-def dataset_shards(folder: str | Path) -> list[Path]:
-    """The shard files of a dataset folder (sorted); FileNotFoundError / ValueError with a clear message."""
-    path = Path(folder)
-    if not path.is_dir():
-        raise FileNotFoundError(f"dataset folder not found: {path}")
-    shards = sorted(path.glob("shard_*.npz"))
-    shards = [p for p in shards if ".tmp" not in p.name]
-    if not shards:
-        raise ValueError(f"dataset folder {path} holds no shard_*.npz files (run `hybrid-train data` first)")
-    return shards
-
-
-def load_dataset(folder: str | Path) -> GameDataset:
-    """All shards of a dataset folder as one GameDataset."""
-    return GameDataset.load_many(dataset_shards(folder))
 

@@ -13,18 +13,11 @@ commands behind the shipped model and the measured figures.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-import time
-from itertools import permutations
 from pathlib import Path
 
+from hybrid_planner_ros.game.stages import TrainingError
 from hybrid_planner_ros.threads import pin_threads
-
-PAPER_VALUE_REDUCTION_PCT = 99.92
-PAPER_POTENTIAL_REDUCTION_PCT = 99.82
-VALUE_MODEL = "value_model.pt"
-GAME_MODEL = "game_model.pt"
 
 
 class CliError(Exception):
@@ -74,135 +67,34 @@ def cmd_data(args: argparse.Namespace) -> dict:
     return manifest
 
 
-# -- training ---------------------------------------------------------------------------------------------
+# -- training (the stages are hybrid_planner_ros.game.stages) ----------------------------------------------
 
 
-def permute_agents(dataset):
-    """The dataset with every row repeated for all 6 orders of the three agents (the simulated agents are
-    symmetric, so every order is an equally valid sample of 'me' and two others)."""
-    from hybrid_planner_ros.game.dataset import GameDataset
-    from hybrid_planner_ros.game.features import ROW_KEYS
+def _options(args: argparse.Namespace):
+    from hybrid_planner_ros.game.stages import StageOptions
 
-    parts = []
-    for perm in permutations(range(3)):
-        idx = list(perm)
-        rows = {k: (dataset.rows[k] if k == "episode" else dataset.rows[k][:, idx]) for k in ROW_KEYS}
-        parts.append(GameDataset(dataset.track, dataset.length_m, dataset.lookahead_m, rows))
-    return GameDataset.concatenate(parts)
-
-
-def _load_split(data_dir: str, holdout: float, seed: int, augment: bool):
-    from hybrid_planner_ros.studies.datagen import load_dataset
-
-    if not 0.0 < holdout < 1.0:
-        raise CliError(f"--holdout must be in (0, 1), got {holdout}")
-    try:
-        data = load_dataset(data_dir)
-    except (FileNotFoundError, ValueError) as err:
-        raise CliError(str(err)) from None
-    if len(data) < 4:
-        raise CliError(f"dataset {data_dir} has only {len(data)} rows; need at least 4")
-    try:
-        train, held = data.split(holdout, seed=seed)
-    except ValueError as err:
-        raise CliError(f"dataset {data_dir}: {err}") from None
-    n_episodes = int(len(set(data.rows["episode"].tolist())))
-    return (permute_agents(train) if augment else train), held, n_episodes, len(data)
-
-
-def _write_summary(out: Path, name: str, summary: dict) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
-    file = out / name
-    file.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
-    return file
-
-
-def _log_every(iterations: int) -> int:
-    return max(1, min(1000, iterations // 10))
+    return StageOptions(iterations=args.iterations, lr=args.lr, batch=args.batch, seed=args.seed, holdout=args.holdout,
+                        optimizer=args.optimizer, momentum=args.momentum, augment=args.augment, method=getattr(args, "method", "gradient"))
 
 
 def cmd_value(args: argparse.Namespace) -> dict:
-    import numpy as np
+    from hybrid_planner_ros.game.stages import PAPER_VALUE_REDUCTION_PCT, VALUE_MODEL, value_stage
 
-    from hybrid_planner_ros.game.train import loss_reduction_pct, plot_loss, train_value
-
-    out = Path(args.out)
-    train, held, n_episodes, n_rows = _load_split(args.data, args.holdout, args.seed, args.augment)
-    _say(f"value: {n_rows} rows from {n_episodes} episodes; {len(train)} training rows"
-         f"{' (6 agent orders)' if args.augment else ''}, {len(held)} held out; {args.iterations} iterations")
-    start = time.perf_counter()
-    try:
-        model, history = train_value(train, iterations=args.iterations, lr=args.lr, batch=args.batch, seed=args.seed,
-                                     log_every=_log_every(args.iterations), optimizer=args.optimizer, momentum=args.momentum,
-                                     log=lambda k, loss: _say(f"value: iteration {k}, loss {loss:.5f}"))
-    except ValueError as err:
-        raise CliError(str(err)) from None
-    wall = time.perf_counter() - start
-    pred, truth = model.value_m(held.features()), held.targets_m
-    rmse = float(np.sqrt(np.mean((pred - truth) ** 2)))
-    reduction = loss_reduction_pct(history)
-    summary = {"stage": "value", "data": str(args.data), "rows": n_rows, "episodes": n_episodes, "train_rows": len(train),
-               "held_out_rows": len(held), "augment_permutations": bool(args.augment), "iterations": args.iterations,
-               "lr": args.lr, "batch": args.batch, "optimizer": args.optimizer, "momentum": args.momentum, "seed": args.seed,
-               "holdout": args.holdout, "wall_time_s": round(wall, 1), "loss_first": float(history[: max(1, len(history) // 20)].mean()),
-               "loss_last": float(history[-max(1, len(history) // 20):].mean()), "loss_reduction_pct": reduction,
-               "paper_loss_reduction_pct": PAPER_VALUE_REDUCTION_PCT, "held_out_rmse_m": rmse,
-               "held_out_target_std_m": float(truth.std())}
-    model = model.with_potential(model.potential, {"value": {**model.info.get("value", {}), **summary}})
-    model.save(out / VALUE_MODEL)
-    plot_loss(history, out / "value_loss.png", "value networks V_i")
-    np.save(out / "value_loss.npy", history.astype(np.float32))
-    _write_summary(out, "value_summary.json", summary)
-    print(f"value: loss reduction {reduction:.2f} % (paper {PAPER_VALUE_REDUCTION_PCT} %), held-out RMSE {rmse:.2f} m "
-          f"(target std {truth.std():.2f} m), {wall:.0f} s -> {out / VALUE_MODEL}")
+    summary = value_stage(args.data, args.out, _options(args), say=_say)
+    print(f"value: loss reduction {summary['loss_reduction_pct']:.2f} % (paper {PAPER_VALUE_REDUCTION_PCT} %), held-out RMSE "
+          f"{summary['held_out_rmse_m']:.2f} m (target std {summary['held_out_target_std_m']:.2f} m), {summary['wall_time_s']:.0f} s "
+          f"-> {Path(args.out) / VALUE_MODEL}")
     return summary
 
 
 def cmd_potential(args: argparse.Namespace) -> dict:
-    import numpy as np
+    from hybrid_planner_ros.game.stages import GAME_MODEL, PAPER_POTENTIAL_REDUCTION_PCT, potential_stage
 
-    from hybrid_planner_ros.game.model import GameModel
-    from hybrid_planner_ros.game.train import estimate_alpha, loss_reduction_pct, plot_loss, train_potential
-
-    out = Path(args.out)
-    model_path = Path(args.model) if args.model else out / VALUE_MODEL
-    if not model_path.is_file():
-        raise CliError(f"value model not found: {model_path} (run `hybrid-train value` first or pass --model)")
-    try:
-        model = GameModel.load(model_path)
-    except ValueError as err:
-        raise CliError(str(err)) from None
-    train, held, n_episodes, n_rows = _load_split(args.data, args.holdout, args.seed, args.augment)
-    alpha_warm = estimate_alpha(model, held, deviations_per_row=8, seed=args.seed)
-    _say(f"potential: {args.method} objective, {len(train)} training rows, {args.iterations} iterations; "
-         f"warm start alpha max {alpha_warm.max_m:.2f} m, mean {alpha_warm.mean_m:.3f} m")
-    start = time.perf_counter()
-    try:
-        model, history = train_potential(model, train, iterations=args.iterations, lr=args.lr, batch=args.batch, seed=args.seed,
-                                         method=args.method, log_every=_log_every(args.iterations), optimizer=args.optimizer,
-                                         momentum=args.momentum, log=lambda k, loss: _say(f"potential: iteration {k}, loss {loss:.6f}"))
-    except ValueError as err:
-        raise CliError(str(err)) from None
-    wall = time.perf_counter() - start
-    alpha = estimate_alpha(model, held, deviations_per_row=8, seed=args.seed)
-    reduction = loss_reduction_pct(history)
-    summary = {"stage": "potential", "data": str(args.data), "value_model": str(model_path), "method": args.method,
-               "rows": n_rows, "episodes": n_episodes, "train_rows": len(train), "held_out_rows": len(held),
-               "augment_permutations": bool(args.augment), "iterations": args.iterations, "lr": args.lr, "batch": args.batch,
-               "optimizer": args.optimizer, "momentum": args.momentum, "seed": args.seed, "holdout": args.holdout,
-               "wall_time_s": round(wall, 1), "loss_first": float(history[: max(1, len(history) // 20)].mean()),
-               "loss_last": float(history[-max(1, len(history) // 20):].mean()), "loss_reduction_pct": reduction,
-               "paper_loss_reduction_pct": PAPER_POTENTIAL_REDUCTION_PCT,
-               "alpha_warm_start_m": {"max": alpha_warm.max_m, "mean": alpha_warm.mean_m, "p95": alpha_warm.p95_m, "pairs": alpha_warm.pairs},
-               "alpha_m": {"max": alpha.max_m, "mean": alpha.mean_m, "p95": alpha.p95_m, "pairs": alpha.pairs}}
-    model = model.with_potential(model.potential, {"potential": {**model.info.get("potential", {}), **summary}})
-    model.save(out / GAME_MODEL)
-    plot_loss(history, out / "potential_loss.png", f"potential Phi ({args.method})")
-    np.save(out / "potential_loss.npy", history.astype(np.float32))
-    _write_summary(out, "potential_summary.json", summary)
-    print(f"potential: loss reduction {reduction:.2f} % (paper {PAPER_POTENTIAL_REDUCTION_PCT} %), alpha on held-out rows: "
-          f"max {alpha.max_m:.2f} m, mean {alpha.mean_m:.3f} m, p95 {alpha.p95_m:.3f} m (warm start: max {alpha_warm.max_m:.2f} m, "
-          f"mean {alpha_warm.mean_m:.3f} m), {wall:.0f} s -> {out / GAME_MODEL}")
+    summary = potential_stage(args.data, args.out, _options(args), args.model, say=_say)
+    alpha, warm = summary["alpha_m"], summary["alpha_warm_start_m"]
+    print(f"potential: loss reduction {summary['loss_reduction_pct']:.2f} % (paper {PAPER_POTENTIAL_REDUCTION_PCT} %), alpha on held-out "
+          f"rows: max {alpha['max']:.2f} m, mean {alpha['mean']:.3f} m, p95 {alpha['p95']:.3f} m (warm start: max {warm['max']:.2f} m, "
+          f"mean {warm['mean']:.3f} m), {summary['wall_time_s']:.0f} s -> {Path(args.out) / GAME_MODEL}")
     return summary
 
 
@@ -216,111 +108,12 @@ def cmd_all(args: argparse.Namespace) -> dict:
     return {"value": value, "potential": potential}
 
 
-def _fmt_pct(value: float) -> str:
-    return f"{value:.2f} %"
-
-
-def model_card(manifest: dict, value: dict, potential: dict, sha256: str, size_bytes: int, commands: list[str]) -> str:
-    """The model card's markdown; every figure comes from the dataset manifest and the two stage summaries."""
-    settings = manifest["settings"]
-    runs = manifest.get("runs", [])
-    collisions = sum(r.get("collision_events", 0) for r in runs)
-    offtrack = sum(r.get("offtrack_events", 0) for r in runs)
-    rate = [r["episodes_per_min"] for r in runs if r.get("episodes_per_min")]
-    alpha, warm = potential["alpha_m"], potential["alpha_warm_start_m"]
-    lines = [
-        "# Game model card (`models/game_model.pt`)",
-        "",
-        "Written by `hybrid-train release` from the dataset manifest and the value / potential summaries of the run;",
-        "no figure here is typed by hand.",
-        "",
-        "## What it is",
-        "",
-        "Three value networks V_i (one per seat) and the alpha-potential Phi of the paper's section III-B, on the",
-        "joint 3-car state features of `hybrid_planner_ros.game.features` and every agent's theta = (p_vel, p_amp,",
-        "p_decay, p_block). Online, `irp_inference` and `GameIRP` ascend Phi over the ego's theta (20 steps at most).",
-        f"File: {size_bytes / 1e6:.2f} MB, sha256 `{sha256}`. Loading checks the format version and every shape.",
-        "",
-        "## Data",
-        "",
-        "| item | value |",
-        "|---|---|",
-        f"| track | {settings['track']} |",
-        f"| episodes | {manifest['episodes']} x {settings['duration_s']:g} s, 3 cars, "
-        f"every car the hybrid planner (w_strat {settings['w_strat']:g}) with its own theta |",
-        f"| theta resampling | one agent per episode (unilateral deviations), seed {settings['seed']} |",
-        f"| start states | randomized set, seed {manifest['scenario_seed']} |",
-        f"| rows | {manifest['rows']} (every {settings['sample_period_s']:g} s from t = {settings['warmup_s']:g} s; "
-        f"target: progress over {settings['horizon_s']:g} s with collision penalties) |",
-        f"| collision events / off-track events | {collisions} / {offtrack} |",
-        f"| generation wall time | {manifest['wall_time_s_total'] / 60.0:.1f} min ({', '.join(f'{r:.1f}' for r in rate)} episodes/min; "
-        f"{runs[-1]['backend'] if runs else '?'}) |",
-        "",
-        "## Training",
-        "",
-        "| stage | setting | loss reduction (paper) | held out |",
-        "|---|---|---|---|",
-        f"| V_i | {value['iterations']} it, {value['optimizer']} lr {value['lr']:g} momentum {value['momentum']:g}, batch {value['batch']}, "
-        f"{value['train_rows']} rows{' (6 agent orders)' if value['augment_permutations'] else ''}, {value['wall_time_s'] / 60.0:.1f} min | "
-        f"{_fmt_pct(value['loss_reduction_pct'])} ({value['paper_loss_reduction_pct']} %) | RMSE {value['held_out_rmse_m']:.1f} m "
-        f"(target std {value['held_out_target_std_m']:.1f} m), {value['held_out_rows']} rows |",
-        f"| Phi ({potential['method']}) | {potential['iterations']} it, {potential['optimizer']} lr {potential['lr']:g}, batch {potential['batch']}, "
-        f"{potential['wall_time_s'] / 60.0:.1f} min | {_fmt_pct(potential['loss_reduction_pct'])} ({potential['paper_loss_reduction_pct']} %) | "
-        f"alpha max {alpha['max']:.2f} m, mean {alpha['mean']:.3f} m, p95 {alpha['p95']:.3f} m over {alpha['pairs']} deviations |",
-        f"| warm start Phi = sum V_i | - | - | alpha max {warm['max']:.2f} m, mean {warm['mean']:.3f} m, p95 {warm['p95']:.3f} m |",
-        "",
-        "alpha: the largest |(Phi(x,theta) - Phi(x,theta')) - (V_i(x,theta) - V_i(x,theta'))| over random unilateral",
-        f"deviations on held-out episodes (holdout {value['holdout']:g}, split seed {value['seed']}), in metres of progress.",
-        "",
-        "## Commands that produced it",
-        "",
-        *[f"    {c}" for c in commands],
-        "",
-        "## Limits",
-        "",
-        f"- Trained on {settings['track']} only; the features are track-relative (curvature, offsets, progress gaps), so",
-        "  other tracks run, but their results are out of distribution (docs/results/ has a Monza study).",
-        "- The value targets come from our kinematic simulator, not from the paper's; the absolute scale of Phi is ours.",
-        "",
-    ]
-    return "\n".join(lines)
-
-
 def cmd_release(args: argparse.Namespace) -> dict:
-    import hashlib
-    import shutil
+    from hybrid_planner_ros.game.stages import release
 
-    from hybrid_planner_ros.game.model import GameModel
-
-    run = Path(args.run)
-    model_file = run / GAME_MODEL
-    files = {"manifest": Path(args.data) / "manifest.json", "value": run / "value_summary.json", "potential": run / "potential_summary.json"}
-    for name, file in [("model", model_file), *files.items()]:
-        if not file.is_file():
-            raise CliError(f"{name} file not found: {file} (run the earlier hybrid-train stages first)")
-    try:
-        GameModel.load(model_file)
-    except ValueError as err:
-        raise CliError(str(err)) from None
-    docs = {k: json.loads(v.read_text()) for k, v in files.items()}
-    if docs["manifest"].get("status") != "complete":
-        raise CliError(f"dataset {args.data} is not complete (status {docs['manifest'].get('status')!r}); finish `hybrid-train data` first")
-    for stage in ("value", "potential"):
-        if Path(docs[stage]["data"]).resolve() != Path(args.data).resolve():
-            raise CliError(f"the {stage} stage in {run} was trained on {docs[stage]['data']}, not on --data {args.data}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(model_file, out / GAME_MODEL)
-    for png in ("value_loss.png", "potential_loss.png"):
-        if (run / png).is_file():
-            shutil.copyfile(run / png, out / png)
-    data = bytes((out / GAME_MODEL).read_bytes())
-    sha = hashlib.sha256(data).hexdigest()
-    card = model_card(docs["manifest"], docs["value"], docs["potential"], sha, len(data), args.commands or [])
-    (out / "MODEL_CARD.md").write_text(card)
-    _write_summary(out, "training_summary.json", {"model_sha256": sha, **docs})
-    print(f"release: {out / GAME_MODEL} ({len(data) / 1e6:.2f} MB, sha256 {sha[:12]}), {out / 'MODEL_CARD.md'}")
-    return {"sha256": sha}
+    done = release(args.run, args.data, args.out, args.commands)
+    print(f"release: {done['path']} ({done['size_bytes'] / 1e6:.2f} MB, sha256 {done['sha256'][:12]}), {Path(args.out) / 'MODEL_CARD.md'}")
+    return done
 
 
 # -- argument parsing -------------------------------------------------------------------------------------
@@ -375,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--iterations", type=int, default=iterations, help="optimiser steps")
         p.add_argument("--lr", type=float, default=lr, help="learning rate")
         if stage == "potential":
-            p.add_argument("--model", default=None, help=f"value model (default <out>/{VALUE_MODEL})")
+            p.add_argument("--model", default=None, help="value model (default <out>/value_model.pt)")
         _train_options(p, stage)
     p = sub.add_parser("all", help="data -> value -> potential")
     p.add_argument("--out", default="runs/game", help="output folder (the data goes to <out>/data unless --data)")
@@ -405,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         {"data": cmd_data, "value": cmd_value, "potential": cmd_potential, "all": cmd_all,
          "release": cmd_release}[args.command](args)
-    except CliError as err:
+    except (CliError, TrainingError) as err:
         print(f"hybrid-train: error: {err}", file=sys.stderr)
         return 2
     return 0
