@@ -47,9 +47,10 @@ def bench_sim(args: argparse.Namespace) -> dict:
     results = [r for r, _ in timed]
     out.update(summarize_ms([ms for _, ms in timed]))
     out.update({"wall_ms": round(wall_ms, 1), "per_episode_ms": round(wall_ms / episodes, 1)})
-    out["episodes_per_minute"] = round(60_000.0 * episodes / wall_ms, 2)
+    episodes_per_minute = round(60_000.0 * episodes / wall_ms, 2)
+    out["episodes_per_minute"] = episodes_per_minute
     planner_calls = episodes * n_agents * int(round(duration / config.replan_period_s))
     out["planner_calls"] = planner_calls
-    out["sim_s_per_wall_s"] = round(out["episodes_per_minute"] * duration / 60.0, 2)
+    out["sim_s_per_wall_s"] = round(episodes_per_minute * duration / 60.0, 2)
     out["metrics"] = summarize([r.metrics for r in results])
     return out
