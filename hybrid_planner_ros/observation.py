@@ -56,4 +56,7 @@ class Observation:
     def predictions_of_others(self, agent_index: int) -> Predictions:
         """The planner's Predictions of every other agent, as agent ``agent_index`` predicts them."""
         own = self.opponents_prediction is not None and agent_index != self.ego_index
-        return predictions_for_agent(self.opponents_prediction if own else self.prediction, agent_index)
+        prediction = self.opponents_prediction if own else self.prediction
+        if prediction is None:
+            raise ValueError("this observation holds no predictions (Simulator.observation(predict=False))")
+        return predictions_for_agent(prediction, agent_index)

@@ -11,6 +11,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Literal, overload
 
 DEFAULT_MODEL = "models/game_model.pt"
 
@@ -75,6 +76,13 @@ class Session:
         return {"track": a.track, "seed": a.seed, "guidance": self.guidance, "w_default": a.w_default,
                 "bootstrap": {"resamples": a.bootstrap, "level": 0.95, "seed": a.seed}}
 
+    # A run's document; None only with cached_only, when the cache holds no complete run (runner.run_config).
+    @overload
+    def run(self, study: str, spec, scenarios, cached_only: Literal[False] = False, **context_changes) -> dict: ...
+
+    @overload
+    def run(self, study: str, spec, scenarios, cached_only: bool, **context_changes) -> dict | None: ...
+
     def run(self, study: str, spec, scenarios, cached_only: bool = False, **context_changes) -> dict | None:
         from dataclasses import replace
 
@@ -97,7 +105,8 @@ def cmd_scenarios(session: Session) -> dict:
     from hybrid_planner_ros.eval.studies import scenario_outcome, scenario_set, scenario_specs
 
     specs = scenario_specs(session.opts)
-    outcomes, labels = {}, {s.name: s.label for s in specs}
+    outcomes: dict[str, dict[str, dict]] = {}
+    labels = {s.name: s.label for s in specs}
     for name in ("T1", "T5"):
         scenario = scenario_set(session.ref, session.vehicle, name, session.opts)[0]
         runs = []
@@ -278,10 +287,11 @@ def cmd_study(session: Session) -> dict:
     a = session.args
     specs = study_specs(session.opts)
     scenarios = scenario_set(session.ref, session.vehicle, "random", session.opts)
-    docs = {spec.name: session.run(session.random_study, spec, scenarios, cached_only=a.cached) for spec in specs}
-    missing = [name for name, doc in docs.items() if doc is None]
+    found = {spec.name: session.run(session.random_study, spec, scenarios, cached_only=a.cached) for spec in specs}
+    missing = [name for name, doc in found.items() if doc is None]
     if missing:
         raise StudyError(f"no complete cached run of {', '.join(missing)} (--cached): run `hybrid-eval study` without --cached")
+    docs = {name: doc for name, doc in found.items() if doc is not None}  # all of them, after the check
     out = session.out / "study"
     out.mkdir(parents=True, exist_ok=True)
     contacts = _write_contacts(session, docs, specs, out)
