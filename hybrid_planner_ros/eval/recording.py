@@ -40,6 +40,10 @@ class TimedPlanner:
         self.w_strat.append(float(kwargs.get("w_strat", 0.0)))
         return result
 
+    @property
+    def reference(self):
+        return self._planner.reference
+
     def __getattr__(self, name: str):
         return getattr(self._planner, name)
 

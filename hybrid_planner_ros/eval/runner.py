@@ -47,7 +47,7 @@ from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_confi
 from hybrid_planner_ros.planning.schedule import WStratSchedule
 from hybrid_planner_ros.sim.config import SimConfig
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics
-from hybrid_planner_ros.sim.policies import SamplingPolicy
+from hybrid_planner_ros.sim.policies import IRPProvider, SamplingPolicy
 from hybrid_planner_ros.sim.runner import cached_planner, cached_reference, cached_vehicle, episode_seeds
 from hybrid_planner_ros.sim.scenarios import Scenario
 from hybrid_planner_ros.sim.simulator import Simulator
@@ -149,7 +149,7 @@ def _provider(spec: EvalSpec, context: EvalContext, scenario: Scenario):
     if spec.guidance == "game":
         from hybrid_planner_ros.game.providers import GameIRP
 
-        inner = GameIRP(cached_model(str(context.model_path)), ref, ascent_config=_ascent_config(context.irp_config_path))
+        inner: IRPProvider = GameIRP(cached_model(str(context.model_path)), ref, ascent_config=_ascent_config(context.irp_config_path))
     else:
         from hybrid_planner_ros.game.irp import Theta
         from hybrid_planner_ros.game.providers import FixedThetaIRP
@@ -179,6 +179,8 @@ def _contacts(contacts, provider: RecordingIRP | None, timed: TimedPlanner, dt_s
     ego's last replan before the step it began in (irp_shift_m None: the ego has no guidance)."""
     out = []
     for c in contacts:
+        shift: float | None
+        w: float | None
         if provider is None:
             shift, w = None, 0.0
         else:

@@ -308,7 +308,7 @@ class SimulatorNode(Node):
         first_step_unix_s = time.time()  # for start-up figures (hybrid-bench graph); never feeds the episode
         # Where a step's wall time goes (hybrid-bench graph): publishing, waiting for the ego's answer (every
         # hop and node behind it), and the core step (the opponents' planning at replanning steps).
-        phases = {"publish": [], "wait_for_trajectory": [], "core_step": []}
+        phases: dict[str, list[float]] = {"publish": [], "wait_for_trajectory": [], "core_step": []}
         while self.sim.step_count < n_steps and rclpy.ok():
             t_s = self.sim.time_s
             started = time.perf_counter()

@@ -14,14 +14,24 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from hybrid_planner_ros.planning.planner import SamplingPlanner
 from hybrid_planner_ros.planning.schedule import WStratSchedule
 from hybrid_planner_ros.observation import Observation
-from hybrid_planner_ros.planning.types import IRP, PlanResult
+from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.sim.trajectory import Trajectory
 from hybrid_planner_ros.track import Reference
 
-__all__ = ["ConstantSpeedPolicy", "IRPProvider", "Observation", "Policy", "SamplingPolicy"]
+__all__ = ["ConstantSpeedPolicy", "IRPProvider", "Observation", "Planner", "Policy", "SamplingPolicy"]
+
+
+class Planner(Protocol):
+    """What SamplingPolicy needs of a planner: its reference and one planning cycle (a SamplingPlanner, or a
+    wrapper of one such as the evaluation's TimedPlanner)."""
+
+    @property
+    def reference(self) -> Reference: ...
+
+    def plan(self, state: FrenetState, predictions: Predictions | None = None, irp: IRP | None = None, p_vel: float = 1.0,
+             w_strat: float | None = None) -> PlanResult: ...
 
 
 @runtime_checkable
@@ -49,7 +59,7 @@ class SamplingPolicy:
     the IRP and p_vel from ``irp_provider`` when given (else no IRP and ``p_vel``), weight ``w_strat``
     (0: the baseline planner), scaled per call by ``schedule`` when it is given and enabled."""
 
-    planner: SamplingPlanner
+    planner: Planner
     w_strat: float = 0.0
     p_vel: float = 1.0
     irp_provider: IRPProvider | None = None

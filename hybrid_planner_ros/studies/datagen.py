@@ -120,7 +120,7 @@ class DatagenSettings:
     def sample_times_s(self) -> FloatArray:
         """Sample times t [s] of every episode: warmup_s + k sample_period_s while t + horizon_s <= duration_s."""
         n = int(np.floor((self.duration_s - self.horizon_s - self.warmup_s) / self.sample_period_s + 1e-9)) + 1
-        return self.warmup_s + self.sample_period_s * np.arange(n)
+        return self.warmup_s + self.sample_period_s * np.arange(n, dtype=np.float64)
 
     def to_dict(self) -> dict:
         return asdict(self)
