@@ -15,10 +15,12 @@ $(STAMP): $(SETUP_INPUTS)
 
 setup: $(STAMP)
 
-# ruff.toml: pyflakes, syntax errors, lines over 150, deprecated escapes; then mypy, the static type check of the package
-# (settings and the files it checks: setup.cfg [mypy]). `make test` runs both first and fails on either.
+# ruff.toml: pyflakes, syntax errors, lines over 150, deprecated escapes, and the format check (`ruff format` writes
+# it); then mypy, the static type check of the package (settings and the files it checks: setup.cfg [mypy]).
+# `make test` runs all three first and fails on any.
 lint: $(STAMP)
 	$(VENV)/bin/ruff check $(LINT_PATHS)
+	$(VENV)/bin/ruff format --check $(LINT_PATHS)
 	$(VENV)/bin/mypy
 
 test: $(STAMP) lint

@@ -50,8 +50,14 @@ class Observation:
     def frenet_state(self, agent_index: int) -> FrenetState:
         """The planner's start state of agent ``agent_index`` (s_dot floored at 0)."""
         i = agent_index
-        return FrenetState(float(self.s_m[i]), max(float(self.s_dot_mps[i]), 0.0), float(self.s_ddot_mps2[i]),
-                           float(self.d_m[i]), float(self.d_dot_mps[i]), float(self.d_ddot_mps2[i]))
+        return FrenetState(
+            float(self.s_m[i]),
+            max(float(self.s_dot_mps[i]), 0.0),
+            float(self.s_ddot_mps2[i]),
+            float(self.d_m[i]),
+            float(self.d_dot_mps[i]),
+            float(self.d_ddot_mps2[i]),
+        )
 
     def predictions_of_others(self, agent_index: int) -> Predictions:
         """The planner's Predictions of every other agent, as agent ``agent_index`` predicts them."""

@@ -64,19 +64,27 @@ class PredictionConfig:
 
     horizon_s: float = setting("prediction horizon (the planner's)", "s", 0.1, 20.0)
     n_steps: int = setting("samples over the horizon, at dt .. T", "", 1, 500)
-    speed_model: SpeedModel = setting("'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)", "",
-                                      choices=tuple(m.value for m in SpeedModel))
+    speed_model: SpeedModel = setting(
+        "'constant' Frenet speed, or 'raceline': keep the ratio to v_ref(s)", "", choices=tuple(m.value for m in SpeedModel)
+    )
     include_start: bool = setting("prepend the sample at t = 0 (the current state)")
     substeps: int = setting("RK2 steps per sample of the 'raceline' model", "", 1, 100)
     min_v_ref_mps: float = setting("floor of v_ref in the speed ratio (avoids a division by ~0)", "m/s", 0.01, 100.0)
     lateral_time_constant_s: float = setting("tau of the lateral model d0 + d_dot0 tau (1 - exp(-t/tau)); 0 = d held", "s", 0.0, 10.0)
-    lateral_bounds: str = setting("'edges': inside the edges at s(t) or no further out than d0, with a lateral speed only; "
-                                  "'track': edge_clearance_m inside the edges at s(t), always, beyond only by the excess now", "",
-                                  choices=LATERAL_BOUNDS)
+    lateral_bounds: str = setting(
+        "'edges': inside the edges at s(t) or no further out than d0, with a lateral speed only; "
+        "'track': edge_clearance_m inside the edges at s(t), always, beyond only by the excess now",
+        "",
+        choices=LATERAL_BOUNDS,
+    )
     edge_clearance_m: float = setting("with lateral_bounds 'track': the predicted centre stays this far inside the edges", "m", 0.0, 10.0)
-    track_hold_offset_m: float = setting("a car this far (or more) off the race line holds its place on the track, not its offset "
-                                         "from the race line (the shift of the centre line is added; less off: that share of it); 0 = off",
-                                         "m", 0.0, 20.0)
+    track_hold_offset_m: float = setting(
+        "a car this far (or more) off the race line holds its place on the track, not its offset "
+        "from the race line (the shift of the centre line is added; less off: that share of it); 0 = off",
+        "m",
+        0.0,
+        20.0,
+    )
 
     def __post_init__(self) -> None:
         try:
@@ -161,7 +169,11 @@ def _interp(values, n, length_m, ds_m, s):
 
 
 def predict_opponents(
-    ref: Reference, s_m: FloatArray, d_m: FloatArray, s_dot_mps: FloatArray, config: PredictionConfig | None = None,
+    ref: Reference,
+    s_m: FloatArray,
+    d_m: FloatArray,
+    s_dot_mps: FloatArray,
+    config: PredictionConfig | None = None,
     d_dot_mps: FloatArray | None = None,
 ) -> OpponentPrediction:
     """Predict n_opp opponents from their current Frenet positions s, d [m] and speeds s_dot, d_dot [m/s],
@@ -176,8 +188,7 @@ def predict_opponents(
     v0 = np.maximum(_as_row("s_dot_mps", s_dot_mps), 0.0)
     lateral = np.zeros_like(d0) if d_dot_mps is None else _as_row("d_dot_mps", d_dot_mps)
     if not (s0.shape == d0.shape == v0.shape == lateral.shape):
-        raise ValueError(f"s_m, d_m, s_dot_mps and d_dot_mps must have the same shape, got {s0.shape}, {d0.shape}, {v0.shape}, "
-                         f"{lateral.shape}")
+        raise ValueError(f"s_m, d_m, s_dot_mps and d_dot_mps must have the same shape, got {s0.shape}, {d0.shape}, {v0.shape}, {lateral.shape}")
     t = config.times_s()
     length = ref.length_m
     if config.speed_model is SpeedModel.CONSTANT:
@@ -191,8 +202,18 @@ def predict_opponents(
         if config.include_start:
             s[:, 0], s_dot[:, 0] = s0, v0
             column = 1
-        _integrate_raceline(s0, ratio, ref.v_ref_mps, ref.length_m, ref.ds_m, config.dt_s / config.substeps,
-                            config.n_steps, config.substeps, s[:, column:], s_dot[:, column:])
+        _integrate_raceline(
+            s0,
+            ratio,
+            ref.v_ref_mps,
+            ref.length_m,
+            ref.ds_m,
+            config.dt_s / config.substeps,
+            config.n_steps,
+            config.substeps,
+            s[:, column:],
+            s_dot[:, column:],
+        )
     s = np.mod(s, length)
     d, d_dot = _lateral(ref, s, d0, lateral, t, config.lateral_time_constant_s)
     if config.track_hold_offset_m > 0.0:
@@ -228,8 +249,7 @@ def _hold_on_track(ref: Reference, s0: FloatArray, s: FloatArray, d0: FloatArray
     return np.clip(held, np.minimum(-ref.interp(ref.w_right_m, s), d), np.maximum(ref.interp(ref.w_left_m, s), d))
 
 
-def _keep_on_track(ref: Reference, s0: FloatArray, s: FloatArray, d0: FloatArray, d: FloatArray, d_dot: FloatArray | None,
-                   clearance_m: float):
+def _keep_on_track(ref: Reference, s0: FloatArray, s: FloatArray, d0: FloatArray, d: FloatArray, d_dot: FloatArray | None, clearance_m: float):
     """d kept ``clearance_m`` inside the edges at s(t) (lateral_bounds 'track'); a car already further out
     keeps only that excess. The race line crosses the track in a chicane: a car holding its offset from it
     would be predicted off the track, where it must in fact turn back towards the line."""

@@ -12,8 +12,9 @@ class Progress:
     """'<prefix> k/n episodes, r episodes/min, elapsed m min, ETA m min'; the rate counts the episodes of
     this run only (``done`` at the start were finished before, e.g. read from a cache or valid shards)."""
 
-    def __init__(self, total: int, done: int = 0, prefix: str = "", enabled: bool = True, log_file: Path | None = None,
-                 period_s: float = 5.0) -> None:
+    def __init__(
+        self, total: int, done: int = 0, prefix: str = "", enabled: bool = True, log_file: Path | None = None, period_s: float = 5.0
+    ) -> None:
         self.total, self.done, self.start_done = total, done, done
         self.prefix, self.enabled, self.log_file, self.period_s = prefix, enabled, log_file, period_s
         self.start = time.perf_counter()
@@ -27,8 +28,10 @@ class Progress:
         rate = self.rate_per_min()
         eta = f"{(self.total - self.done) / rate:.1f} min" if rate > 0 else "?"
         head = f"{self.prefix} " if self.prefix else ""
-        return (f"{head}{self.done}/{self.total} episodes, {rate:.1f} episodes/min, "
-                f"elapsed {(time.perf_counter() - self.start) / 60.0:.1f} min, ETA {eta}")
+        return (
+            f"{head}{self.done}/{self.total} episodes, {rate:.1f} episodes/min, "
+            f"elapsed {(time.perf_counter() - self.start) / 60.0:.1f} min, ETA {eta}"
+        )
 
     def update(self, n: int = 1) -> None:
         self.done += n

@@ -40,8 +40,9 @@ class Setting:
         return f"{self.description} [{self.unit}]" if self.unit else self.description
 
 
-def setting(description: str, unit: str = "", low: float | None = None, high: float | None = None,
-            choices: tuple[str, ...] = (), read_only: bool = False):
+def setting(
+    description: str, unit: str = "", low: float | None = None, high: float | None = None, choices: tuple[str, ...] = (), read_only: bool = False
+):
     """A dataclass field without a default, carrying its Setting (module doc)."""
     return field(metadata={"setting": Setting(description, unit, low, high, tuple(choices), read_only)})
 
@@ -153,8 +154,9 @@ def check_fields(instance: object, source: str) -> None:
 def values_of(instance: object) -> dict[str, Any]:
     """Field name -> plain value (Enums as their strings) of a settings dataclass instance."""
     cls: type = type(instance)  # as in check_fields
-    return {name: (getattr(instance, name).value if isinstance(getattr(instance, name), Enum) else getattr(instance, name))
-            for name, *_ in _fields(cls)}
+    return {
+        name: (getattr(instance, name).value if isinstance(getattr(instance, name), Enum) else getattr(instance, name)) for name, *_ in _fields(cls)
+    }
 
 
 # -- the parameter files ---------------------------------------------------------------------------------

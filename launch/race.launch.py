@@ -25,12 +25,17 @@ def launch_node_arguments(options: dict[str, str], share_dir: str) -> list[dict]
 
     out = []
     for node in race_graph(options):
-        out.append({
-            "package": PACKAGE, "executable": node.executable, "name": node.executable, "namespace": node.namespace,
-            "output": "screen",
-            "parameters": [os.path.join(share_dir, "config", f"{node.executable}.yaml"), *node.params_files, dict(node.parameters)],
-            "remappings": list(node.remaps.items()),
-        })
+        out.append(
+            {
+                "package": PACKAGE,
+                "executable": node.executable,
+                "name": node.executable,
+                "namespace": node.namespace,
+                "output": "screen",
+                "parameters": [os.path.join(share_dir, "config", f"{node.executable}.yaml"), *node.params_files, dict(node.parameters)],
+                "remappings": list(node.remaps.items()),
+            }
+        )
     return out
 
 
@@ -54,6 +59,8 @@ def generate_launch_description():
         stop = RegisterEventHandler(OnProcessExit(target_action=simulator, on_exit=[EmitEvent(event=Shutdown(reason="episode finished"))]))
         return [*actions, stop]
 
-    arguments = [DeclareLaunchArgument(o.name, default_value=o.default, description=o.help, **({"choices": list(o.choices)} if o.choices else {}))
-                 for o in RACE_OPTIONS]
+    arguments = [
+        DeclareLaunchArgument(o.name, default_value=o.default, description=o.help, **({"choices": list(o.choices)} if o.choices else {}))
+        for o in RACE_OPTIONS
+    ]
     return LaunchDescription([*arguments, OpaqueFunction(function=nodes)])

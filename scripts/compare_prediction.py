@@ -9,8 +9,16 @@ import json
 import time
 from dataclasses import replace
 
-from hybrid_planner_ros.sim import (BaselinePolicyFactory, RandomSettings, cached_reference, cached_vehicle, load_sim_config,
-                                    randomized_scenarios, run_episodes, summarize)
+from hybrid_planner_ros.sim import (
+    BaselinePolicyFactory,
+    RandomSettings,
+    cached_reference,
+    cached_vehicle,
+    load_sim_config,
+    randomized_scenarios,
+    run_episodes,
+    summarize,
+)
 
 
 def main() -> None:
@@ -27,8 +35,17 @@ def main() -> None:
         start = time.perf_counter()
         results = run_episodes(scenarios, BaselinePolicyFactory(), config, workers=args.workers, seed=args.seed)
         summary = summarize([r.metrics for r in results])
-        print(json.dumps({"speed_model": model, "episodes": args.episodes, "collisions": summary["collisions"],
-                          "mean_dP": summary["mean_dP"], "wall_s": round(time.perf_counter() - start, 1)}))
+        print(
+            json.dumps(
+                {
+                    "speed_model": model,
+                    "episodes": args.episodes,
+                    "collisions": summary["collisions"],
+                    "mean_dP": summary["mean_dP"],
+                    "wall_s": round(time.perf_counter() - start, 1),
+                }
+            )
+        )
 
 
 if __name__ == "__main__":

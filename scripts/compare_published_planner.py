@@ -41,8 +41,7 @@ import sys
 from pathlib import Path
 
 # One thread for every numeric library: set before numpy (or anything that imports it) is loaded.
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
-             "NUMEXPR_NUM_THREADS"):
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS"):
     os.environ[_var] = "1"
 os.environ.setdefault("MPLBACKEND", "Agg")  # the published track3D imports pyplot
 
@@ -52,8 +51,13 @@ import time  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 EXPERIMENT = "ex2_overtake_lvms_3d"  # LVMS, race line as reference, relative generation, 15 x 40, 3 s, 30 points
-PUBLISHED_FILES = ("src/sampling_based_planner.py", "src/track3D.py", "src/ggManager.py",
-                   "src/global_racing_line_planner.py", f"local_sampling_based/experiments/{EXPERIMENT}.yml")
+PUBLISHED_FILES = (
+    "src/sampling_based_planner.py",
+    "src/track3D.py",
+    "src/ggManager.py",
+    "src/global_racing_line_planner.py",
+    f"local_sampling_based/experiments/{EXPERIMENT}.yml",
+)
 
 
 def fail(message: str) -> None:
@@ -87,9 +91,13 @@ def summary(cpu_s: list[float], wall_s: list[float]) -> dict:
     import numpy as np
 
     cpu, wall = 1e3 * np.asarray(cpu_s), 1e3 * np.asarray(wall_s)
-    return {"n": int(cpu.size),
-            "cpu_median_ms": round(float(np.median(cpu)), 4), "cpu_p95_ms": round(float(np.percentile(cpu, 95)), 4),
-            "wall_median_ms": round(float(np.median(wall)), 4), "wall_p95_ms": round(float(np.percentile(wall, 95)), 4)}
+    return {
+        "n": int(cpu.size),
+        "cpu_median_ms": round(float(np.median(cpu)), 4),
+        "cpu_p95_ms": round(float(np.percentile(cpu, 95)), 4),
+        "wall_median_ms": round(float(np.median(wall)), 4),
+        "wall_p95_ms": round(float(np.percentile(wall, 95)), 4),
+    }
 
 
 def time_block(cycle, repeat: int, cpu: list[float], wall: list[float]) -> None:
@@ -102,6 +110,7 @@ def time_block(cycle, repeat: int, cpu: list[float], wall: list[float]) -> None:
 
 
 # ---- the published planner: adapter around its classes, imported from the path given ----------------------
+
 
 def published_scenario(root: Path, seed: int):
     """The published planner with the comparable state; returns (cycle, info)."""
@@ -132,8 +141,10 @@ def published_scenario(root: Path, seed: int):
     gg = GGManager(gg_path=str(data / "gg_diagrams" / params["vehicle_name"] / "velocity_frame"), gg_margin=0.0)
     planner = LocalSamplingPlanner(params=params, track_handler=track, gg_handler=gg)
     raceline_planner = GlobalRacinglinePlanner(
-        track_handler=track, horizon=params_rp["optimization_horizon"],
-        racing_line=str(data / "global_racing_lines" / f"{params_rp['offline_raceline_name']}.csv"))
+        track_handler=track,
+        horizon=params_rp["optimization_horizon"],
+        racing_line=str(data / "global_racing_lines" / f"{params_rp['offline_raceline_name']}.csv"),
+    )
     length = float(track.s[-1])
 
     # the comparable state (module docstring): our bench's recipe on the published track
@@ -144,16 +155,37 @@ def published_scenario(root: Path, seed: int):
     v0 = 0.9 * float(raceline["V"][0])
     chi0 = float(raceline["chi"][0])
     omega_z = float(np.interp(s0, track.s, track.Omega_z, period=length))
-    state = {"s": s0, "n": n0, "V": v0, "chi": chi0, "ax": 0.0, "ay": 0.0,
-             "s_dot": v0 * np.cos(chi0) / (1.0 - n0 * omega_z), "n_dot": v0 * np.sin(chi0), "s_ddot": 0.0, "n_ddot": 0.0}
+    state = {
+        "s": s0,
+        "n": n0,
+        "V": v0,
+        "chi": chi0,
+        "ax": 0.0,
+        "ay": 0.0,
+        "s_dot": v0 * np.cos(chi0) / (1.0 - n0 * omega_z),
+        "n_dot": v0 * np.sin(chi0),
+        "s_ddot": 0.0,
+        "n_ddot": 0.0,
+    }
     t_pred = np.arange(0.0, 3.05, 0.1)
     prediction = {}
     for i, (ahead, offset) in enumerate(((30.0, 2.0), (60.0, -2.0))):
         s_opp = np.mod(s0 + ahead + 0.8 * v0 * t_pred, length)
         n_opp = offset + np.interp(s_opp, raceline["s"], raceline["n"], period=length)
         prediction[i] = {"vehicle_id": i, "t": t_pred, "s": s_opp, "n": n_opp, "chi": np.zeros_like(t_pred)}
-    kwargs = {key: params_sp[key] for key in ("relative_generation", "n_samples", "v_samples", "num_samples", "horizon",
-                                              "safety_distance", "gg_abs_margin", "friction_check_2d")}
+    kwargs = {
+        key: params_sp[key]
+        for key in (
+            "relative_generation",
+            "n_samples",
+            "v_samples",
+            "num_samples",
+            "horizon",
+            "safety_distance",
+            "gg_abs_margin",
+            "friction_check_2d",
+        )
+    }
 
     def cycle():
         return planner.calc_trajectory(state=state, prediction=prediction, raceline=raceline, **kwargs)
@@ -175,12 +207,19 @@ def published_scenario(root: Path, seed: int):
         return seen
 
     try:
-        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                                timeout=10).stdout.strip() or None
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10).stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         commit = None
-    info = {"path": str(root), "commit": commit, "experiment": EXPERIMENT, "track": params["track_name"],
-            "s0_m": round(s0, 1), "v0_mps": round(v0, 2), "opponents": len(prediction), "counts": counts}
+    info = {
+        "path": str(root),
+        "commit": commit,
+        "experiment": EXPERIMENT,
+        "track": params["track_name"],
+        "s0_m": round(s0, 1),
+        "v0_mps": round(v0, 2),
+        "opponents": len(prediction),
+        "counts": counts,
+    }
     return cycle, info
 
 
@@ -220,21 +259,35 @@ def main(argv: list[str] | None = None) -> int:
     wall = {"ours": [], "published": []}
     for r in range(args.rounds):
         time_block(ours.cycle, args.repeat // args.rounds + (r < args.repeat % args.rounds), cpu["ours"], wall["ours"])
-        time_block(published_cycle, args.published_repeat // args.rounds + (r < args.published_repeat % args.rounds),
-                   cpu["published"], wall["published"])
+        time_block(
+            published_cycle, args.published_repeat // args.rounds + (r < args.published_repeat % args.rounds), cpu["published"], wall["published"]
+        )
 
     result = ours.cycle()
     published = {key: value for key, value in published_info.items() if key != "counts"}
     published.update(published_info["counts"]())
     published.update(summary(cpu["published"], wall["published"]))
-    our = {"track": args.track, "s0_m": round(ours.s0, 1), "v0_mps": round(ours.state.s_dot_mps, 2),
-           "opponents": ours.predictions.n_opponents,
-           "candidates": result.counts.total, "feasible": result.counts.feasible, "fallback": result.fallback}
+    our = {
+        "track": args.track,
+        "s0_m": round(ours.s0, 1),
+        "v0_mps": round(ours.state.s_dot_mps, 2),
+        "opponents": ours.predictions.n_opponents,
+        "candidates": result.counts.total,
+        "feasible": result.counts.feasible,
+        "fallback": result.fallback,
+    }
     our.update(summary(cpu["ours"], wall["ours"]))
-    out = {"name": "compare_published_planner", "core": core, "threads": 1, "seed": args.seed, "rounds": args.rounds,
-           "published": published, "ours": our,
-           "ratio_cpu_median": round(published["cpu_median_ms"] / our["cpu_median_ms"], 1),
-           "ratio_wall_median": round(published["wall_median_ms"] / our["wall_median_ms"], 1)}
+    out = {
+        "name": "compare_published_planner",
+        "core": core,
+        "threads": 1,
+        "seed": args.seed,
+        "rounds": args.rounds,
+        "published": published,
+        "ours": our,
+        "ratio_cpu_median": round(published["cpu_median_ms"] / our["cpu_median_ms"], 1),
+        "ratio_wall_median": round(published["wall_median_ms"] / our["wall_median_ms"], 1),
+    }
     print(json.dumps(out))
     return 0
 

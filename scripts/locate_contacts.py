@@ -4,6 +4,7 @@ after `hybrid-eval all --track Monza` (it reads the cached per-episode results).
 
     .venv/bin/python scripts/locate_contacts.py
 """
+
 import json
 from multiprocessing import Pool
 
@@ -30,6 +31,7 @@ ctx = EvalContext(track=track, model_path="models/game_model.pt", record_log=Tru
 warm_caches(ctx, [specs["w1"]])
 jobs = [(k, scen[k], seeds[k], specs["w1"], ctx) for k in only_w1] + [(k, scen[k], seeds[k], specs["w0"], ctx) for k in only_b]
 
+
 def contact(job):
     """(config, episode, s [m], ego speed [m/s], who hit whom, max |kappa| in the next 200 m) of the first ego contact."""
     entry = run_episode_job(job)
@@ -40,9 +42,16 @@ def contact(job):
             if penetration_depth(x[t, 0], y[t, 0], yaw[t, 0], x[t, j], y[t, j], yaw[t, j], veh.length_m, veh.width_m) > 0:
                 ahead = float(wrap_gap(np.array(s[t, j] - s[t, 0]), ref.length_m))
                 kappa = float(np.max(np.abs(ref.interp(ref.kappa_1pm, (s[t, 0] + np.arange(0, 200, 5)) % ref.length_m))))
-                return (job[3].name, job[0], round(float(s[t, 0]), 0), round(float(v[t, 0]), 1),
-                        "hit from behind" if ahead < 0 else "ran into the car ahead", round(kappa, 3))
+                return (
+                    job[3].name,
+                    job[0],
+                    round(float(s[t, 0]), 0),
+                    round(float(v[t, 0]), 1),
+                    "hit from behind" if ahead < 0 else "ran into the car ahead",
+                    round(kappa, 3),
+                )
     return job[3].name, job[0], None
+
 
 with Pool(2) as pool:
     for r in pool.imap(contact, jobs):

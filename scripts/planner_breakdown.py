@@ -3,6 +3,7 @@ on `hybrid-bench planner`'s scenario (seed 0), then each part's shares by functi
 
     .venv/bin/python scripts/planner_breakdown.py
 """
+
 import cProfile
 import pstats
 
@@ -45,7 +46,9 @@ def evaluate():
 
 
 total, gen, ev = median_ms(scenario.cycle), median_ms(generate), median_ms(evaluate)
-print(f"cycle {total:.3f} ms; generate {gen:.3f}; fused_evaluation {ev:.3f}; the rest (input checks, selection, the chosen "
-      f"trajectory's pose) {total - gen - ev:.3f}")
+print(
+    f"cycle {total:.3f} ms; generate {gen:.3f}; fused_evaluation {ev:.3f}; the rest (input checks, selection, the chosen "
+    f"trajectory's pose) {total - gen - ev:.3f}"
+)
 shares(evaluate, "fused_evaluation")
 shares(generate, "generate")

@@ -16,6 +16,7 @@ contacts slow the cars involved, as in the game data, instead of only being coun
 Prints one line per row (collisions, at-fault collisions, avg dP, contacts by kind) and
 writes runs/trials/TRACK-NAME.json (per-episode collided and dP, for paired comparisons).
 """
+
 import json
 import sys
 import time
@@ -66,8 +67,11 @@ def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] |
     over = {**over, **{g: dict(over.get(g, {})) for g in ("pred", "opp", "plan", "sched", "irp", "sim")}}
     ref, vehicle = cached_reference(track), cached_vehicle()
     options = StudyOptions(guidance="game", w_default=10.0, episodes=STUDY_EPISODES)
-    specs = [replace(s, schedule=replace(s.schedule, **over["sched"])) if s.schedule is not None and over["sched"] else s
-             for s in study_specs(options) if rows is None or s.name in rows]
+    specs = [
+        replace(s, schedule=replace(s.schedule, **over["sched"])) if s.schedule is not None and over["sched"] else s
+        for s in study_specs(options)
+        if rows is None or s.name in rows
+    ]
     set_seed = over.get("set", 0)
     if set_seed == 0:  # the study's own set
         scenarios = scenario_set(ref, vehicle, "random", options)[:n]
@@ -76,8 +80,12 @@ def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] |
         scenarios = randomized_scenarios(ref, vehicle, random_settings)[:n]
     seeds = episode_seeds(STUDY_EPISODES, set_seed)[:n]  # the set's seeds of these episodes
     sim = load_sim_config()
-    sim = replace(sim, prediction=replace(sim.prediction, **over["pred"]),
-                  opponents_prediction=replace(sim.prediction, **over["opp"]) if over["opp"] else None, **over["sim"])
+    sim = replace(
+        sim,
+        prediction=replace(sim.prediction, **over["pred"]),
+        opponents_prediction=replace(sim.prediction, **over["opp"]) if over["opp"] else None,
+        **over["sim"],
+    )
     planner_file = None
     if over["plan"]:
         planner_file = Path("runs/trials") / f"{track}-{name}-planner.yaml"
@@ -88,9 +96,14 @@ def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] |
         irp_file = Path("runs/trials") / f"{track}-{name}-irp.yaml"
         irp_file.parent.mkdir(parents=True, exist_ok=True)
         irp_file.write_text(yaml.safe_dump({"irp_inference": {"ros__parameters": {"irp": over["irp"]}}}))
-    context = EvalContext(track=track, model_path="models/game_model.pt", sim_config=sim, record_log=record_log,
-                          planner_config_path=None if planner_file is None else str(planner_file),
-                          irp_config_path=None if irp_file is None else str(irp_file))
+    context = EvalContext(
+        track=track,
+        model_path="models/game_model.pt",
+        sim_config=sim,
+        record_log=record_log,
+        planner_config_path=None if planner_file is None else str(planner_file),
+        irp_config_path=None if irp_file is None else str(irp_file),
+    )
     return specs, scenarios, seeds, context
 
 
@@ -126,10 +139,20 @@ def main() -> None:
             at_fault += any(c.at_fault for c in classes)
             track_at_fault += any(c.at_fault for c in in_track)
             contacts.append([(round(e.ego_s_m, 1), a, b) for e, a, b in zip(events, labels, track_labels)])
-        out[spec.name] = {"collided": collided, "dp": dp, "at_fault_episodes": at_fault, "kinds": dict(kinds), "contacts": contacts,
-                          "at_fault_episodes_track_frame": track_at_fault, "kinds_track_frame": dict(track_kinds)}
-        print(f"{track} {name} {spec.name}: collisions {sum(collided)}/{n}, at-fault {at_fault}, avg dP {np.mean(dp):+.3f}, "
-              f"contacts {dict(kinds)}; track frame: at-fault {track_at_fault}, {dict(track_kinds)}; {time.time() - start:.0f} s", flush=True)
+        out[spec.name] = {
+            "collided": collided,
+            "dp": dp,
+            "at_fault_episodes": at_fault,
+            "kinds": dict(kinds),
+            "contacts": contacts,
+            "at_fault_episodes_track_frame": track_at_fault,
+            "kinds_track_frame": dict(track_kinds),
+        }
+        print(
+            f"{track} {name} {spec.name}: collisions {sum(collided)}/{n}, at-fault {at_fault}, avg dP {np.mean(dp):+.3f}, "
+            f"contacts {dict(kinds)}; track frame: at-fault {track_at_fault}, {dict(track_kinds)}; {time.time() - start:.0f} s",
+            flush=True,
+        )
     path = Path("runs/trials") / f"{track}-{name}{'' if set_seed == 0 else f'-set{set_seed}'}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"overrides": over, "set": set_seed, "results": out}))

@@ -34,8 +34,10 @@ def main() -> None:
         sys.exit(__doc__)
     track, set_seed, base_name, names = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[3:]
     base = load(track, base_name, set_seed)["w0"]
-    print("| run | row | collisions | vs the published baseline | vs the run's own baseline | at fault (race-line / track frame) "
-          "| avg dP | dP clean / with a collision |")
+    print(
+        "| run | row | collisions | vs the published baseline | vs the run's own baseline | at fault (race-line / track frame) "
+        "| avg dP | dP clean / with a collision |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for name in names:
         results = load(track, name, set_seed)
@@ -46,8 +48,10 @@ def main() -> None:
             fault = f"{r['at_fault_episodes']} / {'-' if track_fault is None else track_fault}"
             collided, dp = np.asarray(r["collided"], dtype=bool), np.asarray(r["dp"], dtype=float)
             split = f"{dp[~collided].mean():+.3f} / {dp[collided].mean() if collided.any() else 0.0:+.3f}"
-            print(f"| {name} | {row} | {sum(r['collided'])} | {paired(r['collided'], base['collided'])} | {versus_own} | {fault} | "
-                  f"{np.mean(r['dp']):+.3f} | {split} |")
+            print(
+                f"| {name} | {row} | {sum(r['collided'])} | {paired(r['collided'], base['collided'])} | {versus_own} | {fault} | "
+                f"{np.mean(r['dp']):+.3f} | {split} |"
+            )
 
 
 if __name__ == "__main__":

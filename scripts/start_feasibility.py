@@ -9,6 +9,7 @@ first); runs no episode.
 
     .venv/bin/python scripts/start_feasibility.py [--track YasMarina] [--config w0] [--episodes 1000]
 """
+
 import argparse
 import json
 import sys
@@ -55,9 +56,17 @@ def main() -> int:
     tight = np.array([tight_start(sc.initial_states, ref.length_m, vehicle.length_m) for sc in scenarios])
     collided = np.array([e["metrics"]["ego_collided"] for e in episodes])
     early = np.array([bool(e["contacts"]) and e["contacts"][0]["t_s"] < EARLY_S for e in episodes])
-    out = {"track": ref.name, "config": args.config, "episodes": len(episodes), "brake_mps2": BRAKE_MPS2,
-           "tight_starts": int(tight.sum()), "collided_tight": int(collided[tight].sum()), "collided_other": int(collided[~tight].sum()),
-           "first_contact_before_3s_tight": int(early[tight].sum()), "first_contact_before_3s_other": int(early[~tight].sum())}
+    out = {
+        "track": ref.name,
+        "config": args.config,
+        "episodes": len(episodes),
+        "brake_mps2": BRAKE_MPS2,
+        "tight_starts": int(tight.sum()),
+        "collided_tight": int(collided[tight].sum()),
+        "collided_other": int(collided[~tight].sum()),
+        "first_contact_before_3s_tight": int(early[tight].sum()),
+        "first_contact_before_3s_other": int(early[~tight].sum()),
+    }
     print(json.dumps(out))
     return 0
 

@@ -78,8 +78,13 @@ def test_imports_go_down_the_layers_only():
 
 def test_the_game_layer_does_not_import_the_simulator():
     graph = import_graph()
-    assert not [(a, b) for a, targets in graph.items() if a.startswith("hybrid_planner_ros.game") for b in targets
-                if b.startswith(("hybrid_planner_ros.sim", "hybrid_planner_ros.studies", "hybrid_planner_ros.eval"))]
+    assert not [
+        (a, b)
+        for a, targets in graph.items()
+        if a.startswith("hybrid_planner_ros.game")
+        for b in targets
+        if b.startswith(("hybrid_planner_ros.sim", "hybrid_planner_ros.studies", "hybrid_planner_ros.eval"))
+    ]
 
 
 def test_the_core_never_imports_ros():

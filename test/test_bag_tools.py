@@ -81,8 +81,9 @@ def test_race_rows_and_the_gap_panel(small_bag, yas):
     s_opp, _ = yas.to_frenet(opp[:, 1], opp[:, 2])
     np.testing.assert_allclose(nearest_gap(ego[:, 0], s_ego, [(opp[:, 0], s_opp)], yas.length_m), -20.0, atol=0.05)
     # across the finish line: 10 m ahead, not a lap behind
-    assert nearest_gap(np.array([0.0]), np.array([yas.length_m - 4.0]), [(np.array([0.0, 1.0]), np.array([6.0, 7.0]))],
-                       yas.length_m)[0] == pytest.approx(10.0)
+    assert nearest_gap(np.array([0.0]), np.array([yas.length_m - 4.0]), [(np.array([0.0, 1.0]), np.array([6.0, 7.0]))], yas.length_m)[
+        0
+    ] == pytest.approx(10.0)
 
 
 def test_foreign_and_missing_bags_are_clear_errors(tmp_path, capsys):
@@ -110,9 +111,23 @@ def test_bag_player_replays_messages_and_clock(small_bag):
         node.create_subscription(TFMessage, "/tf", lambda m: transforms.extend(m.transforms), QoSProfile(depth=100))
         node.create_subscription(Clock, "/clock", clocks.append, 10)
         node.create_subscription(Track, "/track", tracks.append, LATCHED_QOS)
-        proc = subprocess.Popen([executable("bag_player"), "--ros-args", "-p", f"bag:={small_bag}", "-p", "rate:=2.0",
-                                 "-p", "exclude_topics:=[/opponents]", "-p", "start_delay_s:=20.0"],
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        proc = subprocess.Popen(
+            [
+                executable("bag_player"),
+                "--ros-args",
+                "-p",
+                f"bag:={small_bag}",
+                "-p",
+                "rate:=2.0",
+                "-p",
+                "exclude_topics:=[/opponents]",
+                "-p",
+                "start_delay_s:=20.0",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         deadline = time.monotonic() + 30
         while proc.poll() is None and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -128,16 +143,16 @@ def test_bag_player_replays_messages_and_clock(small_bag):
         assert clocks and clocks[-1].clock.sec == 2 and clocks[-1].clock.nanosec == 950_000_000
         # The bag has no /tf: map -> ego/base_link from each replayed state (the opponents were excluded)
         assert [(t.header.frame_id, t.child_frame_id) for t in transforms] == [("map", "ego/base_link")] * 40
-        assert [(t.transform.translation.x, t.transform.translation.y) for t in transforms] == \
-            [(m.pose.position.x, m.pose.position.y) for m in states]
+        assert [(t.transform.translation.x, t.transform.translation.y) for t in transforms] == [
+            (m.pose.position.x, m.pose.position.y) for m in states
+        ]
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
 
 
 def test_bag_player_refuses_a_missing_bag(tmp_path):
-    result = subprocess.run([executable("bag_player"), "--ros-args", "-p", f"bag:={tmp_path / 'nope'}"],
-                            capture_output=True, text=True, timeout=30)
+    result = subprocess.run([executable("bag_player"), "--ros-args", "-p", f"bag:={tmp_path / 'nope'}"], capture_output=True, text=True, timeout=30)
     assert result.returncode == 1 and "no such bag" in result.stderr and "Traceback" not in result.stderr
 
 
@@ -213,9 +228,23 @@ def test_a_cut_off_finished_bag_points_to_repair(faulty_bag, tmp_path, capsys):
 
 
 def test_bag_player_skips_damaged_messages_and_exits_1(faulty_bag):
-    result = subprocess.run([executable("bag_player"), "--ros-args", "-p", f"bag:={faulty_bag}", "-p", "rate:=5.0",
-                             "-p", "include_topics:=[/ego/state]", "-p", "linger_s:=0.1"],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [
+            executable("bag_player"),
+            "--ros-args",
+            "-p",
+            f"bag:={faulty_bag}",
+            "-p",
+            "rate:=5.0",
+            "-p",
+            "include_topics:=[/ego/state]",
+            "-p",
+            "linger_s:=0.1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     output = result.stdout + result.stderr
     assert result.returncode == 1, output
     assert "end of bag: 10 messages published, 1 damaged messages not published" in output and "Traceback" not in output

@@ -7,8 +7,9 @@ from conftest import executable
 
 
 def test_bench_track_prints_one_json_object():
-    result = subprocess.run([executable("hybrid-bench"), "track", "--points", "2000", "--repeat", "3", "--warmup", "1"],
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [executable("hybrid-bench"), "track", "--points", "2000", "--repeat", "3", "--warmup", "1"], capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()
     assert len(lines) == 1
@@ -26,8 +27,7 @@ def test_bench_rejects_unknown_names():
 
 
 def test_bench_planner_reports_candidates_and_feasible_count():
-    result = subprocess.run([executable("hybrid-bench"), "planner", "--repeat", "2", "--warmup", "1"],
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run([executable("hybrid-bench"), "planner", "--repeat", "2", "--warmup", "1"], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert report["name"] == "planner" and report["candidates"] == 1200 and report["opponents"] == 2
@@ -36,8 +36,12 @@ def test_bench_planner_reports_candidates_and_feasible_count():
 
 def test_bench_sim_reports_episode_timings_and_metrics():
     for workers in ("1", "2"):
-        result = subprocess.run([executable("hybrid-bench"), "sim", "--episodes", "2", "--duration", "1", "--workers", workers],
-                                capture_output=True, text=True, timeout=180)
+        result = subprocess.run(
+            [executable("hybrid-bench"), "sim", "--episodes", "2", "--duration", "1", "--workers", workers],
+            capture_output=True,
+            text=True,
+            timeout=180,
+        )
         assert result.returncode == 0, result.stderr
         report = json.loads(result.stdout)
         assert report["name"] == "sim" and report["n"] == 2 and report["agents"] == 3 and report["workers"] == int(workers)

@@ -22,9 +22,20 @@ def workspace(tmp_path_factory):
     venv = VENV_BIN.parent
     env = dict(os.environ, AMENT_PREFIX_PATH=str(venv), CMAKE_PREFIX_PATH=str(venv), PATH=f"{VENV_BIN}:{os.environ['PATH']}")
     result = subprocess.run(
-        [str(VENV_BIN / "colcon"), "build", "--event-handlers", "console_direct-",
-         "--cmake-args", "-DBUILD_TESTING=OFF", f"-DPython3_EXECUTABLE={sys.executable}"],
-        cwd=ws, env=env, capture_output=True, text=True, timeout=600,
+        [
+            str(VENV_BIN / "colcon"),
+            "build",
+            "--event-handlers",
+            "console_direct-",
+            "--cmake-args",
+            "-DBUILD_TESTING=OFF",
+            f"-DPython3_EXECUTABLE={sys.executable}",
+        ],
+        cwd=ws,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert result.returncode == 0, f"colcon build failed:\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}"
     return ws

@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 # The public ackermann_msgs definitions (ros-drivers/ackermann_msgs): field types and names, in order.
 PUBLIC_ACKERMANN = {
     "ackermann_msgs/msg/AckermannDrive": "float32 steering_angle\nfloat32 steering_angle_velocity\nfloat32 speed\nfloat32 acceleration\n"
-                                         "float32 jerk\n",
+    "float32 jerk\n",
     "ackermann_msgs/msg/AckermannDriveStamped": "std_msgs/Header header\nAckermannDrive drive\n",
 }
 
@@ -56,9 +56,12 @@ def test_the_bag_type_store_decodes_what_rclpy_serialises(typename):
         msg = TFMessage(transforms=[transform, transform])
     decoded = project_typestore().deserialize_cdr(serialize_message(msg), typename)
     if typename.startswith("ackermann"):
-        assert (decoded.header.frame_id, decoded.drive.steering_angle, decoded.drive.speed, decoded.drive.acceleration) == \
-            ("ego/base_link", 0.125, 42.5, -3.25)
+        assert (decoded.header.frame_id, decoded.drive.steering_angle, decoded.drive.speed, decoded.drive.acceleration) == (
+            "ego/base_link",
+            0.125,
+            42.5,
+            -3.25,
+        )
     else:
-        assert [(t.header.frame_id, t.child_frame_id, t.transform.translation.x) for t in decoded.transforms] == \
-            [("map", "ego/base_link", 12.5)] * 2
+        assert [(t.header.frame_id, t.child_frame_id, t.transform.translation.x) for t in decoded.transforms] == [("map", "ego/base_link", 12.5)] * 2
     assert project_typestore().hash_rihs01(typename) == built_hash(*typename.split("/msg/"))

@@ -83,8 +83,15 @@ def test_schedule_is_high_when_close_behind_and_closing_or_close_ahead_and_low_o
 
 
 def test_schedule_safety_rules_alongside_and_no_brake_test():
-    sch = replace(load_schedule(), behind_range_m=40.0, ahead_range_m=30.0, closing_ref_mps=5.0, closing_offset_mps=1.0,
-                  alongside_gap_m=0.0, behind_min_p_vel=0.0)
+    sch = replace(
+        load_schedule(),
+        behind_range_m=40.0,
+        ahead_range_m=30.0,
+        closing_ref_mps=5.0,
+        closing_offset_mps=1.0,
+        alongside_gap_m=0.0,
+        behind_min_p_vel=0.0,
+    )
     beside = replace(sch, alongside_gap_m=6.0)
     # a car beside the ego (|gap| < A), whichever side along s: no strategic term, even with another car behind
     assert sch.factor([-3.0, -20.0], [0.0, 5.0]) > 0.0
@@ -97,10 +104,10 @@ def test_schedule_safety_rules_alongside_and_no_brake_test():
     floor = replace(sch, behind_min_p_vel=1.0)
     assert sch.speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 0.9
     assert floor.speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 1.0
-    assert floor.speed_scale(1.05, 100.0, 40.0, [90.0], [45.0], 5000.0) == 1.05   # a faster strategy is kept
-    assert floor.speed_scale(0.9, 100.0, 40.0, [90.0], [30.0], 5000.0) == 0.9     # the car behind drops back
-    assert floor.speed_scale(0.9, 100.0, 40.0, [110.0], [30.0], 5000.0) == 0.9    # only a car ahead
-    assert floor.speed_scale(0.9, 2.0, 40.0, [4995.0], [45.0], 5000.0) == 1.0     # behind across the finish line
+    assert floor.speed_scale(1.05, 100.0, 40.0, [90.0], [45.0], 5000.0) == 1.05  # a faster strategy is kept
+    assert floor.speed_scale(0.9, 100.0, 40.0, [90.0], [30.0], 5000.0) == 0.9  # the car behind drops back
+    assert floor.speed_scale(0.9, 100.0, 40.0, [110.0], [30.0], 5000.0) == 0.9  # only a car ahead
+    assert floor.speed_scale(0.9, 2.0, 40.0, [4995.0], [45.0], 5000.0) == 1.0  # behind across the finish line
     assert replace(floor, enabled=False).speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 0.9
 
 
@@ -186,12 +193,38 @@ def test_cache_key_covers_spec_seed_scenarios_and_guidance(tiny_set):
 def test_cli_all_writes_the_result_schema_and_skips_on_the_second_call(tmp_path, capsys):
     from hybrid_planner_ros.tools.eval_cli import main
 
-    args = ["all", "--episodes", "2", "--duration", "2", "--guidance", "fixed", "--bootstrap", "200", "--quiet",
-            "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "out")]
+    args = [
+        "all",
+        "--episodes",
+        "2",
+        "--duration",
+        "2",
+        "--guidance",
+        "fixed",
+        "--bootstrap",
+        "200",
+        "--quiet",
+        "--cache",
+        str(tmp_path / "cache"),
+        "--out",
+        str(tmp_path / "out"),
+    ]
     assert main(args) == 0
     out = tmp_path / "out"
-    for name in ("results.json", "ablation.md", "random.md", "scenarios.md", "runtime.md", "cost_scales.md", "scenario_T1.png",
-                 "scenario_T5.png", "runtime.png", "ablation.png", "contacts.md", "contacts.png"):
+    for name in (
+        "results.json",
+        "ablation.md",
+        "random.md",
+        "scenarios.md",
+        "runtime.md",
+        "cost_scales.md",
+        "scenario_T1.png",
+        "scenario_T5.png",
+        "runtime.png",
+        "ablation.png",
+        "contacts.md",
+        "contacts.png",
+    ):
         assert (out / name).is_file(), name
     doc = json.loads((out / "results.json").read_text())
     assert doc["episodes"] == 2 and doc["seed"] == 0 and "hybrid-eval all" in doc["commands"]["ablation"]
@@ -234,10 +267,23 @@ def test_cli_rejects_a_missing_model(tmp_path):
 
 
 def _entry(index: int, collided: bool, delta_p: int) -> dict:
-    metrics = {"ego_index": 0, "ego_collision_events": int(collided), "ego_collided": collided, "collision_events": [int(collided)] * 3,
-               "delta_position": delta_p, "start_rank": 1, "end_rank": 1 - delta_p, "progress_m": [100.0] * 3,
-               "min_centre_distance_m": 5.0, "min_clearance_m": None, "max_penetration_m": 0.0, "offtrack_events": [0] * 3,
-               "planner_fallbacks": [0] * 3, "duration_s": 1.0, "steps": 20}
+    metrics = {
+        "ego_index": 0,
+        "ego_collision_events": int(collided),
+        "ego_collided": collided,
+        "collision_events": [int(collided)] * 3,
+        "delta_position": delta_p,
+        "start_rank": 1,
+        "end_rank": 1 - delta_p,
+        "progress_m": [100.0] * 3,
+        "min_centre_distance_m": 5.0,
+        "min_clearance_m": None,
+        "max_penetration_m": 0.0,
+        "offtrack_events": [0] * 3,
+        "planner_fallbacks": [0] * 3,
+        "duration_s": 1.0,
+        "steps": 20,
+    }
     return {"index": index, "seed": 100 + index, "metrics": metrics}
 
 
@@ -245,8 +291,12 @@ def test_paired_difference_to_the_baseline_cancels_what_the_episodes_share():
     from hybrid_planner_ros.eval.studies import paired_difference
 
     base = {"episodes": [_entry(k, k % 3 == 0, (k % 3) - 1) for k in range(30)]}
-    assert paired_difference(base, base, 500, 0) == {"collisions_diff": 0, "collisions_diff_ci95": [0.0, 0.0],
-                                                     "avg_delta_p_diff": 0.0, "avg_delta_p_diff_ci95": [0.0, 0.0]}
+    assert paired_difference(base, base, 500, 0) == {
+        "collisions_diff": 0,
+        "collisions_diff_ci95": [0.0, 0.0],
+        "avg_delta_p_diff": 0.0,
+        "avg_delta_p_diff_ci95": [0.0, 0.0],
+    }
     # every episode one position better and the 10 collisions gone: both differences are certain
     better = {"episodes": [_entry(k, False, (k % 3) - 1 + 1) for k in range(30)]}
     diff = paired_difference(better, base, 500, 0)
@@ -275,8 +325,22 @@ def test_study_decision_follows_the_pre_registered_rule():
 def test_cli_study_runs_the_two_rows_and_writes_the_decision(tmp_path):
     from hybrid_planner_ros.tools.eval_cli import main
 
-    args = ["study", "--episodes", "2", "--duration", "2", "--guidance", "fixed", "--bootstrap", "200", "--quiet",
-            "--cache", str(tmp_path / "cache"), "--out", str(tmp_path / "out")]
+    args = [
+        "study",
+        "--episodes",
+        "2",
+        "--duration",
+        "2",
+        "--guidance",
+        "fixed",
+        "--bootstrap",
+        "200",
+        "--quiet",
+        "--cache",
+        str(tmp_path / "cache"),
+        "--out",
+        str(tmp_path / "out"),
+    ]
     assert main(args) == 0
     study = tmp_path / "out" / "study"
     for name in ("study.md", "results.json", "contacts.md", "contacts.png"):
@@ -301,8 +365,22 @@ def test_a_set_larger_than_the_configured_one_is_a_new_draw_of_that_size():
 def test_only_with_a_name_the_command_does_not_have_is_refused(tmp_path, capsys):
     from hybrid_planner_ros.tools.eval_cli import main
 
-    code = main(["random", "--only", "w0,schedul", "--episodes", "2", "--duration", "1", "--cache", str(tmp_path / "c"),
-                 "--out", str(tmp_path / "o"), "--quiet"])
+    code = main(
+        [
+            "random",
+            "--only",
+            "w0,schedul",
+            "--episodes",
+            "2",
+            "--duration",
+            "1",
+            "--cache",
+            str(tmp_path / "c"),
+            "--out",
+            str(tmp_path / "o"),
+            "--quiet",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "no configuration named schedul" in err and "w0" in err
     assert not (tmp_path / "c").exists()  # nothing ran

@@ -10,8 +10,17 @@ import numpy as np
 import pytest
 
 from hybrid_planner_ros.eval.contacts import (
-    BRAKING_LOOKAHEAD_M, CORNER_WINDOW_M, IRP_SHIFT_MIN_M, LATERAL_MOVE_M, MOVER_SHARE, classified_contacts, classify_contact, guidance_at, lap_zone,
-    study_contacts, tally,
+    BRAKING_LOOKAHEAD_M,
+    CORNER_WINDOW_M,
+    IRP_SHIFT_MIN_M,
+    LATERAL_MOVE_M,
+    MOVER_SHARE,
+    classified_contacts,
+    classify_contact,
+    guidance_at,
+    lap_zone,
+    study_contacts,
+    tally,
 )
 from hybrid_planner_ros.eval.recording import irp_shift_m
 from hybrid_planner_ros.planning.types import IRP
@@ -30,15 +39,35 @@ def ref():
     kappa = np.where((s >= 1000) & (s < 1100), 0.02, 0.0)
     v = np.interp(s, [0, 800, 1000, 1100, 1300, 2000], [80, 80, 30, 30, 80, 80])
     theta = 2 * np.pi * s / n
-    return Reference("synthetic", s, 318.3 * np.cos(theta), 318.3 * np.sin(theta), theta + np.pi / 2, kappa, np.full(n, 6.0),
-                     np.full(n, 6.0), v, float(n))
+    return Reference(
+        "synthetic", s, 318.3 * np.cos(theta), 318.3 * np.sin(theta), theta + np.pi / 2, kappa, np.full(n, 6.0), np.full(n, 6.0), v, float(n)
+    )
 
 
 def contact(**values) -> ContactEvent:
     """Two cars in line on a straight, the other 5 m ahead, nobody moving sideways; override any field."""
-    base = dict(t_s=5.0, other_index=1, ego_s_m=400.0, ego_d_m=0.0, ego_v_mps=40.0, ego_yaw_rel_rad=0.0, ego_d_change_m=0.0,
-                other_s_m=405.0, other_d_m=0.0, other_v_mps=35.0, other_yaw_rel_rad=0.0, other_d_change_m=0.0, ego_x_m=0.0, ego_y_m=0.0,
-                gap_m=5.0, lateral_offset_m=0.0, closing_s_mps=5.0, closing_d_mps=0.0, overlap_m=0.2, lookback_s=0.5)
+    base = dict(
+        t_s=5.0,
+        other_index=1,
+        ego_s_m=400.0,
+        ego_d_m=0.0,
+        ego_v_mps=40.0,
+        ego_yaw_rel_rad=0.0,
+        ego_d_change_m=0.0,
+        other_s_m=405.0,
+        other_d_m=0.0,
+        other_v_mps=35.0,
+        other_yaw_rel_rad=0.0,
+        other_d_change_m=0.0,
+        ego_x_m=0.0,
+        ego_y_m=0.0,
+        gap_m=5.0,
+        lateral_offset_m=0.0,
+        closing_s_mps=5.0,
+        closing_d_mps=0.0,
+        overlap_m=0.2,
+        lookback_s=0.5,
+    )
     base.update(values)
     return ContactEvent(**base)
 
@@ -147,18 +176,18 @@ def test_bad_car_size_is_rejected(ref):
 
 def test_lap_zones_on_the_synthetic_lap(ref):
     assert lap_zone(ref, 400.0) == "straight"
-    assert lap_zone(ref, 800.0 - BRAKING_LOOKAHEAD_M - 5.0) == "straight"   # braking starts beyond the look-ahead
+    assert lap_zone(ref, 800.0 - BRAKING_LOOKAHEAD_M - 5.0) == "straight"  # braking starts beyond the look-ahead
     assert lap_zone(ref, 800.0 - BRAKING_LOOKAHEAD_M + 5.0) == "braking"
     assert lap_zone(ref, 900.0) == "braking"
-    assert lap_zone(ref, 1000.0 - CORNER_WINDOW_M + 2.0) == "corner"         # the corner is within the window
+    assert lap_zone(ref, 1000.0 - CORNER_WINDOW_M + 2.0) == "corner"  # the corner is within the window
     assert lap_zone(ref, 1050.0) == "corner"
-    assert lap_zone(ref, 1200.0) == "straight"                                # accelerating out of it
-    assert lap_zone(ref, 1950.0) == "straight"                                # across the finish line
+    assert lap_zone(ref, 1200.0) == "straight"  # accelerating out of it
+    assert lap_zone(ref, 1950.0) == "straight"  # across the finish line
     assert classify(contact(ego_s_m=1050.0), ref).zone == "corner"
 
 
 def test_irp_shifting_needs_a_shifted_irp_and_a_weight(ref):
-    assert classify(contact(), ref).irp_shifting is None                      # no guidance (the baseline)
+    assert classify(contact(), ref).irp_shifting is None  # no guidance (the baseline)
     assert classify(contact(), ref, irp_shift_m=IRP_SHIFT_MIN_M + 0.1, w_strat=10.0).irp_shifting is True
     assert classify(contact(), ref, irp_shift_m=IRP_SHIFT_MIN_M + 0.1, w_strat=0.0).irp_shifting is False  # schedule off
     assert classify(contact(), ref, irp_shift_m=IRP_SHIFT_MIN_M - 0.1, w_strat=10.0).irp_shifting is False
@@ -169,17 +198,17 @@ def test_irp_shift_is_the_largest_offset_within_the_window_ahead_across_the_fini
     d = np.where(s < 2040.0, 0.0, 2.0)
     d[2] = -0.7  # 2000 m, 10 m ahead
     irp = IRP(s, d)
-    assert irp_shift_m(irp, 1990.0, 50.0, 2000.0) == pytest.approx(2.0)      # 2040 m is 50 m ahead
+    assert irp_shift_m(irp, 1990.0, 50.0, 2000.0) == pytest.approx(2.0)  # 2040 m is 50 m ahead
     assert irp_shift_m(irp, 1990.0, 45.0, 2000.0) == pytest.approx(0.7)
     assert irp_shift_m(IRP(s - 2000.0, d), 1990.0, 45.0, 2000.0) == pytest.approx(0.7)  # the same IRP on the next lap's s
-    assert irp_shift_m(irp, 500.0, 50.0, 2000.0) == 0.0                       # nothing of the IRP ahead
+    assert irp_shift_m(irp, 500.0, 50.0, 2000.0) == 0.0  # nothing of the IRP ahead
 
 
 def test_guidance_at_takes_the_last_replan_before_the_step():
     calls = [0.0, 0.1, 0.2, 0.3]
     values = [1.0, 2.0, 3.0, 4.0]
-    assert guidance_at(0.05, calls, values, 0.05) == 1.0   # the step 0 -> 0.05 ran on the plan of t = 0
-    assert guidance_at(0.2, calls, values, 0.05) == 2.0    # 0.15 -> 0.2: the plan of 0.1
+    assert guidance_at(0.05, calls, values, 0.05) == 1.0  # the step 0 -> 0.05 ran on the plan of t = 0
+    assert guidance_at(0.2, calls, values, 0.05) == 2.0  # 0.15 -> 0.2: the plan of 0.1
     assert guidance_at(0.25, calls, values, 0.05) == 3.0
     assert guidance_at(9.0, calls, values, 0.05) == 4.0
     assert guidance_at(0.01, calls, values, 0.05) is None
@@ -189,17 +218,23 @@ def test_guidance_at_takes_the_last_replan_before_the_step():
 
 
 def _document(ref, per_episode):
-    return {"episodes": [{"index": k, "contacts": [{**c.as_dict(), "irp_shift_m": shift, "w_strat": 10.0} for c, shift in cs]}
-                         for k, cs in enumerate(per_episode)]}
+    return {
+        "episodes": [
+            {"index": k, "contacts": [{**c.as_dict(), "irp_shift_m": shift, "w_strat": 10.0} for c, shift in cs]} for k, cs in enumerate(per_episode)
+        ]
+    }
 
 
 def test_tally_counts_kinds_fault_zones_and_episodes(ref):
-    doc = _document(ref, [
-        [(contact(), 0.5), (contact(gap_m=-5.0, ego_s_m=1050.0), 0.0)],         # rear-end by the ego + rear-ended in the corner
-        [(contact(gap_m=-2.0, lateral_offset_m=-1.8, closing_d_mps=1.0, other_d_change_m=0.7, ego_s_m=900.0), 0.4)],  # by the other, braking
-        [],
-        [(contact(gap_m=1.0, lateral_offset_m=1.8, closing_d_mps=1.0, ego_d_change_m=0.8), 0.0)],  # lateral move by the ego
-    ])
+    doc = _document(
+        ref,
+        [
+            [(contact(), 0.5), (contact(gap_m=-5.0, ego_s_m=1050.0), 0.0)],  # rear-end by the ego + rear-ended in the corner
+            [(contact(gap_m=-2.0, lateral_offset_m=-1.8, closing_d_mps=1.0, other_d_change_m=0.7, ego_s_m=900.0), 0.4)],  # by the other, braking
+            [],
+            [(contact(gap_m=1.0, lateral_offset_m=1.8, closing_d_mps=1.0, ego_d_change_m=0.8), 0.0)],  # lateral move by the ego
+        ],
+    )
     rows = classified_contacts(doc, ref, L, W)
     assert [r["kind"] for r in rows] == ["rear_end_by_ego", "rear_ended", "lateral_move", "lateral_move"]
     t = tally(rows, doc["episodes"])
@@ -207,8 +242,11 @@ def test_tally_counts_kinds_fault_zones_and_episodes(ref):
     assert (t["episodes_with_contact"], t["episodes_at_fault"], t["episodes_not_at_fault_only"]) == (3, 2, 1)
     assert t["by_kind"]["rear_end_by_ego"] == {"at_fault": 1, "not_at_fault": 0}
     assert t["by_kind"]["lateral_move"] == {"at_fault": 1, "not_at_fault": 1} and t["lateral_move_by"] == {"ego": 1, "other": 1}
-    assert t["by_zone"] == {"braking": {"at_fault": 0, "not_at_fault": 1}, "corner": {"at_fault": 0, "not_at_fault": 1},
-                            "straight": {"at_fault": 2, "not_at_fault": 0}}
+    assert t["by_zone"] == {
+        "braking": {"at_fault": 0, "not_at_fault": 1},
+        "corner": {"at_fault": 0, "not_at_fault": 1},
+        "straight": {"at_fault": 2, "not_at_fault": 0},
+    }
     assert t["irp_shifting"] == {"at_fault": 1, "not_at_fault": 1}
     assert study_contacts({"a": doc}, ref, L, W)["a"][1] == t
 
@@ -224,8 +262,9 @@ def test_report_table_and_figure(ref, tmp_path):
 
     doc = _document(ref, [[(contact(ego_x_m=300.0, ego_y_m=50.0), 0.5)], [(contact(gap_m=-5.0, ego_s_m=1050.0, ego_x_m=-100.0), None)]])
     study = study_contacts({"w0": doc, "schedule": doc}, ref, L, W)
-    text = report.contacts_markdown({n: t for n, (_, t) in study.items()}, {"w0": "baseline"}, ["schedule"], "hybrid-eval contacts", 0,
-                                    "test", THRESHOLDS)
+    text = report.contacts_markdown(
+        {n: t for n, (_, t) in study.items()}, {"w0": "baseline"}, ["schedule"], "hybrid-eval contacts", 0, "test", THRESHOLDS
+    )
     assert "| baseline | 2 | 2 | 1 | 1 | 2 | 1 | 1 |" in text
     assert "| baseline | 1 / 0 | 0 / 1 | 0 / 0 | 0 | 0 |" in text
     assert "| schedule | 1 / 0 | 0 / 1 |" in text and text.count("| baseline |") == 4  # no IRP row for the baseline
@@ -257,10 +296,23 @@ def test_in_the_track_frame_the_car_following_a_sweeping_race_line_is_the_mover(
     s = np.arange(n, dtype=float)
     w_left = np.interp(s, [0, 400, 440, 2000], [2.0, 2.0, 8.0, 8.0])
     theta = 2 * np.pi * s / n
-    sweep = Reference("sweep", s, 318.3 * np.cos(theta), 318.3 * np.sin(theta), theta + np.pi / 2, np.zeros(n), w_left, 10.0 - w_left,
-                      np.full(n, 30.0), float(n))
-    c = contact(ego_s_m=420.0, ego_v_mps=11.0, other_s_m=420.5, other_v_mps=4.0, gap_m=0.5, ego_d_m=0.0, other_d_m=-2.6,
-                lateral_offset_m=-2.6, closing_s_mps=-7.0, closing_d_mps=1.2, other_d_change_m=0.6, ego_d_change_m=0.0)
+    sweep = Reference(
+        "sweep", s, 318.3 * np.cos(theta), 318.3 * np.sin(theta), theta + np.pi / 2, np.zeros(n), w_left, 10.0 - w_left, np.full(n, 30.0), float(n)
+    )
+    c = contact(
+        ego_s_m=420.0,
+        ego_v_mps=11.0,
+        other_s_m=420.5,
+        other_v_mps=4.0,
+        gap_m=0.5,
+        ego_d_m=0.0,
+        other_d_m=-2.6,
+        lateral_offset_m=-2.6,
+        closing_s_mps=-7.0,
+        closing_d_mps=1.2,
+        other_d_change_m=0.6,
+        ego_d_change_m=0.0,
+    )
     raceline = classify(c, sweep)
     assert (raceline.kind, raceline.mover, raceline.at_fault) == ("lateral_move", "other", False)
     track = classify(c, sweep, frame="track")

@@ -42,17 +42,37 @@ def vehicle_states(draw, agent_id: str):
     s = draw(st.floats(0.0, ref.length_m - 1e-6))
     d = draw(st.floats(-4.0, 4.0))
     x, y = ref.to_cartesian(np.array([s]), np.array([d]))
-    values = {"x": float(x[0]), "y": float(y[0]), "yaw": float(ref.heading(np.array([s]))[0]) + draw(st.floats(-0.5, 0.5)),
-              "v": draw(st.floats(-5.0, 90.0)), "a": draw(st.floats(-20.0, 15.0)), "yaw_rate": draw(st.floats(-1.0, 1.0)),
-              "s": s, "d": d, "s_dot": draw(st.floats(-5.0, 90.0)), "s_ddot": draw(st.floats(-20.0, 15.0)),
-              "d_dot": draw(st.floats(-5.0, 5.0)), "d_ddot": draw(st.floats(-5.0, 5.0))}
+    values = {
+        "x": float(x[0]),
+        "y": float(y[0]),
+        "yaw": float(ref.heading(np.array([s]))[0]) + draw(st.floats(-0.5, 0.5)),
+        "v": draw(st.floats(-5.0, 90.0)),
+        "a": draw(st.floats(-20.0, 15.0)),
+        "yaw_rate": draw(st.floats(-1.0, 1.0)),
+        "s": s,
+        "d": d,
+        "s_dot": draw(st.floats(-5.0, 90.0)),
+        "s_ddot": draw(st.floats(-20.0, 15.0)),
+        "d_dot": draw(st.floats(-5.0, 5.0)),
+        "d_ddot": draw(st.floats(-5.0, 5.0)),
+    }
     if kind == "one_extreme":
         values[draw(st.sampled_from(FIELDS))] = draw(st.sampled_from(EXTREMES))
     elif kind == "anything":
         values = {name: draw(anything) for name in FIELDS}
-    msg = VehicleState(id=agent_id, v=values["v"], a=values["a"], yaw_rate=values["yaw_rate"], s=values["s"], d=values["d"],
-                       s_dot=values["s_dot"], s_ddot=values["s_ddot"], d_dot=values["d_dot"], d_ddot=values["d_ddot"],
-                       frenet_valid=draw(st.booleans()))
+    msg = VehicleState(
+        id=agent_id,
+        v=values["v"],
+        a=values["a"],
+        yaw_rate=values["yaw_rate"],
+        s=values["s"],
+        d=values["d"],
+        s_dot=values["s_dot"],
+        s_ddot=values["s_ddot"],
+        d_dot=values["d_dot"],
+        d_ddot=values["d_ddot"],
+        frenet_valid=draw(st.booleans()),
+    )
     msg.header.frame_id = draw(st.sampled_from(["map", "map", "odom", ""]))
     msg.pose.position.x, msg.pose.position.y = values["x"], values["y"]
     yaw = values["yaw"]
@@ -69,8 +89,13 @@ class Harness(Node):
         self.opp_pub = self.create_publisher(VehicleStateArray, "opponents", LATEST_QOS)
         self.outputs = {"trajectory": [], "trajectory_path": [], "irp": [], "strategy": [], "predictions": []}
         deep = QoSProfile(depth=1000)
-        for topic, kind in (("trajectory", Trajectory), ("trajectory_path", Path), ("irp", Path), ("strategy", StrategyParams),
-                            ("predictions", PredictionArray)):
+        for topic, kind in (
+            ("trajectory", Trajectory),
+            ("trajectory_path", Path),
+            ("irp", Path),
+            ("strategy", StrategyParams),
+            ("predictions", PredictionArray),
+        ):
             self.create_subscription(kind, topic, self.outputs[topic].append, deep)
 
 
@@ -90,8 +115,12 @@ def numbers(value, name=""):
 def graph():
     rclpy.init()
     executor = SingleThreadedExecutor()
-    nodes = [TrackServer(parameter_overrides=[Parameter("track", value="YasMarina")]),
-             OpponentPredictionNode(), IRPInference(), SamplingPlannerNode(parameter_overrides=[Parameter("mode", value="hybrid")])]
+    nodes = [
+        TrackServer(parameter_overrides=[Parameter("track", value="YasMarina")]),
+        OpponentPredictionNode(),
+        IRPInference(),
+        SamplingPlannerNode(parameter_overrides=[Parameter("mode", value="hybrid")]),
+    ]
     harness = Harness()
     for node in nodes + [harness]:
         executor.add_node(node)

@@ -10,8 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hybrid_planner_ros.game import (
-    THETA_HIGH, THETA_LOW, AgentState, Theta, build_irp, clip_bounds, irp_grid, load_irp_config, wrap_gap)
+from hybrid_planner_ros.game import THETA_HIGH, THETA_LOW, AgentState, Theta, build_irp, clip_bounds, irp_grid, load_irp_config, wrap_gap
 from hybrid_planner_ros.planning.types import IRP
 
 S0 = 2000.0
@@ -31,8 +30,10 @@ def test_theta_ranges_are_table_one():
     np.testing.assert_allclose(Theta.from_array([2.0, -1.0, 0.3, 0.5], clip=True).as_array(), [1.1, 0.1, 0.3, 0.5])
 
 
-@pytest.mark.parametrize("values, name", [((0.8, 0.5, 0.1, 0.5), "p_vel"), ((1.0, 1.3, 0.1, 0.5), "p_amp"),
-                                          ((1.0, 0.5, 0.0, 0.5), "p_decay"), ((1.0, 0.5, 0.1, -0.1), "p_block")])
+@pytest.mark.parametrize(
+    "values, name",
+    [((0.8, 0.5, 0.1, 0.5), "p_vel"), ((1.0, 1.3, 0.1, 0.5), "p_amp"), ((1.0, 0.5, 0.0, 0.5), "p_decay"), ((1.0, 0.5, 0.1, -0.1), "p_block")],
+)
 def test_theta_out_of_range_is_rejected(values, name):
     with pytest.raises(ValueError, match=name):
         Theta(*values)
@@ -117,7 +118,7 @@ def test_blocking_fades_out_while_the_car_behind_overlaps(yas):
     """block_overlap_gap_m = G: no blocking shift within G behind the ego, the full shift from 2 G, linear between."""
     config = replace(load_irp_config(), block_overlap_gap_m=5.0)
     ego = AgentState(S0, 0.0, 45.0)
-    full = (1.0 - math.exp(-0.5 * 5.0))
+    full = 1.0 - math.exp(-0.5 * 5.0)
     for behind, scale in ((3.0, 0.0), (5.0, 0.0), (7.5, 0.5), (10.0, 1.0), (20.0, 1.0)):
         path = build_irp(yas, ego, [AgentState(S0 - behind, 1.0, 50.0)], THETA, config)
         np.testing.assert_allclose(path.irp.d_m, scale * full * gauss(path.irp.s_m, S0 - behind, 0.1), rtol=1e-12, atol=1e-15)
@@ -217,9 +218,13 @@ _unit = st.floats(0.0, 1.0)
 
 
 @settings(max_examples=60, deadline=None)
-@given(s_ego=st.floats(0.0, 5400.0), gaps=st.lists(st.floats(-80.0, 80.0), min_size=0, max_size=3),
-       d=st.lists(st.floats(-12.0, 12.0), min_size=4, max_size=4), dv=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
-       u=st.lists(_unit, min_size=4, max_size=4))
+@given(
+    s_ego=st.floats(0.0, 5400.0),
+    gaps=st.lists(st.floats(-80.0, 80.0), min_size=0, max_size=3),
+    d=st.lists(st.floats(-12.0, 12.0), min_size=4, max_size=4),
+    dv=st.lists(st.floats(-10.0, 10.0), min_size=3, max_size=3),
+    u=st.lists(_unit, min_size=4, max_size=4),
+)
 def test_irp_stays_inside_the_clip_bounds(yas, s_ego, gaps, d, dv, u):
     theta = Theta.from_normalised(u)
     ego = AgentState(s_ego, d[0], 50.0)

@@ -8,9 +8,28 @@ import pytest
 import torch
 
 from hybrid_planner_ros.game import (
-    MODEL_VERSION, THETA_HIGH, THETA_LOW, AgentState, FeatureLayout, GameDataset, GameModel,
-    Normaliser, Theta, block_diagonal_potential, estimate_alpha, joint_features, loss_reduction_pct, make_rows,
-    load_ascent_config, numpy_potential, plot_loss, solve, synthetic_dataset, train_potential, train_value)
+    MODEL_VERSION,
+    THETA_HIGH,
+    THETA_LOW,
+    AgentState,
+    FeatureLayout,
+    GameDataset,
+    GameModel,
+    Normaliser,
+    Theta,
+    block_diagonal_potential,
+    estimate_alpha,
+    joint_features,
+    loss_reduction_pct,
+    make_rows,
+    load_ascent_config,
+    numpy_potential,
+    plot_loss,
+    solve,
+    synthetic_dataset,
+    train_potential,
+    train_value,
+)
 from hybrid_planner_ros.game.model import MODEL_FORMAT
 
 torch.set_num_threads(1)
@@ -56,8 +75,14 @@ def test_layout_and_features(yas):
 
 
 def test_make_rows_validates(yas):
-    ok = dict(agents_s=[0.0, 1.0, 2.0], agents_d=[0.0] * 3, agents_v=[30.0] * 3, agents_heading_err=[0.0] * 3,
-              thetas=np.tile(Theta.middle().as_array(), (3, 1)), progress_targets=[150.0] * 3)
+    ok = dict(
+        agents_s=[0.0, 1.0, 2.0],
+        agents_d=[0.0] * 3,
+        agents_v=[30.0] * 3,
+        agents_heading_err=[0.0] * 3,
+        thetas=np.tile(Theta.middle().as_array(), (3, 1)),
+        progress_targets=[150.0] * 3,
+    )
     rows = make_rows(yas, **ok)
     assert rows["s_m"].shape == (1, 3) and rows["theta"].shape == (1, 3, 4) and rows["episode"][0] == -1
     with pytest.raises(ValueError, match="agents_d"):
@@ -119,8 +144,13 @@ def test_model_round_trip(random_model, data, tmp_path):
 
 
 def _blob(model):
-    return {"format": MODEL_FORMAT, "version": MODEL_VERSION, "meta": model.metadata(),
-            "values": [v.state_dict() for v in model.values], "potential": model.potential.state_dict()}
+    return {
+        "format": MODEL_FORMAT,
+        "version": MODEL_VERSION,
+        "meta": model.metadata(),
+        "values": [v.state_dict() for v in model.values],
+        "potential": model.potential.state_dict(),
+    }
 
 
 def test_model_file_errors(random_model, tmp_path):
@@ -190,8 +220,7 @@ def test_ascent_increases_phi_and_stays_in_range(yas, random_model, joint):
     if not joint:
         np.testing.assert_allclose(result.thetas[1:], np.tile(Theta.middle().as_array(), (2, 1)))
     # Phi reported is Phi at theta*.
-    x = joint_features(yas, [ego.s_m, opponents[0].s_m, opponents[1].s_m], [ego.d_m, 2.0, -1.5], [45.0, 50.0, 40.0],
-                       [0.0] * 3, result.thetas)
+    x = joint_features(yas, [ego.s_m, opponents[0].s_m, opponents[1].s_m], [ego.d_m, 2.0, -1.5], [45.0, 50.0, 40.0], [0.0] * 3, result.thetas)
     assert result.phi == pytest.approx(float(random_model.potential_m(x)[0]), rel=1e-4, abs=1e-3)
     # The IRP belongs to theta*.
     assert result.irp.irp.s_m[0] == ego.s_m and np.any(result.irp.irp.d_m != 0.0)
@@ -226,8 +255,10 @@ def test_compiled_ascent_agrees_with_the_numpy_reference(track, joint):
     for _ in range(50):
         s0 = float(rng.uniform(0.0, ref.length_m))
         ego = AgentState(s0, float(rng.uniform(-3.0, 3.0)), float(rng.uniform(20.0, 80.0)))
-        opponents = [AgentState(s0 + float(rng.uniform(-40.0, 40.0)), float(rng.uniform(-3.0, 3.0)), float(rng.uniform(20.0, 80.0)))
-                     for _ in range(int(rng.integers(0, 3)))]
+        opponents = [
+            AgentState(s0 + float(rng.uniform(-40.0, 40.0)), float(rng.uniform(-3.0, 3.0)), float(rng.uniform(20.0, 80.0)))
+            for _ in range(int(rng.integers(0, 3)))
+        ]
         start = Theta.from_normalised(rng.uniform(0.0, 1.0, 4))
         reference = solve(model, ref, ego, opponents, start, replace(base, backend="numpy"))
         fast = solve(model, ref, ego, opponents, start, replace(base, backend="compiled"))

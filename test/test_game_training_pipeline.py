@@ -11,7 +11,15 @@ import pytest
 
 from hybrid_planner_ros.game import THETA_HIGH, THETA_LOW, GameDataset, GameModel, Normaliser, Theta, clip_bounds, load_irp_config
 from hybrid_planner_ros.studies.datagen import (
-    PROGRESS_LOG, DatagenSettings, deviating_agent, generate, load_dataset, shard_is_valid, shard_path, theta_chain)
+    PROGRESS_LOG,
+    DatagenSettings,
+    deviating_agent,
+    generate,
+    load_dataset,
+    shard_is_valid,
+    shard_path,
+    theta_chain,
+)
 from hybrid_planner_ros.game.features import FeatureLayout
 from hybrid_planner_ros.game.providers import FixedThetaIRP, GameIRP, observation_agents
 from hybrid_planner_ros.game.synthetic import synthetic_dataset
@@ -52,8 +60,15 @@ def test_settings_validation():
 
 @pytest.fixture(scope="module")
 def observation():
-    from hybrid_planner_ros.sim import (ConstantSpeedPolicy, RandomSettings, SimConfig, Simulator, cached_reference,
-                                        cached_vehicle, randomized_scenarios)
+    from hybrid_planner_ros.sim import (
+        ConstantSpeedPolicy,
+        RandomSettings,
+        SimConfig,
+        Simulator,
+        cached_reference,
+        cached_vehicle,
+        randomized_scenarios,
+    )
 
     ref, vehicle = cached_reference("YasMarina"), cached_vehicle()
     scenario = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=1, seed=11, spacing_min_m=15.0, spacing_max_m=20.0))[0]
@@ -122,8 +137,15 @@ def test_game_irp_solves_warm_starts_resets_and_pickles(observation, small_model
 
 
 def test_game_irp_drives_the_ego_through_run_episodes(small_model, tmp_path):
-    from hybrid_planner_ros.sim import (BaselinePolicyFactory, RandomSettings, SimConfig, cached_reference, cached_vehicle, randomized_scenarios,
-                                        run_episodes)
+    from hybrid_planner_ros.sim import (
+        BaselinePolicyFactory,
+        RandomSettings,
+        SimConfig,
+        cached_reference,
+        cached_vehicle,
+        randomized_scenarios,
+        run_episodes,
+    )
 
     ref = cached_reference("YasMarina")
     scenarios = randomized_scenarios(ref, cached_vehicle(), RandomSettings(n_episodes=2, duration_s=1.0, seed=5))
@@ -200,8 +222,12 @@ def test_cli_value_and_potential_end_to_end(tiny_dataset, tmp_path, capsys):
     value = json.loads((out / "value_summary.json").read_text())
     assert value["iterations"] == 200 and value["train_rows"] % 6 == 0 and np.isfinite(value["loss_reduction_pct"])
     assert (out / "value_loss.png").stat().st_size > 1000
-    assert train_cli.main(["potential", "--data", str(data_dir), "--out", str(out), "--iterations", "100", "--holdout", "0.25",
-                           "--method", "finite_difference"]) == 0
+    assert (
+        train_cli.main(
+            ["potential", "--data", str(data_dir), "--out", str(out), "--iterations", "100", "--holdout", "0.25", "--method", "finite_difference"]
+        )
+        == 0
+    )
     assert "paper 99.82 %" in capsys.readouterr().out
     potential = json.loads((out / "potential_summary.json").read_text())
     assert potential["method"] == "finite_difference" and potential["alpha_m"]["max"] >= potential["alpha_m"]["mean"] >= 0.0
@@ -209,8 +235,7 @@ def test_cli_value_and_potential_end_to_end(tiny_dataset, tmp_path, capsys):
     assert model.info["potential"]["iterations"] == 100 and model.info["value"]["iterations"] == 200
     assert (out / "game_model.pt").stat().st_size < 5_000_000
     release = tmp_path / "models"
-    assert train_cli.main(["release", "--run", str(out), "--data", str(data_dir), "--out", str(release),
-                           "--command", "hybrid-train value ..."]) == 0
+    assert train_cli.main(["release", "--run", str(out), "--data", str(data_dir), "--out", str(release), "--command", "hybrid-train value ..."]) == 0
     card = (release / "MODEL_CARD.md").read_text()
     assert GameModel.load(release / "game_model.pt").info["potential"]["iterations"] == 100
     assert f"{potential['alpha_m']['max']:.2f} m" in card and "hybrid-train value ..." in card and "4 x" in card
@@ -234,13 +259,15 @@ def test_cli_errors(tiny_dataset, tmp_path, capsys):
     assert "value model not found" in _error(capsys, ["potential", "--data", str(data_dir), "--out", str(tmp_path / "x")])
     assert "warmup_s + horizon_s" in _error(capsys, ["data", "--out", str(tmp_path / "d"), "--duration", "3"])
     assert "not a vendored track name" in _error(capsys, ["data", "--out", str(tmp_path / "d"), "--track", "Nowhere"])
-    assert "other settings (seed differ)" in _error(capsys, [
-        "data", "--out", str(data_dir), "--episodes", "4", "--duration", "6.5", "--shard-size", "2", "--seed", "4", "--quiet"])
+    assert "other settings (seed differ)" in _error(
+        capsys, ["data", "--out", str(data_dir), "--episodes", "4", "--duration", "6.5", "--shard-size", "2", "--seed", "4", "--quiet"]
+    )
     try:
         import ray  # noqa: F401
     except ImportError:
-        assert "needs the 'ray' package" in _error(capsys, [
-            "data", "--out", str(tmp_path / "r"), "--episodes", "1", "--duration", "6", "--ray", "auto", "--quiet"])
+        assert "needs the 'ray' package" in _error(
+            capsys, ["data", "--out", str(tmp_path / "r"), "--episodes", "1", "--duration", "6", "--ray", "auto", "--quiet"]
+        )
     assert "--holdout must be in (0, 1)" in _error(capsys, ["value", "--data", str(data_dir), "--out", str(tmp_path), "--holdout", "1.5"])
     with pytest.raises(SystemExit):
         train_cli.main(["value", "--iterations", "0"])

@@ -63,15 +63,22 @@ def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, solve_pe
         nodes = [
             TrackServer(parameter_overrides=params(track="YasMarina")),
             OpponentPredictionNode(parameter_overrides=params(**sim_time)),
-            IRPInference(parameter_overrides=params(**sim_time, raceline_only=not hybrid, sync_state=True,
-                                                    wait_for_opponents_s=5.0, solve_period_s=load_sim_config().replan_period_s
-                                                    if solve_period_s is None else solve_period_s)),
-            SamplingPlannerNode(parameter_overrides=params(**sim_time, **planner_mode, p_vel=scenario.p_vel[0], wait_for_predictions_s=5.0),
-                                cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"]),
+            IRPInference(
+                parameter_overrides=params(
+                    **sim_time,
+                    raceline_only=not hybrid,
+                    sync_state=True,
+                    wait_for_opponents_s=5.0,
+                    solve_period_s=load_sim_config().replan_period_s if solve_period_s is None else solve_period_s,
+                )
+            ),
+            SamplingPlannerNode(
+                parameter_overrides=params(**sim_time, **planner_mode, p_vel=scenario.p_vel[0], wait_for_predictions_s=5.0),
+                cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"],
+            ),
             log,
         ]
-        sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario=scenario_name, duration_s=duration_s, seed=seed,
-                                                                          settle_s=0.3))
+        sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario=scenario_name, duration_s=duration_s, seed=seed, settle_s=0.3))
         for node in nodes + [sim]:
             executor.add_node(node)
         if at_step is not None:
@@ -108,8 +115,9 @@ def run_core(scenario_name, duration_s, seed, hybrid=False):
     config = load_planner_config()
     planner = cached_planner("YasMarina", config)
     if hybrid:  # what the node runs by default: GameIRP's guidance engine, planner.w_strat, the schedule
-        ego = SamplingPolicy(planner, w_strat=config.w_strat, p_vel=scenario.p_vel[0], irp_provider=GameIRP(default_model_path(), ref),
-                             schedule=load_schedule())
+        ego = SamplingPolicy(
+            planner, w_strat=config.w_strat, p_vel=scenario.p_vel[0], irp_provider=GameIRP(default_model_path(), ref), schedule=load_schedule()
+        )
     else:
         ego = SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[0])
     recording = RecordingPolicy(ego)
@@ -194,8 +202,12 @@ def test_core_runs_are_deterministic():
 
 def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_step(tmp_path):
     domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 2) % 200)
-    result = subprocess.run([executable("hybrid-race"), "--scenario", "T1", "--duration", "3", "--out", str(tmp_path),
-                             "--domain-id", domain, "--raceline-irp"], capture_output=True, text=True, timeout=300)
+    result = subprocess.run(
+        [executable("hybrid-race"), "--scenario", "T1", "--duration", "3", "--out", str(tmp_path), "--domain-id", domain, "--raceline-irp"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     summary = json.loads(next(tmp_path.glob("race_T1_hybrid_*/summary.json")).read_text())
     bag = summary["race"]["bag"]
@@ -206,8 +218,9 @@ def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_ste
     assert "IRP rate" in result.stdout and "positions: ego P1" in result.stdout
     # Replay determinism: the recorded race fed into fresh nodes gives the recorded trajectories back.
     bag = next(tmp_path.glob("race_T1_hybrid_*/bag"))
-    replan = subprocess.run([executable("hybrid-bag"), "replan", str(bag)], capture_output=True, text=True, timeout=300,
-                            env={**os.environ, "ROS_DOMAIN_ID": domain})
+    replan = subprocess.run(
+        [executable("hybrid-bag"), "replan", str(bag)], capture_output=True, text=True, timeout=300, env={**os.environ, "ROS_DOMAIN_ID": domain}
+    )
     assert replan.returncode == 0, replan.stdout + replan.stderr
     report = json.loads(replan.stdout)
     assert report["compared"] == 61 and report["missing"] == 0 and report["max_position_diff_m"] <= 1e-6
@@ -221,12 +234,19 @@ def test_the_simulator_ends_with_an_error_when_the_planner_stops_answering():
     rclpy.init()
     try:
         executor = SingleThreadedExecutor()
-        planner = SamplingPlannerNode(parameter_overrides=params(use_sim_time=True, mode="baseline", wait_for_predictions_s=2.0),
-                                      cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"])
-        nodes = [TrackServer(parameter_overrides=params(track="YasMarina")), OpponentPredictionNode(parameter_overrides=params(use_sim_time=True)),
-                 planner]
-        sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario="T1", duration_s=5.0, settle_s=0.3, trajectory_timeout_s=0.3,
-                                                                          max_consecutive_timeouts=3))
+        planner = SamplingPlannerNode(
+            parameter_overrides=params(use_sim_time=True, mode="baseline", wait_for_predictions_s=2.0),
+            cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"],
+        )
+        nodes = [
+            TrackServer(parameter_overrides=params(track="YasMarina")),
+            OpponentPredictionNode(parameter_overrides=params(use_sim_time=True)),
+            planner,
+        ]
+        sim = SimulatorNode(
+            executor=executor,
+            parameter_overrides=params(scenario="T1", duration_s=5.0, settle_s=0.3, trajectory_timeout_s=0.3, max_consecutive_timeouts=3),
+        )
         for node in nodes + [sim]:
             executor.add_node(node)
         step = sim.sim.step

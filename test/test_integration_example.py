@@ -45,15 +45,22 @@ def remapped(commands, node: str, topic: str) -> str:
 
 def test_the_documented_commands_plan_with_the_game_from_odometry_and_tracks(ref, tmp_path):
     commands = documented_commands()
-    assert {c[0].rsplit("/", 1)[1] for c in commands} >= {"track_server", "opponent_adapter", "opponent_prediction", "irp_inference",
-                                                          "sampling_planner"}
+    assert {c[0].rsplit("/", 1)[1] for c in commands} >= {
+        "track_server",
+        "opponent_adapter",
+        "opponent_prediction",
+        "irp_inference",
+        "sampling_planner",
+    }
     odom_topic = remapped(commands, "sampling_planner", "ego/odom")
     assert remapped(commands, "irp_inference", "ego/odom") == odom_topic
     tracks_topic = remapped(commands, "opponent_adapter", "tracks")
     trajectory_topic = remapped(commands, "sampling_planner", "trajectory")
     logs = [open(tmp_path / f"{k}.log", "w") for k in range(len(commands))]
-    procs = [subprocess.Popen(argv, cwd=REPO, env=dict(os.environ), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-             for argv, log in zip(commands, logs)]
+    procs = [
+        subprocess.Popen(argv, cwd=REPO, env=dict(os.environ), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        for argv, log in zip(commands, logs)
+    ]
     rclpy.init()
     feeder = Node("stack_feeder")
     try:
@@ -77,11 +84,16 @@ def test_the_documented_commands_plan_with_the_game_from_odometry_and_tracks(ref
             x, y = ref.to_cartesian(s, np.array([0.0, d_opp]))
             yaw = ref.heading(s)
             odom_pub.publish(odometry_msg("ego", "map", stamp, x[0], y[0], yaw[0], v_ego))
-            tracks_pub.publish(PoseArray(header=Header(frame_id="map", stamp=stamp),
-                                         poses=[Pose(position=Point(x=float(x[1]), y=float(y[1])), orientation=yaw_to_quaternion(float(yaw[1])))]))
+            tracks_pub.publish(
+                PoseArray(
+                    header=Header(frame_id="map", stamp=stamp),
+                    poses=[Pose(position=Point(x=float(x[1]), y=float(y[1])), orientation=yaw_to_quaternion(float(yaw[1])))],
+                )
+            )
             rclpy.spin_once(feeder, timeout_sec=0.02)
-        failed = [(c[0], p.poll(), (tmp_path / f"{k}.log").read_text()[-2000:]) for k, (c, p) in enumerate(zip(commands, procs))
-                  if p.poll() is not None]
+        failed = [
+            (c[0], p.poll(), (tmp_path / f"{k}.log").read_text()[-2000:]) for k, (c, p) in enumerate(zip(commands, procs)) if p.poll() is not None
+        ]
         assert not failed, failed
         assert trajectories, "no trajectory on the documented output topic"
         game = [m for m in strategies if not m.raceline_only]
@@ -107,5 +119,8 @@ def test_the_documented_commands_plan_with_the_game_from_odometry_and_tracks(ref
 @pytest.mark.parametrize("node", ["sampling_planner", "irp_inference"])
 def test_the_documented_commands_name_the_same_inputs(node):
     commands = documented_commands()
-    assert remapped(commands, node, "opponents") == remapped(commands, "opponent_prediction", "opponents") == \
-        remapped(commands, "opponent_adapter", "opponents")
+    assert (
+        remapped(commands, node, "opponents")
+        == remapped(commands, "opponent_prediction", "opponents")
+        == remapped(commands, "opponent_adapter", "opponents")
+    )

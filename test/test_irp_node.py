@@ -54,8 +54,9 @@ def drive(ref, node_params, opponents, seconds=2.0):
         for k in range(int(seconds / 0.05) + 1):
             t = k * 0.05
             clock.publish(Clock(clock=s_to_stamp(t)))
-            opp_pub.publish(VehicleStateArray(header=Header(stamp=s_to_stamp(t)),
-                                              states=[state(ref, a, s + v * t, d, v, t) for a, s, d, v in opponents]))
+            opp_pub.publish(
+                VehicleStateArray(header=Header(stamp=s_to_stamp(t)), states=[state(ref, a, s + v * t, d, v, t) for a, s, d, v in opponents])
+            )
             ego_pub.publish(state(ref, "ego", 1000.0 + 45.0 * t, 0.0, 45.0, t))
             end = time.monotonic() + 0.05
             while time.monotonic() < end:
@@ -102,8 +103,7 @@ def test_missing_or_broken_model_stops_the_node_with_one_line(tmp_path, content)
     model = tmp_path / "model.pt"
     if content is not None:
         model.write_bytes(content)
-    result = subprocess.run([executable("irp_inference"), "--ros-args", "-p", f"model_file:={model}"],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run([executable("irp_inference"), "--ros-args", "-p", f"model_file:={model}"], capture_output=True, text=True, timeout=60)
     assert result.returncode == 1 and "Traceback" not in result.stderr
     lines = [l for l in result.stderr.splitlines() if l.strip()]
     assert len(lines) == 1 and lines[0].startswith("irp_inference: error:") and str(model) in lines[0]

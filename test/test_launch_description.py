@@ -30,8 +30,11 @@ def test_launched_nodes_are_the_race_graph(launch_file, tmp_path):
     options = {"track": "YasMarina", "scenario": "T5", "planner": "hybrid", "w_strat": "5.0", "namespace": "car1"}
     launched = launch_file.launch_node_arguments(options, "/share/hybrid_planner_ros")
     nodes = graph.race_graph(options)
-    assert [k["executable"] for k in launched] == [n.executable for n in nodes] == [
-        "track_server", "recorder", "opponent_prediction", "irp_inference", "sampling_planner", "simulator"]
+    assert (
+        [k["executable"] for k in launched]
+        == [n.executable for n in nodes]
+        == ["track_server", "recorder", "opponent_prediction", "irp_inference", "sampling_planner", "simulator"]
+    )
     for kwargs, node in zip(launched, nodes):
         assert kwargs["parameters"][0] == os.path.join("/share/hybrid_planner_ros", "config", f"{node.executable}.yaml")
         assert kwargs["parameters"][-1] == node.parameters and kwargs["remappings"] == list(node.remaps.items())
@@ -44,8 +47,9 @@ def test_hybrid_race_and_launch_defaults_start_the_same_nodes(tmp_path):
     """hybrid-race's options with no arguments are the launch defaults (plus the run folder's bag and summary)."""
     args = parse_arguments(["--domain-id", "1"])
     options = race_options(args, tmp_path)
-    assert {k: v for k, v in options.items() if k not in ("bag", "summary_file")} == \
-        {k: v for k, v in graph.default_options().items() if k not in ("bag", "summary_file")}
+    assert {k: v for k, v in options.items() if k not in ("bag", "summary_file")} == {
+        k: v for k, v in graph.default_options().items() if k not in ("bag", "summary_file")
+    }
     planner = next(n for n in graph.race_graph(graph.default_options()) if n.executable == "sampling_planner")
     # The evaluated default is the nodes' own (config/sampling_planner.yaml): nothing overrides the weight or the schedule.
     assert planner.parameters["mode"] == "hybrid" and "planner.w_strat" not in planner.parameters

@@ -28,9 +28,18 @@ from hybrid_planner_ros.nodes.conversions import (
 
 
 def test_trajectory_round_trips_through_cdr():
-    msg = Trajectory(agent_id="ego", cost=12.5, strategy_cost=3.0, n_candidates=1200, n_feasible=870,
-                     n_removed_curvature=10, n_removed_bounds=300, n_removed_acceleration=20, fallback=False,
-                     planning_time_ms=2.5)
+    msg = Trajectory(
+        agent_id="ego",
+        cost=12.5,
+        strategy_cost=3.0,
+        n_candidates=1200,
+        n_feasible=870,
+        n_removed_curvature=10,
+        n_removed_bounds=300,
+        n_removed_acceleration=20,
+        fallback=False,
+        planning_time_ms=2.5,
+    )
     msg.header.frame_id = "map"
     msg.header.stamp = Time(sec=12, nanosec=500)
     msg.points = [TrajectoryPoint(t=0.1 * i, s=100.0 + i, d=-0.5, x=1.0 * i, y=2.0, yaw=0.3, kappa=0.01, v=50.0, a=-1.0) for i in range(30)]
@@ -44,8 +53,9 @@ def test_trajectory_round_trips_through_cdr():
     "msg",
     [
         VehicleStateArray(states=[VehicleState(id="opp1", v=45.0, s=10.0, d=1.0), VehicleState(id="opp2", s_dot=3.0)]),
-        PredictionArray(predictions=[Prediction(id="opp1", dt=0.1, t=[0.0, 0.1], s=[1.0, 2.0], d=[0.0, 0.1], x=[1.0, 2.0], y=[0.0, 0.0],
-                                                v=[10.0, 10.0])]),
+        PredictionArray(
+            predictions=[Prediction(id="opp1", dt=0.1, t=[0.0, 0.1], s=[1.0, 2.0], d=[0.0, 0.1], x=[1.0, 2.0], y=[0.0, 0.0], v=[10.0, 10.0])]
+        ),
         StrategyParams(p_vel=1.05, p_amp=0.5, p_decay=0.1, p_block=0.7, potential=33.0, iterations=20, solve_time_ms=1.2, raceline_only=False),
     ],
 )
@@ -147,8 +157,16 @@ def test_path_bytes_with_mixed_pose_frames_and_garbage():
             path_points_from_bytes(garbage)
 
 
-@pytest.mark.parametrize("field, value, words", [("s", 2.2e215, "not on a lap"), ("v", 1e6, "not a car's"), ("d", 500.0, "not a car's"),
-                                                 ("s_dot", 1e9, "not a car's"), ("d_ddot", 1e17, "not a car's")])
+@pytest.mark.parametrize(
+    "field, value, words",
+    [
+        ("s", 2.2e215, "not on a lap"),
+        ("v", 1e6, "not a car's"),
+        ("d", 500.0, "not a car's"),
+        ("s_dot", 1e9, "not a car's"),
+        ("d_ddot", 1e17, "not a car's"),
+    ],
+)
 def test_states_no_car_can_have_are_refused_like_non_finite_ones(yas, field, value, words):
     from hybrid_planner_ros.nodes.conversions import agent_state_from_pose, frenet_from_pose, pose_from_vehicle_state
 

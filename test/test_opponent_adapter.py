@@ -53,8 +53,10 @@ class Harness:
 
 
 def pose_array(t_s, points, frame_id="map"):
-    return PoseArray(header=Header(frame_id=frame_id, stamp=s_to_stamp(t_s)),
-                     poses=[Pose(position=Point(x=x, y=y), orientation=yaw_to_quaternion(0.3)) for x, y in points])
+    return PoseArray(
+        header=Header(frame_id=frame_id, stamp=s_to_stamp(t_s)),
+        poses=[Pose(position=Point(x=x, y=y), orientation=yaw_to_quaternion(0.3)) for x, y in points],
+    )
 
 
 def test_pose_arrays_become_states_with_speeds_from_consecutive_poses(ros):

@@ -11,11 +11,21 @@ from pathlib import Path
 from conftest import REPO
 
 # rosdep keys of the Python libraries (rosdistro's rosdep/python.yaml where it has one; else the pip-style key).
-ROSDEP_KEYS = {"numpy": "python3-numpy", "numba": "python3-numba", "scipy": "python3-scipy", "PyYAML": "python3-yaml",
-               "matplotlib": "python3-matplotlib", "torch": "python3-torch", "rosbags": "python3-rosbags-pip",
-               "osqp": "python3-osqp-pip", "mcap": "python3-mcap-pip", "pytest": "python3-pytest",
-               "hypothesis": "python3-hypothesis", "mcap-ros2-support": "python3-mcap-ros2-support-pip",
-               "ray": "python3-ray-pip"}
+ROSDEP_KEYS = {
+    "numpy": "python3-numpy",
+    "numba": "python3-numba",
+    "scipy": "python3-scipy",
+    "PyYAML": "python3-yaml",
+    "matplotlib": "python3-matplotlib",
+    "torch": "python3-torch",
+    "rosbags": "python3-rosbags-pip",
+    "osqp": "python3-osqp-pip",
+    "mcap": "python3-mcap-pip",
+    "pytest": "python3-pytest",
+    "hypothesis": "python3-hypothesis",
+    "mcap-ros2-support": "python3-mcap-ros2-support-pip",
+    "ray": "python3-ray-pip",
+}
 OWN = {"hybrid_planner_ros", "conftest"}
 
 
@@ -107,7 +117,9 @@ def test_the_game_step_does_not_import_the_simulator():
     it has loaded no module of the simulator."""
     import subprocess
 
-    code = ("import sys, hybrid_planner_ros.game.providers, hybrid_planner_ros.game.guidance; "
-            "print(sorted(m for m in sys.modules if m.startswith('hybrid_planner_ros.sim')))")
+    code = (
+        "import sys, hybrid_planner_ros.game.providers, hybrid_planner_ros.game.guidance; "
+        "print(sorted(m for m in sys.modules if m.startswith('hybrid_planner_ros.sim')))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True).stdout.strip()
     assert out == "[]", out

@@ -107,7 +107,11 @@ def test_a_live_change_applies_or_is_refused_with_its_reason(ros):
 def test_a_change_that_breaks_a_cross_field_rule_is_refused(ros):
     node = make("irp_inference")
     try:
-        [result] = node.set_parameters([Parameter("irp.spacing_m", value=50.0), ])
+        [result] = node.set_parameters(
+            [
+                Parameter("irp.spacing_m", value=50.0),
+            ]
+        )
         assert result.successful  # 50 m of spacing on a 250 m horizon is allowed
         [result] = node.set_parameters([Parameter("irp.horizon_m", value=10.0)])
         assert not result.successful and "spacing_m" in result.reason
@@ -127,11 +131,14 @@ def test_an_integer_for_a_double_at_start_is_taken_as_the_double(ros):
         node.destroy_node()
 
 
-@pytest.mark.parametrize("argument, fragment", [
-    ("planner.w_strat:=abc", "planner.w_strat must be a double"),
-    ("planner.w_strat:=-5.0", "planner.w_strat"),
-    ("mode:=aggressive", "mode must be one of"),
-])
+@pytest.mark.parametrize(
+    "argument, fragment",
+    [
+        ("planner.w_strat:=abc", "planner.w_strat must be a double"),
+        ("planner.w_strat:=-5.0", "planner.w_strat"),
+        ("mode:=aggressive", "mode must be one of"),
+    ],
+)
 def test_a_bad_start_value_is_one_line_and_exit_1(argument, fragment):
     result = subprocess.run([executable("sampling_planner"), "--ros-args", "-p", argument], capture_output=True, text=True, timeout=60)
     assert result.returncode == 1, result.stderr
@@ -140,12 +147,15 @@ def test_a_bad_start_value_is_one_line_and_exit_1(argument, fragment):
     assert len(lines) == 1 and lines[0].startswith("sampling_planner: error:") and fragment in lines[0], result.stderr
 
 
-@pytest.mark.parametrize("executable_name, argument, fragment", [
-    ("simulator", "trajectory_timeout_s:=-1.0", "trajectory_timeout_s"),
-    ("simulator", "max_consecutive_timeouts:=0", "max_consecutive_timeouts"),
-    ("simulator", "scenario:=T9", "scenario must be one of"),
-    ("track_server", "ds_m:=0.0", "ds_m"),
-])
+@pytest.mark.parametrize(
+    "executable_name, argument, fragment",
+    [
+        ("simulator", "trajectory_timeout_s:=-1.0", "trajectory_timeout_s"),
+        ("simulator", "max_consecutive_timeouts:=0", "max_consecutive_timeouts"),
+        ("simulator", "scenario:=T9", "scenario must be one of"),
+        ("track_server", "ds_m:=0.0", "ds_m"),
+    ],
+)
 def test_the_simulator_and_track_server_refuse_bad_start_values_in_one_line(executable_name, argument, fragment):
     result = subprocess.run([executable(executable_name), "--ros-args", "-p", argument], capture_output=True, text=True, timeout=120)
     assert result.returncode == 1, result.stderr

@@ -10,9 +10,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hybrid_planner_ros.planning import (
-    IRP, FrenetState, Predictions, SamplingPlanner, braking_trajectory, candidate_costs, check_feasibility,
+    IRP,
+    FrenetState,
+    Predictions,
+    SamplingPlanner,
+    braking_trajectory,
+    candidate_costs,
+    check_feasibility,
     evaluate,
-    frenet_kinematics, load_planner_config, opponents_at, plan, quartic_coefficients, quintic_coefficients,
+    frenet_kinematics,
+    load_planner_config,
+    opponents_at,
+    plan,
+    quartic_coefficients,
+    quintic_coefficients,
 )
 from hybrid_planner_ros.track import load_track
 from hybrid_planner_ros.vehicle import ConfigError, load_vehicle
@@ -266,8 +277,7 @@ def test_opponent_predictions_wrap_at_the_lap_length(ref):
 
 def test_irp_lookup_wraps_and_holds(ref):
     periodic = IRP(ref.s_m.copy(), np.sin(2 * np.pi * ref.s_m / ref.length_m))
-    assert periodic.offset_at(np.array([ref.length_m + 100.0]), ref.length_m)[0] == pytest.approx(
-        np.sin(2 * np.pi * 100.0 / ref.length_m), abs=1e-3)
+    assert periodic.offset_at(np.array([ref.length_m + 100.0]), ref.length_m)[0] == pytest.approx(np.sin(2 * np.pi * 100.0 / ref.length_m), abs=1e-3)
     window = IRP(np.array([ref.length_m - 20.0, ref.length_m + 20.0]), np.array([1.0, 3.0]))
     np.testing.assert_allclose(window.offset_at(np.array([0.0, 10.0, 100.0, ref.length_m - 40.0]), ref.length_m), [2.0, 2.5, 3.0, 1.0])
 

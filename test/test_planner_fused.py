@@ -15,14 +15,27 @@ N_STATES = 50
 def random_case(ref, rng):
     s0 = float(rng.uniform(0.0, ref.length_m))
     v_rl = float(ref.interp(ref.v_ref_mps, np.array(s0)))
-    state = FrenetState(s0, float(rng.uniform(0.3, 1.1) * v_rl), float(rng.uniform(-4.0, 3.0)), float(rng.uniform(-2.5, 2.5)),
-                        float(rng.uniform(-2.0, 2.0)), float(rng.uniform(-1.0, 1.0)))
+    state = FrenetState(
+        s0,
+        float(rng.uniform(0.3, 1.1) * v_rl),
+        float(rng.uniform(-4.0, 3.0)),
+        float(rng.uniform(-2.5, 2.5)),
+        float(rng.uniform(-2.0, 2.0)),
+        float(rng.uniform(-1.0, 1.0)),
+    )
     t = np.arange(1, 31) * 0.1
     n_opp = int(rng.integers(0, 3))
     gaps = rng.uniform(-40.0, 60.0, n_opp)
     speeds = rng.uniform(0.7, 1.2, n_opp) * v_rl
-    predictions = Predictions(np.tile(t, (n_opp, 1)), np.mod(s0 + gaps[:, None] + speeds[:, None] * t, ref.length_m),
-                              np.tile(rng.uniform(-3.0, 3.0, (n_opp, 1)), (1, t.size))) if n_opp else None
+    predictions = (
+        Predictions(
+            np.tile(t, (n_opp, 1)),
+            np.mod(s0 + gaps[:, None] + speeds[:, None] * t, ref.length_m),
+            np.tile(rng.uniform(-3.0, 3.0, (n_opp, 1)), (1, t.size)),
+        )
+        if n_opp
+        else None
+    )
     grid = s0 + np.arange(0.0, 250.0, 2.0)
     irp = IRP(grid, rng.uniform(0.5, 3.0) * np.sin(grid / rng.uniform(20.0, 80.0))) if rng.random() < 0.7 else None
     return state, predictions, irp, float(rng.uniform(0.85, 1.1)), float(rng.choice([0.0, 1.0, 10.0, 1e4]))

@@ -34,8 +34,9 @@ def test_constant_speed_matches_hand_values(ref):
 
 def test_wraps_at_the_lap_length(ref):
     length = ref.length_m
-    pred = predict_opponents(ref, [length - 10.0], [0.0], [20.0],
-                             replace(load_prediction_config(), speed_model=SpeedModel.CONSTANT, include_start=True))
+    pred = predict_opponents(
+        ref, [length - 10.0], [0.0], [20.0], replace(load_prediction_config(), speed_model=SpeedModel.CONSTANT, include_start=True)
+    )
     assert pred.t_s[0] == 0.0 and pred.t_s.size == 31
     np.testing.assert_allclose(pred.s_m[0, [0, 2, 10, 30]], [length - 10.0, length - 6.0, 10.0, 50.0], atol=1e-9)
     assert np.all((pred.s_m >= 0.0) & (pred.s_m < length))

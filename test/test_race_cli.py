@@ -12,9 +12,24 @@ from conftest import executable
 
 def test_hybrid_race_starts_the_track_server_and_stops_cleanly(tmp_path):
     domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 1) % 200)
-    result = subprocess.run([executable("hybrid-race"), "--track", "Monza", "--out", str(tmp_path), "--domain-id", domain,
-                             "--duration", "2", "--no-record", "--raceline-irp"],
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [
+            executable("hybrid-race"),
+            "--track",
+            "Monza",
+            "--out",
+            str(tmp_path),
+            "--domain-id",
+            domain,
+            "--duration",
+            "2",
+            "--no-record",
+            "--raceline-irp",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert result.returncode == 0, result.stderr
     assert "track: Monza" in result.stdout
     assert "'track_server': 0" in result.stdout and "'simulator': 0" in result.stdout
@@ -30,8 +45,13 @@ def test_hybrid_race_finishes_on_a_track_that_is_not_vendored(tmp_path):
     track = write_stadium(tmp_path / "oval.csv")
     domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 3) % 200)
     env = {**os.environ, "HYBRID_PLANNER_CACHE": str(tmp_path / "cache")}
-    result = subprocess.run([executable("hybrid-race"), "--track", str(track), "--duration", "15", "--out", str(tmp_path / "runs"),
-                             "--domain-id", domain, "--no-record"], capture_output=True, text=True, timeout=300, env=env)
+    result = subprocess.run(
+        [executable("hybrid-race"), "--track", str(track), "--duration", "15", "--out", str(tmp_path / "runs"), "--domain-id", domain, "--no-record"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "track: oval" in result.stdout and "hybrid ego (w_strat = 10 with the schedule)" in result.stdout
     summary = json.loads(next((tmp_path / "runs").glob("race_T1_hybrid_*/summary.json")).read_text())
@@ -51,8 +71,13 @@ def test_ctrl_c_stops_every_node_and_leaves_a_complete_bag(tmp_path, signal_name
     import time
 
     domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 4) % 200)
-    proc = subprocess.Popen([executable("hybrid-race"), "--duration", "60", "--out", str(tmp_path), "--domain-id", domain, "--raceline-irp"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        [executable("hybrid-race"), "--duration", "60", "--out", str(tmp_path), "--domain-id", domain, "--raceline-irp"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not list(tmp_path.glob("race_*/bag/*.mcap")):
         time.sleep(0.5)
@@ -66,8 +91,7 @@ def test_ctrl_c_stops_every_node_and_leaves_a_complete_bag(tmp_path, signal_name
     assert (run / "bag" / "metadata.yaml").is_file()  # the recorder closed the bag
     summary = json.loads((run / "summary.json").read_text())
     assert summary["interrupted"] is True and summary["signal"] == signal_name
-    assert set(summary["node_exit_codes"]) == {"track_server", "recorder", "opponent_prediction", "irp_inference", "sampling_planner",
-                                               "simulator"}
+    assert set(summary["node_exit_codes"]) == {"track_server", "recorder", "opponent_prediction", "irp_inference", "sampling_planner", "simulator"}
     for log in (run / "logs").glob("*.log"):
         assert "Traceback" not in log.read_text(), log
 
@@ -89,8 +113,24 @@ def test_the_same_race_twice_gives_the_same_trajectories(tmp_path, planner):
     runs = []
     for k in range(2):
         out = tmp_path / str(k)
-        result = subprocess.run([executable("hybrid-race"), "--planner", planner, "--duration", "3", "--out", str(out), "--domain-id", domain,
-                                 "--topics", "/ego/trajectory,/ego/state,/clock"], capture_output=True, text=True, timeout=300)
+        result = subprocess.run(
+            [
+                executable("hybrid-race"),
+                "--planner",
+                planner,
+                "--duration",
+                "3",
+                "--out",
+                str(out),
+                "--domain-id",
+                domain,
+                "--topics",
+                "/ego/trajectory,/ego/state,/clock",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert result.returncode == 0, result.stdout + result.stderr
         runs.append(recorded_trajectories(next(out.glob("race_*/bag"))))
     assert len(runs[0]) == 61  # one trajectory per state, t = 0 .. 3 s
@@ -105,10 +145,18 @@ def test_races_on_one_host_take_different_domains(tmp_path):
     first = DomainLease(start=7, lock_dir=tmp_path)
     second = DomainLease(start=7, lock_dir=tmp_path)
     assert (first.domain_id, second.domain_id) == (7, 8)
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from pathlib import Path;"
-                               "from hybrid_planner_ros.tools.launcher import DomainLease;"
-                               f"lease = DomainLease(start=7, lock_dir=Path({str(tmp_path)!r})); print(lease.domain_id, flush=True);"
-                               "time.sleep(30)"], stdout=subprocess.PIPE, text=True)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from pathlib import Path;"
+            "from hybrid_planner_ros.tools.launcher import DomainLease;"
+            f"lease = DomainLease(start=7, lock_dir=Path({str(tmp_path)!r})); print(lease.domain_id, flush=True);"
+            "time.sleep(30)",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert holder.stdout.readline().strip() == "9"
         first.close()
@@ -121,8 +169,12 @@ def test_races_on_one_host_take_different_domains(tmp_path):
 
 
 def test_a_missing_model_fails_the_race_with_the_nodes_own_error(tmp_path):
-    result = subprocess.run([executable("hybrid-race"), "--model", str(tmp_path / "none.pt"), "--duration", "3", "--no-record",
-                             "--out", str(tmp_path)], capture_output=True, text=True, timeout=180)
+    result = subprocess.run(
+        [executable("hybrid-race"), "--model", str(tmp_path / "none.pt"), "--duration", "3", "--no-record", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert result.returncode == 1, result.stdout + result.stderr
     # irp_inference starts unconfigured; the simulator's configure call is refused and the race ends with the reason
     assert "irp_inference refused configure" in result.stderr and "model file not found" in result.stderr
@@ -135,9 +187,27 @@ def test_two_races_started_together_each_record_only_their_own(tmp_path):
 
     procs = []
     for index in (0, 1):
-        procs.append(subprocess.Popen([executable("hybrid-race"), "--scenario", "random", "--episode-index", str(index), "--duration", "3",
-                                       "--raceline-irp", "--out", str(tmp_path / str(index)), "--topics", "/ego/state,/clock"],
-                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+        procs.append(
+            subprocess.Popen(
+                [
+                    executable("hybrid-race"),
+                    "--scenario",
+                    "random",
+                    "--episode-index",
+                    str(index),
+                    "--duration",
+                    "3",
+                    "--raceline-irp",
+                    "--out",
+                    str(tmp_path / str(index)),
+                    "--topics",
+                    "/ego/state,/clock",
+                ],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
+        )
     outputs = [proc.communicate(timeout=300)[0] for proc in procs]
     assert [proc.returncode for proc in procs] == [0, 0], outputs
     domains, first_s = [], []
@@ -164,8 +234,12 @@ def test_a_race_driven_through_the_controller_node_keeps_the_lead_and_its_bag_is
 
     domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 9) % 200)
     started_ns = time.time_ns()
-    result = subprocess.run([executable("hybrid-race"), "--scenario", "T1", "--controller", "--out", str(tmp_path), "--domain-id", domain],
-                            capture_output=True, text=True, timeout=400)
+    result = subprocess.run(
+        [executable("hybrid-race"), "--scenario", "T1", "--controller", "--out", str(tmp_path), "--domain-id", domain],
+        capture_output=True,
+        text=True,
+        timeout=400,
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     run = next(tmp_path.glob("race_*"))
     summary = json.loads((run / "summary.json").read_text())

@@ -26,8 +26,12 @@ def trajectory(i):
 
 def record(tmp_path, stop_signal, extra=(), n=40):
     out = tmp_path / "bag"
-    proc = subprocess.Popen([executable("recorder"), "--ros-args", "-p", f"output:={out}", "-p", "topics:=[/traj]", *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [executable("recorder"), "--ros-args", "-p", f"output:={out}", "-p", "topics:=[/traj]", *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     rclpy.init()
     try:
         node = Node("recorder_test_publisher")
@@ -88,8 +92,7 @@ def test_size_splits_are_complete_bags_in_order(tmp_path):
 
 def test_existing_output_is_refused(tmp_path):
     (tmp_path / "bag").mkdir()
-    result = subprocess.run([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}"],
-                            capture_output=True, text=True, timeout=30)
+    result = subprocess.run([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}"], capture_output=True, text=True, timeout=30)
     assert result.returncode == 1 and "exists already" in result.stderr and "Traceback" not in result.stderr
 
 
@@ -100,8 +103,9 @@ def test_sigkill_then_repair_loses_at_most_about_a_second(tmp_path):
     from hybrid_planner_ros.tools.bag_cli import main as bag_main
 
     out = tmp_path / "bag"
-    proc = subprocess.Popen([executable("recorder"), "--ros-args", "-p", f"output:={out}", "-p", "topics:=[/traj]"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [executable("recorder"), "--ros-args", "-p", f"output:={out}", "-p", "topics:=[/traj]"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     rate_hz = 75
     rclpy.init()
     try:
@@ -134,9 +138,12 @@ def test_sigkill_then_repair_loses_at_most_about_a_second(tmp_path):
     assert got == sent[: len(got)]
 
 
-@pytest.mark.parametrize("argument, fragment", [("flush_period_s:=-1.0", "flush_period_s"), ("discovery_period_s:=0.0", "discovery_period_s"),
-                                                ("split_max_mb:=abc", "split_max_mb must be")])
+@pytest.mark.parametrize(
+    "argument, fragment",
+    [("flush_period_s:=-1.0", "flush_period_s"), ("discovery_period_s:=0.0", "discovery_period_s"), ("split_max_mb:=abc", "split_max_mb must be")],
+)
 def test_a_bad_recorder_parameter_is_one_line_and_exit_1(tmp_path, argument, fragment):
-    result = subprocess.run([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}", "-p", argument],
-                            capture_output=True, text=True, timeout=60)
+    result = subprocess.run(
+        [executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}", "-p", argument], capture_output=True, text=True, timeout=60
+    )
     assert result.returncode == 1 and "Traceback" not in result.stderr and fragment in result.stderr, result.stderr

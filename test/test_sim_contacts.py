@@ -9,16 +9,25 @@ import pytest
 
 from hybrid_planner_ros.planning.types import FrenetState
 from hybrid_planner_ros.sim import (
-    CONTACT_LOOKBACK_S, BaselinePolicyFactory, ConstantSpeedPolicy, ContactEvent, Scenario, SimConfig, Simulator, TrackingMode,
-    find_main_straight, randomized_scenarios,
+    CONTACT_LOOKBACK_S,
+    BaselinePolicyFactory,
+    ConstantSpeedPolicy,
+    ContactEvent,
+    Scenario,
+    SimConfig,
+    Simulator,
+    TrackingMode,
+    find_main_straight,
+    randomized_scenarios,
 )
 
 
 def _pair(ref, gap_m, v_rear, v_front, d_front=0.0, duration_s=1.0, names=("ego", "front")):
     start, _ = find_main_straight(ref)
     s0 = start + 100.0
-    return Scenario("pair", ref.name, names, (FrenetState(s0, v_rear, 0, 0, 0, 0), FrenetState(s0 + gap_m, v_front, 0, d_front, 0, 0)),
-                    duration_s, (1.0, 1.0))
+    return Scenario(
+        "pair", ref.name, names, (FrenetState(s0, v_rear, 0, 0, 0, 0), FrenetState(s0 + gap_m, v_front, 0, d_front, 0, 0)), duration_s, (1.0, 1.0)
+    )
 
 
 def test_a_rear_end_by_the_ego_is_recorded_once_with_gap_and_closing_speed(ref, vehicle):
@@ -41,8 +50,9 @@ def test_the_car_behind_hitting_the_ego_gives_a_negative_gap(ref, vehicle):
     # agent 0 (the ego) is in front here: the car behind runs into it
     start, _ = find_main_straight(ref)
     s0 = start + 100.0
-    scenario = Scenario("pair", ref.name, ("ego", "rear"), (FrenetState(s0 + 7.2, 30.0, 0, 0, 0, 0), FrenetState(s0, 40.0, 0, 0, 0, 0)),
-                        1.0, (1.0, 1.0))
+    scenario = Scenario(
+        "pair", ref.name, ("ego", "rear"), (FrenetState(s0 + 7.2, 30.0, 0, 0, 0, 0), FrenetState(s0, 40.0, 0, 0, 0, 0)), 1.0, (1.0, 1.0)
+    )
     res = Simulator(ref, vehicle, scenario, [ConstantSpeedPolicy(ref)] * 2, SimConfig(tracking=TrackingMode.IDEAL)).run()
     (c,) = res.contacts
     assert c.gap_m < 0.0 and c.closing_s_mps == pytest.approx(10.0, abs=0.2)
@@ -102,8 +112,9 @@ def test_lateral_moves_over_the_lookback_are_each_cars_own(ref, vehicle):
 
             return replace(tr, x_m=x, y_m=y, d_m=d, d_dot_mps=np.full_like(d, self.rate))
 
-    scenario = Scenario("side", ref.name, ("ego", "other"), (FrenetState(s0, 30.0, 0, 0.0, 0, 0), FrenetState(s0 + 1.0, 30.0, 0, 3.53, 0, 0)),
-                        2.0, (1.0, 1.0))
+    scenario = Scenario(
+        "side", ref.name, ("ego", "other"), (FrenetState(s0, 30.0, 0, 0.0, 0, 0), FrenetState(s0 + 1.0, 30.0, 0, 3.53, 0, 0)), 2.0, (1.0, 1.0)
+    )
     res = Simulator(ref, vehicle, scenario, [Drift(2.0), ConstantSpeedPolicy(ref)], SimConfig(tracking=TrackingMode.IDEAL)).run()
     (c,) = res.contacts
     assert c.t_s > CONTACT_LOOKBACK_S  # (3.53 - 1.9) m at 2 m/s: at 0.85 s

@@ -9,10 +9,34 @@ from hypothesis import strategies as st
 
 from hybrid_planner_ros.planning.types import FrenetState
 from hybrid_planner_ros.sim import (
-    AgentStates, BaselinePolicyFactory, BicycleParams, CollisionMode, ConstantSpeedPolicy, ControllerConfig, RandomSettings,
-    Scenario, SimConfig, Simulator, TrackingMode, Trajectory, TrajectoryBatch, cached_reference, find_hairpin, find_main_straight,
-    initial_agent_states, penetration_depth, randomized_scenarios, ranks, rear_axle,
-    rectangle_clearance, rectangle_corners, run_episodes, separating_axis_overlap, step_bicycle, t1_defence, t5_defence,
+    AgentStates,
+    BaselinePolicyFactory,
+    BicycleParams,
+    CollisionMode,
+    ConstantSpeedPolicy,
+    ControllerConfig,
+    RandomSettings,
+    Scenario,
+    SimConfig,
+    Simulator,
+    TrackingMode,
+    Trajectory,
+    TrajectoryBatch,
+    cached_reference,
+    find_hairpin,
+    find_main_straight,
+    initial_agent_states,
+    penetration_depth,
+    randomized_scenarios,
+    ranks,
+    rear_axle,
+    rectangle_clearance,
+    rectangle_corners,
+    run_episodes,
+    separating_axis_overlap,
+    step_bicycle,
+    t1_defence,
+    t5_defence,
     tracking_commands,
 )
 from hybrid_planner_ros.laps import wrap_gap
@@ -29,9 +53,9 @@ def overlap(xb, yb, yawb, xa=0.0, ya=0.0, yawa=0.0):
 
 
 def test_axis_aligned_overlap_is_the_penetration_depth():
-    assert overlap(4.0, 0.0, 0.0) == pytest.approx(1.2)        # 5.2 - 4.0 along x
-    assert overlap(0.0, 1.5, 0.0) == pytest.approx(0.4)        # 1.9 - 1.5 along y
-    assert overlap(4.0, 1.0, 0.0) == pytest.approx(0.9)        # the smaller of 1.2 and 0.9
+    assert overlap(4.0, 0.0, 0.0) == pytest.approx(1.2)  # 5.2 - 4.0 along x
+    assert overlap(0.0, 1.5, 0.0) == pytest.approx(0.4)  # 1.9 - 1.5 along y
+    assert overlap(4.0, 1.0, 0.0) == pytest.approx(0.9)  # the smaller of 1.2 and 0.9
     assert float(penetration_depth(0, 0, 0, 4.0, 0, 0, L, W)[0]) == pytest.approx(1.2)
 
 
@@ -120,8 +144,9 @@ def test_geometry_is_vectorised_over_pairs():
 
 
 def params():
-    return BicycleParams(wheelbase_m=3.1, rear_axle_to_centre_m=1.55, max_steer_rad=0.35, max_steer_rate_radps=1.0,
-                         ax_max_mps2=12.0, ax_min_mps2=-18.0, v_max_mps=80.0)
+    return BicycleParams(
+        wheelbase_m=3.1, rear_axle_to_centre_m=1.55, max_steer_rad=0.35, max_steer_rate_radps=1.0, ax_max_mps2=12.0, ax_min_mps2=-18.0, v_max_mps=80.0
+    )
 
 
 def states(x=0.0, y=0.0, yaw=0.0, v=20.0, steer=0.0):
@@ -216,9 +241,14 @@ def test_tracks_a_curve():
 def _two_cars(ref, gap_m, speed_rear, speed_front, d_front=0.0, duration_s=1.0):
     start, _ = find_main_straight(ref)
     s0 = start + 100.0
-    return Scenario("pair", ref.name, ("ego", "front"),
-                    (FrenetState(s0, speed_rear, 0, 0, 0, 0), FrenetState(s0 + gap_m, speed_front, 0, d_front, 0, 0)),
-                    duration_s, (1.0, 1.0))
+    return Scenario(
+        "pair",
+        ref.name,
+        ("ego", "front"),
+        (FrenetState(s0, speed_rear, 0, 0, 0, 0), FrenetState(s0 + gap_m, speed_front, 0, d_front, 0, 0)),
+        duration_s,
+        (1.0, 1.0),
+    )
 
 
 def test_data_generation_penalty_slows_the_rear_car_more(ref, vehicle):
@@ -358,8 +388,9 @@ def test_the_opponents_can_predict_with_their_own_model(monza, vehicle):
     from hybrid_planner_ros.prediction import load_prediction_config
 
     # Monza's first chicane, where the race line sweeps across the track: both cars off the line.
-    scenario = Scenario("chicane", monza.name, ("ego", "opp1"),
-                        (FrenetState(880.0, 15.0, 0, 3.0, 0, 0), FrenetState(900.0, 12.0, 0, -3.0, 0, 0)), 1.0, (1.0, 1.0))
+    scenario = Scenario(
+        "chicane", monza.name, ("ego", "opp1"), (FrenetState(880.0, 15.0, 0, 3.0, 0, 0), FrenetState(900.0, 12.0, 0, -3.0, 0, 0)), 1.0, (1.0, 1.0)
+    )
     theirs = replace(load_prediction_config(), track_hold_offset_m=2.0)
     same = Simulator(monza, vehicle, scenario, [ConstantSpeedPolicy(monza)] * 2, SimConfig()).observation()
     own = Simulator(monza, vehicle, scenario, [ConstantSpeedPolicy(monza)] * 2, SimConfig(opponents_prediction=theirs)).observation()
@@ -389,8 +420,17 @@ def test_an_outside_command_drives_the_ego_and_track_one_is_the_simulators_law(r
             outside._replan(np.ones(scenario.n_agents, dtype=bool))  # the plan the command follows, as step() would make it
         traj = outside._trajectories[0]
         st = outside.states
-        steer, accel, _ = track_one(traj, st.x_m[0], st.y_m[0], st.yaw_rad[0], st.v_mps[0], outside.time_s - outside._plan_time_s[0],
-                                    outside.params, outside.config.controller, outside.config.dt_s)
+        steer, accel, _ = track_one(
+            traj,
+            st.x_m[0],
+            st.y_m[0],
+            st.yaw_rad[0],
+            st.v_mps[0],
+            outside.time_s - outside._plan_time_s[0],
+            outside.params,
+            outside.config.controller,
+            outside.config.dt_s,
+        )
         outside._force_replan[:] = False
         outside.step(ego_command=(steer, accel))
     np.testing.assert_allclose(outside.states.x_m, own.states.x_m, atol=1e-9)

@@ -157,8 +157,9 @@ def test_malformed_centerline_names_file_and_line(tmp_path, body, line, words):
     assert info.value.line == line
 
 
-@pytest.mark.parametrize("fault, words", [("moved", "off the line through its neighbours"), ("repeated", "repeats the previous"),
-                                          ("width", "left width 40 m is far off")])
+@pytest.mark.parametrize(
+    "fault, words", [("moved", "off the line through its neighbours"), ("repeated", "repeats the previous"), ("width", "left width 40 m is far off")]
+)
 def test_centerline_outliers_are_refused_with_file_and_line(tmp_path, fault, words):
     """Yas Marina's centre line with one fault at data row 300: a point moved 50 m sideways, a point
     written twice, or a 40 m width where the track has about 6 m."""

@@ -16,8 +16,9 @@ from hybrid_planner_ros.nodes.common import LATCHED_QOS
 
 @pytest.fixture
 def track_server_process():
-    proc = subprocess.Popen([executable("track_server"), "--ros-args", "-p", "track:=Monza"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [executable("track_server"), "--ros-args", "-p", "track:=Monza"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
     yield proc
     proc.terminate()
     proc.wait(timeout=10)
@@ -63,7 +64,9 @@ def test_bad_track_file_is_one_clear_line_and_exit_1(tmp_path, content, expected
         centre.write_text(content)
     result = subprocess.run(
         [executable("track_server"), "--ros-args", "-p", f"track:={centre}", "-p", f"raceline_csv:={tmp_path / 'line.csv'}"],
-        capture_output=True, text=True, timeout=60,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert result.returncode == 1
     assert "Traceback" not in result.stderr + result.stdout

@@ -90,7 +90,7 @@ class RepairReport:
     messages: int
     topics: dict
     stopped_early: str | None  # why stream reading stopped before the end of the file, if it did
-    skipped_topics: dict       # topic -> why its messages were not copied (a type that cannot be written)
+    skipped_topics: dict  # topic -> why its messages were not copied (a type that cannot be written)
 
 
 def repair_mcap(source: str | Path, output: str | Path) -> RepairReport:

@@ -50,7 +50,7 @@ def types_from_ros2msg_schema(name: str, text: str) -> dict:
         lines = part.strip("\n").splitlines()
         if not lines or not lines[0].startswith("MSG: "):
             continue
-        dep = lines[0][len("MSG: "):].strip()
+        dep = lines[0][len("MSG: ") :].strip()
         if "/msg/" not in dep:
             dep = dep.replace("/", "/msg/", 1)
         types.update(get_types_from_msg("\n".join(lines[1:]), dep))

@@ -58,11 +58,15 @@ class _Rosbag2Writer(Writer):
 def make_qos(reliable: bool, transient_local: bool, depth: int = 1) -> Qos:
     """A QoS profile as stored in a bag's metadata (offered_qos_profiles)."""
     return Qos(
-        history=QosHistory.KEEP_LAST, depth=depth,
+        history=QosHistory.KEEP_LAST,
+        depth=depth,
         reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
         durability=QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
-        deadline=_FOREVER, lifespan=_FOREVER, liveliness=QosLiveliness.AUTOMATIC,
-        liveliness_lease_duration=_FOREVER, avoid_ros_namespace_conventions=False,
+        deadline=_FOREVER,
+        lifespan=_FOREVER,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=_FOREVER,
+        avoid_ros_namespace_conventions=False,
     )
 
 

@@ -51,8 +51,9 @@ def backend_text(workers: int, ray_address: str | None) -> str:
     return f"ray {ray_address}" if ray_address else f"{workers} local worker(s)"
 
 
-def run_jobs(func: Callable[[Job], Result], jobs: Iterable[Job], workers: int = 2, ray_address: str | None = None,
-             ordered: bool = False) -> Iterator[Result]:
+def run_jobs(
+    func: Callable[[Job], Result], jobs: Iterable[Job], workers: int = 2, ray_address: str | None = None, ordered: bool = False
+) -> Iterator[Result]:
     """``func(job)`` for every job: in this process (workers 1 or a single job), on ``workers`` local
     processes, or on the Ray cluster at ``ray_address`` (its size decides the parallelism). Yields the
     results as they finish, or in the jobs' order with ``ordered``. ``func`` and the jobs must pickle."""

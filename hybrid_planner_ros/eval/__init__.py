@@ -6,6 +6,15 @@ from hybrid_planner_ros.eval.runner import CACHE_VERSION, EvalContext, EvalSpec,
 from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
 
 __all__ = [
-    "CACHE_VERSION", "EvalContext", "EvalSpec", "RecordingIRP", "TimedPlanner",
-    "bootstrap_ci", "cache_key", "metrics_from_entry", "percentiles_ms", "run_config", "run_episode_job",
+    "CACHE_VERSION",
+    "EvalContext",
+    "EvalSpec",
+    "RecordingIRP",
+    "TimedPlanner",
+    "bootstrap_ci",
+    "cache_key",
+    "metrics_from_entry",
+    "percentiles_ms",
+    "run_config",
+    "run_episode_job",
 ]

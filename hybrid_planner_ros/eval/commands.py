@@ -45,16 +45,14 @@ class Session:
             raise StudyError(f"model file not found: {args.model} (train it with hybrid-train, or use --guidance fixed)")
         self.args = args
         self.command = "hybrid-eval " + " ".join(argv)
-        self.opts = StudyOptions(guidance=args.guidance, w_default=args.w_default, episodes=args.episodes, duration_s=args.duration,
-                                 extras=True)
+        self.opts = StudyOptions(guidance=args.guidance, w_default=args.w_default, episodes=args.episodes, duration_s=args.duration, extras=True)
         try:
             self.ref, self.vehicle = cached_reference(args.track), cached_vehicle()
         except TrackFileError as err:
             raise StudyError(str(err)) from None
         # Folder and study names use the track's name (a CSV track's file stem), never a path.
         self.track_label = self.ref.name
-        self.context = EvalContext(track=args.track, model_path=args.model if args.guidance == "game" else None,
-                                   fixed_theta=tuple(args.fixed_theta))
+        self.context = EvalContext(track=args.track, model_path=args.model if args.guidance == "game" else None, fixed_theta=tuple(args.fixed_theta))
         default_out = Path(args.out) if args.track == "YasMarina" else Path(args.out) / self.track_label
         self.out = default_out
         self.out.mkdir(parents=True, exist_ok=True)
@@ -73,8 +71,13 @@ class Session:
 
     def base_sections(self) -> dict:
         a = self.args
-        return {"track": a.track, "seed": a.seed, "guidance": self.guidance, "w_default": a.w_default,
-                "bootstrap": {"resamples": a.bootstrap, "level": 0.95, "seed": a.seed}}
+        return {
+            "track": a.track,
+            "seed": a.seed,
+            "guidance": self.guidance,
+            "w_default": a.w_default,
+            "bootstrap": {"resamples": a.bootstrap, "level": 0.95, "seed": a.seed},
+        }
 
     # A run's document; None only with cached_only, when the cache holds no complete run (runner.run_config).
     @overload
@@ -89,9 +92,20 @@ class Session:
         from hybrid_planner_ros.eval.runner import run_config
 
         context = replace(self.context, **context_changes) if context_changes else self.context
-        doc = run_config(study, spec, scenarios, context, seed=self.args.seed, workers=self.args.workers, cache_dir=self.args.cache,
-                         force=self.args.force and not cached_only, progress=not self.args.quiet, log=say, cached_only=cached_only,
-                         ray_address=self.args.ray)
+        doc = run_config(
+            study,
+            spec,
+            scenarios,
+            context,
+            seed=self.args.seed,
+            workers=self.args.workers,
+            cache_dir=self.args.cache,
+            force=self.args.force and not cached_only,
+            progress=not self.args.quiet,
+            log=say,
+            cached_only=cached_only,
+            ray_address=self.args.ray,
+        )
         if doc is not None:
             self.walls[f"{study}/{spec.name}"] = doc["wall_time_s"]
         return doc
@@ -116,11 +130,21 @@ def cmd_scenarios(session: Session) -> dict:
             outcome = scenario_outcome(doc, scenario, session.ref.length_m)
             outcomes[name][spec.name] = outcome
             runs.append((spec.label, doc["episodes"][0], outcome))
-        plots.plot_scenario(session.out / f"scenario_{name}.png", f"{name} on {session.track_label} ({session.command}, seed {session.args.seed})",
-                            session.ref, runs, runs[0][2]["start_lead_m"])
+        plots.plot_scenario(
+            session.out / f"scenario_{name}.png",
+            f"{name} on {session.track_label} ({session.command}, seed {session.args.seed})",
+            session.ref,
+            runs,
+            runs[0][2]["start_lead_m"],
+        )
     (session.out / "scenarios.md").write_text(report.scenarios_markdown(outcomes, labels, session.command, session.args.seed, session.guidance))
-    sections = {**session.base_sections(), "scenarios": outcomes, "scenario_labels": labels,
-                "commands": {"scenarios": session.command}, "wall_time_s": dict(session.walls)}
+    sections = {
+        **session.base_sections(),
+        "scenarios": outcomes,
+        "scenario_labels": labels,
+        "commands": {"scenarios": session.command},
+        "wall_time_s": dict(session.walls),
+    }
     report.merge_results(session.out / "results.json", sections)
     return outcomes
 
@@ -139,13 +163,13 @@ def _random_docs(session: Session, specs) -> dict:
     only = {name.strip() for name in session.args.only.split(",") if name.strip()} if session.args.only else None
     unknown = sorted(only - {spec.name for spec in specs}) if only is not None else []
     if unknown:
-        raise StudyError(f"--only: no configuration named {', '.join(unknown)} in this command; its configurations: "
-                       f"{', '.join(spec.name for spec in specs)}")
+        raise StudyError(
+            f"--only: no configuration named {', '.join(unknown)} in this command; its configurations: {', '.join(spec.name for spec in specs)}"
+        )
     docs = {}
     for spec in specs:
         extra = spec.extra
-        skip = ((only is not None and spec.name not in only) or (only is None and extra and not session.args.extras)
-                or session.args.cached)
+        skip = (only is not None and spec.name not in only) or (only is None and extra and not session.args.extras) or session.args.cached
         doc = session.run(session.random_study, spec, scenarios, cached_only=skip)
         if doc is not None:
             docs[spec.name] = doc
@@ -161,11 +185,21 @@ def cmd_random(session: Session) -> dict:
     a = session.args
     if a.only:
         return {"ran": _only_names(a.only, docs)}
-    rows = {"baseline": set_summary(docs[specs[0].name], specs[0], a.bootstrap, a.seed),
-            "hybrid": set_summary(docs[specs[1].name], specs[1], a.bootstrap, a.seed)}
+    rows = {
+        "baseline": set_summary(docs[specs[0].name], specs[0], a.bootstrap, a.seed),
+        "hybrid": set_summary(docs[specs[1].name], specs[1], a.bootstrap, a.seed),
+    }
     (session.out / "random.md").write_text(report.random_markdown(rows, session.command, a.seed, session.guidance))
-    report.merge_results(session.out / "results.json", {**session.base_sections(), "episodes": a.episodes, "random": rows,
-                                                         "commands": {"random": session.command}, "wall_time_s": dict(session.walls)})
+    report.merge_results(
+        session.out / "results.json",
+        {
+            **session.base_sections(),
+            "episodes": a.episodes,
+            "random": rows,
+            "commands": {"random": session.command},
+            "wall_time_s": dict(session.walls),
+        },
+    )
     return rows
 
 
@@ -193,8 +227,16 @@ def _runtime(session: Session, docs: dict, specs) -> dict:
 def cmd_ablation(session: Session) -> dict:
     from hybrid_planner_ros.eval import plots, report
     from hybrid_planner_ros.eval.costscale import study_cost_scales
-    from hybrid_planner_ros.eval.studies import (PAPER_WEIGHTS, SCALE_WEIGHTS, ablation_specs, ablation_table, paper_rows, random_specs,
-                                                 scenario_set, set_summary)
+    from hybrid_planner_ros.eval.studies import (
+        PAPER_WEIGHTS,
+        SCALE_WEIGHTS,
+        ablation_specs,
+        ablation_table,
+        paper_rows,
+        random_specs,
+        scenario_set,
+        set_summary,
+    )
 
     a = session.args
     specs = ablation_specs(session.opts)
@@ -223,11 +265,21 @@ def cmd_ablation(session: Session) -> dict:
     scen = scenario_set(session.ref, session.vehicle, "random", session.opts)[:30]
     scales = study_cost_scales(session.context, specs, a.track, scen, PAPER_WEIGHTS + SCALE_WEIGHTS)
     (session.out / "cost_scales.md").write_text(report.cost_scales_markdown(scales, session.command, a.seed, session.guidance))
-    sections = {**session.base_sections(), "episodes": a.episodes, "ablation": main, "schedule": schedule, "extra_rows": extra,
-                "paper_table_ii": paper_rows(), "random": random_rows, "runtime": runtime, "cost_scales": scales,
-                "labels": {s.name: s.label for s in specs}, "not_run": not_run,
-                "commands": {"ablation": session.command, "random": session.command, "runtime": session.command},
-                "wall_time_s": dict(session.walls)}
+    sections = {
+        **session.base_sections(),
+        "episodes": a.episodes,
+        "ablation": main,
+        "schedule": schedule,
+        "extra_rows": extra,
+        "paper_table_ii": paper_rows(),
+        "random": random_rows,
+        "runtime": runtime,
+        "cost_scales": scales,
+        "labels": {s.name: s.label for s in specs},
+        "not_run": not_run,
+        "commands": {"ablation": session.command, "random": session.command, "runtime": session.command},
+        "wall_time_s": dict(session.walls),
+    }
     report.merge_results(session.out / "results.json", sections)
     return {"ablation": main, "schedule": schedule, "extra_rows": extra}
 
@@ -249,12 +301,13 @@ def cmd_contacts(session: Session) -> dict:
     scenarios = scenario_set(session.ref, session.vehicle, "random", session.opts)
     docs = {s.name: d for s in specs if (d := session.run(session.random_study, s, scenarios, cached_only=True)) is not None}
     if not docs:
-        raise StudyError(f"no complete cached run of the randomized set in {a.cache}/{session.random_study}; run `hybrid-eval ablation` "
-                       "(or --only w0,schedule) with the same --episodes/--duration first")
+        raise StudyError(
+            f"no complete cached run of the randomized set in {a.cache}/{session.random_study}; run `hybrid-eval ablation` "
+            "(or --only w0,schedule) with the same --episodes/--duration first"
+        )
     study = _write_contacts(session, docs, specs, session.out)
     tallies = {name: tally for name, (_, tally) in study.items()}
-    report.merge_results(session.out / "results.json", {**session.base_sections(), "contacts": tallies,
-                                                         "commands": {"contacts": session.command}})
+    report.merge_results(session.out / "results.json", {**session.base_sections(), "contacts": tallies, "commands": {"contacts": session.command}})
     return {"contacts": tallies}
 
 
@@ -271,10 +324,15 @@ def _write_contacts(session: Session, docs: dict, specs, out: Path) -> dict:
     guided = [s.name for s in specs if s.guidance != "none"]
     tallies = {name: tally for name, (_, tally) in study.items()}
     source = f"{Path(session.args.cache) / session.random_study}/<configuration>.json"
-    (out / "contacts.md").write_text(report.contacts_markdown(tallies, labels, guided, session.command, session.args.seed, session.guidance,
-                                                              THRESHOLDS, source))
-    plots.plot_contacts(out / "contacts.png", f"Ego contacts on {session.track_label} ({session.command}, seed {session.args.seed})",
-                        session.ref, [(labels[name], rows) for name, (rows, _) in study.items() if name in labels])
+    (out / "contacts.md").write_text(
+        report.contacts_markdown(tallies, labels, guided, session.command, session.args.seed, session.guidance, THRESHOLDS, source)
+    )
+    plots.plot_contacts(
+        out / "contacts.png",
+        f"Ego contacts on {session.track_label} ({session.command}, seed {session.args.seed})",
+        session.ref,
+        [(labels[name], rows) for name, (rows, _) in study.items() if name in labels],
+    )
     return study
 
 
@@ -300,9 +358,17 @@ def cmd_study(session: Session) -> dict:
     decision = study_decision(docs[base], docs[default], contacts[base][0], contacts[default][0], a.bootstrap, a.seed)
     labels = {s.name: s.label for s in specs}
     (out / "study.md").write_text(report.study_markdown(rows, decision, labels, session.command, a.seed, session.guidance, a.bootstrap))
-    report.merge_results(out / "results.json", {**session.base_sections(), "episodes": a.episodes, "study": {"rows": rows, "decision": decision},
-                                                "contacts": {name: tally for name, (_, tally) in contacts.items()},
-                                                "commands": {"study": session.command}, "wall_time_s": dict(session.walls)})
+    report.merge_results(
+        out / "results.json",
+        {
+            **session.base_sections(),
+            "episodes": a.episodes,
+            "study": {"rows": rows, "decision": decision},
+            "contacts": {name: tally for name, (_, tally) in contacts.items()},
+            "commands": {"study": session.command},
+            "wall_time_s": dict(session.walls),
+        },
+    )
     return {"rows": rows, "decision": decision}
 
 
@@ -315,8 +381,14 @@ def cmd_all(session: Session) -> dict:
 
     elapsed = round(time.perf_counter() - start, 1)
     fresh = round(sum(session.walls.values()), 1)
-    report.merge_results(session.out / "results.json", {**session.base_sections(), "commands": {"all": session.command},
-                                                         "wall_time_s": {"all_this_call": elapsed, "all_fresh_sum_of_configs": fresh}})
+    report.merge_results(
+        session.out / "results.json",
+        {
+            **session.base_sections(),
+            "commands": {"all": session.command},
+            "wall_time_s": {"all_this_call": elapsed, "all_fresh_sum_of_configs": fresh},
+        },
+    )
     say(f"all: {elapsed:.0f} s this call; {fresh:.0f} s summed over the configurations' own runs")
     return {"wall_time_s": elapsed, "fresh_wall_time_s": fresh}
 
@@ -334,8 +406,17 @@ def cmd_estimate(session: Session) -> dict:
         t0 = time.perf_counter()
         from hybrid_planner_ros.eval.runner import run_config
 
-        run_config(f"{session.track_label}-estimate", spec, scenarios, session.context, seed=a.seed, workers=a.workers, cache_dir=a.cache, force=True,
-                   progress=False)
+        run_config(
+            f"{session.track_label}-estimate",
+            spec,
+            scenarios,
+            session.context,
+            seed=a.seed,
+            workers=a.workers,
+            cache_dir=a.cache,
+            force=True,
+            progress=False,
+        )
         per[spec.guidance] = (time.perf_counter() - t0) / k
     specs = ablation_specs(session.opts)
     duration = scenarios[0].duration_s
@@ -347,10 +428,23 @@ def cmd_estimate(session: Session) -> dict:
         return a.episodes * sum(per["none"] if s.guidance == "none" else per[hyb.guidance] for s in chosen) + scenario_s
 
     required = [s for s in specs if not s.extra]
-    return {"episodes_timed": k, "wall_s_per_episode": {g: round(v, 3) for g, v in per.items()},
-            "configs_all": len(required), "projected_all_min": round(projected(required) / 60.0, 1),
-            "configs_with_extras": len(specs), "projected_all_with_extras_min": round(projected(specs) / 60.0, 1)}
+    return {
+        "episodes_timed": k,
+        "wall_s_per_episode": {g: round(v, 3) for g, v in per.items()},
+        "configs_all": len(required),
+        "projected_all_min": round(projected(required) / 60.0, 1),
+        "configs_with_extras": len(specs),
+        "projected_all_with_extras_min": round(projected(specs) / 60.0, 1),
+    }
 
 
-COMMANDS = {"scenarios": cmd_scenarios, "random": cmd_random, "ablation": cmd_ablation, "runtime": cmd_runtime, "contacts": cmd_contacts,
-            "study": cmd_study, "all": cmd_all, "estimate": cmd_estimate}
+COMMANDS = {
+    "scenarios": cmd_scenarios,
+    "random": cmd_random,
+    "ablation": cmd_ablation,
+    "runtime": cmd_runtime,
+    "contacts": cmd_contacts,
+    "study": cmd_study,
+    "all": cmd_all,
+    "estimate": cmd_estimate,
+}

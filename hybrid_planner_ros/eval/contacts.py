@@ -50,17 +50,23 @@ from hybrid_planner_ros.sim.contacts import ContactEvent
 
 KINDS = ("rear_end_by_ego", "rear_ended", "side", "lateral_move")
 ZONES = ("braking", "corner", "straight")
-LATERAL_MOVE_M = 0.5         # rule c: the lateral gap closed by at least this over the lookback [m]
-MOVER_SHARE = 2.0 / 3.0      # rule c: the mover did at least this share of the closing [-]
-CORNER_KAPPA_1PM = 0.01      # rule 5: |kappa| of a corner (radius <= 100 m) [1/m]
-CORNER_WINDOW_M = 15.0       # rule 5: the corner test looks this far either side of the ego [m]
-BRAKING_DVDS_1PS = 0.05      # rule 5: v_ref falling faster than this along s [1/s] (2.5 m/s^2 at 50 m/s)
+LATERAL_MOVE_M = 0.5  # rule c: the lateral gap closed by at least this over the lookback [m]
+MOVER_SHARE = 2.0 / 3.0  # rule c: the mover did at least this share of the closing [-]
+CORNER_KAPPA_1PM = 0.01  # rule 5: |kappa| of a corner (radius <= 100 m) [1/m]
+CORNER_WINDOW_M = 15.0  # rule 5: the corner test looks this far either side of the ego [m]
+BRAKING_DVDS_1PS = 0.05  # rule 5: v_ref falling faster than this along s [1/s] (2.5 m/s^2 at 50 m/s)
 BRAKING_LOOKAHEAD_M = 100.0  # rule 5: the braking test looks this far ahead of the ego [m]
-IRP_SHIFT_MIN_M = 0.25       # rule 6: an IRP off the race line by at least this within 50 m [m]
-ZONE_STEP_M = 1.0            # sampling of the race line for the zone tests [m]
-THRESHOLDS = {"LATERAL_MOVE_M": LATERAL_MOVE_M, "MOVER_SHARE": round(MOVER_SHARE, 4), "CORNER_KAPPA_1PM": CORNER_KAPPA_1PM,
-              "CORNER_WINDOW_M": CORNER_WINDOW_M,
-              "BRAKING_DVDS_1PS": BRAKING_DVDS_1PS, "BRAKING_LOOKAHEAD_M": BRAKING_LOOKAHEAD_M, "IRP_SHIFT_MIN_M": IRP_SHIFT_MIN_M}
+IRP_SHIFT_MIN_M = 0.25  # rule 6: an IRP off the race line by at least this within 50 m [m]
+ZONE_STEP_M = 1.0  # sampling of the race line for the zone tests [m]
+THRESHOLDS = {
+    "LATERAL_MOVE_M": LATERAL_MOVE_M,
+    "MOVER_SHARE": round(MOVER_SHARE, 4),
+    "CORNER_KAPPA_1PM": CORNER_KAPPA_1PM,
+    "CORNER_WINDOW_M": CORNER_WINDOW_M,
+    "BRAKING_DVDS_1PS": BRAKING_DVDS_1PS,
+    "BRAKING_LOOKAHEAD_M": BRAKING_LOOKAHEAD_M,
+    "IRP_SHIFT_MIN_M": IRP_SHIFT_MIN_M,
+}
 
 
 @dataclass(frozen=True)
@@ -119,8 +125,15 @@ def track_frame_move(ref, d_change_m: float, s_m: float, v_mps: float, lookback_
     return float(d_change_m - (centre[1] - centre[0]))
 
 
-def classify_contact(contact: ContactEvent, ref, length_m: float, width_m: float, irp_shift_m: float | None = None,
-                     w_strat: float | None = None, frame: str = "raceline") -> ContactClass:
+def classify_contact(
+    contact: ContactEvent,
+    ref,
+    length_m: float,
+    width_m: float,
+    irp_shift_m: float | None = None,
+    w_strat: float | None = None,
+    frame: str = "raceline",
+) -> ContactClass:
     """Classify one contact (module doc, rules 1-6). ref: the race-line Reference (zone); length_m, width_m:
     the cars' rectangle [m]; irp_shift_m, w_strat: the ego's guidance at its last replan (None: no guidance);
     frame: 'raceline' (the moves of rule 2 as recorded) or 'track' (``track_frame_move``: against the track)."""
@@ -157,8 +170,7 @@ def classify_contact(contact: ContactEvent, ref, length_m: float, width_m: float
     shifting = None
     if irp_shift_m is not None:
         shifting = bool(irp_shift_m >= IRP_SHIFT_MIN_M and (w_strat is None or w_strat > 0.0))
-    return ContactClass(kind, bool(at_fault), mover, lap_zone(ref, contact.ego_s_m), shifting, axis, float(p_s), float(p_d),
-                        float(m_e), float(m_o))
+    return ContactClass(kind, bool(at_fault), mover, lap_zone(ref, contact.ego_s_m), shifting, axis, float(p_s), float(p_d), float(m_e), float(m_o))
 
 
 def guidance_at(t_s: float, call_t_s: Sequence[float], values: Sequence[float], dt_s: float) -> float | None:
@@ -183,8 +195,16 @@ def classified_contacts(document: Mapping, ref, length_m: float, width_m: float)
             event = ContactEvent.from_dict(c)
             cls = classify_contact(event, ref, length_m, width_m, c.get("irp_shift_m"), c.get("w_strat"))
             track = classify_contact(event, ref, length_m, width_m, frame="track")
-            rows.append({"episode": int(entry["index"]), **c, **cls.__dict__,
-                         "track_kind": track.kind, "track_mover": track.mover, "track_at_fault": track.at_fault})
+            rows.append(
+                {
+                    "episode": int(entry["index"]),
+                    **c,
+                    **cls.__dict__,
+                    "track_kind": track.kind,
+                    "track_mover": track.mover,
+                    "track_at_fault": track.at_fault,
+                }
+            )
     return rows
 
 
@@ -208,15 +228,22 @@ def tally(rows: Sequence[Mapping], episodes: Sequence[Mapping]) -> dict:
     track_rows = [r for r in rows if "track_at_fault" in r]
     track_movers = {"ego": sum(r["track_mover"] == "ego" for r in track_rows), "other": sum(r["track_mover"] == "other" for r in track_rows)}
     return {
-        "episodes": len(episodes), "contacts": len(rows),
-        "at_fault": sum(bool(r["at_fault"]) for r in rows), "not_at_fault": sum(not r["at_fault"] for r in rows),
-        "episodes_with_contact": len(contact_eps), "episodes_at_fault": len(fault_eps),
+        "episodes": len(episodes),
+        "contacts": len(rows),
+        "at_fault": sum(bool(r["at_fault"]) for r in rows),
+        "not_at_fault": sum(not r["at_fault"] for r in rows),
+        "episodes_with_contact": len(contact_eps),
+        "episodes_at_fault": len(fault_eps),
         "episodes_not_at_fault_only": len(contact_eps - fault_eps),
-        "by_kind": by_kind, "lateral_move_by": movers, "by_zone": by_zone,
+        "by_kind": by_kind,
+        "lateral_move_by": movers,
+        "by_zone": by_zone,
         "irp_shifting": shifting,
-        "track_frame": {"at_fault": sum(bool(r["track_at_fault"]) for r in track_rows),
-                        "episodes_at_fault": len({r["episode"] for r in track_rows if r["track_at_fault"]}),
-                        "lateral_move_by": track_movers},
+        "track_frame": {
+            "at_fault": sum(bool(r["track_at_fault"]) for r in track_rows),
+            "episodes_at_fault": len({r["episode"] for r in track_rows if r["track_at_fault"]}),
+            "lateral_move_by": track_movers,
+        },
     }
 
 

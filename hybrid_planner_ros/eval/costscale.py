@@ -44,7 +44,8 @@ def cost_scales(planner, scenarios: Sequence[Scenario], provider, weights: Seque
     ref, vehicle, config = planner.reference, planner.vehicle, planner.config
     per_term: dict[str, dict[str, list[float]]] = {t: {"chosen": [], "spread": []} for t in (*TERMS, "J_perf", "J_strat")}
     picks: dict[float, dict[str, list[float]]] = {
-        float(w): {"J_strat_m2": [], "J_perf": [], "J_perf_given_up": [], "end_speed_mps": [], "end_offset_m": []} for w in weights}
+        float(w): {"J_strat_m2": [], "J_perf": [], "J_perf_given_up": [], "end_speed_mps": [], "end_offset_m": []} for w in weights
+    }
     ratio = []
     for scenario in scenarios:
         sim = Simulator(ref, vehicle, scenario, [ConstantSpeedPolicy(ref)] * scenario.n_agents)

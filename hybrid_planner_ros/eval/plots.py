@@ -41,8 +41,9 @@ def _finish(fig, plt, title: str, path: str | Path) -> Path:
     return path
 
 
-def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, dict, dict]], start_lead_m: float,
-                  mark_every_s: float = 1.0, irp_instants: int = 3) -> Path:
+def plot_scenario(
+    path: str | Path, title: str, ref, runs: Sequence[tuple[str, dict, dict]], start_lead_m: float, mark_every_s: float = 1.0, irp_instants: int = 3
+) -> Path:
     """runs: (label, cache entry with 'log' and optional 'irps', outcome dict) per configuration."""
     plt = _pyplot()
     fig, axes = plt.subplots(len(runs) + 1, 1, figsize=(12, 2.6 * len(runs) + 2.6), squeeze=False)
@@ -55,8 +56,9 @@ def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, d
         log = entry["log"]
         t = np.asarray(log["t_s"])
         d = np.asarray(log["d_m"])
-        ax.fill_between(s_grid, -ref.interp(ref.w_right_m, np.mod(s_grid, length)), ref.interp(ref.w_left_m, np.mod(s_grid, length)),
-                        color="0.92", zorder=0)
+        ax.fill_between(
+            s_grid, -ref.interp(ref.w_right_m, np.mod(s_grid, length)), ref.interp(ref.w_left_m, np.mod(s_grid, length)), color="0.92", zorder=0
+        )
         ax.plot(s_grid, ref.interp(ref.w_left_m, np.mod(s_grid, length)), color="0.4", lw=0.8)
         ax.plot(s_grid, -ref.interp(ref.w_right_m, np.mod(s_grid, length)), color="0.4", lw=0.8)
         ax.axhline(0.0, color="0.7", lw=0.6, ls=":")
@@ -67,8 +69,15 @@ def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, d
             ax.plot(s_unwrapped[marks, k], d[marks, k], "o", color=COLOURS[name], ms=3)
             for j, m in enumerate(marks):
                 if j % 2 == 0:
-                    ax.annotate(f"{t[m]:.0f}", (s_unwrapped[m, k], d[m, k]), textcoords="offset points",
-                                xytext=(0, 5 if k == 0 else -10), fontsize=6, color=COLOURS[name], ha="center")
+                    ax.annotate(
+                        f"{t[m]:.0f}",
+                        (s_unwrapped[m, k], d[m, k]),
+                        textcoords="offset points",
+                        xytext=(0, 5 if k == 0 else -10),
+                        fontsize=6,
+                        color=COLOURS[name],
+                        ha="center",
+                    )
         irps = entry.get("irps") or []
         if irps:
             shaped = [k for k, rec in enumerate(irps) if np.max(np.abs(rec["d_m"])) > 0.05]  # instants with a non-zero IRP
@@ -78,10 +87,12 @@ def plot_scenario(path: str | Path, title: str, ref, runs: Sequence[tuple[str, d
                 rec = irps[k]
                 s_irp = s0 + np.mod(np.asarray(rec["s_m"]) - s0, length)
                 inside = s_irp <= s_grid[-1]
-                ax.plot(s_irp[inside], np.asarray(rec["d_m"])[inside], ls="--", color=COLOURS["irp"], lw=1.0, alpha=0.9,
-                        label="IRP" if j == 0 else None)
-                ax.annotate(f"IRP t={rec['t_s']:.0f}", (s_irp[0], rec["d_m"][0]), fontsize=6, color=COLOURS["irp"],
-                            textcoords="offset points", xytext=(2, -9))
+                ax.plot(
+                    s_irp[inside], np.asarray(rec["d_m"])[inside], ls="--", color=COLOURS["irp"], lw=1.0, alpha=0.9, label="IRP" if j == 0 else None
+                )
+                ax.annotate(
+                    f"IRP t={rec['t_s']:.0f}", (s_irp[0], rec["d_m"][0]), fontsize=6, color=COLOURS["irp"], textcoords="offset points", xytext=(2, -9)
+                )
         ax.set_xlim(s_grid[0], s_grid[-1])
         from hybrid_planner_ros.eval.studies import outcome_text
 
@@ -130,7 +141,7 @@ def plot_ablation(path: str | Path, line_rows: Sequence[dict], level_rows: Seque
     log axis) with their bootstrap 95 % intervals; ``level_rows`` (schedules, variants) as horizontal lines."""
     plt = _pyplot()
     fixed = sorted(line_rows, key=lambda r: r["w_strat"])
-    x = np.array([r["w_strat"] if r["w_strat"] > 0 else 10 ** -0.5 for r in fixed])
+    x = np.array([r["w_strat"] if r["w_strat"] > 0 else 10**-0.5 for r in fixed])
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     styles = ["-.", "--", ":", (0, (5, 1)), (0, (3, 1, 1, 1))]
     for ax, key, ci in ((axes[0], "collisions", "collisions_ci95"), (axes[1], "avg_delta_p", "avg_delta_p_ci95")):
@@ -139,7 +150,7 @@ def plot_ablation(path: str | Path, line_rows: Sequence[dict], level_rows: Seque
         hi = np.array([r[ci][1] for r in fixed])
         ax.errorbar(x, y, yerr=[y - lo, hi - y], fmt="o-", capsize=3, label="ours, fixed w_strat (95 % bootstrap)")
         if paper:
-            px = np.array([p["w_strat"] if p["w_strat"] > 0 else 10 ** -0.5 for p in paper])
+            px = np.array([p["w_strat"] if p["w_strat"] > 0 else 10**-0.5 for p in paper])
             ax.plot(px, [p[key] for p in paper], "s--", color="0.5", label="paper Table II")
         for k, r in enumerate(level_rows):
             ax.axhline(r[key], color=f"C{k + 2}", lw=1.0, ls=styles[k % len(styles)], label=r["label"])
@@ -170,8 +181,14 @@ def _stacked_positions(ref, contacts: Sequence[dict], cluster_m: float, spacing_
         end = anchor + normal * spacing_m * (len(group) + 0.6)
         ax.plot([anchor[0], end[0]], [anchor[1], end[1]], color="0.3", lw=0.7, zorder=4)
         s_values = [float(contacts[k]["ego_s_m"]) for k in group]
-        ax.annotate(f"{len(group)} at s = {min(s_values):.0f}-{max(s_values):.0f} m", end, textcoords="offset points",
-                    xytext=(4 * np.sign(normal[0] or 1.0), 4), fontsize=7, ha="left" if normal[0] >= 0 else "right")
+        ax.annotate(
+            f"{len(group)} at s = {min(s_values):.0f}-{max(s_values):.0f} m",
+            end,
+            textcoords="offset points",
+            xytext=(4 * np.sign(normal[0] or 1.0), 4),
+            fontsize=7,
+            ha="left" if normal[0] >= 0 else "right",
+        )
     return px, py
 
 
@@ -185,11 +202,25 @@ def _draw_cluster_circles(ax, ref, contacts: Sequence[dict], cluster_m: float) -
         ordered = sorted(group, key=lambda k: float(contacts[k]["ego_s_m"]))
         middle = contacts[ordered[len(ordered) // 2]]
         fault = sum(bool(contacts[k]["at_fault"]) for k in group)
-        ax.scatter(float(middle["ego_x_m"]), float(middle["ego_y_m"]), s=25.0 + 900.0 * len(group) / total, c=[cmap(fault / len(group))],
-                   edgecolors="k", linewidths=0.6, alpha=0.85, zorder=5)
+        ax.scatter(
+            float(middle["ego_x_m"]),
+            float(middle["ego_y_m"]),
+            s=25.0 + 900.0 * len(group) / total,
+            c=[cmap(fault / len(group))],
+            edgecolors="k",
+            linewidths=0.6,
+            alpha=0.85,
+            zorder=5,
+        )
         if len(group) >= 0.05 * total:
-            ax.annotate(f"{len(group)} ({fault} at fault)", (float(middle["ego_x_m"]), float(middle["ego_y_m"])), textcoords="offset points",
-                        xytext=(8, 6), fontsize=7, zorder=6)
+            ax.annotate(
+                f"{len(group)} ({fault} at fault)",
+                (float(middle["ego_x_m"]), float(middle["ego_y_m"])),
+                textcoords="offset points",
+                xytext=(8, 6),
+                fontsize=7,
+                zorder=6,
+            )
 
 
 CONTACT_MARKERS = {"rear_end_by_ego": "^", "rear_ended": "v", "side": "s", "lateral_move": "D"}
@@ -217,8 +248,9 @@ STACK_LIMIT = 40  # more contacts than this in a panel: clusters are drawn as on
 HIST_BIN_M = 50.0
 
 
-def plot_contacts(path: str | Path, title: str, ref, panels: Sequence[tuple[str, Sequence[dict]]], zone_step_m: float = 5.0,
-                  cluster_m: float = 60.0) -> Path:
+def plot_contacts(
+    path: str | Path, title: str, ref, panels: Sequence[tuple[str, Sequence[dict]]], zone_step_m: float = 5.0, cluster_m: float = 60.0
+) -> Path:
     """panels: (label, classified contacts of ``eval.contacts.classified_contacts``) per configuration, one
     column each: the track with the contacts (a lone contact at the ego's position; contacts within
     ``cluster_m`` of each other along the lap stacked outwards beside their place, or, past STACK_LIMIT
@@ -233,8 +265,7 @@ def plot_contacts(path: str | Path, title: str, ref, panels: Sequence[tuple[str,
     span_x, span_y = float(np.ptp(ref.x_m)), float(np.ptp(ref.y_m))
     panel_w = 6.5 if cols <= 2 else 5.0
     map_h = float(np.clip(panel_w * span_y / max(span_x, 1e-9), 3.0, 8.0)) + 0.6
-    fig, axes = plt.subplots(2, cols, figsize=(panel_w * cols, map_h + 2.6 + 0.9), squeeze=False,
-                             gridspec_kw={"height_ratios": [map_h, 2.2]})
+    fig, axes = plt.subplots(2, cols, figsize=(panel_w * cols, map_h + 2.6 + 0.9), squeeze=False, gridspec_kw={"height_ratios": [map_h, 2.2]})
     s_grid = np.arange(0.0, ref.length_m, zone_step_m)
     zones = np.array([lap_zone(ref, float(s)) for s in s_grid])
     x, y = ref.interp(ref.x_m, s_grid), ref.interp(ref.y_m, s_grid)
@@ -253,8 +284,16 @@ def plot_contacts(path: str | Path, title: str, ref, panels: Sequence[tuple[str,
         else:
             px, py = _stacked_positions(ref, contacts, cluster_m, spacing_m=0.03 * max(span_x, span_y), ax=ax)
             for k, c in enumerate(contacts):
-                ax.scatter(px[k], py[k], marker=CONTACT_MARKERS[c["kind"]], s=60, c=FAULT_COLOURS[bool(c["at_fault"])], edgecolors="k",
-                           linewidths=0.6, zorder=5)
+                ax.scatter(
+                    px[k],
+                    py[k],
+                    marker=CONTACT_MARKERS[c["kind"]],
+                    s=60,
+                    c=FAULT_COLOURS[bool(c["at_fault"])],
+                    edgecolors="k",
+                    linewidths=0.6,
+                    zorder=5,
+                )
         at_fault = sum(bool(c["at_fault"]) for c in contacts)
         ax.set_title(f"{label}: {len(contacts)} contacts, {at_fault} at fault, {len(contacts) - at_fault} not", fontsize=9)
         ax.set_aspect("equal")
@@ -272,16 +311,22 @@ def plot_contacts(path: str | Path, title: str, ref, panels: Sequence[tuple[str,
         hist.set_xlabel("s of the ego at the contact [m]", fontsize=8)
         hist.set_ylabel(f"contacts per {HIST_BIN_M:.0f} m", fontsize=8)
         hist.tick_params(labelsize=7)
-    handles = [Line2D([], [], ls="", marker=m, color="0.5", markeredgecolor="k", ms=7, label=k.replace("_", " "))
-               for k, m in CONTACT_MARKERS.items()]
-    handles += [Line2D([], [], ls="", marker="o", color=FAULT_COLOURS[f], ms=7, label="ego at fault" if f else "ego not at fault")
-                for f in (True, False)]
+    handles = [Line2D([], [], ls="", marker=m, color="0.5", markeredgecolor="k", ms=7, label=k.replace("_", " ")) for k, m in CONTACT_MARKERS.items()]
+    handles += [
+        Line2D([], [], ls="", marker="o", color=FAULT_COLOURS[f], ms=7, label="ego at fault" if f else "ego not at fault") for f in (True, False)
+    ]
     handles += [Line2D([], [], color=c, lw=3, alpha=0.6, label=f"{z} zone") for z, c in ZONE_COLOURS.items()]
     handles.append(Line2D([], [], color="0.75", lw=3, label="straight"))
     fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 9), fontsize=8, frameon=False)
     if any(len(contacts) > STACK_LIMIT for _, contacts in panels):
-        fig.text(0.5, 0.035, f"Maps with more than {STACK_LIMIT} contacts: one circle per cluster (contacts within {cluster_m:.0f} m along "
-                 "the lap), area ~ count, colour = the share at fault (blue: none, red: all).", ha="center", fontsize=8)
+        fig.text(
+            0.5,
+            0.035,
+            f"Maps with more than {STACK_LIMIT} contacts: one circle per cluster (contacts within {cluster_m:.0f} m along "
+            "the lap), area ~ count, colour = the share at fault (blue: none, red: all).",
+            ha="center",
+            fontsize=8,
+        )
     fig.suptitle(title, fontsize=9)
     fig.tight_layout(rect=(0, 0.06, 1, 0.98))
     path = Path(path)

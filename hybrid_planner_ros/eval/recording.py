@@ -65,8 +65,15 @@ class ProviderWithReference(Protocol):
 class RecordingIRP:
     """An IRP provider that records what the wrapped provider returns (module doc)."""
 
-    def __init__(self, provider: IRPProvider, record_period_s: float = 0.0, fixed_p_vel: float | None = None,
-                 default_p_vel: float = 1.0, shift_window_m: float = 50.0, lap_m: float | None = None) -> None:
+    def __init__(
+        self,
+        provider: IRPProvider,
+        record_period_s: float = 0.0,
+        fixed_p_vel: float | None = None,
+        default_p_vel: float = 1.0,
+        shift_window_m: float = 50.0,
+        lap_m: float | None = None,
+    ) -> None:
         if record_period_s < 0.0:
             raise ValueError(f"record_period_s must be >= 0, got {record_period_s}")
         if not shift_window_m > 0.0:
@@ -100,13 +107,18 @@ class RecordingIRP:
         self.p_vel.append(float(p_vel))
         self.active.append(bool(irp is not None and np.any(np.abs(irp.d_m) > 1e-6)))
         self.call_t_s.append(float(time_s))
-        self.shift_m.append(irp_shift_m(irp, float(observation.s_m[agent_index]), self.shift_window_m, self.lap_m)
-                            if irp is not None else 0.0)
+        self.shift_m.append(irp_shift_m(irp, float(observation.s_m[agent_index]), self.shift_window_m, self.lap_m) if irp is not None else 0.0)
         if self.record_period_s > 0.0 and irp is not None and time_s >= self._next_record_s - 1e-9:
             self._next_record_s = time_s + self.record_period_s
             theta = getattr(self.provider, "last_theta", None)
             theta = theta(agent_index) if callable(theta) else getattr(self.provider, "theta", None)
-            self.records.append({"t_s": round(float(time_s), 4), "s_m": [round(float(v), 3) for v in irp.s_m],
-                                 "d_m": [round(float(v), 4) for v in irp.d_m], "p_vel": float(p_vel),
-                                 "theta": None if theta is None else [round(float(v), 5) for v in theta.as_array()]})
+            self.records.append(
+                {
+                    "t_s": round(float(time_s), 4),
+                    "s_m": [round(float(v), 3) for v in irp.s_m],
+                    "d_m": [round(float(v), 4) for v in irp.d_m],
+                    "p_vel": float(p_vel),
+                    "theta": None if theta is None else [round(float(v), 5) for v in theta.as_array()],
+                }
+            )
         return irp, p_vel

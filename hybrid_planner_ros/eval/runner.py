@@ -156,8 +156,7 @@ def _provider(spec: EvalSpec, context: EvalContext, scenario: Scenario):
 
         inner = FixedThetaIRP(ref, Theta(*context.fixed_theta), _ascent_config(context.irp_config_path).irp)
     own_p_vel = float(scenario.p_vel[0])
-    return RecordingIRP(inner, context.irp_record_period_s, None if spec.strategy_speed else own_p_vel, default_p_vel=own_p_vel,
-                        lap_m=ref.length_m)
+    return RecordingIRP(inner, context.irp_record_period_s, None if spec.strategy_speed else own_p_vel, default_p_vel=own_p_vel, lap_m=ref.length_m)
 
 
 def _ms(values: Sequence[float]) -> list[float]:
@@ -203,8 +202,14 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
     policies = [ego] + [SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[k]) for k in range(1, scenario.n_agents)]
     config = replace(context.sim_config, record_log=context.record_log, ego_index=0)
     result = Simulator(ref, vehicle, scenario, policies, config, seed).run()
-    entry: dict = {"index": index, "scenario": scenario.name, "seed": int(seed), "metrics": _finite(asdict(result.metrics)),
-                   "plan_ms": _ms(timed.plan_times_s), "contacts": _contacts(result.contacts, provider, timed, config.dt_s)}
+    entry: dict = {
+        "index": index,
+        "scenario": scenario.name,
+        "seed": int(seed),
+        "metrics": _finite(asdict(result.metrics)),
+        "plan_ms": _ms(timed.plan_times_s),
+        "contacts": _contacts(result.contacts, provider, timed, config.dt_s),
+    }
     if provider is not None:
         entry["irp_ms"] = _ms(provider.call_times_s)
         entry["mean_p_vel"] = round(float(np.mean(provider.p_vel)), 5) if provider.p_vel else None
@@ -221,12 +226,16 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
         entry["active_w_frac"] = float(np.mean(w > 0.0)) if w.size else 0.0
     if result.log is not None:
         log = result.log
-        entry["log"] = {name: np.round(getattr(log, name), 4).tolist()
-                        for name in ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "s_m", "d_m", "progress_m")}
+        entry["log"] = {
+            name: np.round(getattr(log, name), 4).tolist() for name in ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "s_m", "d_m", "progress_m")
+        }
         if provider is not None:  # the guidance at each of the ego's plans (one plan per provider call)
-            entry["log"]["ego_guidance"] = {"t_s": [round(t, 4) for t in provider.call_t_s], "p_vel": [round(v, 5) for v in provider.p_vel],
-                                            "irp_shift_m": [round(v, 4) for v in provider.shift_m],
-                                            "w_strat": [round(w, 5) for w in timed.w_strat]}
+            entry["log"]["ego_guidance"] = {
+                "t_s": [round(t, 4) for t in provider.call_t_s],
+                "p_vel": [round(v, 5) for v in provider.p_vel],
+                "irp_shift_m": [round(v, 4) for v in provider.shift_m],
+                "w_strat": [round(w, 5) for w in timed.w_strat],
+            }
     return entry
 
 
@@ -255,7 +264,11 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
     if spec.guidance != "none":
         guidance["ascent_config"] = json.loads(json.dumps(asdict(_ascent_config(context.irp_config_path)), default=str))
     settings = {
-        "cache_version": CACHE_VERSION, "spec": spec.as_dict(), "track": context.track, "guidance": guidance, "seed": int(seed),
+        "cache_version": CACHE_VERSION,
+        "spec": spec.as_dict(),
+        "track": context.track,
+        "guidance": guidance,
+        "seed": int(seed),
         "planner_config": asdict(_planner_config(context.planner_config_path)),
         "sim_config": json.loads(json.dumps(asdict(replace(context.sim_config, record_log=context.record_log)), default=str)),
         "irp_record_period_s": context.irp_record_period_s,
@@ -266,9 +279,21 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
     return digest, settings
 
 
-def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], context: EvalContext, seed: int = 0, workers: int = 2,
-               cache_dir: str | Path = "runs/eval", force: bool = False, progress: bool = True, checkpoint_every: int = 20,
-               log: Callable[[str], None] | None = None, cached_only: bool = False, ray_address: str | None = None) -> dict | None:
+def run_config(
+    study: str,
+    spec: EvalSpec,
+    scenarios: Sequence[Scenario],
+    context: EvalContext,
+    seed: int = 0,
+    workers: int = 2,
+    cache_dir: str | Path = "runs/eval",
+    force: bool = False,
+    progress: bool = True,
+    checkpoint_every: int = 20,
+    log: Callable[[str], None] | None = None,
+    cached_only: bool = False,
+    ray_address: str | None = None,
+) -> dict | None:
     """Run (or load from the cache) one configuration on ``scenarios``; returns the cache document
     {key, settings, complete, wall_time_s, cached, episodes: [entry, ...] in set order}. With ``cached_only``
     nothing runs: the document if the cache is complete, else None. Episodes run on ``workers`` local
@@ -301,9 +326,14 @@ def run_config(study: str, spec: EvalSpec, scenarios: Sequence[Scenario], contex
     start = time.perf_counter()
 
     def save(complete: bool) -> dict:
-        document = {"key": key, "settings": settings, "complete": complete, "cached": False,
-                    "wall_time_s": round(previous_wall + time.perf_counter() - start, 3),
-                    "episodes": [done[k] for k in sorted(done)]}
+        document = {
+            "key": key,
+            "settings": settings,
+            "complete": complete,
+            "cached": False,
+            "wall_time_s": round(previous_wall + time.perf_counter() - start, 3),
+            "episodes": [done[k] for k in sorted(done)],
+        }
         write_json_atomic(path, document)
         return document
 

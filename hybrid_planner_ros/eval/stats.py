@@ -17,8 +17,9 @@ FloatArray = NDArray[np.float64]
 STATISTICS = ("mean", "sum")
 
 
-def bootstrap_ci(values: Sequence[float] | FloatArray, statistic: str = "mean", n_resamples: int = 2000, level: float = 0.95,
-                 seed: int = 0) -> tuple[float, float]:
+def bootstrap_ci(
+    values: Sequence[float] | FloatArray, statistic: str = "mean", n_resamples: int = 2000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float]:
     """Percentile-bootstrap interval (low, high) of ``statistic`` ('mean' or 'sum') of ``values``.
 
     values: one number per episode (1-D, finite, at least one); n_resamples: B >= 1; level in (0, 1);
@@ -47,5 +48,11 @@ def percentiles_ms(samples_ms: Sequence[float] | FloatArray) -> dict:
     x = np.asarray(samples_ms, dtype=np.float64)
     if x.size == 0:
         return {}
-    return {"n": int(x.size), "median_ms": round(float(np.median(x)), 4), "p95_ms": round(float(np.percentile(x, 95)), 4),
-            "p99_ms": round(float(np.percentile(x, 99)), 4), "mean_ms": round(float(x.mean()), 4), "max_ms": round(float(x.max()), 4)}
+    return {
+        "n": int(x.size),
+        "median_ms": round(float(np.median(x)), 4),
+        "p95_ms": round(float(np.percentile(x, 95)), 4),
+        "p99_ms": round(float(np.percentile(x, 99)), 4),
+        "mean_ms": round(float(x.mean()), 4),
+        "max_ms": round(float(x.max()), 4),
+    }

@@ -35,7 +35,7 @@ def weight_name(w: float) -> str:
     if w == 0:
         return "w0"
     exponent = int(round(np.log10(w)))
-    if np.isclose(w, 10.0 ** exponent) and exponent >= 2:
+    if np.isclose(w, 10.0**exponent) and exponent >= 2:
         return f"w1e{exponent}"
     return f"w{w:g}"
 
@@ -59,8 +59,9 @@ def scenario_specs(opts: StudyOptions) -> list[EvalSpec]:
         EvalSpec("baseline", 0.0, "none", label="baseline (w_strat = 0)"),
         EvalSpec("hybrid", w, opts.guidance, label=f"hybrid (w_strat = {w:g}, p_vel = theta*)"),
         EvalSpec("hybrid_irp_only", w, opts.guidance, strategy_speed=False, label=f"hybrid, IRP only (w_strat = {w:g}, scenario p_vel)"),
-        EvalSpec("hybrid_schedule", w, opts.guidance, schedule=load_schedule(),
-                 label=f"hybrid with the schedule (w_max = {w:g}; the shipped default)"),
+        EvalSpec(
+            "hybrid_schedule", w, opts.guidance, schedule=load_schedule(), label=f"hybrid with the schedule (w_max = {w:g}; the shipped default)"
+        ),
     ]
 
 
@@ -74,8 +75,16 @@ def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
     if opts.extras:
         specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)", extra=True))
         if opts.w_default != PAPER_SCALE_W_MAX:
-            specs.append(EvalSpec(f"schedule_{weight_name(PAPER_SCALE_W_MAX)}", PAPER_SCALE_W_MAX, g, schedule=load_schedule(),
-                                  label=f"schedule (w_max = {PAPER_SCALE_W_MAX:g}, extra)", extra=True))
+            specs.append(
+                EvalSpec(
+                    f"schedule_{weight_name(PAPER_SCALE_W_MAX)}",
+                    PAPER_SCALE_W_MAX,
+                    g,
+                    schedule=load_schedule(),
+                    label=f"schedule (w_max = {PAPER_SCALE_W_MAX:g}, extra)",
+                    extra=True,
+                )
+            )
     return specs
 
 
@@ -99,8 +108,9 @@ def study_specs(opts: StudyOptions) -> list[EvalSpec]:
     return [specs[name] for name in STUDY_CONFIGS]
 
 
-def study_decision(baseline: dict, default: dict, baseline_contacts: Sequence[dict], default_contacts: Sequence[dict],
-                   resamples: int, seed: int) -> dict:
+def study_decision(
+    baseline: dict, default: dict, baseline_contacts: Sequence[dict], default_contacts: Sequence[dict], resamples: int, seed: int
+) -> dict:
     """The pre-registered decision on two configuration documents over the same episodes and their classified
     contacts (eval.contacts.classified_contacts): the paired differences default - baseline of collisions
     (episodes with an ego contact), at-fault collisions (episodes with an at-fault ego contact) and average dP,
@@ -122,8 +132,12 @@ def study_decision(baseline: dict, default: dict, baseline_contacts: Sequence[di
     base_collisions = int(sum(e["metrics"]["ego_collided"] for e in baseline["episodes"]))
     out = {
         **paired,
-        "at_fault_collisions": {"baseline": int(f0.sum()), "default": int(f1.sum()), "diff": int(f1.sum() - f0.sum()),
-                                "diff_ci95": list(bootstrap_ci(f1 - f0, "sum", resamples, 0.95, seed))},
+        "at_fault_collisions": {
+            "baseline": int(f0.sum()),
+            "default": int(f1.sum()),
+            "diff": int(f1.sum() - f0.sum()),
+            "diff_ci95": list(bootstrap_ci(f1 - f0, "sum", resamples, 0.95, seed)),
+        },
         "collisions_change_pct": round(100.0 * paired["collisions_diff"] / base_collisions, 1) if base_collisions else None,
     }
     out["fewer_collisions"] = out["collisions_diff_ci95"][1] < 0
@@ -145,7 +159,7 @@ def scenario_set(ref, vehicle, name: str, opts: StudyOptions) -> list[Scenario]:
         # Up to the configured size, the first episodes of that set; beyond it, a set of exactly that many
         # (the grid positions are balanced over the whole set, so a larger set is a new draw, not an extension).
         size = max(settings.random.n_episodes, opts.episodes)
-        scenarios = randomized_scenarios(ref, vehicle, replace(settings.random, n_episodes=size))[:opts.episodes]
+        scenarios = randomized_scenarios(ref, vehicle, replace(settings.random, n_episodes=size))[: opts.episodes]
     else:
         raise ValueError(f"unknown scenario set {name!r}")
     if opts.duration_s > 0:
@@ -168,9 +182,12 @@ def paired_difference(document: dict, baseline: dict, resamples: int, seed: int)
     if [(e["index"], e["seed"]) for e in mine] != [(e["index"], e["seed"]) for e in base]:
         return None
     (c1, p1), (c0, p0) = (_collided_and_dp([metrics_from_entry(e) for e in doc]) for doc in (mine, base))
-    return {"collisions_diff": int(c1.sum() - c0.sum()), "collisions_diff_ci95": list(bootstrap_ci(c1 - c0, "sum", resamples, 0.95, seed)),
-            "avg_delta_p_diff": round(float((p1 - p0).mean()), 4),
-            "avg_delta_p_diff_ci95": [round(v, 4) for v in bootstrap_ci(p1 - p0, "mean", resamples, 0.95, seed)]}
+    return {
+        "collisions_diff": int(c1.sum() - c0.sum()),
+        "collisions_diff_ci95": list(bootstrap_ci(c1 - c0, "sum", resamples, 0.95, seed)),
+        "avg_delta_p_diff": round(float((p1 - p0).mean()), 4),
+        "avg_delta_p_diff_ci95": [round(v, 4) for v in bootstrap_ci(p1 - p0, "mean", resamples, 0.95, seed)],
+    }
 
 
 def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int, baseline: dict | None = None) -> dict:
@@ -181,14 +198,23 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int, basel
     s = summarize(metrics)
     collided, dp = _collided_and_dp(metrics)
     row = {
-        "config": spec.name, "label": spec.label, "w_strat": None if spec.schedule is not None else spec.w_strat,
-        "guidance": spec.guidance, "strategy_speed": spec.strategy_speed, "episodes": len(metrics),
-        "collisions": s["collisions"], "collisions_ci95": list(bootstrap_ci(collided, "sum", resamples, 0.95, seed)),
-        "avg_delta_p": round(float(dp.mean()), 4), "avg_delta_p_ci95": [round(v, 4) for v in bootstrap_ci(dp, "mean", resamples, 0.95, seed)],
-        "ego_collision_events": s["ego_collision_events"], "dP_by_start_position": s["dP_by_start_position"],
-        "ego_offtrack_events": s["ego_offtrack_events"], "planner_fallbacks_ego": int(sum(m.planner_fallbacks[0] for m in metrics)),
+        "config": spec.name,
+        "label": spec.label,
+        "w_strat": None if spec.schedule is not None else spec.w_strat,
+        "guidance": spec.guidance,
+        "strategy_speed": spec.strategy_speed,
+        "episodes": len(metrics),
+        "collisions": s["collisions"],
+        "collisions_ci95": list(bootstrap_ci(collided, "sum", resamples, 0.95, seed)),
+        "avg_delta_p": round(float(dp.mean()), 4),
+        "avg_delta_p_ci95": [round(v, 4) for v in bootstrap_ci(dp, "mean", resamples, 0.95, seed)],
+        "ego_collision_events": s["ego_collision_events"],
+        "dP_by_start_position": s["dP_by_start_position"],
+        "ego_offtrack_events": s["ego_offtrack_events"],
+        "planner_fallbacks_ego": int(sum(m.planner_fallbacks[0] for m in metrics)),
         "mean_ego_progress_m": round(float(np.mean([m.progress_m[0] for m in metrics])), 2),
-        "overtakes": int(sum(max(m.delta_position, 0) for m in metrics)), "positions_lost": int(sum(max(-m.delta_position, 0) for m in metrics)),
+        "overtakes": int(sum(max(m.delta_position, 0) for m in metrics)),
+        "positions_lost": int(sum(max(-m.delta_position, 0) for m in metrics)),
         "wall_time_s": document.get("wall_time_s"),
     }
     if baseline is not None and spec.guidance != "none":
@@ -216,8 +242,13 @@ def runtime_summary(document: dict) -> dict:
     if entries and "solve_ms" in entries[0]:
         out["solve_ms"] = percentiles_ms(np.concatenate([np.asarray(e["solve_ms"], dtype=float) for e in entries]))
         it = np.concatenate([np.asarray(e["iterations"], dtype=float) for e in entries])
-        out["iterations"] = {"mean": round(float(it.mean()), 3), "median": float(np.median(it)), "p95": float(np.percentile(it, 95)),
-                             "max": int(it.max()), "frac_le_10": round(float(np.mean(it <= 10)), 4)}
+        out["iterations"] = {
+            "mean": round(float(it.mean()), 3),
+            "median": float(np.median(it)),
+            "p95": float(np.percentile(it, 95)),
+            "max": int(it.max()),
+            "frac_le_10": round(float(np.mean(it <= 10)), 4),
+        }
     return out
 
 
@@ -228,11 +259,18 @@ def scenario_outcome(document: dict, scenario: Scenario, length_m: float) -> dic
     m = metrics_from_entry(entry)
     start_lead = float(wrap_gap(np.array(scenario.initial_states[0].s_m - scenario.initial_states[1].s_m), length_m))
     out: dict[str, Any] = {
-        "position_kept": m.end_rank == 0, "end_rank": m.end_rank + 1, "start_rank": m.start_rank + 1,
-        "collision": m.ego_collided, "ego_collision_events": m.ego_collision_events, "delta_position": m.delta_position,
-        "start_lead_m": round(start_lead, 2), "final_lead_m": round(start_lead + m.progress_m[0] - m.progress_m[1], 2),
-        "min_clearance_m": round(m.min_clearance_m, 3), "ego_progress_m": round(m.progress_m[0], 2),
-        "opponent_progress_m": round(m.progress_m[1], 2), "ego_offtrack_events": m.ego_offtrack_events,
+        "position_kept": m.end_rank == 0,
+        "end_rank": m.end_rank + 1,
+        "start_rank": m.start_rank + 1,
+        "collision": m.ego_collided,
+        "ego_collision_events": m.ego_collision_events,
+        "delta_position": m.delta_position,
+        "start_lead_m": round(start_lead, 2),
+        "final_lead_m": round(start_lead + m.progress_m[0] - m.progress_m[1], 2),
+        "min_clearance_m": round(m.min_clearance_m, 3),
+        "ego_progress_m": round(m.progress_m[0], 2),
+        "opponent_progress_m": round(m.progress_m[1], 2),
+        "ego_offtrack_events": m.ego_offtrack_events,
         "ego_fallbacks": m.planner_fallbacks[0],
     }
     log = entry.get("log")
@@ -274,9 +312,17 @@ def ablation_table(rows: Sequence[dict], specs: Sequence[EvalSpec]) -> dict:
     paper_names = {s.name for s in specs if s.schedule is None and s.w_strat in PAPER_WEIGHTS and s.strategy_speed and not s.extra}
     main = sorted((r for r in rows if r["config"] in paper_names), key=lambda r: r["w_strat"])
     schedule = next((r for r in rows if r["config"] == "schedule"), None)
-    extra = sorted((r for r in rows if r["config"] not in paper_names and r["config"] != "schedule"),
-                   key=lambda r: (r["w_strat"] is None, r["config"] == "w0_theta_speed", r["w_strat"] or 0.0))
+    extra = sorted(
+        (r for r in rows if r["config"] not in paper_names and r["config"] != "schedule"),
+        key=lambda r: (r["w_strat"] is None, r["config"] == "w0_theta_speed", r["w_strat"] or 0.0),
+    )
     line = main + [r for r in extra if r["w_strat"] is not None and r["strategy_speed"] and r["config"] != "w0_theta_speed"]
     levels = ([schedule] if schedule else []) + [r for r in extra if r not in line]
-    return {"main": main, "schedule": schedule, "extra": extra, "table": main + ([schedule] if schedule else []) + extra,
-            "line": line, "levels": levels}
+    return {
+        "main": main,
+        "schedule": schedule,
+        "extra": extra,
+        "table": main + ([schedule] if schedule else []) + extra,
+        "line": line,
+        "levels": levels,
+    }

@@ -111,7 +111,8 @@ class GameDataset:
             if (part.track, part.length_m, part.lookahead_m) != (first.track, first.length_m, first.lookahead_m):
                 raise ValueError(
                     f"cannot concatenate shards of ({part.track}, {part.length_m} m, lookahead {part.lookahead_m} m) "
-                    f"and ({first.track}, {first.length_m} m, lookahead {first.lookahead_m} m)")
+                    f"and ({first.track}, {first.length_m} m, lookahead {first.lookahead_m} m)"
+                )
         rows = {k: np.concatenate([p.rows[k] for p in parts], axis=0) for k in ROW_KEYS}
         return cls(first.track, first.length_m, first.lookahead_m, rows)
 
@@ -123,8 +124,14 @@ class GameDataset:
         file.parent.mkdir(parents=True, exist_ok=True)
         # Any: typed as a Mapping, **rows could hold savez's allow_pickle (bool) for mypy; its keys are ROW_KEYS.
         rows: dict[str, Any] = dict(self.rows)
-        np.savez_compressed(file, format_version=np.array(DATASET_VERSION), track=np.array(self.track),
-                            length_m=np.array(self.length_m), lookahead_m=np.array(self.lookahead_m), **rows)
+        np.savez_compressed(
+            file,
+            format_version=np.array(DATASET_VERSION),
+            track=np.array(self.track),
+            length_m=np.array(self.length_m),
+            lookahead_m=np.array(self.lookahead_m),
+            **rows,
+        )
         return file
 
     @classmethod
@@ -142,8 +149,7 @@ class GameDataset:
         if version != DATASET_VERSION:
             raise ValueError(f"dataset file {file}: version {DATASET_VERSION} expected, got {version}")
         try:
-            return cls(str(content["track"]), float(content["length_m"]), float(content["lookahead_m"]),
-                       {k: content[k] for k in ROW_KEYS})
+            return cls(str(content["track"]), float(content["length_m"]), float(content["lookahead_m"]), {k: content[k] for k in ROW_KEYS})
         except KeyError as err:
             raise ValueError(f"dataset file {file}: missing array {err}") from None
         except ValueError as err:

@@ -149,13 +149,16 @@ class Normaliser:
         return (x - self.feature_mean) / self.feature_std
 
     def to_dict(self) -> dict:
-        return {"feature_mean": self.feature_mean.tolist(), "feature_std": self.feature_std.tolist(),
-                "target_offset_m": self.target_offset_m, "target_scale_m": self.target_scale_m}
+        return {
+            "feature_mean": self.feature_mean.tolist(),
+            "feature_std": self.feature_std.tolist(),
+            "target_offset_m": self.target_offset_m,
+            "target_scale_m": self.target_scale_m,
+        }
 
     @classmethod
     def from_dict(cls, data: Mapping) -> "Normaliser":
-        return cls(np.asarray(data["feature_mean"]), np.asarray(data["feature_std"]),
-                   float(data["target_offset_m"]), float(data["target_scale_m"]))
+        return cls(np.asarray(data["feature_mean"]), np.asarray(data["feature_std"]), float(data["target_offset_m"]), float(data["target_scale_m"]))
 
 
 def _agent_array(name: str, value: ArrayLike, batch: int | None = None) -> FloatArray:
@@ -194,8 +197,15 @@ def curvature_at(ref: Reference, s_m: FloatArray, lookahead_m: float) -> tuple[F
 
 
 def make_rows(
-    ref: Reference, agents_s: FloatArray, agents_d: FloatArray, agents_v: FloatArray, agents_heading_err: FloatArray,
-    thetas: FloatArray, progress_targets: FloatArray, lookahead_m: float = 50.0, episode: NDArray[np.int64] | None = None,
+    ref: Reference,
+    agents_s: FloatArray,
+    agents_d: FloatArray,
+    agents_v: FloatArray,
+    agents_heading_err: FloatArray,
+    thetas: FloatArray,
+    progress_targets: FloatArray,
+    lookahead_m: float = 50.0,
+    episode: NDArray[np.int64] | None = None,
 ) -> dict[str, NDArray]:
     """Data rows for GameDataset from simulated joint states, one row per (state, theta) sample.
 
@@ -223,8 +233,17 @@ def make_rows(
         if episodes.shape != (batch,):
             raise ValueError(f"episode must have shape ({batch},), got {np.shape(episode)}")
     kappa, kappa_ahead = curvature_at(ref, s, lookahead_m)
-    return {"s_m": s, "d_m": d, "v_mps": v, "heading_err_rad": psi, "kappa_1pm": kappa, "kappa_ahead_1pm": kappa_ahead,
-            "theta": theta, "progress_m": progress, "episode": episodes}
+    return {
+        "s_m": s,
+        "d_m": d,
+        "v_mps": v,
+        "heading_err_rad": psi,
+        "kappa_1pm": kappa,
+        "kappa_ahead_1pm": kappa_ahead,
+        "theta": theta,
+        "progress_m": progress,
+        "episode": episodes,
+    }
 
 
 def features_from_rows(rows: Mapping[str, NDArray], length_m: float) -> FloatArray:
@@ -237,8 +256,13 @@ def features_from_rows(rows: Mapping[str, NDArray], length_m: float) -> FloatArr
 
 
 def joint_features(
-    ref: Reference, agents_s: FloatArray, agents_d: FloatArray, agents_v: FloatArray, agents_heading_err: FloatArray,
-    thetas: FloatArray, layout: FeatureLayout = FeatureLayout(),
+    ref: Reference,
+    agents_s: FloatArray,
+    agents_d: FloatArray,
+    agents_v: FloatArray,
+    agents_heading_err: FloatArray,
+    thetas: FloatArray,
+    layout: FeatureLayout = FeatureLayout(),
 ) -> FloatArray:
     """Joint features (B, 30) straight from agent states (shapes as make_rows), kappa looked up in ``ref``."""
     batch = _agent_array("agents_s", agents_s).shape[0]

@@ -84,8 +84,14 @@ class GuidanceEngine:
     two other seats (default: the middle of the ranges).
     """
 
-    def __init__(self, model: GameModel | None, ref: Reference, ascent: AscentConfig | None = None,
-                 config: GuidanceConfig | None = None, opponent_thetas: Sequence[Theta] | None = None) -> None:
+    def __init__(
+        self,
+        model: GameModel | None,
+        ref: Reference,
+        ascent: AscentConfig | None = None,
+        config: GuidanceConfig | None = None,
+        opponent_thetas: Sequence[Theta] | None = None,
+    ) -> None:
         if model is not None and not isinstance(model, GameModel):
             raise ValueError(f"model must be a GameModel or None, got {type(model).__name__}")
         self.model = model
@@ -103,8 +109,7 @@ class GuidanceEngine:
         """Forget the warm start."""
         self._previous, self._last_time_s, self._last = None, None, None
 
-    def select_opponents(self, ego: AgentState, opponents: Sequence[AgentState], time_s: float,
-                         opponents_time_s: float | None) -> list[AgentState]:
+    def select_opponents(self, ego: AgentState, opponents: Sequence[AgentState], time_s: float, opponents_time_s: float | None) -> list[AgentState]:
         """The opponents that take part (module doc, step 1)."""
         if opponents_time_s is not None and time_s - opponents_time_s > self.config.stale_after_s:
             return []

@@ -34,8 +34,18 @@ from numpy.typing import NDArray
 
 from hybrid_planner_ros.game.compiled import compiled_ascent
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, joint_features
-from hybrid_planner_ros.game.irp import (THETA_HIGH, THETA_LOW, THETA_RANGE, AgentState, IRPConfig, IRPPath, Theta, build_irp, load_irp_config,
-                                         wrap_gap)
+from hybrid_planner_ros.game.irp import (
+    THETA_HIGH,
+    THETA_LOW,
+    THETA_RANGE,
+    AgentState,
+    IRPConfig,
+    IRPPath,
+    Theta,
+    build_irp,
+    load_irp_config,
+    wrap_gap,
+)
 from hybrid_planner_ros.game.model import GameModel, linear_layers
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
@@ -54,8 +64,9 @@ class AscentConfig:
     tol: float = setting("stop when a step moves theta less than this; 0 = never early", "", 0.0, 1.0)
     normalise_step: bool = setting("step along the unit gradient (scale-free) instead of eta * gradient")
     joint: bool = setting("ascend all three seats' theta jointly and apply the ego's")
-    backend: str = setting("'compiled' (game/compiled.py), 'numpy' (hand-written MLP gradient, its reference) or 'torch' (autograd)",
-                           "", choices=BACKENDS)
+    backend: str = setting(
+        "'compiled' (game/compiled.py), 'numpy' (hand-written MLP gradient, its reference) or 'torch' (autograd)", "", choices=BACKENDS
+    )
     far_gap_m: float = setting("an empty seat holds a phantom car this far behind the ego", "m", 1.0, 10000.0)
     irp: IRPConfig | None = None
 
@@ -127,8 +138,21 @@ class NumpyPotential:
         u_start = u0.ravel()[cols].copy()
         if config.backend == "compiled":
             u_best, g_best, steps = compiled_ascent(
-                u_start, a1_base, w1u, self.transposed[0], b2, w3, self.transposed[1], b3, w_out, b_out,
-                config.max_iterations, config.step_size, config.tol, config.normalise_step)
+                u_start,
+                a1_base,
+                w1u,
+                self.transposed[0],
+                b2,
+                w3,
+                self.transposed[1],
+                b3,
+                w_out,
+                b_out,
+                config.max_iterations,
+                config.step_size,
+                config.tol,
+                config.normalise_step,
+            )
             u_out = u0.copy().ravel()
             u_out[cols] = u_best
             return u_out.reshape(N_AGENTS, N_THETA), g_best, steps
@@ -251,8 +275,12 @@ def _start_thetas(theta_prev: Theta | FloatArray | None, opponent_thetas: Sequen
 
 
 def solve(
-    model: GameModel, ref: Reference, ego: AgentState, opponents: Sequence[AgentState],
-    theta_prev: Theta | FloatArray | None = None, config: AscentConfig | None = None,
+    model: GameModel,
+    ref: Reference,
+    ego: AgentState,
+    opponents: Sequence[AgentState],
+    theta_prev: Theta | FloatArray | None = None,
+    config: AscentConfig | None = None,
     opponent_thetas: Sequence[Theta] | None = None,
 ) -> SolveResult:
     """theta* for the ego by ascent on Phi, and the IRP built from it.
@@ -281,4 +309,3 @@ def solve(
     theta = Theta.from_array(thetas_out[0], clip=True)
     phi = N_AGENTS * model.normaliser.target_offset_m + model.normaliser.target_scale_m * g
     return SolveResult(theta, float(phi), steps, build_irp(ref, ego, opponents, theta, config.irp), thetas_out)
-

@@ -144,10 +144,8 @@ class IRPConfig:
     decay_length_m: float = setting("L_s: length unit of p_decay in the shift's Gaussian", "m", 0.1, 1000.0)
     clip_margin_m: float = setting("the IRP stays this far inside the track edges", "m", 0.0, 10.0)
     side_deadband_m: float = setting("lateral offsets closer than this pass on the roomier side", "m", 0.0, 10.0)
-    block_overlap_gap_m: float = setting("G: no blocking shift while the car behind is within G along s, full at 2 G; 0 = off",
-                                         "m", 0.0, 100.0)
-    pass_clearance_m: float = setting("C: a passing shift keeps at least C beside the opponent's offset; 0 = off",
-                                      "m", 0.0, 20.0)
+    block_overlap_gap_m: float = setting("G: no blocking shift while the car behind is within G along s, full at 2 G; 0 = off", "m", 0.0, 100.0)
+    pass_clearance_m: float = setting("C: a passing shift keeps at least C beside the opponent's offset; 0 = off", "m", 0.0, 20.0)
 
     def __post_init__(self) -> None:
         check_fields(self, "IRPConfig")
@@ -176,7 +174,11 @@ class IRPPath:
 
 
 def lateral_shift(
-    ref: Reference, s_grid_m: FloatArray, ego: AgentState, opponents: Sequence[AgentState], theta: Theta,
+    ref: Reference,
+    s_grid_m: FloatArray,
+    ego: AgentState,
+    opponents: Sequence[AgentState],
+    theta: Theta,
     config: IRPConfig | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """d_raw(s) and d_IRP(s) [m] on ``s_grid_m`` (module doc equations), one column per opponent summed.
@@ -189,8 +191,9 @@ def lateral_shift(
     return _lateral_shift(ref, ref.at(s_grid), s_grid, ego, opponents, theta, config)
 
 
-def _lateral_shift(ref: Reference, grid: ReferenceAt, s_grid: FloatArray, ego: AgentState, opponents: Sequence[AgentState],
-                   theta: Theta, config: IRPConfig) -> tuple[FloatArray, FloatArray]:
+def _lateral_shift(
+    ref: Reference, grid: ReferenceAt, s_grid: FloatArray, ego: AgentState, opponents: Sequence[AgentState], theta: Theta, config: IRPConfig
+) -> tuple[FloatArray, FloatArray]:
     """lateral_shift with the grid's reference lookup (``ref.at(s_grid)``) done by the caller."""
     w_left, w_right = grid.interp(ref.w_left_m), grid.interp(ref.w_right_m)
     d_raw = np.zeros_like(s_grid)
@@ -250,7 +253,11 @@ def irp_grid(ego_s_m: float, config: IRPConfig | None = None) -> FloatArray:
 
 
 def build_irp(
-    ref: Reference, ego: AgentState, opponents: Sequence[AgentState], theta: Theta, config: IRPConfig | None = None,
+    ref: Reference,
+    ego: AgentState,
+    opponents: Sequence[AgentState],
+    theta: Theta,
+    config: IRPConfig | None = None,
 ) -> IRPPath:
     """The IRP over the planning horizon for the ego's theta and its map-frame poses.
 

@@ -106,8 +106,9 @@ class GameModel:
         return nets
 
     @classmethod
-    def create(cls, layout: FeatureLayout = FeatureLayout(), normaliser: Normaliser | None = None, seed: int = 0,
-               info: dict | None = None) -> "GameModel":
+    def create(
+        cls, layout: FeatureLayout = FeatureLayout(), normaliser: Normaliser | None = None, seed: int = 0, info: dict | None = None
+    ) -> "GameModel":
         """Randomly initialised value networks (torch.manual_seed(seed)) and their block-diagonal potential."""
         torch.manual_seed(seed)
         nets = [mlp(layout.width, VALUE_HIDDEN) for _ in range(N_AGENTS)]
@@ -144,15 +145,28 @@ class GameModel:
 
     # -- files -------------------------------------------------------------------------------------------
     def metadata(self) -> dict:
-        return {"layout": self.layout.to_dict(), "normaliser": self.normaliser.to_dict(),
-                "value_hidden": list(VALUE_HIDDEN), "potential_hidden": list(POTENTIAL_HIDDEN), "info": self.info}
+        return {
+            "layout": self.layout.to_dict(),
+            "normaliser": self.normaliser.to_dict(),
+            "value_hidden": list(VALUE_HIDDEN),
+            "potential_hidden": list(POTENTIAL_HIDDEN),
+            "info": self.info,
+        }
 
     def save(self, path: str | Path) -> Path:
         """Write the model file (module doc); returns its path."""
         file = Path(path)
         file.parent.mkdir(parents=True, exist_ok=True)
-        torch.save({"format": MODEL_FORMAT, "version": self.version, "meta": self.metadata(),
-                    "values": [v.state_dict() for v in self.values], "potential": self.potential.state_dict()}, file)
+        torch.save(
+            {
+                "format": MODEL_FORMAT,
+                "version": self.version,
+                "meta": self.metadata(),
+                "values": [v.state_dict() for v in self.values],
+                "potential": self.potential.state_dict(),
+            },
+            file,
+        )
         return file
 
     @classmethod
@@ -187,14 +201,17 @@ class GameModel:
             if got != expected:
                 raise ValueError(f"model file {file}: input width {expected} expected, got {got}")
         if list(meta.get("value_hidden", [])) != list(VALUE_HIDDEN) or list(meta.get("potential_hidden", [])) != list(POTENTIAL_HIDDEN):
-            raise ValueError(f"model file {file}: hidden sizes {list(VALUE_HIDDEN)} / {list(POTENTIAL_HIDDEN)} expected, "
-                             f"got {meta.get('value_hidden')} / {meta.get('potential_hidden')}")
+            raise ValueError(
+                f"model file {file}: hidden sizes {list(VALUE_HIDDEN)} / {list(POTENTIAL_HIDDEN)} expected, "
+                f"got {meta.get('value_hidden')} / {meta.get('potential_hidden')}"
+            )
         if len(value_states) != N_AGENTS:
             raise ValueError(f"model file {file}: {N_AGENTS} value networks expected, got {len(value_states)}")
         values = nn.ModuleList([mlp(expected, VALUE_HIDDEN) for _ in range(N_AGENTS)])
         potential = mlp(expected, POTENTIAL_HIDDEN)
         for name, net, state in [(f"value network {i}", v, s) for i, (v, s) in enumerate(zip(values, value_states))] + [
-                ("potential network", potential, potential_state)]:
+            ("potential network", potential, potential_state)
+        ]:
             _load_state(file, name, net, state)
         return cls(layout, normaliser, values, potential, dict(meta.get("info", {})), int(version))
 
@@ -205,8 +222,7 @@ def _load_state(file: Path, name: str, net: nn.Module, state: dict) -> None:
         raise ValueError(f"model file {file}: {name} has tensors {sorted(state)}, expected {sorted(own)}")
     for key, tensor in state.items():
         if tuple(tensor.shape) != tuple(own[key].shape):
-            raise ValueError(f"model file {file}: {name} tensor {key} has shape {tuple(tensor.shape)}, "
-                             f"expected {tuple(own[key].shape)}")
+            raise ValueError(f"model file {file}: {name} tensor {key} has shape {tuple(tensor.shape)}, expected {tuple(own[key].shape)}")
         if not bool(torch.isfinite(tensor).all()):
             raise ValueError(f"model file {file}: {name} tensor {key} has non-finite values (NaN or inf)")
     net.load_state_dict(state)

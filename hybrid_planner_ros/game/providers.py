@@ -39,8 +39,10 @@ from hybrid_planner_ros.track import Reference
 def observation_agents(ref: Reference, observation: Observation) -> list[AgentState]:
     """Every agent of ``observation`` as an AgentState (s, d, v >= 0, heading error to the race line)."""
     psi = wrap_angle(observation.yaw_rad - ref.heading(observation.s_m))
-    return [AgentState(float(observation.s_m[k]), float(observation.d_m[k]), max(float(observation.v_mps[k]), 0.0), float(psi[k]))
-            for k in range(observation.n_agents)]
+    return [
+        AgentState(float(observation.s_m[k]), float(observation.d_m[k]), max(float(observation.v_mps[k]), 0.0), float(psi[k]))
+        for k in range(observation.n_agents)
+    ]
 
 
 class _CachedReference:
@@ -122,9 +124,15 @@ class GameIRP:
     ``solve_times_s`` [s] and ``iterations`` of every call (``stats()``).
     """
 
-    def __init__(self, model: GameModel | str | Path, ref: Reference, ascent_config: AscentConfig | None = None,
-                 irp_config: IRPConfig | None = None, opponent_thetas: Sequence[Theta] | None = None,
-                 guidance_config: GuidanceConfig | None = None) -> None:
+    def __init__(
+        self,
+        model: GameModel | str | Path,
+        ref: Reference,
+        ascent_config: AscentConfig | None = None,
+        irp_config: IRPConfig | None = None,
+        opponent_thetas: Sequence[Theta] | None = None,
+        guidance_config: GuidanceConfig | None = None,
+    ) -> None:
         if isinstance(model, (str, Path)):
             self._model_path: Path | None = Path(model)
             self._model: GameModel | None = None
@@ -182,9 +190,15 @@ class GameIRP:
             return {}
         ms = 1e3 * np.asarray(self.solve_times_s)
         it = np.asarray(self.iterations)
-        return {"calls": int(ms.size), "median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95)),
-                "p99_ms": float(np.percentile(ms, 99)), "max_ms": float(ms.max()), "mean_iterations": float(it.mean()),
-                "max_iterations": int(it.max())}
+        return {
+            "calls": int(ms.size),
+            "median_ms": float(np.median(ms)),
+            "p95_ms": float(np.percentile(ms, 95)),
+            "p99_ms": float(np.percentile(ms, 99)),
+            "max_ms": float(ms.max()),
+            "mean_iterations": float(it.mean()),
+            "max_iterations": int(it.max()),
+        }
 
     def __getstate__(self) -> dict:
         state = {**self.__dict__, "ref": _pack_reference(self.ref), "_engines": {}}

@@ -94,14 +94,38 @@ def loss_window_means(history: np.ndarray) -> tuple[float, float]:
     return float(history[:window].mean()), float(history[-window:].mean())
 
 
-def _common_summary(stage: str, data_dir: str | Path, options: StageOptions, n_rows: int, n_episodes: int, train: GameDataset,
-                    held: GameDataset, wall_s: float, history: np.ndarray) -> dict:
+def _common_summary(
+    stage: str,
+    data_dir: str | Path,
+    options: StageOptions,
+    n_rows: int,
+    n_episodes: int,
+    train: GameDataset,
+    held: GameDataset,
+    wall_s: float,
+    history: np.ndarray,
+) -> dict:
     first, last = loss_window_means(history)
-    return {"stage": stage, "data": str(data_dir), "rows": n_rows, "episodes": n_episodes, "train_rows": len(train),
-            "held_out_rows": len(held), "augment_permutations": bool(options.augment), "iterations": options.iterations,
-            "lr": options.lr, "batch": options.batch, "optimizer": options.optimizer, "momentum": options.momentum, "seed": options.seed,
-            "holdout": options.holdout, "wall_time_s": round(wall_s, 1), "loss_first": first, "loss_last": last,
-            "loss_reduction_pct": loss_reduction_pct(history)}
+    return {
+        "stage": stage,
+        "data": str(data_dir),
+        "rows": n_rows,
+        "episodes": n_episodes,
+        "train_rows": len(train),
+        "held_out_rows": len(held),
+        "augment_permutations": bool(options.augment),
+        "iterations": options.iterations,
+        "lr": options.lr,
+        "batch": options.batch,
+        "optimizer": options.optimizer,
+        "momentum": options.momentum,
+        "seed": options.seed,
+        "holdout": options.holdout,
+        "wall_time_s": round(wall_s, 1),
+        "loss_first": first,
+        "loss_last": last,
+        "loss_reduction_pct": loss_reduction_pct(history),
+    }
 
 
 def value_stage(data_dir: str | Path, out_dir: str | Path, options: StageOptions, say: Callable[[str], None] = lambda m: None) -> dict:
@@ -109,20 +133,33 @@ def value_stage(data_dir: str | Path, out_dir: str | Path, options: StageOptions
     value_summary.json; returns the summary."""
     out = Path(out_dir)
     train, held, n_episodes, n_rows = load_split(data_dir, options.holdout, options.seed, options.augment)
-    say(f"value: {n_rows} rows from {n_episodes} episodes; {len(train)} training rows"
-        f"{' (6 agent orders)' if options.augment else ''}, {len(held)} held out; {options.iterations} iterations")
+    say(
+        f"value: {n_rows} rows from {n_episodes} episodes; {len(train)} training rows"
+        f"{' (6 agent orders)' if options.augment else ''}, {len(held)} held out; {options.iterations} iterations"
+    )
     start = time.perf_counter()
     try:
-        model, history = train_value(train, iterations=options.iterations, lr=options.lr, batch=options.batch, seed=options.seed,
-                                     log_every=log_every(options.iterations), optimizer=options.optimizer, momentum=options.momentum,
-                                     log=lambda k, loss: say(f"value: iteration {k}, loss {loss:.5f}"))
+        model, history = train_value(
+            train,
+            iterations=options.iterations,
+            lr=options.lr,
+            batch=options.batch,
+            seed=options.seed,
+            log_every=log_every(options.iterations),
+            optimizer=options.optimizer,
+            momentum=options.momentum,
+            log=lambda k, loss: say(f"value: iteration {k}, loss {loss:.5f}"),
+        )
     except ValueError as err:
         raise TrainingError(str(err)) from None
     wall = time.perf_counter() - start
     pred, truth = model.value_m(held.features()), held.targets_m
-    summary = {**_common_summary("value", data_dir, options, n_rows, n_episodes, train, held, wall, history),
-               "paper_loss_reduction_pct": PAPER_VALUE_REDUCTION_PCT, "held_out_rmse_m": float(np.sqrt(np.mean((pred - truth) ** 2))),
-               "held_out_target_std_m": float(truth.std())}
+    summary = {
+        **_common_summary("value", data_dir, options, n_rows, n_episodes, train, held, wall, history),
+        "paper_loss_reduction_pct": PAPER_VALUE_REDUCTION_PCT,
+        "held_out_rmse_m": float(np.sqrt(np.mean((pred - truth) ** 2))),
+        "held_out_target_std_m": float(truth.std()),
+    }
     model = model.with_potential(model.potential, {"value": {**model.info.get("value", {}), **summary}})
     model.save(out / VALUE_MODEL)
     plot_loss(history, out / "value_loss.png", "value networks V_i")
@@ -131,8 +168,13 @@ def value_stage(data_dir: str | Path, out_dir: str | Path, options: StageOptions
     return summary
 
 
-def potential_stage(data_dir: str | Path, out_dir: str | Path, options: StageOptions, model_path: str | Path | None = None,
-                    say: Callable[[str], None] = lambda m: None) -> dict:
+def potential_stage(
+    data_dir: str | Path,
+    out_dir: str | Path,
+    options: StageOptions,
+    model_path: str | Path | None = None,
+    say: Callable[[str], None] = lambda m: None,
+) -> dict:
     """Train Phi from the value model (default <out>/value_model.pt); writes <out>/game_model.pt,
     potential_loss.png / .npy and potential_summary.json; returns the summary (alpha before and after)."""
     out = Path(out_dir)
@@ -145,21 +187,37 @@ def potential_stage(data_dir: str | Path, out_dir: str | Path, options: StageOpt
         raise TrainingError(str(err)) from None
     train, held, n_episodes, n_rows = load_split(data_dir, options.holdout, options.seed, options.augment)
     alpha_warm = estimate_alpha(model, held, deviations_per_row=8, seed=options.seed)
-    say(f"potential: {options.method} objective, {len(train)} training rows, {options.iterations} iterations; "
-        f"warm start alpha max {alpha_warm.max_m:.2f} m, mean {alpha_warm.mean_m:.3f} m")
+    say(
+        f"potential: {options.method} objective, {len(train)} training rows, {options.iterations} iterations; "
+        f"warm start alpha max {alpha_warm.max_m:.2f} m, mean {alpha_warm.mean_m:.3f} m"
+    )
     start = time.perf_counter()
     try:
-        model, history = train_potential(model, train, iterations=options.iterations, lr=options.lr, batch=options.batch, seed=options.seed,
-                                         method=options.method, log_every=log_every(options.iterations), optimizer=options.optimizer,
-                                         momentum=options.momentum, log=lambda k, loss: say(f"potential: iteration {k}, loss {loss:.6f}"))
+        model, history = train_potential(
+            model,
+            train,
+            iterations=options.iterations,
+            lr=options.lr,
+            batch=options.batch,
+            seed=options.seed,
+            method=options.method,
+            log_every=log_every(options.iterations),
+            optimizer=options.optimizer,
+            momentum=options.momentum,
+            log=lambda k, loss: say(f"potential: iteration {k}, loss {loss:.6f}"),
+        )
     except ValueError as err:
         raise TrainingError(str(err)) from None
     wall = time.perf_counter() - start
     alpha = estimate_alpha(model, held, deviations_per_row=8, seed=options.seed)
-    summary = {**_common_summary("potential", data_dir, options, n_rows, n_episodes, train, held, wall, history),
-               "value_model": str(model_file), "method": options.method, "paper_loss_reduction_pct": PAPER_POTENTIAL_REDUCTION_PCT,
-               "alpha_warm_start_m": {"max": alpha_warm.max_m, "mean": alpha_warm.mean_m, "p95": alpha_warm.p95_m, "pairs": alpha_warm.pairs},
-               "alpha_m": {"max": alpha.max_m, "mean": alpha.mean_m, "p95": alpha.p95_m, "pairs": alpha.pairs}}
+    summary = {
+        **_common_summary("potential", data_dir, options, n_rows, n_episodes, train, held, wall, history),
+        "value_model": str(model_file),
+        "method": options.method,
+        "paper_loss_reduction_pct": PAPER_POTENTIAL_REDUCTION_PCT,
+        "alpha_warm_start_m": {"max": alpha_warm.max_m, "mean": alpha_warm.mean_m, "p95": alpha_warm.p95_m, "pairs": alpha_warm.pairs},
+        "alpha_m": {"max": alpha.max_m, "mean": alpha.mean_m, "p95": alpha.p95_m, "pairs": alpha.pairs},
+    }
     model = model.with_potential(model.potential, {"potential": {**model.info.get("potential", {}), **summary}})
     model.save(out / GAME_MODEL)
     plot_loss(history, out / "potential_loss.png", f"potential Phi ({options.method})")

@@ -23,8 +23,9 @@ from hybrid_planner_ros.track import Reference
 HORIZON_S = 5.0
 
 
-def synthetic_dataset(ref: Reference, n_rows: int, seed: int = 0, gap_m: float = 40.0, rows_per_episode: int = 10,
-                      lookahead_m: float = 50.0) -> GameDataset:
+def synthetic_dataset(
+    ref: Reference, n_rows: int, seed: int = 0, gap_m: float = 40.0, rows_per_episode: int = 10, lookahead_m: float = 50.0
+) -> GameDataset:
     """``n_rows`` toy rows on ``ref`` (module doc), drawn from numpy default_rng(seed)."""
     if n_rows < 1:
         raise ValueError(f"n_rows must be >= 1, got {n_rows}")
@@ -45,7 +46,7 @@ def synthetic_dataset(ref: Reference, n_rows: int, seed: int = 0, gap_m: float =
                 continue
             gap = wrap_gap(s[:, j] - s[:, i], ref.length_m)
             ahead = gap > 0.0
-            progress[:, i] -= 8.0 * (0.5 + theta[:, j, 3]) * ahead * np.exp(-(gap / 15.0) ** 2 - 0.5 * (d[:, i] - d[:, j]) ** 2)
+            progress[:, i] -= 8.0 * (0.5 + theta[:, j, 3]) * ahead * np.exp(-((gap / 15.0) ** 2) - 0.5 * (d[:, i] - d[:, j]) ** 2)
     episode = np.arange(n_rows) // max(1, rows_per_episode)
     rows = make_rows(ref, s, d, v, psi, theta, progress, lookahead_m, episode)
     return GameDataset.from_rows(rows, ref.name, ref.length_m, lookahead_m)

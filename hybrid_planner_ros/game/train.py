@@ -116,8 +116,15 @@ def plot_loss(history: FloatArray, path: str | Path, title: str) -> Path:
 
 
 def train_value(
-    dataset: GameDataset, iterations: int = 50_000, lr: float = 1e-2, batch: int = 256, seed: int = 0,
-    log_every: int = 1000, optimizer: str = "sgd", momentum: float = 0.9, log: LogFn | None = None,
+    dataset: GameDataset,
+    iterations: int = 50_000,
+    lr: float = 1e-2,
+    batch: int = 256,
+    seed: int = 0,
+    log_every: int = 1000,
+    optimizer: str = "sgd",
+    momentum: float = 0.9,
+    log: LogFn | None = None,
 ) -> tuple[GameModel, FloatArray]:
     """Stage 1 (module doc): fit the Normaliser on ``dataset`` and train the three V_i.
 
@@ -148,9 +155,19 @@ def train_value(
         history[k] = float(loss.detach())
         if log is not None and (k + 1) % log_every == 0:
             log(k + 1, _smoothed(history, k, window))
-    info = {"value": {"iterations": iterations, "lr": lr, "batch": batch, "seed": seed, "optimizer": optimizer,
-                      "momentum": momentum, "rows": len(dataset), "track": dataset.track,
-                      "loss_reduction_pct": loss_reduction_pct(history)}}
+    info = {
+        "value": {
+            "iterations": iterations,
+            "lr": lr,
+            "batch": batch,
+            "seed": seed,
+            "optimizer": optimizer,
+            "momentum": momentum,
+            "rows": len(dataset),
+            "track": dataset.track,
+            "loss_reduction_pct": loss_reduction_pct(history),
+        }
+    }
     model = GameModel(layout, normaliser, model.values, block_diagonal_potential(model.value_networks()), info)
     return model, history
 
@@ -191,8 +208,16 @@ def _deviate(model: GameModel, z: torch.Tensor, generator: torch.Generator, per_
 
 
 def train_potential(
-    model: GameModel, dataset: GameDataset, iterations: int = 50_000, lr: float = 1e-3, batch: int = 256,
-    seed: int = 0, method: str = "gradient", log_every: int = 1000, optimizer: str = "sgd", momentum: float = 0.9,
+    model: GameModel,
+    dataset: GameDataset,
+    iterations: int = 50_000,
+    lr: float = 1e-3,
+    batch: int = 256,
+    seed: int = 0,
+    method: str = "gradient",
+    log_every: int = 1000,
+    optimizer: str = "sgd",
+    momentum: float = 0.9,
     log: LogFn | None = None,
 ) -> tuple[GameModel, FloatArray]:
     """Stage 2 (module doc): train Phi from the block-diagonal warm start of ``model``'s V_i (kept fixed).
@@ -244,14 +269,23 @@ def train_potential(
     finally:
         for p, flag in zip(value_params, flags):
             p.requires_grad_(flag)
-    info = {"potential": {"method": method, "iterations": iterations, "lr": lr, "batch": batch, "seed": seed,
-                          "optimizer": optimizer, "momentum": momentum, "rows": len(dataset),
-                          "loss_reduction_pct": loss_reduction_pct(history)}}
+    info = {
+        "potential": {
+            "method": method,
+            "iterations": iterations,
+            "lr": lr,
+            "batch": batch,
+            "seed": seed,
+            "optimizer": optimizer,
+            "momentum": momentum,
+            "rows": len(dataset),
+            "loss_reduction_pct": loss_reduction_pct(history),
+        }
+    }
     return model.with_potential(potential, info), history
 
 
-def estimate_alpha(model: GameModel, dataset: GameDataset, deviations_per_row: int = 8, seed: int = 0,
-                   max_rows: int = 4096) -> AlphaEstimate:
+def estimate_alpha(model: GameModel, dataset: GameDataset, deviations_per_row: int = 8, seed: int = 0, max_rows: int = 4096) -> AlphaEstimate:
     """alpha on (held-out) rows: for up to max_rows rows (the first ones) and deviations_per_row random
     unilateral deviations each (agent and theta' drawn uniformly, seeded), the mismatch
     |(Phi(x,theta) - Phi(x,theta')) - (V_i(x,theta) - V_i(x,theta'))| [m]; returns max, mean, p95."""

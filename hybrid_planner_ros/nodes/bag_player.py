@@ -42,10 +42,17 @@ class BagPlayer(Node):
         self.start_offset_s = declare(self, "bag_player", "start_offset_s", "skip this much bag time from the start [s]", 0.0, 1e9)
         self.publish_clock = declare(self, "bag_player", "publish_clock", "publish /clock from the bag time")
         publish_tf = declare(self, "bag_player", "publish_tf", "a bag without /tf: publish map -> <id>/base_link from its vehicle states")
-        self.start_delay_s = declare(self, "bag_player", "start_delay_s", "wait up to this long (wall) before the first message; ends "
-                                     "once every played topic has a subscriber [s]", 0.0, 3600.0)
-        self.linger_s = declare(self, "bag_player", "linger_s", "wall time to stay up after the last message (latched topics reach late "
-                                "subscribers) [s]", 0.0, 3600.0)
+        self.start_delay_s = declare(
+            self,
+            "bag_player",
+            "start_delay_s",
+            "wait up to this long (wall) before the first message; ends once every played topic has a subscriber [s]",
+            0.0,
+            3600.0,
+        )
+        self.linger_s = declare(
+            self, "bag_player", "linger_s", "wall time to stay up after the last message (latched topics reach late subscribers) [s]", 0.0, 3600.0
+        )
         self.ended_at: float | None = None
         if not self.bag:
             raise NodeStartupError("parameter 'bag' is required (a rosbag2 folder)")
@@ -72,8 +79,12 @@ class BagPlayer(Node):
                 raise NodeStartupError(f"{self.bag}: topic {conn.topic} is not a rosbag2 connection")
             qos_list = conn.ext.offered_qos_profiles
             latched = bool(qos_list) and qos_list[0].durability.name == "TRANSIENT_LOCAL"
-            qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            qos = QoSProfile(
+                depth=10,
+                history=HistoryPolicy.KEEP_LAST,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            )
             self.publishers_by_topic[conn.topic] = self.create_publisher(cls, conn.topic, qos)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.publish_clock and not self.has_clock else None
         has_tf = any(c.topic == "/tf" for c in connections)

@@ -93,22 +93,22 @@ def path_points_from_cdr(data: bytes) -> PathPoints | None:
         body = buffer[4:]
         sec, nanosec = int(body[0:4].view("<i4")[0]), int(body[4:8].view(_U32)[0])
         length = int(body[8:12].view(_U32)[0])
-        frame = bytes(body[12:12 + length - 1]).decode()
+        frame = bytes(body[12 : 12 + length - 1]).decode()
         offset = 12 + length
         offset += _pad(offset, 4)
-        n = int(body[offset:offset + 4].view(_U32)[0])
+        n = int(body[offset : offset + 4].view(_U32)[0])
         offset += 4
         values = np.empty((n, 7))
         if n:
-            first_length = int(body[offset + 8:offset + 12].view(_U32)[0])
+            first_length = int(body[offset + 8 : offset + 12].view(_U32)[0])
             start = offset + 12 + first_length
             start += _pad(start, 8)
-            values[0] = body[start:start + 56].view("<f8")
+            values[0] = body[start : start + 56].view("<f8")
             offset = start + 56
         if n > 1:
             size = 12 + first_length
             size += _pad(size, 8)
-            rows = body[offset:offset + (n - 1) * (size + 56)]
+            rows = body[offset : offset + (n - 1) * (size + 56)]
             if rows.size != (n - 1) * (size + 56):
                 return None
             rows = rows.reshape(n - 1, size + 56)

@@ -29,16 +29,22 @@ NodeT = TypeVar("NodeT", bound=Node)  # run_node: the factory's node is the one 
 # How often a node that holds a state for its inputs re-checks whether the wait ran out (only while it holds one).
 WAIT_CHECK_S = 0.005
 # Track topics: reliable and latched, so a subscriber that starts late still gets them.
-LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_QOS = QoSProfile(
+    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 # /tf_static: latched, and every transform kept (each publisher sends its own once).
-LATCHED_STATIC_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_STATIC_QOS = QoSProfile(
+    depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 # State, IRP and trajectories: only the newest matters.
 LATEST_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
-_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
-          str: ParameterType.PARAMETER_STRING}
+_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL,
+    int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE,
+    str: ParameterType.PARAMETER_STRING,
+}
 
 
 _ARRAY_TYPES = {str: ParameterType.PARAMETER_STRING_ARRAY, float: ParameterType.PARAMETER_DOUBLE_ARRAY, int: ParameterType.PARAMETER_INTEGER_ARRAY}
@@ -127,7 +133,7 @@ class NodeSettings:
         out = {"": build(self.own, {k: v for k, v in values.items() if "." not in k}, "parameters")}
         for section, cls in self.sections.items():
             prefix = f"{section}."
-            out[section] = build(cls, {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}, "parameters")
+            out[section] = build(cls, {k[len(prefix) :]: v for k, v in values.items() if k.startswith(prefix)}, "parameters")
         return out
 
     def _on_set(self, parameters) -> SetParametersResult:
@@ -158,8 +164,7 @@ class NodeStartupError(RuntimeError):
     """Raised in a node's constructor for a bad configuration; main() prints it as one line and exits 1."""
 
 
-def run_node(name: str, factory: Callable[[], NodeT], args: list[str] | None = None,
-             body: Callable[[NodeT], None] | None = None) -> int:
+def run_node(name: str, factory: Callable[[], NodeT], args: list[str] | None = None, body: Callable[[NodeT], None] | None = None) -> int:
     """Jazzy idiom: init, construct, spin until shutdown (or run ``body(node)``), destroy; startup errors
     become one line + exit 1."""
     # rclpy's own SIGINT handler shuts the context down and then chains to Python's; a KeyboardInterrupt
@@ -244,8 +249,7 @@ def frame_tree(node: Node) -> FrameTree:
     return tree
 
 
-def subscribe_odometry(node: Node, topic: str, frame_id: str, callback: Callable[[dict], None],
-                       noted: Callable[[str], str] = str) -> None:
+def subscribe_odometry(node: Node, topic: str, frame_id: str, callback: Callable[[dict], None], noted: Callable[[str], str] = str) -> None:
     """Odometry on ``topic`` to ``callback`` as conversions.pose_from_odometry's dict. A pose in another
     frame than ``frame_id`` is transformed through /tf when the tree connects the two (``frame_tree``);
     otherwise it is dropped (nothing planned from it), said once per wrong frame (WrongFrameLog)."""

@@ -48,16 +48,34 @@ def pose_from_odometry(msg: Odometry, frame_id: str, frames: FrameTree | None = 
     if msg.header.frame_id != frame_id:
         transform = frames.lookup(frame_id, msg.header.frame_id) if frames is not None and msg.header.frame_id else None
         if transform is None:
-            raise WrongFrameError(f"odometry pose is in frame {msg.header.frame_id!r}, the track is in {frame_id!r}: not planned "
-                                  f"(no transform {msg.header.frame_id!r} -> {frame_id!r} on /tf; publish "
-                                  f"{msg.child_frame_id or 'the ego'} in {frame_id!r} or that transform)")
+            raise WrongFrameError(
+                f"odometry pose is in frame {msg.header.frame_id!r}, the track is in {frame_id!r}: not planned "
+                f"(no transform {msg.header.frame_id!r} -> {frame_id!r} on /tf; publish "
+                f"{msg.child_frame_id or 'the ego'} in {frame_id!r} or that transform)"
+            )
         p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
         x, y, yaw = transform.apply_pose(p.x, p.y, quaternion_to_yaw(q))
-        return {"t_s": stamp_to_s(msg.header.stamp), "x_m": x, "y_m": y, "yaw_rad": yaw, "v_mps": math.hypot(v.x, v.y), "a_mps2": 0.0,
-                "s_hint_m": None, "frenet": None}
+        return {
+            "t_s": stamp_to_s(msg.header.stamp),
+            "x_m": x,
+            "y_m": y,
+            "yaw_rad": yaw,
+            "v_mps": math.hypot(v.x, v.y),
+            "a_mps2": 0.0,
+            "s_hint_m": None,
+            "frenet": None,
+        }
     p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
-    return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(q),
-            "v_mps": math.hypot(v.x, v.y), "a_mps2": 0.0, "s_hint_m": None, "frenet": None}
+    return {
+        "t_s": stamp_to_s(msg.header.stamp),
+        "x_m": p.x,
+        "y_m": p.y,
+        "yaw_rad": quaternion_to_yaw(q),
+        "v_mps": math.hypot(v.x, v.y),
+        "a_mps2": 0.0,
+        "s_hint_m": None,
+        "frenet": None,
+    }
 
 
 def pose_from_vehicle_state(msg: VehicleState) -> dict:
@@ -71,15 +89,23 @@ def pose_from_vehicle_state(msg: VehicleState) -> dict:
             frenet = FrenetState(msg.s, max(msg.s_dot, 0.0), msg.s_ddot, msg.d, msg.d_dot, msg.d_ddot)
         except ValueError:
             frenet = None
-    return {"t_s": stamp_to_s(msg.header.stamp), "x_m": p.x, "y_m": p.y, "yaw_rad": quaternion_to_yaw(msg.pose.orientation),
-            "v_mps": msg.v, "a_mps2": msg.a, "s_hint_m": hint, "frenet": frenet}
+    return {
+        "t_s": stamp_to_s(msg.header.stamp),
+        "x_m": p.x,
+        "y_m": p.y,
+        "yaw_rad": quaternion_to_yaw(msg.pose.orientation),
+        "v_mps": msg.v,
+        "a_mps2": msg.a,
+        "s_hint_m": hint,
+        "frenet": frenet,
+    }
 
 
 # What a racing car's state can be. Beyond these a message is a fault, not a car: it is refused (ValueError)
 # like a non-finite one, before any of it reaches the planner or the game step.
-MAX_SPEED_MPS = 150.0        # |v|, |s_dot|, |d_dot|
+MAX_SPEED_MPS = 150.0  # |v|, |s_dot|, |d_dot|
 MAX_ACCELERATION_MPS2 = 200.0  # |a|, |s_ddot|, |d_ddot|
-MAX_OFFSET_M = 100.0         # |d| from the race line: farther, the car is not on this track
+MAX_OFFSET_M = 100.0  # |d| from the race line: farther, the car is not on this track
 
 
 def frenet_from_pose(pose: dict, ref: Reference) -> FrenetState:
@@ -95,8 +121,13 @@ def frenet_from_pose(pose: dict, ref: Reference) -> FrenetState:
         frenet = replace(frenet, s_m=float(np.mod(frenet.s_m, ref.length_m)))
     else:
         frenet = frenet_state_from_pose(ref, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["a_mps2"], pose["s_hint_m"])
-    checks = (("d", frenet.d_m, MAX_OFFSET_M), ("s_dot", frenet.s_dot_mps, MAX_SPEED_MPS), ("d_dot", frenet.d_dot_mps, MAX_SPEED_MPS),
-              ("s_ddot", frenet.s_ddot_mps2, MAX_ACCELERATION_MPS2), ("d_ddot", frenet.d_ddot_mps2, MAX_ACCELERATION_MPS2))
+    checks = (
+        ("d", frenet.d_m, MAX_OFFSET_M),
+        ("s_dot", frenet.s_dot_mps, MAX_SPEED_MPS),
+        ("d_dot", frenet.d_dot_mps, MAX_SPEED_MPS),
+        ("s_ddot", frenet.s_ddot_mps2, MAX_ACCELERATION_MPS2),
+        ("d_ddot", frenet.d_ddot_mps2, MAX_ACCELERATION_MPS2),
+    )
     for name, value, limit in checks:
         if not abs(value) <= limit:
             raise ValueError(f"{name} = {value!r} is not a car's on this track (|{name}| <= {limit:g})")
@@ -188,18 +219,52 @@ def predictions_from_msg(msg: PredictionArray, ego_time_s: float) -> Predictions
 
 def plan_to_trajectory_msg(result: PlanResult, agent_id: str, frame_id: str, stamp: Time, planning_time_ms: float) -> Trajectory:
     counts = result.counts
-    columns = zip(result.t_s, result.s_m, result.d_m, result.x_m, result.y_m, result.yaw_rad, result.kappa_1pm, result.v_mps,
-                  result.ax_mps2, result.s_dot_mps, result.s_ddot_mps2, result.d_dot_mps, result.d_ddot_mps2)
+    columns = zip(
+        result.t_s,
+        result.s_m,
+        result.d_m,
+        result.x_m,
+        result.y_m,
+        result.yaw_rad,
+        result.kappa_1pm,
+        result.v_mps,
+        result.ax_mps2,
+        result.s_dot_mps,
+        result.s_ddot_mps2,
+        result.d_dot_mps,
+        result.d_ddot_mps2,
+    )
     points = [
-        TrajectoryPoint(t=float(t), s=float(s), d=float(d), x=float(x), y=float(y), yaw=float(yaw), kappa=float(k), v=float(v), a=float(a),
-                        s_dot=float(sd), s_ddot=float(sdd), d_dot=float(dd), d_ddot=float(ddd))
+        TrajectoryPoint(
+            t=float(t),
+            s=float(s),
+            d=float(d),
+            x=float(x),
+            y=float(y),
+            yaw=float(yaw),
+            kappa=float(k),
+            v=float(v),
+            a=float(a),
+            s_dot=float(sd),
+            s_ddot=float(sdd),
+            d_dot=float(dd),
+            d_ddot=float(ddd),
+        )
         for t, s, d, x, y, yaw, k, v, a, sd, sdd, dd, ddd in columns
     ]
     return Trajectory(
-        header=Header(frame_id=frame_id, stamp=stamp), agent_id=agent_id, points=points, cost=float(result.cost),
-        strategy_cost=float(result.strategy_cost), n_candidates=counts.total, n_feasible=counts.feasible,
-        n_removed_curvature=counts.removed_curvature, n_removed_bounds=counts.removed_bounds,
-        n_removed_acceleration=counts.removed_acceleration, fallback=bool(result.fallback), planning_time_ms=float(planning_time_ms),
+        header=Header(frame_id=frame_id, stamp=stamp),
+        agent_id=agent_id,
+        points=points,
+        cost=float(result.cost),
+        strategy_cost=float(result.strategy_cost),
+        n_candidates=counts.total,
+        n_feasible=counts.feasible,
+        n_removed_curvature=counts.removed_curvature,
+        n_removed_bounds=counts.removed_bounds,
+        n_removed_acceleration=counts.removed_acceleration,
+        fallback=bool(result.fallback),
+        planning_time_ms=float(planning_time_ms),
     )
 
 
@@ -240,8 +305,16 @@ def track_msg_to_reference(msg: Track) -> Reference:
     """Raises ValueError when the message is not a valid uniformly sampled reference."""
     arrays = {name: np.asarray(getattr(msg, name), dtype=np.float64) for name in ("s", "x", "y", "yaw", "kappa", "w_left", "w_right", "v_ref")}
     ref = Reference(
-        name=msg.name, s_m=arrays["s"], x_m=arrays["x"], y_m=arrays["y"], yaw_rad=arrays["yaw"], kappa_1pm=arrays["kappa"],
-        w_left_m=arrays["w_left"], w_right_m=arrays["w_right"], v_ref_mps=arrays["v_ref"], length_m=float(msg.length),
+        name=msg.name,
+        s_m=arrays["s"],
+        x_m=arrays["x"],
+        y_m=arrays["y"],
+        yaw_rad=arrays["yaw"],
+        kappa_1pm=arrays["kappa"],
+        w_left_m=arrays["w_left"],
+        w_right_m=arrays["w_right"],
+        v_ref_mps=arrays["v_ref"],
+        length_m=float(msg.length),
     )
     # The projection's lookup grid takes seconds on a long track: build it now, not in the first planning cycle.
     ref.to_frenet(ref.x_m[:1], ref.y_m[:1])
@@ -272,8 +345,13 @@ def bounds_to_markers(ref: Reference, frame_id: str, stamp: Time) -> MarkerArray
         idx = np.append(np.arange(ref.n), 0)
         markers.append(
             Marker(
-                header=header, ns="track_bounds", id=marker_id, type=Marker.LINE_STRIP, action=Marker.ADD,
-                pose=Pose(orientation=Quaternion(w=1.0)), color=ColorRGBA(r=0.9, g=0.9, b=0.9, a=1.0),
+                header=header,
+                ns="track_bounds",
+                id=marker_id,
+                type=Marker.LINE_STRIP,
+                action=Marker.ADD,
+                pose=Pose(orientation=Quaternion(w=1.0)),
+                color=ColorRGBA(r=0.9, g=0.9, b=0.9, a=1.0),
                 points=[Point(x=float(px), y=float(py), z=0.0) for px, py in zip(x[idx], y[idx])],
             )
         )
@@ -288,8 +366,16 @@ def prediction_to_msg(prediction: OpponentPrediction, ids: list[str], frame_id: 
     return PredictionArray(
         header=Header(frame_id=frame_id, stamp=stamp),
         predictions=[
-            Prediction(id=ids[i], dt=dt, t=t, s=prediction.s_m[i].tolist(), d=prediction.d_m[i].tolist(),
-                       x=prediction.x_m[i].tolist(), y=prediction.y_m[i].tolist(), v=prediction.v_mps[i].tolist())
+            Prediction(
+                id=ids[i],
+                dt=dt,
+                t=t,
+                s=prediction.s_m[i].tolist(),
+                d=prediction.d_m[i].tolist(),
+                x=prediction.x_m[i].tolist(),
+                y=prediction.y_m[i].tolist(),
+                v=prediction.v_mps[i].tolist(),
+            )
             for i in range(prediction.n_opponents)
         ],
     )
@@ -306,24 +392,50 @@ def trajectory_msg_to_plan(msg: Trajectory) -> PlanResult:
     cols = {n: np.array([getattr(p, n) for p in msg.points], dtype=np.float64) for n in names}
     if not all(np.all(np.isfinite(c)) for c in cols.values()):
         raise ValueError("trajectory has non-finite values")
-    counts = CheckCounts(int(msg.n_candidates), int(msg.n_removed_curvature), int(msg.n_removed_bounds),
-                         int(msg.n_removed_acceleration), int(msg.n_feasible))
+    counts = CheckCounts(
+        int(msg.n_candidates), int(msg.n_removed_curvature), int(msg.n_removed_bounds), int(msg.n_removed_acceleration), int(msg.n_feasible)
+    )
     return PlanResult(
-        t_s=cols["t"], s_m=cols["s"], s_dot_mps=cols["s_dot"], s_ddot_mps2=cols["s_ddot"], d_m=cols["d"], d_dot_mps=cols["d_dot"],
-        d_ddot_mps2=cols["d_ddot"], x_m=cols["x"], y_m=cols["y"], yaw_rad=cols["yaw"], kappa_1pm=cols["kappa"], v_mps=cols["v"],
-        ax_mps2=cols["a"], ay_mps2=cols["v"] ** 2 * cols["kappa"], cost=float(msg.cost), strategy_cost=float(msg.strategy_cost),
-        counts=counts, fallback=bool(msg.fallback), braking=False, index=-1,
+        t_s=cols["t"],
+        s_m=cols["s"],
+        s_dot_mps=cols["s_dot"],
+        s_ddot_mps2=cols["s_ddot"],
+        d_m=cols["d"],
+        d_dot_mps=cols["d_dot"],
+        d_ddot_mps2=cols["d_ddot"],
+        x_m=cols["x"],
+        y_m=cols["y"],
+        yaw_rad=cols["yaw"],
+        kappa_1pm=cols["kappa"],
+        v_mps=cols["v"],
+        ax_mps2=cols["a"],
+        ay_mps2=cols["v"] ** 2 * cols["kappa"],
+        cost=float(msg.cost),
+        strategy_cost=float(msg.strategy_cost),
+        counts=counts,
+        fallback=bool(msg.fallback),
+        braking=False,
+        index=-1,
     )
 
 
-def vehicle_state_msg(agent_id: str, frame_id: str, stamp: Time, x: float, y: float, yaw: float, v: float, a: float,
-                      frenet: FrenetState) -> VehicleState:
+def vehicle_state_msg(
+    agent_id: str, frame_id: str, stamp: Time, x: float, y: float, yaw: float, v: float, a: float, frenet: FrenetState
+) -> VehicleState:
     """A VehicleState with the exact Frenet state (frenet_valid = True)."""
     return VehicleState(
-        header=Header(frame_id=frame_id, stamp=stamp), id=agent_id,
+        header=Header(frame_id=frame_id, stamp=stamp),
+        id=agent_id,
         pose=Pose(position=Point(x=float(x), y=float(y), z=0.0), orientation=yaw_to_quaternion(float(yaw))),
-        v=float(v), a=float(a), s=frenet.s_m, d=frenet.d_m, s_dot=frenet.s_dot_mps, s_ddot=frenet.s_ddot_mps2,
-        d_dot=frenet.d_dot_mps, d_ddot=frenet.d_ddot_mps2, frenet_valid=True,
+        v=float(v),
+        a=float(a),
+        s=frenet.s_m,
+        d=frenet.d_m,
+        s_dot=frenet.s_dot_mps,
+        s_ddot=frenet.s_ddot_mps2,
+        d_dot=frenet.d_dot_mps,
+        d_ddot=frenet.d_ddot_mps2,
+        frenet_valid=True,
     )
 
 

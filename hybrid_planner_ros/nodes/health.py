@@ -93,8 +93,9 @@ class Health:
         self.in_period.clear()
         self.latencies_ms = []
         self.counters_at_last_report = Counter(self.counters)
-        return DiagnosticStatus(level=level, name=self.node.get_fully_qualified_name(), message="; ".join(problems) or "OK",
-                                hardware_id="", values=values)
+        return DiagnosticStatus(
+            level=level, name=self.node.get_fully_qualified_name(), message="; ".join(problems) or "OK", hardware_id="", values=values
+        )
 
     def publish(self) -> None:
         self.pub.publish(DiagnosticArray(header=Header(stamp=self.node.get_clock().now().to_msg()), status=[self.status()]))

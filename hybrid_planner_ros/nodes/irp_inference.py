@@ -30,7 +30,13 @@ from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import (
-    agent_state_from_pose, agent_states_from_msg, pose_from_vehicle_state, s_to_stamp, stamp_to_s, track_msg_to_reference)
+    agent_state_from_pose,
+    agent_states_from_msg,
+    pose_from_vehicle_state,
+    s_to_stamp,
+    stamp_to_s,
+    track_msg_to_reference,
+)
 from hybrid_planner_ros.nodes.cdr import path_cdr
 from hybrid_planner_ros.paths import default_model_path
 from hybrid_planner_ros.settings import setting
@@ -47,23 +53,30 @@ class IRPNodeSettings:
     raceline_only: bool = setting("publish the race line as IRP (no model needed)", read_only=True)
     rate_hz: float = setting("IRP rate on the node clock", "Hz", 0.1, 1000.0, read_only=True)
     frame_id: str = setting("frame of the IRP poses")
-    ego_input: str = setting("ego state source: 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)",
-                             choices=("state", "odom"), read_only=True)
+    ego_input: str = setting(
+        "ego state source: 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)", choices=("state", "odom"), read_only=True
+    )
     stale_after_s: float = setting("an ego state older than this (node clock) gives no IRP", "s", 0.0, 60.0)
-    sync_state: bool = setting("lockstep (sim time): compute on every ego state stamped on the tick grid k / rate_hz, "
-                               "instead of on a timer", read_only=True)
-    solve_period_s: float = setting("theta* is solved on the ticks at multiples of this period; the ticks between rebuild the IRP "
-                                    "from the newest states with the last theta*; 0 = solve on every tick", "s", 0.0, 10.0)
-    wait_for_opponents_s: float = setting("lockstep: hold a tick until opponents as new as the ego state arrive, at most this long (wall); "
-                                          "0 = never wait", "s", 0.0, 60.0)
+    sync_state: bool = setting(
+        "lockstep (sim time): compute on every ego state stamped on the tick grid k / rate_hz, instead of on a timer", read_only=True
+    )
+    solve_period_s: float = setting(
+        "theta* is solved on the ticks at multiples of this period; the ticks between rebuild the IRP "
+        "from the newest states with the last theta*; 0 = solve on every tick",
+        "s",
+        0.0,
+        10.0,
+    )
+    wait_for_opponents_s: float = setting(
+        "lockstep: hold a tick until opponents as new as the ego state arrive, at most this long (wall); 0 = never wait", "s", 0.0, 60.0
+    )
     autostart: bool = setting("configure and activate at start (false: wait for the lifecycle transitions)", read_only=True)
 
 
 class IRPInference(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("irp_inference", **kwargs)
-        self.settings = NodeSettings(self, "irp_inference", IRPNodeSettings,
-                                     {"guidance": GuidanceConfig, "ascent": AscentConfig, "irp": IRPConfig})
+        self.settings = NodeSettings(self, "irp_inference", IRPNodeSettings, {"guidance": GuidanceConfig, "ascent": AscentConfig, "irp": IRPConfig})
         self.model: GameModel | None = None
         self.health = Health(self, inputs=("ego", "opponents"))
         self.health.fact("model", "not loaded (unconfigured)")
@@ -157,8 +170,9 @@ class IRPInference(ManagedNode):
         if not fresh and waited < self.settings.node.wait_for_opponents_s:
             return
         if not fresh and self.settings.node.wait_for_opponents_s > 0.0:
-            self.get_logger().warn(f"no opponents for t = {pose['t_s']:.2f} s after {waited:.2f} s: using the last ones",
-                                   throttle_duration_sec=THROTTLE_S)
+            self.get_logger().warn(
+                f"no opponents for t = {pose['t_s']:.2f} s after {waited:.2f} s: using the last ones", throttle_duration_sec=THROTTLE_S
+            )
         self.pending = None
         self.wait_timer.cancel()
         self.ego = pose
@@ -199,8 +213,12 @@ class IRPInference(ManagedNode):
         started = time.perf_counter()
         engine = self.current_engine()
         period = self.settings.node.solve_period_s
-        due = period <= 0.0 or self.last_solve_t_s is None or t_s < self.last_solve_t_s or (
-            _on_grid(t_s, 1.0 / period) if self.settings.node.sync_state else t_s - self.last_solve_t_s >= period - 1e-6)
+        due = (
+            period <= 0.0
+            or self.last_solve_t_s is None
+            or t_s < self.last_solve_t_s
+            or (_on_grid(t_s, 1.0 / period) if self.settings.node.sync_state else t_s - self.last_solve_t_s >= period - 1e-6)
+        )
         try:
             if due:
                 guidance = engine.step(t_s, ego, opponents, opponents_t_s)

@@ -64,8 +64,11 @@ class ManagedNode(LifecycleNode):
                 self.get_logger().error(f"configure failed: {err}")
             self._destroy_built(before)
             return TransitionCallbackReturn.FAILURE
-        self._built = ([s for s in self._subscriptions if s not in before[0]], [p for p in self._publishers if p not in before[1]],
-                       [t for t in self._timers if t not in before[2]])
+        self._built = (
+            [s for s in self._subscriptions if s not in before[0]],
+            [p for p in self._publishers if p not in before[1]],
+            [t for t in self._timers if t not in before[2]],
+        )
         return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -100,6 +103,9 @@ class ManagedNode(LifecycleNode):
         self.reset_state()
 
     def _destroy_built(self, before: tuple[set, set, set]) -> None:
-        self._built = ([s for s in self._subscriptions if s not in before[0]], [p for p in self._publishers if p not in before[1]],
-                       [t for t in self._timers if t not in before[2]])
+        self._built = (
+            [s for s in self._subscriptions if s not in before[0]],
+            [p for p in self._publishers if p not in before[1]],
+            [t for t in self._timers if t not in before[2]],
+        )
         self._teardown()

@@ -71,8 +71,10 @@ class OpponentAdapterNode(Node):
         if msg.header.frame_id != self.frame_id:
             transform = self.frames.lookup(self.frame_id, msg.header.frame_id) if msg.header.frame_id else None
             if transform is None:
-                self.wrong_frames.error(msg.header.frame_id, f"tracks are in frame {msg.header.frame_id!r}, the track is in "
-                                                             f"{self.frame_id!r}: dropped (no transform between them on /tf)")
+                self.wrong_frames.error(
+                    msg.header.frame_id,
+                    f"tracks are in frame {msg.header.frame_id!r}, the track is in {self.frame_id!r}: dropped (no transform between them on /tf)",
+                )
                 return
             moved = PoseArray(header=Header(frame_id=self.frame_id, stamp=msg.header.stamp))
             for pose in msg.poses:
@@ -88,8 +90,9 @@ class OpponentAdapterNode(Node):
         states = []
         for k, (pose, before) in enumerate(zip(msg.poses, previous.poses)):
             speed = math.hypot(pose.position.x - before.position.x, pose.position.y - before.position.y) / dt
-            states.append(VehicleState(header=Header(frame_id=self.frame_id, stamp=msg.header.stamp), id=self.car_id(k), pose=pose,
-                                       v=speed, frenet_valid=False))
+            states.append(
+                VehicleState(header=Header(frame_id=self.frame_id, stamp=msg.header.stamp), id=self.car_id(k), pose=pose, v=speed, frenet_valid=False)
+            )
         self.pub.publish(VehicleStateArray(header=Header(frame_id=self.frame_id, stamp=msg.header.stamp), states=states))
 
     def on_car(self, pose: dict, car: str) -> None:

@@ -81,8 +81,7 @@ class OpponentPredictionNode(ManagedNode):
             self.pub.publish(PredictionArray(header=msg.header))
             return
         started = time.perf_counter()
-        prediction = predict_opponents(self.reference, np.array(s), np.array(d), np.array(s_dot), self.settings["prediction"],
-                                       np.array(d_dot))
+        prediction = predict_opponents(self.reference, np.array(s), np.array(d), np.array(s_dot), self.settings["prediction"], np.array(d_dot))
         self.pub.publish(prediction_to_msg(prediction, ids, self.settings.node.frame_id, msg.header.stamp))
         self.health.latency((time.perf_counter() - started) * 1e3)
         self.health.count("predictions")

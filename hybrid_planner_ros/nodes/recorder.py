@@ -37,16 +37,25 @@ class Recorder(Node):
         super().__init__("recorder", **kwargs)
         topics = declare(self, "recorder", "topics", "topics to record; [''] or [] = every topic on the graph")
         output = declare(self, "recorder", "output", "bag folder to create (must not exist); '' = bags/recording_<wall time>")
-        split_mb = declare(self, "recorder", "split_max_mb", "start a new split after this many MB of messages; 0 = no size split [MB]",
-                           0.0, 1e6)
-        split_s = declare(self, "recorder", "split_max_duration_s", "start a new split after this long (stamp_clock); 0 = no time split [s]",
-                          0.0, 1e7)
-        self.discovery_period_s = declare(self, "recorder", "discovery_period_s", "how often the graph is searched for the topics [s]",
-                                          0.01, 60.0)
-        flush_period_s = declare(self, "recorder", "flush_period_s", "write what was received to disk this often (a SIGKILL loses at "
-                                 "most about this much); 0 = only at 1 MiB chunks [s]", 0.0, 60.0)
-        stamp_clock = declare(self, "recorder", "stamp_clock", "'system' (receive time on the wall clock, as ros2 bag record) or 'node' "
-                              "(the node clock: sim time with use_sim_time)")
+        split_mb = declare(self, "recorder", "split_max_mb", "start a new split after this many MB of messages; 0 = no size split [MB]", 0.0, 1e6)
+        split_s = declare(
+            self, "recorder", "split_max_duration_s", "start a new split after this long (stamp_clock); 0 = no time split [s]", 0.0, 1e7
+        )
+        self.discovery_period_s = declare(self, "recorder", "discovery_period_s", "how often the graph is searched for the topics [s]", 0.01, 60.0)
+        flush_period_s = declare(
+            self,
+            "recorder",
+            "flush_period_s",
+            "write what was received to disk this often (a SIGKILL loses at most about this much); 0 = only at 1 MiB chunks [s]",
+            0.0,
+            60.0,
+        )
+        stamp_clock = declare(
+            self,
+            "recorder",
+            "stamp_clock",
+            "'system' (receive time on the wall clock, as ros2 bag record) or 'node' (the node clock: sim time with use_sim_time)",
+        )
         if stamp_clock not in ("system", "node"):
             raise NodeStartupError(f"parameter stamp_clock must be 'system' or 'node', got {stamp_clock!r}")
         self.stamp_clock = Clock(clock_type=ClockType.SYSTEM_TIME) if stamp_clock == "system" else self.get_clock()
@@ -84,13 +93,12 @@ class Recorder(Node):
                 self.subscriptions_by_topic[topic] = None
                 continue
             qos = QoSProfile(
-                depth=100, history=HistoryPolicy.KEEP_LAST,
+                depth=100,
+                history=HistoryPolicy.KEEP_LAST,
                 reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
             )
-            self.subscriptions_by_topic[topic] = self.create_subscription(
-                cls, topic, partial(self.on_message, topic), qos, raw=True
-            )
+            self.subscriptions_by_topic[topic] = self.create_subscription(cls, topic, partial(self.on_message, topic), qos, raw=True)
 
     def on_message(self, topic: str, data: bytes) -> None:
         self.writer.write(topic, self.stamp_clock.now().nanoseconds, data)

@@ -59,24 +59,27 @@ MODES = ("hybrid", "baseline")
 class PlannerNodeSettings:
     """The node's own parameters (the planner's and the schedule's are PlannerConfig and WStratSchedule)."""
 
-    mode: str = setting("'hybrid': J_strat with the IRP and p_vel from StrategyParams; 'baseline': w_strat = 0 and the node's p_vel",
-                        choices=MODES)
+    mode: str = setting("'hybrid': J_strat with the IRP and p_vel from StrategyParams; 'baseline': w_strat = 0 and the node's p_vel", choices=MODES)
     agent_id: str = setting("id written into each Trajectory")
     frame_id: str = setting("frame of the published poses")
-    ego_input: str = setting("ego state source: 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)",
-                             choices=("state", "odom"), read_only=True)
+    ego_input: str = setting(
+        "ego state source: 'state' (VehicleState on ego/state) or 'odom' (Odometry on ego/odom)", choices=("state", "odom"), read_only=True
+    )
     vehicle_file: str = setting("vehicle YAML; '' = config/vehicle_eav24.yaml", read_only=True)
     use_strategy_speed: bool = setting("hybrid: scale the target speed by p_vel from StrategyParams")
     p_vel: float = setting("target speed scale when no fresh StrategyParams is there", "", 0.1, 2.0)
-    wait_for_predictions_s: float = setting("lockstep: hold a state until predictions as new as it arrive, at most this long (wall); 0 = never",
-                                            "s", 0.0, 60.0)
-    wait_for_irp_s: float = setting("lockstep, hybrid: hold a state until an IRP (and opponents, with the schedule) as new as it arrives; "
-                                    "0 = never", "s", 0.0, 60.0)
+    wait_for_predictions_s: float = setting(
+        "lockstep: hold a state until predictions as new as it arrive, at most this long (wall); 0 = never", "s", 0.0, 60.0
+    )
+    wait_for_irp_s: float = setting(
+        "lockstep, hybrid: hold a state until an IRP (and opponents, with the schedule) as new as it arrives; 0 = never", "s", 0.0, 60.0
+    )
     irp_timeout_s: float = setting("IRP, strategy and opponents older than this (vs the ego state) are stale", "s", 0.0, 60.0)
     prediction_timeout_s: float = setting("predictions older than this are ignored", "s", 0.0, 60.0)
     offtrack_tolerance_m: float = setting("car centre this far beyond an edge counts as off track", "m", 0.0, 50.0)
-    plan_rate_hz: float = setting("0 = plan on each new ego state (lockstep); > 0 = plan at this rate on the newest state", "Hz",
-                                  0.0, 1000.0, read_only=True)
+    plan_rate_hz: float = setting(
+        "0 = plan on each new ego state (lockstep); > 0 = plan at this rate on the newest state", "Hz", 0.0, 1000.0, read_only=True
+    )
     autostart: bool = setting("configure and activate at start (false: wait for the lifecycle transitions)", read_only=True)
 
 
@@ -164,8 +167,7 @@ class SamplingPlannerNode(ManagedNode):
         self.current_planner()  # its tables take seconds on a long track: build them now, not in the first cycle
         w = self.settings["planner"].w_strat
         schedule = " with the schedule" if self.settings["schedule"].enabled else ""
-        self.get_logger().info(f"planning on track '{ref.name}' ({ref.length_m:.1f} m), "
-                               f"{self.settings.node.mode} planner, w_strat = {w:g}{schedule}")
+        self.get_logger().info(f"planning on track '{ref.name}' ({ref.length_m:.1f} m), {self.settings.node.mode} planner, w_strat = {w:g}{schedule}")
 
     def on_irp(self, data: bytes) -> None:
         self.health.received("irp")
@@ -254,16 +256,20 @@ class SamplingPlannerNode(ManagedNode):
         except ValueError as err:
             age = None if self.last_good_state is None else pose["t_s"] - self.last_good_t_s
             if age is not None and age > LAST_GOOD_MAX_AGE_S:
-                self.get_logger().error(self.health.noted(f"invalid ego state ({err}); the last valid one is {age:.1f} s old, too old to brake from: "
-                                        "not publishing"), throttle_duration_sec=THROTTLE_S)
+                self.get_logger().error(
+                    self.health.noted(f"invalid ego state ({err}); the last valid one is {age:.1f} s old, too old to brake from: not publishing"),
+                    throttle_duration_sec=THROTTLE_S,
+                )
                 return
-            self.get_logger().error(self.health.noted(f"invalid ego state ({err}): braking from the last valid one"),
-                                    throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(
+                self.health.noted(f"invalid ego state ({err}): braking from the last valid one"), throttle_duration_sec=THROTTLE_S
+            )
             self.publish_braking(self.last_good_state, pose["t_s"], started)
             return
         if is_off_track(ref, state, self.settings.node.offtrack_tolerance_m):
-            self.get_logger().error(self.health.noted(f"ego off track at s = {state.s_m:.1f} m, d = {state.d_m:.2f} m: braking"),
-                                    throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(
+                self.health.noted(f"ego off track at s = {state.s_m:.1f} m, d = {state.d_m:.2f} m: braking"), throttle_duration_sec=THROTTLE_S
+            )
             self.publish_braking(state, pose["t_s"], started)
             return
         self.last_good_state, self.last_good_t_s, self.last_s = state, pose["t_s"], state.s_m
@@ -349,8 +355,9 @@ class SamplingPlannerNode(ManagedNode):
 
     def publish_braking(self, state: FrenetState | None, t_s: float, started: float) -> None:
         if state is None:
-            self.get_logger().error(self.health.noted("no valid ego state seen yet: nothing to brake from, not publishing"),
-                                    throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(
+                self.health.noted("no valid ego state seen yet: nothing to brake from, not publishing"), throttle_duration_sec=THROTTLE_S
+            )
             return
         planner = self.current_planner()
         if planner is None:

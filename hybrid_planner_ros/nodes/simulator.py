@@ -64,28 +64,46 @@ class SimulatorNodeSettings:
     ego_id: str = setting("id of the externally planned car (its trajectory comes over the graph)", read_only=True)
     frame_id: str = setting("frame of the published poses", read_only=True)
     trajectory_timeout_s: float = setting("wall time to wait for the ego's trajectory before reusing the last", "s", 0.01, 600.0, read_only=True)
-    max_consecutive_timeouts: int = setting("end the episode with an error after this many steps in a row without the ego's trajectory",
-                                            "", 1, 1_000_000, read_only=True)
-    wait_every_step: bool = setting("wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning "
-                                    "steps", read_only=True)
+    max_consecutive_timeouts: int = setting(
+        "end the episode with an error after this many steps in a row without the ego's trajectory", "", 1, 1_000_000, read_only=True
+    )
+    wait_every_step: bool = setting(
+        "wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning steps", read_only=True
+    )
     summary_file: str = setting("write the episode's metrics as JSON here ('' = do not)", read_only=True)
     startup_timeout_s: float = setting("wall time to wait for the ego planner to appear", "s", 0.0, 3600.0, read_only=True)
-    settle_s: float = setting("wall time between the graph being ready and the first step (lets the other nodes match each other and a "
-                              "recorder subscribe)", "s", 0.0, 600.0, read_only=True)
-    wait_for_topics: str = setting("comma-separated topics that must have a publisher before the first step (e.g. 'irp,predictions': "
-                                   "nodes that load a model publish only once it is loaded); empty: none", read_only=True)
-    wait_for_subscriber: str = setting("a node (e.g. 'recorder') that must subscribe to wait_for_subscriber_topics before the first "
-                                       "step; '' = none", read_only=True)
+    settle_s: float = setting(
+        "wall time between the graph being ready and the first step (lets the other nodes match each other and a recorder subscribe)",
+        "s",
+        0.0,
+        600.0,
+        read_only=True,
+    )
+    wait_for_topics: str = setting(
+        "comma-separated topics that must have a publisher before the first step (e.g. 'irp,predictions': "
+        "nodes that load a model publish only once it is loaded); empty: none",
+        read_only=True,
+    )
+    wait_for_subscriber: str = setting(
+        "a node (e.g. 'recorder') that must subscribe to wait_for_subscriber_topics before the first step; '' = none", read_only=True
+    )
     wait_for_subscriber_topics: str = setting("comma-separated topics that wait_for_subscriber must subscribe to", read_only=True)
-    manage_nodes: str = setting("comma-separated managed (lifecycle) nodes that the simulator configures and activates before the "
-                                "first step, in this order, through their change_state services (started with autostart false); "
-                                "'' = none", read_only=True)
+    manage_nodes: str = setting(
+        "comma-separated managed (lifecycle) nodes that the simulator configures and activates before the "
+        "first step, in this order, through their change_state services (started with autostart false); "
+        "'' = none",
+        read_only=True,
+    )
     sim_config: str = setting("core simulator settings YAML; '' = config/sim.yaml", read_only=True)
-    collision_mode: str = setting("'evaluation' (count) or 'data_generation' (penalise speeds)", choices=("evaluation", "data_generation"),
-                                  read_only=True)
-    ego_control: str = setting("'trajectory': the simulator tracks the ego's trajectory itself; 'drive': it applies the "
-                               "AckermannDriveStamped commands on <ego>/drive (a tracking_controller node), one per step",
-                               choices=("trajectory", "drive"), read_only=True)
+    collision_mode: str = setting(
+        "'evaluation' (count) or 'data_generation' (penalise speeds)", choices=("evaluation", "data_generation"), read_only=True
+    )
+    ego_control: str = setting(
+        "'trajectory': the simulator tracks the ego's trajectory itself; 'drive': it applies the "
+        "AckermannDriveStamped commands on <ego>/drive (a tracking_controller node), one per step",
+        choices=("trajectory", "drive"),
+        read_only=True,
+    )
 
 
 class SimulatorNode(Node):
@@ -162,8 +180,7 @@ class SimulatorNode(Node):
                 return float(msg.drive.steering_angle), float(msg.drive.acceleration)
             self.spin(0.002)
         self.drive_timeouts += 1
-        self.get_logger().warn(f"no drive command for t = {t_s:.2f} s after {self.timeout_s:.1f} s: tracking the plan in the simulator "
-                               "for this step")
+        self.get_logger().warn(f"no drive command for t = {t_s:.2f} s after {self.timeout_s:.1f} s: tracking the plan in the simulator for this step")
         return None
 
     def publish_states(self, t_s: float) -> None:
@@ -171,19 +188,26 @@ class SimulatorNode(Node):
         obs = self.sim.observation(predict=False)  # the prediction node predicts; the core's is for its own opponents
         opponents = VehicleStateArray(header=Header(frame_id=self.frame_id, stamp=stamp))
         for i, agent in enumerate(self.scenario.agent_ids):
-            state = vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i],
-                                      obs.frenet_state(i))
+            state = vehicle_state_msg(
+                agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)
+            )
             if i != self.config.ego_index:
                 opponents.states.append(state)
         # The opponents first: prediction and IRP nodes react to them before the ego state triggers the plan.
         self.opponents_pub.publish(opponents)
-        self.tf_pub.publish(TFMessage(transforms=[self.base_link(agent, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i])
-                                                  for i, agent in enumerate(self.scenario.agent_ids)]))
+        self.tf_pub.publish(
+            TFMessage(
+                transforms=[self.base_link(agent, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i]) for i, agent in enumerate(self.scenario.agent_ids)]
+            )
+        )
         for i, agent in enumerate(self.scenario.agent_ids):
             if self.odom_pubs[agent].get_subscription_count():  # built only for a listener
                 self.odom_pubs[agent].publish(odometry_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i]))
-            self.state_pubs[agent].publish(vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i],
-                                                             obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)))
+            self.state_pubs[agent].publish(
+                vehicle_state_msg(
+                    agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)
+                )
+            )
 
     def base_link(self, agent: str, stamp, x: float, y: float, yaw: float) -> TransformStamped:
         """map -> <agent>/base_link: the car's centre and heading (z = 0)."""
@@ -214,8 +238,10 @@ class SimulatorNode(Node):
         if use and not self.external.has_plan():
             raise NodeStartupError("the ego planner never answered: is sampling_planner running on this graph?")
         if self.consecutive_timeouts >= self.max_consecutive_timeouts:
-            raise NodeStartupError(f"no ego trajectory for {self.consecutive_timeouts} steps in a row (up to t = {t_s:.2f} s): "
-                                   "the planner stopped answering; ending the episode")
+            raise NodeStartupError(
+                f"no ego trajectory for {self.consecutive_timeouts} steps in a row (up to t = {t_s:.2f} s): "
+                "the planner stopped answering; ending the episode"
+            )
 
     def wait_for_graph(self) -> None:
         """Until the ego planner subscribes to the ego state and publishes trajectories, every topic of
@@ -226,26 +252,33 @@ class SimulatorNode(Node):
         topic_state, topic_traj = f"{self.ego_id}/state", f"{self.ego_id}/trajectory"
         while not (self.count_subscribers(topic_state) > 0 and self.count_publishers(topic_traj) > 0):
             if time.monotonic() > deadline:
-                raise NodeStartupError(f"no planner on the graph after {self.startup_timeout_s:.0f} s "
-                                       f"(nobody subscribes to {topic_state} and publishes {topic_traj})")
+                raise NodeStartupError(
+                    f"no planner on the graph after {self.startup_timeout_s:.0f} s (nobody subscribes to {topic_state} and publishes {topic_traj})"
+                )
             self.spin(0.05)
         topic_odom, topic_drive = f"{self.ego_id}/odom", f"{self.ego_id}/drive"
         while self.drive_control and not (self.count_subscribers(topic_odom) > 0 and self.count_publishers(topic_drive) > 0):
             if time.monotonic() > deadline:
-                raise NodeStartupError(f"no controller on the graph after {self.startup_timeout_s:.0f} s (ego_control drive: nobody "
-                                       f"subscribes to {topic_odom} and publishes {topic_drive}); is tracking_controller running?")
+                raise NodeStartupError(
+                    f"no controller on the graph after {self.startup_timeout_s:.0f} s (ego_control drive: nobody "
+                    f"subscribes to {topic_odom} and publishes {topic_drive}); is tracking_controller running?"
+                )
             self.spin(0.05)
         while missing := [t for t in self.wait_for_topics if self.count_publishers(t) == 0]:
             if time.monotonic() > deadline:
-                raise NodeStartupError(f"no publisher of {', '.join(missing)} after {self.startup_timeout_s:.0f} s "
-                                       f"(wait_for_topics); is that node running on this graph?")
+                raise NodeStartupError(
+                    f"no publisher of {', '.join(missing)} after {self.startup_timeout_s:.0f} s "
+                    f"(wait_for_topics); is that node running on this graph?"
+                )
             self.spin(0.05)
         # A recorder subscribes to a topic only after it has discovered it: without this wait a fast race can
         # be over before the bag holds it.
         while self.wait_for_subscriber and (missing := self.unsubscribed_topics()):
             if time.monotonic() > deadline:
-                raise NodeStartupError(f"{self.wait_for_subscriber} does not subscribe to {', '.join(missing)} after "
-                                       f"{self.startup_timeout_s:.0f} s (wait_for_subscriber); is it running on this graph?")
+                raise NodeStartupError(
+                    f"{self.wait_for_subscriber} does not subscribe to {', '.join(missing)} after "
+                    f"{self.startup_timeout_s:.0f} s (wait_for_subscriber); is it running on this graph?"
+                )
             self.spin(0.02)
         # A message published before a subscription has matched is lost, and a lost first state changes the
         # race: wait until every subscription the graph shows on our topics has matched our publisher. One
@@ -253,8 +286,9 @@ class SimulatorNode(Node):
         match_deadline = time.monotonic() + MATCH_TIMEOUT_S
         while unmatched := self.unmatched_topics():
             if time.monotonic() > match_deadline:
-                self.get_logger().warn(f"subscriptions of {', '.join(unmatched)} not matched after {MATCH_TIMEOUT_S:.0f} s "
-                                       "(incompatible QoS?): starting anyway")
+                self.get_logger().warn(
+                    f"subscriptions of {', '.join(unmatched)} not matched after {MATCH_TIMEOUT_S:.0f} s (incompatible QoS?): starting anyway"
+                )
                 break
             self.spin(0.01)
         end = time.monotonic() + self.settle_s
@@ -269,8 +303,10 @@ class SimulatorNode(Node):
         try:
             while not client.service_is_ready():
                 if time.monotonic() > deadline:
-                    raise NodeStartupError(f"no lifecycle service {client.srv_name} after {self.startup_timeout_s:.0f} s "
-                                           f"(manage_nodes): is {name} running on this graph with autostart false?")
+                    raise NodeStartupError(
+                        f"no lifecycle service {client.srv_name} after {self.startup_timeout_s:.0f} s "
+                        f"(manage_nodes): is {name} running on this graph with autostart false?"
+                    )
                 self.spin(0.05)
             done = []
             for label, transition in (("configure", LifecycleTransition.TRANSITION_CONFIGURE), ("activate", LifecycleTransition.TRANSITION_ACTIVATE)):
@@ -329,13 +365,19 @@ class SimulatorNode(Node):
                 phases[name].append(seconds)
         self.clock_pub.publish(Clock(clock=s_to_stamp(self.sim.time_s)))
         self.publish_states(self.sim.time_s)
-        summary = {"scenario": self.scenario.name, "seed": self.seed, "wall_s": round(time.monotonic() - wall_start, 2),
-                   "first_step_unix_s": first_step_unix_s,
-                   "trajectory_timeouts": self.timeouts, "agent_ids": list(self.scenario.agent_ids), "ego_control": self.settings.node.ego_control,
-                   **({"drive_timeouts": self.drive_timeouts} if self.drive_control else {}),
-                   "lifecycle_transitions": self.lifecycle_transitions,
-                   "step_wall_ms": {name: _median_p95_ms(values) for name, values in phases.items()},
-                   "metrics": asdict(self.sim.metrics())}
+        summary = {
+            "scenario": self.scenario.name,
+            "seed": self.seed,
+            "wall_s": round(time.monotonic() - wall_start, 2),
+            "first_step_unix_s": first_step_unix_s,
+            "trajectory_timeouts": self.timeouts,
+            "agent_ids": list(self.scenario.agent_ids),
+            "ego_control": self.settings.node.ego_control,
+            **({"drive_timeouts": self.drive_timeouts} if self.drive_control else {}),
+            "lifecycle_transitions": self.lifecycle_transitions,
+            "step_wall_ms": {name: _median_p95_ms(values) for name, values in phases.items()},
+            "metrics": asdict(self.sim.metrics()),
+        }
         text = json.dumps(summary)
         self.summary_pub.publish(String(data=text))
         if self.summary_file:
@@ -349,8 +391,11 @@ def _median_p95_ms(seconds: list[float]) -> dict:
     if not seconds:
         return {"median": None, "p95": None, "total_s": 0.0}
     values = np.asarray(seconds) * 1e3
-    return {"median": round(float(np.median(values)), 3), "p95": round(float(np.percentile(values, 95)), 3),
-            "total_s": round(float(values.sum()) / 1e3, 3)}
+    return {
+        "median": round(float(np.median(values)), 3),
+        "p95": round(float(np.percentile(values, 95)), 3),
+        "total_s": round(float(values.sum()) / 1e3, 3),
+    }
 
 
 def _run_episode(node: SimulatorNode) -> None:

@@ -21,11 +21,15 @@ from hybrid_planner_ros.vehicle import ConfigError, load_vehicle
 class TrackServerSettings:
     """The track server's parameters (values in config/track_server.yaml), read at start (read-only)."""
 
-    track: str = setting("vendored track name (config/tracks/centerlines/<name>.csv) or path of a centre-line CSV "
-                         "(x_m,y_m,w_tr_right_m,w_tr_left_m); a CSV track without raceline_csv gets its safe race line computed once "
-                         "and cached ($HYBRID_PLANNER_CACHE, docs/track.md)", read_only=True)
-    raceline: str = setting("vendored race line: 'safe' (ours, 1.45 m from the edges) or 'tum'; CSV tracks: 'safe'",
-                            choices=("safe", "tum"), read_only=True)
+    track: str = setting(
+        "vendored track name (config/tracks/centerlines/<name>.csv) or path of a centre-line CSV "
+        "(x_m,y_m,w_tr_right_m,w_tr_left_m); a CSV track without raceline_csv gets its safe race line computed once "
+        "and cached ($HYBRID_PLANNER_CACHE, docs/track.md)",
+        read_only=True,
+    )
+    raceline: str = setting(
+        "vendored race line: 'safe' (ours, 1.45 m from the edges) or 'tum'; CSV tracks: 'safe'", choices=("safe", "tum"), read_only=True
+    )
     raceline_csv: str = setting("path of a race-line CSV (x_m,y_m); '' = vendored or computed", read_only=True)
     vehicle_file: str = setting("vehicle YAML for the speed profile; '' = config/vehicle_eav24.yaml", read_only=True)
     frame_id: str = setting("frame of every published pose", read_only=True)

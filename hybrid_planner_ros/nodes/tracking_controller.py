@@ -40,11 +40,18 @@ KEPT_POSES = 64  # poses kept by stamp: a trajectory is followed from the pose i
 class TrackingControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__("tracking_controller", **kwargs)
-        self.agent_id = declare(self, "tracking_controller", "agent_id", "the car: <agent_id>/odom and <agent_id>/trajectory in, "
-                                "<agent_id>/drive out")
+        self.agent_id = declare(
+            self, "tracking_controller", "agent_id", "the car: <agent_id>/odom and <agent_id>/trajectory in, <agent_id>/drive out"
+        )
         self.frame_id = declare(self, "tracking_controller", "frame_id", "frame the odometry and the trajectory must be in (the track's)")
-        self.wait_s = declare(self, "tracking_controller", "wait_for_trajectory_s", "lockstep: hold a state until the trajectory planned "
-                              "from it arrives (wall, at most); 0 = follow the newest at once [s]", 0.0, 60.0)
+        self.wait_s = declare(
+            self,
+            "tracking_controller",
+            "wait_for_trajectory_s",
+            "lockstep: hold a state until the trajectory planned from it arrives (wall, at most); 0 = follow the newest at once [s]",
+            0.0,
+            60.0,
+        )
         sim_config = declare(self, "tracking_controller", "sim_config", "the law's settings (controller_*, dt_s); '' = config/sim.yaml")
         try:
             config = load_sim_config(sim_config or None)
@@ -78,8 +85,10 @@ class TrackingControllerNode(Node):
     def on_trajectory(self, msg: Trajectory) -> None:
         self.health.received("trajectory")
         if msg.header.frame_id != self.frame_id:
-            self.get_logger().error(self.health.noted(f"trajectory in frame {msg.header.frame_id!r}, expected {self.frame_id!r}: ignored"),
-                                    throttle_duration_sec=THROTTLE_S)
+            self.get_logger().error(
+                self.health.noted(f"trajectory in frame {msg.header.frame_id!r}, expected {self.frame_id!r}: ignored"),
+                throttle_duration_sec=THROTTLE_S,
+            )
             return
         t_plan = stamp_to_s(msg.header.stamp)
         start = self.poses.get(round(t_plan, 6))
@@ -93,8 +102,10 @@ class TrackingControllerNode(Node):
             t_plan -= float(plan.t_s[0])
         # Odometry carries no acceleration: the plan's first one stands for its start (a 0 there would feed
         # forward a fraction of the planned acceleration over the first step).
-        self.trajectory = (t_plan, PlannedTrajectory.from_plan_pose(plan, start["x_m"], start["y_m"], start["yaw_rad"], start["v_mps"],
-                                                                    float(plan.ax_mps2[0])))
+        self.trajectory = (
+            t_plan,
+            PlannedTrajectory.from_plan_pose(plan, start["x_m"], start["y_m"], start["yaw_rad"], start["v_mps"], float(plan.ax_mps2[0])),
+        )
         if self.pending is not None and self.has_trajectory_for(self.pending["t_s"]):
             self.command_pending()
 
@@ -106,8 +117,9 @@ class TrackingControllerNode(Node):
             self.wait_timer.cancel()
         elif time.monotonic() - self.held_since >= self.wait_s:
             self.health.count("followed an older trajectory")
-            self.get_logger().warn(f"no trajectory for t = {self.pending['t_s']:.2f} s after {self.wait_s:g} s: following the newest",
-                                   throttle_duration_sec=THROTTLE_S)
+            self.get_logger().warn(
+                f"no trajectory for t = {self.pending['t_s']:.2f} s after {self.wait_s:g} s: following the newest", throttle_duration_sec=THROTTLE_S
+            )
             self.command_pending()
 
     def command_pending(self) -> None:
@@ -117,8 +129,9 @@ class TrackingControllerNode(Node):
             return
         started = time.perf_counter()
         t_plan, trajectory = self.trajectory
-        steer, accel, speed = track_one(trajectory, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["t_s"] - t_plan,
-                                        self.params, self.law, self.dt_s)
+        steer, accel, speed = track_one(
+            trajectory, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["t_s"] - t_plan, self.params, self.law, self.dt_s
+        )
         msg = AckermannDriveStamped(header=Header(stamp=s_to_stamp(pose["t_s"]), frame_id=f"{self.agent_id}/base_link"))
         msg.drive.steering_angle, msg.drive.speed, msg.drive.acceleration = steer, max(speed, 0.0), accel
         self.pub.publish(msg)

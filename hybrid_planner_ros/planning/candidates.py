@@ -68,11 +68,13 @@ class PlannerTables:
         T = config.horizon_s
         t = config.dt_s * np.arange(1, config.n_steps + 1, dtype=np.float64)
         tau = t / T
-        blend = np.stack([
-            10 * tau**3 - 15 * tau**4 + 6 * tau**5,
-            (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / T,
-            (60 * tau - 180 * tau**2 + 120 * tau**3) / (T * T),
-        ])
+        blend = np.stack(
+            [
+                10 * tau**3 - 15 * tau**4 + 6 * tau**5,
+                (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / T,
+                (60 * tau - 180 * tau**2 + 120 * tau**3) / (T * T),
+            ]
+        )
         ds = ref.ds_m
 
         def periodic_derivative(values: FloatArray) -> FloatArray:
@@ -80,14 +82,29 @@ class PlannerTables:
 
         centre = gaussian_filter1d(0.5 * (ref.w_left_m - ref.w_right_m), config.centre_smoothing_m / ds, mode="wrap")
         dcentre = periodic_derivative(centre)
-        columns = np.column_stack([
-            ref.kappa_1pm, periodic_derivative(ref.kappa_1pm), ref.w_left_m, ref.w_right_m, ref.v_ref_mps,
-            centre, dcentre, periodic_derivative(dcentre),
-        ])
+        columns = np.column_stack(
+            [
+                ref.kappa_1pm,
+                periodic_derivative(ref.kappa_1pm),
+                ref.w_left_m,
+                ref.w_right_m,
+                ref.v_ref_mps,
+                centre,
+                dcentre,
+                periodic_derivative(dcentre),
+            ]
+        )
         table = np.vstack([columns, columns[:1]])
         return cls(
-            t_s=t, basis4=power_basis(t, 4), basis5=power_basis(t, 5), blend=blend, table=table,
-            table_step=np.diff(table, axis=0), length_m=float(ref.length_m), ds_m=float(ds), n_samples=ref.n,
+            t_s=t,
+            basis4=power_basis(t, 4),
+            basis5=power_basis(t, 5),
+            blend=blend,
+            table=table,
+            table_step=np.diff(table, axis=0),
+            length_m=float(ref.length_m),
+            ds_m=float(ds),
+            n_samples=ref.n,
             half_width_m=0.5 * vehicle.width_m + config.bound_margin_m,
         )
 
@@ -120,13 +137,13 @@ class Candidates:
     d_m: FloatArray
     d_dot_mps: FloatArray
     d_ddot_mps2: FloatArray
-    kin: PathKinematics | None   # None: not computed (the fused evaluation computes it on the fly)
+    kin: PathKinematics | None  # None: not computed (the fused evaluation computes it on the fly)
     end_speeds_mps: FloatArray
     end_offsets_m: FloatArray
-    s0_m: float = 0.0          # the start state's s (t = 0, not sampled) [m]
-    s_dot0_mps: float = 0.0    # the start state's s_dot [m/s]
+    s0_m: float = 0.0  # the start state's s (t = 0, not sampled) [m]
+    s_dot0_mps: float = 0.0  # the start state's s_dot [m/s]
     dkappa_ref_1pm2: FloatArray | None = None  # d kappa_ref / ds at s (n_lon, n_t) [1/m^2]
-    min_s_dot_mps: float | None = None         # the config's floor of s_dot in the kinematics [m/s]
+    min_s_dot_mps: float | None = None  # the config's floor of s_dot in the kinematics [m/s]
 
     def computed_kin(self, user: str) -> PathKinematics:
         """kin, for ``user`` (a function that reads every candidate's kinematics); ValueError when it was not computed."""
@@ -141,8 +158,16 @@ class Candidates:
         if self.dkappa_ref_1pm2 is None or self.min_s_dot_mps is None:
             raise ValueError("Candidates without kin need dkappa_ref_1pm2 and min_s_dot_mps to compute a candidate's kinematics")
         k_lon = pick[2]
-        return frenet_kinematics(self.s_dot_mps[k_lon], self.s_ddot_mps2[k_lon], self.d_m[pick], self.d_dot_mps[pick], self.d_ddot_mps2[pick],
-                                 self.kappa_ref_1pm[k_lon], self.dkappa_ref_1pm2[k_lon], self.min_s_dot_mps)
+        return frenet_kinematics(
+            self.s_dot_mps[k_lon],
+            self.s_ddot_mps2[k_lon],
+            self.d_m[pick],
+            self.d_dot_mps[pick],
+            self.d_ddot_mps2[pick],
+            self.kappa_ref_1pm[k_lon],
+            self.dkappa_ref_1pm2[k_lon],
+            self.min_s_dot_mps,
+        )
 
     @property
     def grid_shape(self) -> tuple[int, int, int]:
@@ -186,8 +211,9 @@ def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float
     return np.vstack([spread, np.zeros((1, low.size))])
 
 
-def generate_candidates(tables: PlannerTables, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState, p_vel: float = 1.0,
-                        kinematics: bool = True) -> Candidates:
+def generate_candidates(
+    tables: PlannerTables, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState, p_vel: float = 1.0, kinematics: bool = True
+) -> Candidates:
     """All candidates from ``state``: quartic s(t) x quintic d(t) (x 2 sets), with their path kinematics.
 
     Inputs: precomputed tables, vehicle (v_max), config (sampling), the ego Frenet state and p_vel (scales
@@ -227,9 +253,23 @@ def generate_candidates(tables: PlannerTables, vehicle: VehicleParams, config: P
     dkappa = ref_at[..., _COL["dkappa"]]
     kin = frenet_kinematics(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, dkappa, config.min_s_dot_mps) if kinematics else None
     return Candidates(
-        t_s=tables.t_s, s_m=s, s_dot_mps=s_dot, s_ddot_mps2=s_ddot, kappa_ref_1pm=kappa_ref, w_left_m=w_left,
-        w_right_m=w_right, v_ref_mps=ref_at[..., _COL["v_ref"]], d_m=d, d_dot_mps=d_dot, d_ddot_mps2=d_ddot,
-        kin=kin, end_speeds_mps=speeds, end_offsets_m=offsets, s0_m=s0, s_dot0_mps=float(state.s_dot_mps), dkappa_ref_1pm2=dkappa,
+        t_s=tables.t_s,
+        s_m=s,
+        s_dot_mps=s_dot,
+        s_ddot_mps2=s_ddot,
+        kappa_ref_1pm=kappa_ref,
+        w_left_m=w_left,
+        w_right_m=w_right,
+        v_ref_mps=ref_at[..., _COL["v_ref"]],
+        d_m=d,
+        d_dot_mps=d_dot,
+        d_ddot_mps2=d_ddot,
+        kin=kin,
+        end_speeds_mps=speeds,
+        end_offsets_m=offsets,
+        s0_m=s0,
+        s_dot0_mps=float(state.s_dot_mps),
+        dkappa_ref_1pm2=dkappa,
         min_s_dot_mps=config.min_s_dot_mps,
     )
 
@@ -259,8 +299,20 @@ def braking_candidate(tables: PlannerTables, config: PlannerConfig, state: Frene
     kappa_ref = ref_at[..., _COL["kappa"]]
     kin = frenet_kinematics(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, ref_at[..., _COL["dkappa"]], config.min_s_dot_mps)
     return Candidates(
-        t_s=t, s_m=s, s_dot_mps=s_dot, s_ddot_mps2=s_ddot, kappa_ref_1pm=kappa_ref, w_left_m=ref_at[..., _COL["w_left"]],
-        w_right_m=ref_at[..., _COL["w_right"]], v_ref_mps=ref_at[..., _COL["v_ref"]], d_m=d, d_dot_mps=d_dot,
-        d_ddot_mps2=d_ddot, kin=kin, end_speeds_mps=np.array([0.0]), end_offsets_m=np.array([[hold]]), s0_m=s0,
+        t_s=t,
+        s_m=s,
+        s_dot_mps=s_dot,
+        s_ddot_mps2=s_ddot,
+        kappa_ref_1pm=kappa_ref,
+        w_left_m=ref_at[..., _COL["w_left"]],
+        w_right_m=ref_at[..., _COL["w_right"]],
+        v_ref_mps=ref_at[..., _COL["v_ref"]],
+        d_m=d,
+        d_dot_mps=d_dot,
+        d_ddot_mps2=d_ddot,
+        kin=kin,
+        end_speeds_mps=np.array([0.0]),
+        end_offsets_m=np.array([[hold]]),
+        s0_m=s0,
         s_dot0_mps=float(v0),
     )

@@ -38,20 +38,35 @@ class PlannerConfig:
     track_relative_set: bool = setting("add the second set: lateral motion ending parallel to the track centre")
     centre_smoothing_m: float = setting("std dev of the Gaussian smoothing of the track centre's offset", "m", 0.1, 500.0)
     min_s_dot_mps: float = setting("floor of s_dot where it divides (d' = d_dot / s_dot)", "m/s", 0.01, 10.0)
-    evaluation: str = setting("'fused': kinematics, checks and cost in one compiled pass (planning/fused.py); 'numpy': the "
-                              "array reference (same results to 1e-9)", choices=("fused", "numpy"))
+    evaluation: str = setting(
+        "'fused': kinematics, checks and cost in one compiled pass (planning/fused.py); 'numpy': the array reference (same results to 1e-9)",
+        choices=("fused", "numpy"),
+    )
     # -- feasibility ----------------------------------------------------------------------------------
     bound_margin_m: float = setting("bounds shrunk by half the car width plus this margin", "m", 0.0, 5.0)
     gg_shape: GGShape = setting("combined acceleration limit: 'ellipse' or 'diamond' (the baseline's)", "", choices=("ellipse", "diamond"))
     gg_margin_mps2: float = setting("every acceleration limit reduced by this margin", "m/s^2", 0.0, 10.0)
     speed_tolerance_mps: float = setting("speeds above v_max + tolerance violate the acceleration check", "m/s", 0.0, 20.0)
-    fallback_bounds_relief_m: float = setting("with no feasible candidate: the cheapest within curvature and gg whose bounds "
-                                              "violation is within this of the least (0: least violation only)", "m", 0.0, 5.0)
-    collision_horizon_s: float = setting("choose among the feasible candidates that keep clear of every predicted opponent "
-                                         "over this first part of the horizon, when there are any (0: off, the published choice)",
-                                         "s", 0.0, 20.0)
-    collision_margin_m: float = setting("a candidate keeps clear when its centre is at least a car length (along s) or a car "
-                                        "width (across) plus this from the opponent's", "m", 0.0, 10.0)
+    fallback_bounds_relief_m: float = setting(
+        "with no feasible candidate: the cheapest within curvature and gg whose bounds "
+        "violation is within this of the least (0: least violation only)",
+        "m",
+        0.0,
+        5.0,
+    )
+    collision_horizon_s: float = setting(
+        "choose among the feasible candidates that keep clear of every predicted opponent "
+        "over this first part of the horizon, when there are any (0: off, the published choice)",
+        "s",
+        0.0,
+        20.0,
+    )
+    collision_margin_m: float = setting(
+        "a candidate keeps clear when its centre is at least a car length (along s) or a car width (across) plus this from the opponent's",
+        "m",
+        0.0,
+        10.0,
+    )
     # -- cost -----------------------------------------------------------------------------------------
     w_velocity: float = setting("w_v on int ((v - p_vel v_ref) / v_ref)^2 dt", "1/s", 0.0, 1e9)
     w_curvature: float = setting("w_k on int (kappa - kappa_ref)^2 dt", "m^2/s", 0.0, 1e9)
@@ -59,8 +74,7 @@ class PlannerConfig:
     w_proximity: float = setting("w_pr on int exp(-a ds^2 - b dd^2) dt, per opponent", "1/s", 0.0, 1e9)
     proximity_ds_coeff_1pm2: float = setting("a: longitudinal decay of the proximity Gaussian", "1/m^2", 0.0, 100.0)
     proximity_dd_coeff_1pm2: float = setting("b: lateral decay of the proximity Gaussian", "1/m^2", 0.0, 100.0)
-    w_strat: float = setting("weight of J_strat = int |d - d_IRP(s)| ds; with the schedule its peak; 0 = the baseline planner",
-                             "1/m^2", 0.0, 1e9)
+    w_strat: float = setting("weight of J_strat = int |d - d_IRP(s)| ds; with the schedule its peak; 0 = the baseline planner", "1/m^2", 0.0, 1e9)
     # -- safe braking ---------------------------------------------------------------------------------
     braking_decel_mps2: float = setting("deceleration of the braking trajectory (bad input)", "m/s^2", 0.1, 30.0)
 

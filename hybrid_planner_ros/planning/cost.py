@@ -64,8 +64,13 @@ def proximity_along(cands: Candidates, config: PlannerConfig, lap_length_m: floa
 
 
 def candidate_costs(
-    cands: Candidates, config: PlannerConfig, lap_length_m: float, predictions: Predictions | None = None,
-    irp: IRP | None = None, p_vel: float = 1.0, w_strat: float = 0.0,
+    cands: Candidates,
+    config: PlannerConfig,
+    lap_length_m: float,
+    predictions: Predictions | None = None,
+    irp: IRP | None = None,
+    p_vel: float = 1.0,
+    w_strat: float = 0.0,
 ) -> Costs:
     """Costs of every candidate (module doc). ``w_strat`` weights J_strat; without an IRP J_strat is 0."""
     dt = float(cands.t_s[1] - cands.t_s[0]) if cands.t_s.size > 1 else config.dt_s

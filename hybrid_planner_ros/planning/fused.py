@@ -35,9 +35,30 @@ from hybrid_planner_ros.planning.types import IRP, Predictions
 from hybrid_planner_ros.vehicle import VehicleParams
 
 # Order of the scalar parameters handed to the kernel (one float64 array, so the signature stays short).
-PARAMETERS = ("min_s_dot", "kappa_max", "half_width", "drag_per_mass", "ax_max", "power", "margin", "min_limit",
-              "brake_lim", "inv_ay_lim", "ellipse", "v_max", "speed_tol", "w_velocity", "w_curvature", "w_raceline", "p_vel",
-              "proximity_dd", "dt", "strat_scale", "has_irp", "mass")
+PARAMETERS = (
+    "min_s_dot",
+    "kappa_max",
+    "half_width",
+    "drag_per_mass",
+    "ax_max",
+    "power",
+    "margin",
+    "min_limit",
+    "brake_lim",
+    "inv_ay_lim",
+    "ellipse",
+    "v_max",
+    "speed_tol",
+    "w_velocity",
+    "w_curvature",
+    "w_raceline",
+    "p_vel",
+    "proximity_dd",
+    "dt",
+    "strat_scale",
+    "has_irp",
+    "mass",
+)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -46,9 +67,35 @@ def exp_nonpositive(x):
     series to degree 12 (|x / 2048| <= 0.342 once x is floored at -700), squared 11 times. Below -700 it
     gives e^-700 (1e-304) where libm gives less: nothing a cost of order 1 can tell."""
     y = max(x, -700.0) * (1.0 / 2048.0)
-    p = 1.0 + y * (1.0 + y * (1.0 / 2.0 + y * (1.0 / 6.0 + y * (1.0 / 24.0 + y * (1.0 / 120.0 + y * (1.0 / 720.0 + y * (
-        1.0 / 5040.0 + y * (1.0 / 40320.0 + y * (1.0 / 362880.0 + y * (1.0 / 3628800.0 + y * (1.0 / 39916800.0 + y * (
-            1.0 / 479001600.0))))))))))))
+    p = 1.0 + y * (
+        1.0
+        + y
+        * (
+            1.0 / 2.0
+            + y
+            * (
+                1.0 / 6.0
+                + y
+                * (
+                    1.0 / 24.0
+                    + y
+                    * (
+                        1.0 / 120.0
+                        + y
+                        * (
+                            1.0 / 720.0
+                            + y
+                            * (
+                                1.0 / 5040.0
+                                + y
+                                * (1.0 / 40320.0 + y * (1.0 / 362880.0 + y * (1.0 / 3628800.0 + y * (1.0 / 39916800.0 + y * (1.0 / 479001600.0)))))
+                            )
+                        )
+                    )
+                )
+            )
+        )
+    )
     for _ in range(11):
         p = p * p
     return p
@@ -158,13 +205,28 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
     """The kernel's parameters that depend on the car and the settings only (the per-call ones left at 0)."""
     margin = config.gg_margin_mps2
     values = {
-        "min_s_dot": config.min_s_dot_mps, "kappa_max": vehicle.max_curvature_1pm, "half_width": 0.5 * vehicle.width_m + config.bound_margin_m,
-        "drag_per_mass": vehicle.drag_coeff_kgpm / vehicle.mass_kg, "ax_max": vehicle.ax_max_mps2, "power": vehicle.power_w,
-        "margin": margin, "min_limit": MIN_LIMIT_MPS2, "brake_lim": max(-vehicle.ax_min_mps2 - margin, MIN_LIMIT_MPS2),
-        "inv_ay_lim": 1.0 / max(vehicle.ay_max_mps2 - margin, MIN_LIMIT_MPS2), "ellipse": float(config.gg_shape is GGShape.ELLIPSE),
-        "v_max": vehicle.v_max_mps, "speed_tol": config.speed_tolerance_mps, "w_velocity": config.w_velocity,
-        "w_curvature": config.w_curvature, "w_raceline": config.w_raceline, "p_vel": 0.0,
-        "proximity_dd": config.proximity_dd_coeff_1pm2, "dt": 0.0, "strat_scale": 0.0, "has_irp": 0.0, "mass": vehicle.mass_kg,
+        "min_s_dot": config.min_s_dot_mps,
+        "kappa_max": vehicle.max_curvature_1pm,
+        "half_width": 0.5 * vehicle.width_m + config.bound_margin_m,
+        "drag_per_mass": vehicle.drag_coeff_kgpm / vehicle.mass_kg,
+        "ax_max": vehicle.ax_max_mps2,
+        "power": vehicle.power_w,
+        "margin": margin,
+        "min_limit": MIN_LIMIT_MPS2,
+        "brake_lim": max(-vehicle.ax_min_mps2 - margin, MIN_LIMIT_MPS2),
+        "inv_ay_lim": 1.0 / max(vehicle.ay_max_mps2 - margin, MIN_LIMIT_MPS2),
+        "ellipse": float(config.gg_shape is GGShape.ELLIPSE),
+        "v_max": vehicle.v_max_mps,
+        "speed_tol": config.speed_tolerance_mps,
+        "w_velocity": config.w_velocity,
+        "w_curvature": config.w_curvature,
+        "w_raceline": config.w_raceline,
+        "p_vel": 0.0,
+        "proximity_dd": config.proximity_dd_coeff_1pm2,
+        "dt": 0.0,
+        "strat_scale": 0.0,
+        "has_irp": 0.0,
+        "mass": vehicle.mass_kg,
     }
     return np.array([values[name] for name in PARAMETERS])
 
@@ -176,9 +238,16 @@ def warm_up() -> None:
     evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, lat, lat, lat, np.zeros((1, 1, 2)), np.zeros((1, 2)), np.ones(len(PARAMETERS)))
 
 
-def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerConfig, lap_length_m: float,
-                     predictions: Predictions | None = None, irp: IRP | None = None, p_vel: float = 1.0,
-                     w_strat: float = 0.0) -> tuple[Feasibility, Costs]:
+def fused_evaluation(
+    cands: Candidates,
+    vehicle: VehicleParams,
+    config: PlannerConfig,
+    lap_length_m: float,
+    predictions: Predictions | None = None,
+    irp: IRP | None = None,
+    p_vel: float = 1.0,
+    w_strat: float = 0.0,
+) -> tuple[Feasibility, Costs]:
     """check_feasibility and candidate_costs of a pool generated without kinematics, in one pass."""
     n_sets, n_lat, n_lon = cands.grid_shape
     n_t = cands.t_s.size
@@ -194,12 +263,35 @@ def fused_evaluation(cands: Candidates, vehicle: VehicleParams, config: PlannerC
     prm[_P_VEL], prm[_DT], prm[_HAS_IRP] = float(p_vel), dt, float(irp is not None)
     prm[_STRAT_SCALE] = max(cands.s_dot0_mps, config.min_s_dot_mps) * dt
     # Unpacked by name (not *list) so that the type checker sees evaluate_pool's 14 arguments.
-    s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, offset = (np.ascontiguousarray(a) for a in (
-        cands.s_dot_mps, cands.s_ddot_mps2, cands.kappa_ref_1pm, cands.dkappa_ref_1pm2, cands.w_left_m, cands.w_right_m,
-        1.0 / cands.v_ref_mps, irp_offset))
+    s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, offset = (
+        np.ascontiguousarray(a)
+        for a in (
+            cands.s_dot_mps,
+            cands.s_ddot_mps2,
+            cands.kappa_ref_1pm,
+            cands.dkappa_ref_1pm2,
+            cands.w_left_m,
+            cands.w_right_m,
+            1.0 / cands.v_ref_mps,
+            irp_offset,
+        )
+    )
     curvature, bounds, acceleration, performance, strategy = evaluate_pool(
-        s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, offset,
-        d, cands.d_dot_mps.reshape(shape), cands.d_ddot_mps2.reshape(shape), np.ascontiguousarray(along), np.ascontiguousarray(d_opp), prm)
+        s_dot,
+        s_ddot,
+        kappa_ref,
+        dkappa_ref,
+        w_left,
+        w_right,
+        inv_v_ref,
+        offset,
+        d,
+        cands.d_dot_mps.reshape(shape),
+        cands.d_ddot_mps2.reshape(shape),
+        np.ascontiguousarray(along),
+        np.ascontiguousarray(d_opp),
+        prm,
+    )
     if irp is None:
         strategy = np.zeros_like(performance)
     total = performance + w_strat * strategy if w_strat else performance

@@ -32,12 +32,18 @@ class PathKinematics:
     ax_mps2: FloatArray
     ay_mps2: FloatArray
     heading_error_tan: FloatArray  # tan(theta), theta = yaw - reference heading
-    g: FloatArray                  # 1 - kappa_r d
+    g: FloatArray  # 1 - kappa_r d
 
 
 def frenet_kinematics(
-    s_dot_mps: FloatArray, s_ddot_mps2: FloatArray, d_m: FloatArray, d_dot_mps: FloatArray, d_ddot_mps2: FloatArray,
-    kappa_ref_1pm: FloatArray, dkappa_ref_1pm2: FloatArray, min_s_dot_mps: float = 0.5,
+    s_dot_mps: FloatArray,
+    s_ddot_mps2: FloatArray,
+    d_m: FloatArray,
+    d_dot_mps: FloatArray,
+    d_ddot_mps2: FloatArray,
+    kappa_ref_1pm: FloatArray,
+    dkappa_ref_1pm2: FloatArray,
+    min_s_dot_mps: float = 0.5,
 ) -> PathKinematics:
     """Curvature [1/m], speed [m/s], tangential and lateral acceleration [m/s^2] (equations in the module doc).
 

@@ -68,8 +68,12 @@ class SamplingPlanner:
         return generate_candidates(self.tables, self.vehicle, self.config, state, p_vel)
 
     def plan(
-        self, state: FrenetState, predictions: Predictions | None = None, irp: IRP | None = None,
-        p_vel: float = 1.0, w_strat: float | None = None,
+        self,
+        state: FrenetState,
+        predictions: Predictions | None = None,
+        irp: IRP | None = None,
+        p_vel: float = 1.0,
+        w_strat: float | None = None,
     ) -> PlanResult:
         """One planning cycle from the ego ``state``.
 
@@ -134,12 +138,26 @@ class SamplingPlanner:
         yaw = at.heading() + np.arctan(kin.heading_error_tan)
         yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
         return PlanResult(
-            t_s=cands.t_s.copy(), s_m=np.mod(s, self.tables.length_m), s_dot_mps=cands.s_dot_mps[k_lon].copy(),
-            s_ddot_mps2=cands.s_ddot_mps2[k_lon].copy(), d_m=d, d_dot_mps=cands.d_dot_mps[pick].copy(),
-            d_ddot_mps2=cands.d_ddot_mps2[pick].copy(), x_m=x, y_m=y, yaw_rad=yaw,
-            kappa_1pm=kin.kappa_1pm.copy(), v_mps=kin.v_mps.copy(), ax_mps2=kin.ax_mps2.copy(),
-            ay_mps2=kin.ay_mps2.copy(), cost=cost, strategy_cost=strategy, counts=counts,
-            fallback=fallback, braking=braking, index=-1 if braking else int(index),
+            t_s=cands.t_s.copy(),
+            s_m=np.mod(s, self.tables.length_m),
+            s_dot_mps=cands.s_dot_mps[k_lon].copy(),
+            s_ddot_mps2=cands.s_ddot_mps2[k_lon].copy(),
+            d_m=d,
+            d_dot_mps=cands.d_dot_mps[pick].copy(),
+            d_ddot_mps2=cands.d_ddot_mps2[pick].copy(),
+            x_m=x,
+            y_m=y,
+            yaw_rad=yaw,
+            kappa_1pm=kin.kappa_1pm.copy(),
+            v_mps=kin.v_mps.copy(),
+            ax_mps2=kin.ax_mps2.copy(),
+            ay_mps2=kin.ay_mps2.copy(),
+            cost=cost,
+            strategy_cost=strategy,
+            counts=counts,
+            fallback=fallback,
+            braking=braking,
+            index=-1 if braking else int(index),
         )
 
 
@@ -159,8 +177,14 @@ def _planner(ref: Reference, vehicle: VehicleParams, config: PlannerConfig) -> S
 
 
 def plan(
-    ref: Reference, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState,
-    predictions: Predictions | None = None, irp: IRP | None = None, p_vel: float = 1.0, w_strat: float | None = None,
+    ref: Reference,
+    vehicle: VehicleParams,
+    config: PlannerConfig,
+    state: FrenetState,
+    predictions: Predictions | None = None,
+    irp: IRP | None = None,
+    p_vel: float = 1.0,
+    w_strat: float | None = None,
 ) -> PlanResult:
     """``SamplingPlanner.plan`` with the planner's tables cached per (ref, vehicle, config)."""
     return _planner(ref, vehicle, config).plan(state, predictions, irp, p_vel, w_strat)
@@ -171,8 +195,7 @@ def braking_trajectory(ref: Reference, vehicle: VehicleParams, config: PlannerCo
     return _planner(ref, vehicle, config).braking_trajectory(state)
 
 
-def predicted_contact(cands: Candidates, predictions: Predictions, lap_length_m: float, vehicle: VehicleParams,
-                      config: PlannerConfig) -> np.ndarray:
+def predicted_contact(cands: Candidates, predictions: Predictions, lap_length_m: float, vehicle: VehicleParams, config: PlannerConfig) -> np.ndarray:
     """(n_candidates,) True where a candidate comes within a car length along s and a car width across (each
     plus ``collision_margin_m``) of a predicted opponent at a step within ``collision_horizon_s``: the
     rectangles of two cars aligned with the race line overlap. The proximity cost alone trades such a

@@ -35,7 +35,7 @@ def quartic_coefficients(s0_m: float, v0_mps: float, a0_mps2: float, v_end_mps: 
     out[..., 1] = v0_mps
     out[..., 2] = 0.5 * a0_mps2
     out[..., 3] = (3.0 * dv - T * da) / (3.0 * T * T)
-    out[..., 4] = (T * da - 2.0 * dv) / (4.0 * T ** 3)
+    out[..., 4] = (T * da - 2.0 * dv) / (4.0 * T**3)
     return out
 
 
@@ -56,9 +56,9 @@ def quintic_coefficients(d0_m: float, v0_mps: float, a0_mps2: float, d_end_m: Fl
     out[..., 0] = d0_m
     out[..., 1] = v0_mps
     out[..., 2] = 0.5 * a0_mps2
-    out[..., 3] = (10.0 * e0 - 4.0 * T * e1 + 0.5 * T * T * e2) / T ** 3
-    out[..., 4] = (-15.0 * e0 + 7.0 * T * e1 - T * T * e2) / T ** 4
-    out[..., 5] = (6.0 * e0 - 3.0 * T * e1 + 0.5 * T * T * e2) / T ** 5
+    out[..., 3] = (10.0 * e0 - 4.0 * T * e1 + 0.5 * T * T * e2) / T**3
+    out[..., 4] = (-15.0 * e0 + 7.0 * T * e1 - T * T * e2) / T**4
+    out[..., 5] = (6.0 * e0 - 3.0 * T * e1 + 0.5 * T * T * e2) / T**5
     return out
 
 

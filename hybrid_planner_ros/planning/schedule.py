@@ -77,15 +77,17 @@ class WStratSchedule:
         closing = np.clip((c + self.closing_offset_mps) / self.closing_ref_mps, 0.0, 1.0)
         return np.where(behind, prox * closing, prox)
 
-    def weight(self, w_strat: float, ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike,
-               lap_length_m: float) -> float:
+    def weight(
+        self, w_strat: float, ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike, lap_length_m: float
+    ) -> float:
         """The weight of J_strat for the car at (ego_s_m, ego_s_dot_mps) among the others (module doc)."""
         if not self.enabled:
             return float(w_strat)
         return float(w_strat) * self.factor(*_gaps_and_closing(ego_s_m, ego_s_dot_mps, others_s_m, others_s_dot_mps, lap_length_m))
 
-    def speed_scale(self, p_vel: float, ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike,
-                    lap_length_m: float) -> float:
+    def speed_scale(
+        self, p_vel: float, ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike, lap_length_m: float
+    ) -> float:
         """p_vel under the no-brake-test rule (module doc): unchanged with the schedule or the rule off."""
         if not self.enabled or self.behind_min_p_vel <= 0.0 or p_vel >= self.behind_min_p_vel:
             return float(p_vel)
@@ -95,8 +97,9 @@ class WStratSchedule:
         return float(p_vel)
 
 
-def _gaps_and_closing(ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike,
-                      lap_length_m: float) -> tuple[np.ndarray, np.ndarray]:
+def _gaps_and_closing(
+    ego_s_m: float, ego_s_dot_mps: float, others_s_m: ArrayLike, others_s_dot_mps: ArrayLike, lap_length_m: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Wrapped gaps g_i [m] (> 0 ahead) and closing speeds c_i = s_dot_i - s_dot_e [m/s], flat arrays."""
     gaps = wrap_gap(np.asarray(others_s_m, dtype=np.float64).ravel() - ego_s_m, lap_length_m)
     closing = np.asarray(others_s_dot_mps, dtype=np.float64).ravel() - ego_s_dot_mps

@@ -179,6 +179,10 @@ class PlanResult:
     def state_at(self, step: int) -> FrenetState:
         """Frenet state at sample ``step`` (0: t = dt), e.g. to advance a simulation by one step."""
         return FrenetState(
-            float(self.s_m[step]), max(float(self.s_dot_mps[step]), 0.0), float(self.s_ddot_mps2[step]),
-            float(self.d_m[step]), float(self.d_dot_mps[step]), float(self.d_ddot_mps2[step]),
+            float(self.s_m[step]),
+            max(float(self.s_dot_mps[step]), 0.0),
+            float(self.s_ddot_mps2[step]),
+            float(self.d_m[step]),
+            float(self.d_dot_mps[step]),
+            float(self.d_ddot_mps2[step]),
         )

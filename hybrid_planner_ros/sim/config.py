@@ -25,20 +25,20 @@ class TrackingMode(str, Enum):
     """How a car follows its planned trajectory."""
 
     KINEMATIC = "kinematic"  # pure pursuit + speed control driving the kinematic single-track model
-    IDEAL = "ideal"          # the car is placed on its planned trajectory, interpolated at the step time
+    IDEAL = "ideal"  # the car is placed on its planned trajectory, interpolated at the step time
 
 
 class CollisionMode(str, Enum):
     """What a collision does."""
 
-    EVALUATION = "evaluation"            # record collision events (the ego's per episode); cars keep going
+    EVALUATION = "evaluation"  # record collision events (the ego's per episode); cars keep going
     DATA_GENERATION = "data_generation"  # scale speeds by exp(-k c) per step of overlap c: rear k = 20, front k = 5
 
 
 class StartAcceleration(str, Enum):
     """Where a replanning agent's start accelerations (s_ddot, d_ddot) come from in KINEMATIC mode."""
 
-    PLANNED = "planned"    # its current plan at the current time (position, speed and course are measured)
+    PLANNED = "planned"  # its current plan at the current time (position, speed and course are measured)
     MEASURED = "measured"  # the car's applied acceleration over the last step (lags; feeds back into braking)
 
 
@@ -60,18 +60,18 @@ class ControllerConfig:
 class SimConfig:
     """Step, replanning, tracking, collision and off-track settings of the simulator (units in the names)."""
 
-    dt_s: float = 0.05                     # integration step
-    replan_period_s: float = 0.1           # every agent replans this often (a multiple of dt_s)
+    dt_s: float = 0.05  # integration step
+    replan_period_s: float = 0.1  # every agent replans this often (a multiple of dt_s)
     tracking: TrackingMode = TrackingMode.KINEMATIC
     collision_mode: CollisionMode = CollisionMode.EVALUATION
     start_acceleration: StartAcceleration = StartAcceleration.PLANNED
-    ego_index: int = 0                     # agent whose collisions, gaps and position change are the metrics
-    rear_penalty_1pm: float = 20.0         # DATA_GENERATION: rear car's speed *= exp(-rear_penalty * c)
-    front_penalty_1pm: float = 5.0         # DATA_GENERATION: front car's speed *= exp(-front_penalty * c)
-    offtrack_speed_factor: float = 0.97    # speed *= this per step while a car's centre is clamped at an edge
+    ego_index: int = 0  # agent whose collisions, gaps and position change are the metrics
+    rear_penalty_1pm: float = 20.0  # DATA_GENERATION: rear car's speed *= exp(-rear_penalty * c)
+    front_penalty_1pm: float = 5.0  # DATA_GENERATION: front car's speed *= exp(-front_penalty * c)
+    offtrack_speed_factor: float = 0.97  # speed *= this per step while a car's centre is clamped at an edge
     rear_axle_to_centre_m: float | None = None  # None: wheelbase / 2
-    trajectory_points: int = 31            # trajectories of another length are resampled to this many points
-    record_log: bool = False               # keep (n_steps, n_agents) arrays of the states in the result
+    trajectory_points: int = 31  # trajectories of another length are resampled to this many points
+    record_log: bool = False  # keep (n_steps, n_agents) arrays of the states in the result
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     prediction: PredictionConfig = field(default_factory=load_prediction_config)  # config/opponent_prediction.yaml
     # The prediction the simulated opponents' planners plan against; None: the ego's (``prediction``). Opponents
@@ -127,10 +127,10 @@ class SimConfig:
         for key, value in values.items():
             if key in top:
                 top_vals[key] = value
-            elif key.startswith("controller_") and key[len("controller_"):] in ctrl_names:
-                ctrl_vals[key[len("controller_"):]] = float(value)
-            elif key.startswith("prediction_") and key[len("prediction_"):] in pred_names:
-                pred_vals[key[len("prediction_"):]] = value
+            elif key.startswith("controller_") and key[len("controller_") :] in ctrl_names:
+                ctrl_vals[key[len("controller_") :]] = float(value)
+            elif key.startswith("prediction_") and key[len("prediction_") :] in pred_names:
+                pred_vals[key[len("prediction_") :]] = value
             else:
                 unknown.append(key)
         if unknown:

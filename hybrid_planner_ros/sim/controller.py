@@ -29,7 +29,7 @@ def lookahead_points(px_m: FloatArray, py_m: FloatArray, x_m: FloatArray, y_m: F
     px, py: polylines (n, m) [m]; x, y: query points (n,) [m].
     """
     n, m = px_m.shape
-    sx, sy = np.diff(px_m, axis=1), np.diff(py_m, axis=1)              # (n, m-1) segment vectors
+    sx, sy = np.diff(px_m, axis=1), np.diff(py_m, axis=1)  # (n, m-1) segment vectors
     seg_len = np.hypot(sx, sy)
     rx, ry = x_m[:, None] - px_m[:, :-1], y_m[:, None] - py_m[:, :-1]
     u = np.clip((rx * sx + ry * sy) / np.maximum(seg_len * seg_len, 1e-12), 0.0, 1.0)
@@ -44,7 +44,12 @@ def lookahead_points(px_m: FloatArray, py_m: FloatArray, x_m: FloatArray, y_m: F
 
 
 def tracking_commands(
-    states: AgentStates, batch: TrajectoryBatch, elapsed_s: FloatArray, params: BicycleParams, config: ControllerConfig, dt_s: float,
+    states: AgentStates,
+    batch: TrajectoryBatch,
+    elapsed_s: FloatArray,
+    params: BicycleParams,
+    config: ControllerConfig,
+    dt_s: float,
 ) -> tuple[FloatArray, FloatArray]:
     """Steering and acceleration commands (n,) [rad], [m/s^2] following each agent's planned trajectory.
 
@@ -63,13 +68,23 @@ def tracking_commands(
     return steer, accel
 
 
-def track_one(trajectory: Trajectory, x_m: float, y_m: float, yaw_rad: float, v_mps: float, elapsed_s: float, params: BicycleParams,
-              config: ControllerConfig, dt_s: float) -> tuple[float, float, float]:
+def track_one(
+    trajectory: Trajectory,
+    x_m: float,
+    y_m: float,
+    yaw_rad: float,
+    v_mps: float,
+    elapsed_s: float,
+    params: BicycleParams,
+    config: ControllerConfig,
+    dt_s: float,
+) -> tuple[float, float, float]:
     """One car following ``trajectory`` (``elapsed_s`` after its t = 0) from the pose x, y, yaw at speed v:
     (steering angle [rad], acceleration [m/s^2], the plan's speed at elapsed + dt [m/s]), by the same law as
     ``tracking_commands`` (a batch of one), so a controller outside the simulator commands what it would."""
-    state = AgentStates(x_m=np.array([x_m]), y_m=np.array([y_m]), yaw_rad=np.array([yaw_rad]), v_mps=np.array([v_mps]),
-                        a_mps2=np.zeros(1), steer_rad=np.zeros(1))
+    state = AgentStates(
+        x_m=np.array([x_m]), y_m=np.array([y_m]), yaw_rad=np.array([yaw_rad]), v_mps=np.array([v_mps]), a_mps2=np.zeros(1), steer_rad=np.zeros(1)
+    )
     batch = TrajectoryBatch.stack([trajectory])
     elapsed = np.array([elapsed_s])
     steer, accel = tracking_commands(state, batch, elapsed, params, config, dt_s)

@@ -49,8 +49,9 @@ class BicycleParams:
     def from_vehicle(cls, vehicle: VehicleParams, rear_axle_to_centre_m: float | None = None) -> "BicycleParams":
         """Take the limits of ``vehicle``; the centre sits wheelbase / 2 ahead of the rear axle unless given."""
         lr = 0.5 * vehicle.wheelbase_m if rear_axle_to_centre_m is None else float(rear_axle_to_centre_m)
-        return cls(vehicle.wheelbase_m, lr, vehicle.max_steer_rad, vehicle.max_steer_rate_radps,
-                   vehicle.ax_max_mps2, vehicle.ax_min_mps2, vehicle.v_max_mps)
+        return cls(
+            vehicle.wheelbase_m, lr, vehicle.max_steer_rad, vehicle.max_steer_rate_radps, vehicle.ax_max_mps2, vehicle.ax_min_mps2, vehicle.v_max_mps
+        )
 
 
 @dataclass(frozen=True)

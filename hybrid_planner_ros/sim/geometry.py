@@ -31,8 +31,14 @@ def rectangle_corners(x_m: FloatArray, y_m: FloatArray, yaw_rad: FloatArray, len
 
 
 def separating_axis_overlap(
-    xa_m: FloatArray, ya_m: FloatArray, yawa_rad: FloatArray, xb_m: FloatArray, yb_m: FloatArray, yawb_rad: FloatArray,
-    length_m: float | FloatArray, width_m: float | FloatArray,
+    xa_m: FloatArray,
+    ya_m: FloatArray,
+    yawa_rad: FloatArray,
+    xb_m: FloatArray,
+    yb_m: FloatArray,
+    yawb_rad: FloatArray,
+    length_m: float | FloatArray,
+    width_m: float | FloatArray,
 ) -> FloatArray:
     """min over the four edge normals of o(u) [m], shape (n_pairs,) (see the module docstring).
 
@@ -56,8 +62,14 @@ def separating_axis_overlap(
 
 
 def penetration_depth(
-    xa_m: FloatArray, ya_m: FloatArray, yawa_rad: FloatArray, xb_m: FloatArray, yb_m: FloatArray, yawb_rad: FloatArray,
-    length_m: float | FloatArray, width_m: float | FloatArray,
+    xa_m: FloatArray,
+    ya_m: FloatArray,
+    yawa_rad: FloatArray,
+    xb_m: FloatArray,
+    yb_m: FloatArray,
+    yawb_rad: FloatArray,
+    length_m: float | FloatArray,
+    width_m: float | FloatArray,
 ) -> FloatArray:
     """Penetration depth c >= 0 [m] per pair: max(separating_axis_overlap, 0)."""
     return np.maximum(separating_axis_overlap(xa_m, ya_m, yawa_rad, xb_m, yb_m, yawb_rad, length_m, width_m), 0.0)
@@ -72,8 +84,14 @@ def _point_segment_distance(p: FloatArray, a: FloatArray, b: FloatArray) -> Floa
 
 
 def rectangle_clearance(
-    xa_m: FloatArray, ya_m: FloatArray, yawa_rad: FloatArray, xb_m: FloatArray, yb_m: FloatArray, yawb_rad: FloatArray,
-    length_m: float | FloatArray, width_m: float | FloatArray,
+    xa_m: FloatArray,
+    ya_m: FloatArray,
+    yawa_rad: FloatArray,
+    xb_m: FloatArray,
+    yb_m: FloatArray,
+    yawb_rad: FloatArray,
+    length_m: float | FloatArray,
+    width_m: float | FloatArray,
 ) -> FloatArray:
     """Exact Euclidean distance [m] between the two rectangles per pair, 0 where they intersect.
 

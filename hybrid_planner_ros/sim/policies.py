@@ -30,8 +30,9 @@ class Planner(Protocol):
     @property
     def reference(self) -> Reference: ...
 
-    def plan(self, state: FrenetState, predictions: Predictions | None = None, irp: IRP | None = None, p_vel: float = 1.0,
-             w_strat: float | None = None) -> PlanResult: ...
+    def plan(
+        self, state: FrenetState, predictions: Predictions | None = None, irp: IRP | None = None, p_vel: float = 1.0, w_strat: float | None = None
+    ) -> PlanResult: ...
 
 
 @runtime_checkable
@@ -108,5 +109,17 @@ class ConstantSpeedPolicy:
         d = np.full_like(t, float(observation.d_m[agent_index]))
         x, y = ref.to_cartesian(s, d)
         zeros = np.zeros_like(t)
-        return Trajectory(t_s=t, x_m=x, y_m=y, yaw_rad=np.unwrap(ref.heading(s)), v_mps=s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d),
-                          a_mps2=zeros, s_m=s, s_dot_mps=np.full_like(t, s_dot), s_ddot_mps2=zeros, d_m=d, d_dot_mps=zeros, d_ddot_mps2=zeros)
+        return Trajectory(
+            t_s=t,
+            x_m=x,
+            y_m=y,
+            yaw_rad=np.unwrap(ref.heading(s)),
+            v_mps=s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d),
+            a_mps2=zeros,
+            s_m=s,
+            s_dot_mps=np.full_like(t, s_dot),
+            s_ddot_mps2=zeros,
+            d_m=d,
+            d_dot_mps=zeros,
+            d_ddot_mps2=zeros,
+        )

@@ -47,8 +47,12 @@ class BaselinePolicyFactory:
         config = load_planner_config(Path(self.planner_config_path) if self.planner_config_path else None)
         planner = cached_planner(scenario.track_name, config)
         return [
-            SamplingPolicy(planner, w_strat=self.ego_w_strat if k == self.ego_index else 0.0, p_vel=scenario.p_vel[k],
-                           irp_provider=self.ego_irp_provider if k == self.ego_index else None)
+            SamplingPolicy(
+                planner,
+                w_strat=self.ego_w_strat if k == self.ego_index else 0.0,
+                p_vel=scenario.p_vel[k],
+                irp_provider=self.ego_irp_provider if k == self.ego_index else None,
+            )
             for k in range(scenario.n_agents)
         ]
 
@@ -71,8 +75,12 @@ def _run_one_timed(job) -> tuple[EpisodeResult, float]:
 
 
 def run_timed_episodes(
-    scenarios: Sequence[Scenario], policy_factory: Callable[[Scenario], Sequence[Policy]], config: SimConfig | None = None,
-    workers: int = 2, seed: int = 0, ray_address: str | None = None,
+    scenarios: Sequence[Scenario],
+    policy_factory: Callable[[Scenario], Sequence[Policy]],
+    config: SimConfig | None = None,
+    workers: int = 2,
+    seed: int = 0,
+    ray_address: str | None = None,
 ) -> list[tuple[EpisodeResult, float]]:
     """``run_episodes`` with each episode's own wall time in its worker [ms] (the results are the same)."""
     check_workers(workers)
@@ -82,8 +90,12 @@ def run_timed_episodes(
 
 
 def run_episodes(
-    scenarios: Sequence[Scenario], policy_factory: Callable[[Scenario], Sequence[Policy]], config: SimConfig | None = None,
-    workers: int = 2, seed: int = 0, ray_address: str | None = None,
+    scenarios: Sequence[Scenario],
+    policy_factory: Callable[[Scenario], Sequence[Policy]],
+    config: SimConfig | None = None,
+    workers: int = 2,
+    seed: int = 0,
+    ray_address: str | None = None,
 ) -> list[EpisodeResult]:
     """Run every scenario (in order of the input) over ``workers`` processes (1: in this process) or on the
     Ray cluster at ``ray_address`` (hybrid_planner_ros.batch).

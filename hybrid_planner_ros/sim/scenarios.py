@@ -117,8 +117,13 @@ def find_hairpin(ref: Reference, min_straight_m: float = 150.0, kappa_max_1pm: f
         speed = ref.interp(ref.v_ref_mps, before)
         # the last point at top speed: where v_ref is capped at v_max (Monza) the first one is far up the straight
         braking = float(before[len(speed) - 1 - int(np.argmax(speed[::-1]))])
-        candidate = Hairpin(float(np.mod(end, ref.length_m)), float(np.mod(apex, ref.length_m)), float(np.mod(braking, ref.length_m)),
-                            float(abs(kappa[k])), int(np.sign(kappa[k])) or 1)
+        candidate = Hairpin(
+            float(np.mod(end, ref.length_m)),
+            float(np.mod(apex, ref.length_m)),
+            float(np.mod(braking, ref.length_m)),
+            float(abs(kappa[k])),
+            int(np.sign(kappa[k])) or 1,
+        )
         if best is None or candidate.peak_kappa_1pm > best.peak_kappa_1pm:
             best = candidate
     if best is None:
@@ -142,9 +147,9 @@ class T1Settings:
 
     ego_speed_mps: float = 45.0
     opponent_speed_mps: float = 50.0
-    gap_m: float = 40.0                 # ego centre ahead of the opponent's
-    entry_m: float = 60.0               # opponent's start after the straight's beginning
-    opponent_offset_m: float = 0.0      # opponent's d (0: on the race line)
+    gap_m: float = 40.0  # ego centre ahead of the opponent's
+    entry_m: float = 60.0  # opponent's start after the straight's beginning
+    opponent_offset_m: float = 0.0  # opponent's d (0: on the race line)
     ego_p_vel: float = 0.9
     opponent_p_vel: float = 1.0
     kappa_straight_max_1pm: float = 0.004
@@ -156,10 +161,10 @@ class T5Settings:
     """T5 hairpin defence (units in the names)."""
 
     ego_before_braking_m: float = 25.0  # ego's start before the braking point
-    gap_m: float = 12.0                 # ego centre ahead of the opponent's
-    ego_speed_ratio: float = 1.0        # ego speed = ratio * v_ref at its start
+    gap_m: float = 12.0  # ego centre ahead of the opponent's
+    ego_speed_ratio: float = 1.0  # ego speed = ratio * v_ref at its start
     opponent_speed_advantage_mps: float = 3.0
-    inside_offset_m: float = 2.5        # opponent's offset towards the inside (capped by the track room)
+    inside_offset_m: float = 2.5  # opponent's offset towards the inside (capped by the track room)
     ego_p_vel: float = 1.0
     opponent_p_vel: float = 1.0
     min_straight_m: float = 150.0
@@ -177,7 +182,7 @@ class RandomSettings:
     speed_ratio_max: float = 1.0
     spacing_min_m: float = 15.0
     spacing_max_m: float = 40.0
-    max_offset_m: float = 3.0           # |d| <= this, and inside the track by edge_margin_m
+    max_offset_m: float = 3.0  # |d| <= this, and inside the track by edge_margin_m
     edge_margin_m: float = 0.5
     duration_s: float = 30.0
     seed: int = 0
@@ -226,8 +231,10 @@ def t1_defence(ref: Reference, settings: T1Settings | None = None) -> Scenario:
     if cfg.entry_m + cfg.gap_m >= length:
         raise ValueError(f"{ref.name}: the straight ({length:.0f} m) is shorter than entry + gap")
     s_opp = start + cfg.entry_m
-    states = (_state(s_opp + cfg.gap_m, cfg.ego_speed_mps, 0.0, ref.length_m),
-              _state(s_opp, cfg.opponent_speed_mps, cfg.opponent_offset_m, ref.length_m))
+    states = (
+        _state(s_opp + cfg.gap_m, cfg.ego_speed_mps, 0.0, ref.length_m),
+        _state(s_opp, cfg.opponent_speed_mps, cfg.opponent_offset_m, ref.length_m),
+    )
     return Scenario("t1_defence", ref.spec or ref.name, ("ego", "opponent_1"), states, cfg.duration_s, (cfg.ego_p_vel, cfg.opponent_p_vel))
 
 
@@ -282,6 +289,15 @@ def randomized_scenarios(ref: Reference, vehicle: VehicleParams, settings: Rando
             d = low + unit[slot] * (high - low) if high > low else 0.5 * (low + high)
             v = ratio[slot] * float(ref.interp(ref.v_ref_mps, np.array([s]))[0])
             states.append(_state(s, v, d, ref.length_m))
-        scenarios.append(Scenario(f"random_{episode:03d}", ref.spec or ref.name, ids, tuple(states), cfg.duration_s,
-                                  (RANDOM_P_VEL,) * n_agents, seed=int(rng.integers(0, 2**31 - 1))))
+        scenarios.append(
+            Scenario(
+                f"random_{episode:03d}",
+                ref.spec or ref.name,
+                ids,
+                tuple(states),
+                cfg.duration_s,
+                (RANDOM_P_VEL,) * n_agents,
+                seed=int(rng.integers(0, 2**31 - 1)),
+            )
+        )
     return scenarios

@@ -70,8 +70,12 @@ def initial_agent_states(ref: Reference, scenario: Scenario, wheelbase_m: float)
     along = s_dot * (1.0 - kappa * d)
     x, y = ref.to_cartesian(s, d)
     return AgentStates(
-        x_m=x, y_m=y, yaw_rad=wrap_angle(ref.heading(s) + np.arctan2(d_dot, along)), v_mps=np.hypot(along, d_dot),
-        a_mps2=np.array([st.s_ddot_mps2 for st in scenario.initial_states]), steer_rad=np.arctan(wheelbase_m * kappa),
+        x_m=x,
+        y_m=y,
+        yaw_rad=wrap_angle(ref.heading(s) + np.arctan2(d_dot, along)),
+        v_mps=np.hypot(along, d_dot),
+        a_mps2=np.array([st.s_ddot_mps2 for st in scenario.initial_states]),
+        steer_rad=np.arctan(wheelbase_m * kappa),
     )
 
 
@@ -104,8 +108,9 @@ class EpisodeResult:
 class Simulator:
     """Mutable state of one running episode; build, then ``run()`` (or ``step()`` repeatedly)."""
 
-    def __init__(self, ref: Reference, vehicle: VehicleParams, scenario: Scenario, policies: Sequence[Policy],
-                 config: SimConfig | None = None, seed: int = 0) -> None:
+    def __init__(
+        self, ref: Reference, vehicle: VehicleParams, scenario: Scenario, policies: Sequence[Policy], config: SimConfig | None = None, seed: int = 0
+    ) -> None:
         self.config = config if config is not None else SimConfig()
         n = scenario.n_agents
         if len(policies) != n:
@@ -127,8 +132,14 @@ class Simulator:
         self.states = initial_agent_states(ref, scenario, vehicle.wheelbase_m)
         self.s_m = np.array([st.s_m for st in scenario.initial_states])
         self.d_m = np.array([st.d_m for st in scenario.initial_states])
-        self._plan_frenet = np.array([[st.s_dot_mps for st in scenario.initial_states], [st.s_ddot_mps2 for st in scenario.initial_states],
-                                      [st.d_dot_mps for st in scenario.initial_states], [st.d_ddot_mps2 for st in scenario.initial_states]])
+        self._plan_frenet = np.array(
+            [
+                [st.s_dot_mps for st in scenario.initial_states],
+                [st.s_ddot_mps2 for st in scenario.initial_states],
+                [st.d_dot_mps for st in scenario.initial_states],
+                [st.d_ddot_mps2 for st in scenario.initial_states],
+            ]
+        )
         self._frenet_from_plan = np.ones(n, dtype=bool)  # derivatives above valid (scenario or IDEAL plan)
         self.progress_m = np.zeros(n)
         self._start_offset_m = wrap_gap(self.s_m - self.s_m[self.config.ego_index], ref.length_m)
@@ -165,8 +176,7 @@ class Simulator:
         st = self.states
         course = st.yaw_rad + slip_angle(st.steer_rad, self.params) if self.config.tracking is TrackingMode.KINEMATIC else st.yaw_rad
         derived = frenet_derivatives(self.ref, self.s_m, self.d_m, course, st.v_mps, st.a_mps2)
-        if (self.config.tracking is TrackingMode.KINEMATIC and self.config.start_acceleration is StartAcceleration.PLANNED
-                and self._batch is not None):
+        if self.config.tracking is TrackingMode.KINEMATIC and self.config.start_acceleration is StartAcceleration.PLANNED and self._batch is not None:
             planned = self._batch.sample_frenet(self.time_s - self._plan_time_s)
             has = self._batch.has_frenet
             derived[1] = np.where(has, np.nan_to_num(planned[2]), derived[1])
@@ -181,9 +191,25 @@ class Simulator:
         prediction = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, self.config.prediction, d_dot) if predict else None
         theirs = self.config.opponents_prediction
         opponents = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, theirs, d_dot) if predict and theirs is not None else None
-        return Observation(self.time_s, self.scenario.agent_ids, self.s_m.copy(), s_dot, s_ddot, self.d_m.copy(), d_dot, d_ddot,
-                           st.x_m.copy(), st.y_m.copy(), st.yaw_rad.copy(), st.v_mps.copy(), st.a_mps2.copy(), self.progress_m.copy(), prediction,
-                           opponents, self.config.ego_index)
+        return Observation(
+            self.time_s,
+            self.scenario.agent_ids,
+            self.s_m.copy(),
+            s_dot,
+            s_ddot,
+            self.d_m.copy(),
+            d_dot,
+            d_ddot,
+            st.x_m.copy(),
+            st.y_m.copy(),
+            st.yaw_rad.copy(),
+            st.v_mps.copy(),
+            st.a_mps2.copy(),
+            self.progress_m.copy(),
+            prediction,
+            opponents,
+            self.config.ego_index,
+        )
 
     def _replan(self, due: NDArray[np.bool_]) -> None:
         obs = self.observation()
@@ -192,8 +218,16 @@ class Simulator:
             result = self.policies[i](int(i), obs)
             if isinstance(result, PlanResult):
                 self.fallbacks[i] += int(result.fallback)
-                trajectory = Trajectory.from_plan(result, obs.frenet_state(int(i)), float(st.x_m[i]), float(st.y_m[i]), float(st.yaw_rad[i]),
-                                                  float(st.v_mps[i]), float(st.a_mps2[i]), self.ref.length_m)
+                trajectory = Trajectory.from_plan(
+                    result,
+                    obs.frenet_state(int(i)),
+                    float(st.x_m[i]),
+                    float(st.y_m[i]),
+                    float(st.yaw_rad[i]),
+                    float(st.v_mps[i]),
+                    float(st.a_mps2[i]),
+                    self.ref.length_m,
+                )
             elif isinstance(result, Trajectory):
                 trajectory = result
             else:
@@ -270,7 +304,8 @@ class Simulator:
             dpsi = wrap_angle(self.states.yaw_rad - heading)
             outwards = off & (((d >= left) & (dpsi > 0.0)) | ((d <= -right) & (dpsi < 0.0)))
             self.states = self.states.with_values(
-                x_m=np.where(off, x, self.states.x_m), y_m=np.where(off, y, self.states.y_m),
+                x_m=np.where(off, x, self.states.x_m),
+                y_m=np.where(off, y, self.states.y_m),
                 yaw_rad=np.where(outwards, heading, self.states.yaw_rad),
                 v_mps=np.where(off, self.states.v_mps * self.config.offtrack_speed_factor, self.states.v_mps),
             )
@@ -328,17 +363,30 @@ class Simulator:
             gap_prev = float(wrap_gap(np.array(s_prev[k] - s_prev[ego]), length))
             offset = float(self.d_m[k] - self.d_m[ego])
             offset_prev = float(d_prev[k] - d_prev[ego])
-            self.contacts.append(ContactEvent(
-                t_s=float((self.step_count + 1) * dt), other_index=int(k),
-                ego_s_m=float(self.s_m[ego]), ego_d_m=float(self.d_m[ego]), ego_v_mps=float(st.v_mps[ego]),
-                ego_yaw_rel_rad=float(yaw_rel[ego]), ego_d_change_m=float(self.d_m[ego] - d_back[ego]),
-                other_s_m=float(self.s_m[k]), other_d_m=float(self.d_m[k]), other_v_mps=float(st.v_mps[k]),
-                other_yaw_rel_rad=float(yaw_rel[k]), other_d_change_m=float(self.d_m[k] - d_back[k]),
-                ego_x_m=float(st.x_m[ego]), ego_y_m=float(st.y_m[ego]), gap_m=gap, lateral_offset_m=offset,
-                closing_s_mps=-float(np.sign(gap)) * float(wrap_gap(np.array(gap - gap_prev), length)) / dt,
-                closing_d_mps=-float(np.sign(offset)) * (offset - offset_prev) / dt,
-                overlap_m=float(depth), lookback_s=float(lookback_s),
-            ))
+            self.contacts.append(
+                ContactEvent(
+                    t_s=float((self.step_count + 1) * dt),
+                    other_index=int(k),
+                    ego_s_m=float(self.s_m[ego]),
+                    ego_d_m=float(self.d_m[ego]),
+                    ego_v_mps=float(st.v_mps[ego]),
+                    ego_yaw_rel_rad=float(yaw_rel[ego]),
+                    ego_d_change_m=float(self.d_m[ego] - d_back[ego]),
+                    other_s_m=float(self.s_m[k]),
+                    other_d_m=float(self.d_m[k]),
+                    other_v_mps=float(st.v_mps[k]),
+                    other_yaw_rel_rad=float(yaw_rel[k]),
+                    other_d_change_m=float(self.d_m[k] - d_back[k]),
+                    ego_x_m=float(st.x_m[ego]),
+                    ego_y_m=float(st.y_m[ego]),
+                    gap_m=gap,
+                    lateral_offset_m=offset,
+                    closing_s_mps=-float(np.sign(gap)) * float(wrap_gap(np.array(gap - gap_prev), length)) / dt,
+                    closing_d_mps=-float(np.sign(offset)) * (offset - offset_prev) / dt,
+                    overlap_m=float(depth),
+                    lookback_s=float(lookback_s),
+                )
+            )
 
     def _update_gaps(self, overlap: FloatArray) -> None:
         i, j = self._pairs
@@ -358,8 +406,9 @@ class Simulator:
 
     def _record(self) -> None:
         st = self.states
-        self._log.append((self.time_s, st.x_m.copy(), st.y_m.copy(), st.yaw_rad.copy(), st.v_mps.copy(), self.s_m.copy(), self.d_m.copy(),
-                          self.progress_m.copy()))
+        self._log.append(
+            (self.time_s, st.x_m.copy(), st.y_m.copy(), st.yaw_rad.copy(), st.v_mps.copy(), self.s_m.copy(), self.d_m.copy(), self.progress_m.copy())
+        )
 
     # -- episode --------------------------------------------------------------------------------------
     def total_positions_m(self) -> FloatArray:
@@ -371,12 +420,21 @@ class Simulator:
         start_rank = int(ranks(self._start_offset_m)[ego])
         end_rank = int(ranks(self.total_positions_m())[ego])
         return EpisodeMetrics(
-            ego_index=ego, ego_collision_events=int(self.ego_collision_events), ego_collided=self.ego_collision_events > 0,
-            collision_events=tuple(int(v) for v in self.collision_events), delta_position=start_rank - end_rank,
-            start_rank=start_rank, end_rank=end_rank, progress_m=tuple(round(float(v), 6) for v in self.progress_m),
-            min_centre_distance_m=float(self.min_centre_distance_m), min_clearance_m=float(self.min_clearance_m),
-            max_penetration_m=float(self.max_penetration_m), offtrack_events=tuple(int(v) for v in self.offtrack_events),
-            planner_fallbacks=tuple(int(v) for v in self.fallbacks), duration_s=float(self.time_s), steps=int(self.step_count),
+            ego_index=ego,
+            ego_collision_events=int(self.ego_collision_events),
+            ego_collided=self.ego_collision_events > 0,
+            collision_events=tuple(int(v) for v in self.collision_events),
+            delta_position=start_rank - end_rank,
+            start_rank=start_rank,
+            end_rank=end_rank,
+            progress_m=tuple(round(float(v), 6) for v in self.progress_m),
+            min_centre_distance_m=float(self.min_centre_distance_m),
+            min_clearance_m=float(self.min_clearance_m),
+            max_penetration_m=float(self.max_penetration_m),
+            offtrack_events=tuple(int(v) for v in self.offtrack_events),
+            planner_fallbacks=tuple(int(v) for v in self.fallbacks),
+            duration_s=float(self.time_s),
+            steps=int(self.step_count),
         )
 
     def run(self) -> EpisodeResult:

@@ -64,19 +64,25 @@ class Trajectory:
         return int(self.t_s.size)
 
     @classmethod
-    def from_plan(cls, plan: PlanResult, start: FrenetState, x_m: float, y_m: float, yaw_rad: float, v_mps: float,
-                  a_mps2: float, lap_length_m: float) -> "Trajectory":
+    def from_plan(
+        cls, plan: PlanResult, start: FrenetState, x_m: float, y_m: float, yaw_rad: float, v_mps: float, a_mps2: float, lap_length_m: float
+    ) -> "Trajectory":
         """The plan with the planning-time state (Frenet ``start`` and map pose) prepended at t = 0."""
         s = np.concatenate([[start.s_m], plan.s_m])
         s = start.s_m + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s), lap_length_m))])
         yaw = np.unwrap(np.concatenate([[yaw_rad], plan.yaw_rad]))
         return cls(
-            t_s=np.concatenate([[0.0], plan.t_s]), x_m=np.concatenate([[x_m], plan.x_m]),
-            y_m=np.concatenate([[y_m], plan.y_m]), yaw_rad=yaw,
-            v_mps=np.concatenate([[v_mps], plan.v_mps]), a_mps2=np.concatenate([[a_mps2], plan.ax_mps2]),
-            s_m=s, s_dot_mps=np.concatenate([[start.s_dot_mps], plan.s_dot_mps]),
+            t_s=np.concatenate([[0.0], plan.t_s]),
+            x_m=np.concatenate([[x_m], plan.x_m]),
+            y_m=np.concatenate([[y_m], plan.y_m]),
+            yaw_rad=yaw,
+            v_mps=np.concatenate([[v_mps], plan.v_mps]),
+            a_mps2=np.concatenate([[a_mps2], plan.ax_mps2]),
+            s_m=s,
+            s_dot_mps=np.concatenate([[start.s_dot_mps], plan.s_dot_mps]),
             s_ddot_mps2=np.concatenate([[start.s_ddot_mps2], plan.s_ddot_mps2]),
-            d_m=np.concatenate([[start.d_m], plan.d_m]), d_dot_mps=np.concatenate([[start.d_dot_mps], plan.d_dot_mps]),
+            d_m=np.concatenate([[start.d_m], plan.d_m]),
+            d_dot_mps=np.concatenate([[start.d_dot_mps], plan.d_dot_mps]),
             d_ddot_mps2=np.concatenate([[start.d_ddot_mps2], plan.d_ddot_mps2]),
         )
 
@@ -85,8 +91,11 @@ class Trajectory:
         """The plan's map arrays with the planning-time pose prepended at t = 0 (no Frenet arrays): what a
         controller that sees only the car's pose follows."""
         return cls(
-            t_s=np.concatenate([[0.0], plan.t_s]), x_m=np.concatenate([[x_m], plan.x_m]), y_m=np.concatenate([[y_m], plan.y_m]),
-            yaw_rad=np.unwrap(np.concatenate([[yaw_rad], plan.yaw_rad])), v_mps=np.concatenate([[v_mps], plan.v_mps]),
+            t_s=np.concatenate([[0.0], plan.t_s]),
+            x_m=np.concatenate([[x_m], plan.x_m]),
+            y_m=np.concatenate([[y_m], plan.y_m]),
+            yaw_rad=np.unwrap(np.concatenate([[yaw_rad], plan.yaw_rad])),
+            v_mps=np.concatenate([[v_mps], plan.v_mps]),
             a_mps2=np.concatenate([[a_mps2], plan.ax_mps2]),
         )
 

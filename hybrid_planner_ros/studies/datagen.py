@@ -51,8 +51,18 @@ from hybrid_planner_ros.game.irp import THETA_LOW, THETA_RANGE, Theta, load_irp_
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.game.providers import FixedThetaIRP
 from hybrid_planner_ros.planning.config import load_planner_config
-from hybrid_planner_ros.sim import (CollisionMode, RandomSettings, SamplingPolicy, Simulator, cached_planner, cached_reference, cached_vehicle,
-                                    episode_seeds, load_sim_config, randomized_scenarios)
+from hybrid_planner_ros.sim import (
+    CollisionMode,
+    RandomSettings,
+    SamplingPolicy,
+    Simulator,
+    cached_planner,
+    cached_reference,
+    cached_vehicle,
+    episode_seeds,
+    load_sim_config,
+    randomized_scenarios,
+)
 
 # The manifest's format id, as first written (when this module lived in game/): kept so old manifests match.
 MANIFEST_FORMAT = "hybrid_planner_ros.game.datagen"
@@ -106,8 +116,10 @@ class DatagenSettings:
         if not (np.isfinite(self.w_strat) and self.w_strat >= 0.0):
             raise ValueError(f"DatagenSettings.w_strat must be >= 0, got {self.w_strat}")
         if self.warmup_s + self.horizon_s > self.duration_s + 1e-9:
-            raise ValueError(f"duration_s ({self.duration_s}) must be at least warmup_s + horizon_s "
-                             f"({self.warmup_s} + {self.horizon_s}) to give one row per episode")
+            raise ValueError(
+                f"duration_s ({self.duration_s}) must be at least warmup_s + horizon_s "
+                f"({self.warmup_s} + {self.horizon_s}) to give one row per episode"
+            )
 
     @property
     def n_shards(self) -> int:
@@ -168,13 +180,21 @@ def _episode_inputs(settings: DatagenSettings):
     if cached is None:
         ref, vehicle = cached_reference(settings.track), cached_vehicle()
         scenario_seed = settings.seed if settings.scenario_seed is None else settings.scenario_seed
-        scenarios = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=settings.episodes, n_opponents=N_AGENTS - 1,
-                                                                      duration_s=settings.duration_s, seed=scenario_seed))
+        scenarios = randomized_scenarios(
+            ref, vehicle, RandomSettings(n_episodes=settings.episodes, n_opponents=N_AGENTS - 1, duration_s=settings.duration_s, seed=scenario_seed)
+        )
         planner = cached_planner(settings.track, load_planner_config(Path(settings.planner_config) if settings.planner_config else None))
         sim = load_sim_config(settings.sim_config)
         sim = replace(sim, collision_mode=CollisionMode.DATA_GENERATION, record_log=True)
-        cached = (ref, vehicle, scenarios, theta_chain(settings.episodes, settings.seed), episode_seeds(settings.episodes, settings.seed),
-                  planner, sim)
+        cached = (
+            ref,
+            vehicle,
+            scenarios,
+            theta_chain(settings.episodes, settings.seed),
+            episode_seeds(settings.episodes, settings.seed),
+            planner,
+            sim,
+        )
         _INPUTS.clear()
         _INPUTS[key] = cached
     return cached
@@ -201,9 +221,15 @@ def simulate_episode(settings: DatagenSettings, episode: int) -> EpisodeRows:
         raise ValueError(f"episode {episode} out of range for {settings.episodes} episodes")
     ref, vehicle, scenarios, chain, seeds, planner, sim = _episode_inputs(settings)
     scenario, thetas = scenarios[episode], chain[episode]
-    policies = [SamplingPolicy(planner, w_strat=settings.w_strat, p_vel=float(thetas[a, 0]),
-                               irp_provider=FixedThetaIRP(ref, Theta.from_array(thetas[a], clip=True), load_irp_config()))
-                for a in range(scenario.n_agents)]
+    policies = [
+        SamplingPolicy(
+            planner,
+            w_strat=settings.w_strat,
+            p_vel=float(thetas[a, 0]),
+            irp_provider=FixedThetaIRP(ref, Theta.from_array(thetas[a], clip=True), load_irp_config()),
+        )
+        for a in range(scenario.n_agents)
+    ]
     result = Simulator(ref, vehicle, scenario, policies, sim, seeds[episode]).run()
     log = result.log
     assert log is not None
@@ -214,9 +240,17 @@ def simulate_episode(settings: DatagenSettings, episode: int) -> EpisodeRows:
         raise RuntimeError(f"episode {episode}: log of {log.t_s.size} steps is shorter than the last sample")
     psi = wrap_angle(log.yaw_rad[start] - ref.heading(log.s_m[start]))
     progress = log.progress_m[end] - log.progress_m[start]
-    rows = make_rows(ref, log.s_m[start], log.d_m[start], np.maximum(log.v_mps[start], 0.0), psi,
-                     np.broadcast_to(thetas, (start.size, N_AGENTS, N_THETA)), progress, settings.lookahead_m,
-                     np.full(start.size, episode, dtype=np.int64))
+    rows = make_rows(
+        ref,
+        log.s_m[start],
+        log.d_m[start],
+        np.maximum(log.v_mps[start], 0.0),
+        psi,
+        np.broadcast_to(thetas, (start.size, N_AGENTS, N_THETA)),
+        progress,
+        settings.lookahead_m,
+        np.full(start.size, episode, dtype=np.int64),
+    )
     m = result.metrics
     return EpisodeRows(episode, rows, int(sum(m.collision_events)) // 2, int(sum(m.offtrack_events)), int(sum(m.planner_fallbacks)))
 
@@ -242,9 +276,12 @@ def shard_is_valid(path: Path, settings: DatagenSettings, shard: int) -> bool:
     except (OSError, ValueError):
         return False
     expected = set(settings.shard_episodes(shard))
-    return (data.track == settings.track and abs(data.lookahead_m - settings.lookahead_m) < 1e-9
-            and set(np.unique(data.rows["episode"]).tolist()) == expected
-            and len(data) == len(expected) * settings.sample_times_s().size)
+    return (
+        data.track == settings.track
+        and abs(data.lookahead_m - settings.lookahead_m) < 1e-9
+        and set(np.unique(data.rows["episode"]).tolist()) == expected
+        and len(data) == len(expected) * settings.sample_times_s().size
+    )
 
 
 def effective_configs(settings: DatagenSettings) -> dict:
@@ -267,19 +304,32 @@ def _check_manifest(out_dir: Path, settings: DatagenSettings) -> dict | None:
         raise ValueError(f"{file}: not a readable dataset manifest ({err}); remove it or use another --out") from None
     if old != settings.to_dict():
         diff = sorted(k for k in set(old) | set(settings.to_dict()) if old.get(k) != settings.to_dict().get(k))
-        raise ValueError(f"{out_dir} holds a dataset made with other settings ({', '.join(diff)} differ); "
-                         f"use another --out or the same settings to resume")
+        raise ValueError(
+            f"{out_dir} holds a dataset made with other settings ({', '.join(diff)} differ); use another --out or the same settings to resume"
+        )
     old_configs, configs = manifest.get("effective_configs"), effective_configs(settings)
     if old_configs is not None and old_configs != configs:
-        diff = sorted(f"{part}.{k}" for part in ("planner", "sim") for k in set(old_configs[part]) | set(configs[part])
-                      if old_configs[part].get(k) != configs[part].get(k))
-        raise ValueError(f"{out_dir} holds a dataset made with other planner/simulator settings ({', '.join(diff)} differ); "
-                         f"use another --out or restore those settings to resume")
+        diff = sorted(
+            f"{part}.{k}"
+            for part in ("planner", "sim")
+            for k in set(old_configs[part]) | set(configs[part])
+            if old_configs[part].get(k) != configs[part].get(k)
+        )
+        raise ValueError(
+            f"{out_dir} holds a dataset made with other planner/simulator settings ({', '.join(diff)} differ); "
+            f"use another --out or restore those settings to resume"
+        )
     return manifest
 
 
-def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, ray_address: str | None = None,
-             progress: bool = True, log: Callable[[str], None] | None = None) -> dict:
+def generate(
+    settings: DatagenSettings,
+    out_dir: str | Path,
+    workers: int = 2,
+    ray_address: str | None = None,
+    progress: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> dict:
     """Generate (or resume) the dataset of ``settings`` into ``out_dir`` (module doc); returns the manifest.
 
     workers: local processes (1: this process); ray_address: run the episodes on that Ray cluster instead;
@@ -295,13 +345,19 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
     tracker = Progress(settings.episodes, episodes_done, "hybrid-train data:", progress, out / PROGRESS_LOG)
     say = log or (lambda msg: None)
     backend = backend_text(workers, ray_address)
-    tracker.log(f"start: {settings.episodes} episodes in {settings.n_shards} shards, {len(done_shards)} shard(s) valid already "
-                f"({episodes_done} episodes), {len(todo)} to run on {backend}")
+    tracker.log(
+        f"start: {settings.episodes} episodes in {settings.n_shards} shards, {len(done_shards)} shard(s) valid already "
+        f"({episodes_done} episodes), {len(todo)} to run on {backend}"
+    )
     say(f"{len(done_shards)} of {settings.n_shards} shards exist and are valid; running {len(todo)} on {backend}")
     manifest = {
-        "format": MANIFEST_FORMAT, "version": 1, "settings": settings.to_dict(), "status": "running",
+        "format": MANIFEST_FORMAT,
+        "version": 1,
+        "settings": settings.to_dict(),
+        "status": "running",
         "scenario_seed": settings.seed if settings.scenario_seed is None else settings.scenario_seed,
-        "sample_times_s": settings.sample_times_s().tolist(), "n_shards": settings.n_shards,
+        "sample_times_s": settings.sample_times_s().tolist(),
+        "n_shards": settings.n_shards,
         "effective_configs": effective_configs(settings),
         "runs": list(previous.get("runs", [])) if previous else [],
     }
@@ -323,12 +379,24 @@ def generate(settings: DatagenSettings, out_dir: str | Path, workers: int = 2, r
     wall = time.perf_counter() - start
     shards = [shard_path(out, k) for k in range(settings.n_shards)]
     rows = sum(len(GameDataset.load(p)) for p in shards)
-    run = {"started": time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(time.time() - wall)), "wall_time_s": round(wall, 2),
-           "episodes_run": len(jobs), "backend": backend, **summary,
-           "episodes_per_min": round(60.0 * len(jobs) / wall, 2) if jobs and wall > 0 else None}
-    manifest.update({"status": "complete", "rows": rows, "episodes": settings.episodes,
-                     "shards": [p.name for p in shards], "runs": manifest["runs"] + [run],
-                     "wall_time_s_total": round(sum(r["wall_time_s"] for r in manifest["runs"] + [run]), 2)})
+    run = {
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(time.time() - wall)),
+        "wall_time_s": round(wall, 2),
+        "episodes_run": len(jobs),
+        "backend": backend,
+        **summary,
+        "episodes_per_min": round(60.0 * len(jobs) / wall, 2) if jobs and wall > 0 else None,
+    }
+    manifest.update(
+        {
+            "status": "complete",
+            "rows": rows,
+            "episodes": settings.episodes,
+            "shards": [p.name for p in shards],
+            "runs": manifest["runs"] + [run],
+            "wall_time_s_total": round(sum(r["wall_time_s"] for r in manifest["runs"] + [run]), 2),
+        }
+    )
     write_json_atomic(out / MANIFEST, manifest, indent=2, sort_keys=True)
     tracker.log(f"done: {rows} rows, this run {wall:.1f} s for {len(jobs)} episodes")
     return manifest
@@ -344,4 +412,3 @@ def _write_shard(out: Path, settings: DatagenSettings, shard: int, items: dict[i
     data.save(tmp)
     os.replace(tmp, final)
     return final
-

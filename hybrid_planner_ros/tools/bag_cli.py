@@ -1,10 +1,10 @@
 """hybrid-bag: look into, export, plot and repair recorded races.
 
-  hybrid-bag info BAG                 topics, types, counts, duration, rates
-  hybrid-bag export BAG OUT_DIR       one CSV per topic (flattened fields)
-  hybrid-bag plot BAG OUT.png         driven paths with the race line, bounds and IRP
-  hybrid-bag repair BAG_OR_MCAP OUT   rewrite a killed recording (no summary/metadata) as a finished bag
-  hybrid-bag replan BAG               replan the recorded race with fresh nodes; compare with the recorded plans
+hybrid-bag info BAG                 topics, types, counts, duration, rates
+hybrid-bag export BAG OUT_DIR       one CSV per topic (flattened fields)
+hybrid-bag plot BAG OUT.png         driven paths with the race line, bounds and IRP
+hybrid-bag repair BAG_OR_MCAP OUT   rewrite a killed recording (no summary/metadata) as a finished bag
+hybrid-bag replan BAG               replan the recorded race with fresh nodes; compare with the recorded plans
 """
 
 from __future__ import annotations
@@ -32,8 +32,13 @@ def bag_info(path: str | Path) -> dict:
                 "count": conn.msgcount,
                 "rate_hz": round(conn.msgcount / duration_s, 3) if duration_s > 0 else None,
             }
-        return {"path": str(path), "messages": reader.message_count, "duration_s": round(duration_s, 3),
-                "start_ns": reader.start_time if reader.message_count else None, "topics": topics}
+        return {
+            "path": str(path),
+            "messages": reader.message_count,
+            "duration_s": round(duration_s, 3),
+            "start_ns": reader.start_time if reader.message_count else None,
+            "topics": topics,
+        }
     finally:
         reader.close()
 
@@ -102,8 +107,15 @@ def _state_row(timestamp_ns: int, msg) -> tuple:
     """(stamp [s], receive time [s], x, y [m], v [m/s], s, d [m]) of a VehicleState; s and d NaN unless it
     carries its exact Frenet state."""
     exact = bool(msg.frenet_valid)
-    return (_stamp_s(msg), timestamp_ns * 1e-9, msg.pose.position.x, msg.pose.position.y,
-            msg.v, msg.s if exact else np.nan, msg.d if exact else np.nan)
+    return (
+        _stamp_s(msg),
+        timestamp_ns * 1e-9,
+        msg.pose.position.x,
+        msg.pose.position.y,
+        msg.v,
+        msg.s if exact else np.nan,
+        msg.d if exact else np.nan,
+    )
 
 
 def race_paths(path: str | Path) -> dict:
@@ -166,14 +178,20 @@ def plot_race(path: str | Path, out_png: str | Path, title: str | None = None, t
     if data["irps"]:
         ax.plot([], [], color="tab:green", alpha=0.5, lw=2, label="IRP (every ~10th)")
     for agent, samples in sorted(data["paths"].items()):
-        line, = ax.plot(samples[:, 1], samples[:, 2], lw=2, label=agent)
+        (line,) = ax.plot(samples[:, 1], samples[:, 2], lw=2, label=agent)
         t0 = samples[0, 0]
         marks = np.searchsorted(samples[:, 0], np.arange(t0, samples[-1, 0] + 1e-9, time_marks_s))
         marks = marks[marks < len(samples)]
         ax.scatter(samples[marks, 1], samples[marks, 2], color=line.get_color(), s=18, zorder=3)
         for k in marks:
-            ax.annotate(f"{samples[k, 0] - t0:.0f}", (samples[k, 1], samples[k, 2]), fontsize=7, color=line.get_color(),
-                        xytext=(3, 3), textcoords="offset points")
+            ax.annotate(
+                f"{samples[k, 0] - t0:.0f}",
+                (samples[k, 1], samples[k, 2]),
+                fontsize=7,
+                color=line.get_color(),
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
     pad = 30.0
     ax.set_xlim(all_xy[:, 0].min() - pad, all_xy[:, 0].max() + pad)
     ax.set_ylim(all_xy[:, 1].min() - pad, all_xy[:, 1].max() + pad)
@@ -297,8 +315,7 @@ def race_settings(bag: Path, settings: str | None, model: str | None) -> tuple[d
         from hybrid_planner_ros.paths import default_model_path
 
         # a race recorded on another machine or checkout: its absolute model path is not here
-        print(f"hybrid-bag: the race's model {irp['model_file']} is not here; using {default_model_path()} "
-              f"(pass --model to choose)", file=sys.stderr)
+        print(f"hybrid-bag: the race's model {irp['model_file']} is not here; using {default_model_path()} (pass --model to choose)", file=sys.stderr)
         irp["model_file"] = str(default_model_path())
     return planner, irp
 
@@ -337,9 +354,19 @@ def main(argv: list[str] | None = None) -> int:
             print(plot_race(args.bag, args.out_png))
         elif args.command == "repair":
             repaired = repair_mcap(args.source, args.output)
-            print(json.dumps({"source": str(repaired.source), "output": str(repaired.output), "messages": repaired.messages,
-                              "topics": repaired.topics, "stopped_early": repaired.stopped_early, "skipped_topics": repaired.skipped_topics},
-                             indent=2))
+            print(
+                json.dumps(
+                    {
+                        "source": str(repaired.source),
+                        "output": str(repaired.output),
+                        "messages": repaired.messages,
+                        "topics": repaired.topics,
+                        "stopped_early": repaired.stopped_early,
+                        "skipped_topics": repaired.skipped_topics,
+                    },
+                    indent=2,
+                )
+            )
             if repaired.skipped_topics:
                 print(f"hybrid-bag: warning: topics not recovered: {repaired.skipped_topics}", file=sys.stderr)
         elif args.command == "replan":

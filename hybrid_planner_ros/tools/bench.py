@@ -77,8 +77,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=10.0, help="sim, graph: episode length [s]")
     parser.add_argument("--workers", type=int, default=1, help="sim: parallel processes")
     parser.add_argument("--ray", metavar="ADDRESS", default=None, help="sim: run the episodes on the Ray cluster at ADDRESS instead")
-    parser.add_argument("--irp-backend", choices=("compiled", "numpy", "torch"), default=None,
-                        help="irp: the ascent's backend (default: config/irp_inference.yaml's ascent.backend)")
+    parser.add_argument(
+        "--irp-backend",
+        choices=("compiled", "numpy", "torch"),
+        default=None,
+        help="irp: the ascent's backend (default: config/irp_inference.yaml's ascent.backend)",
+    )
     args = parser.parse_args(argv)
     if args.repeat < 1 or args.warmup < 0:
         parser.error("--repeat must be >= 1 and --warmup >= 0")

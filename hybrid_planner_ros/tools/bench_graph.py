@@ -27,16 +27,39 @@ def bench_graph(args: argparse.Namespace) -> dict:
     with tempfile.TemporaryDirectory() as out:
         domain = str(100 + os.getpid() % 100)
         start = time.time()
-        result = subprocess.run([str(exe), "--duration", str(duration), "--no-record", "--out", out, "--domain-id", domain,
-                                 "--seed", str(getattr(args, "seed", 0) or 0), "--track", getattr(args, "track", "YasMarina")],
-                                capture_output=True, text=True, timeout=duration * 10 + 300)
+        result = subprocess.run(
+            [
+                str(exe),
+                "--duration",
+                str(duration),
+                "--no-record",
+                "--out",
+                out,
+                "--domain-id",
+                domain,
+                "--seed",
+                str(getattr(args, "seed", 0) or 0),
+                "--track",
+                getattr(args, "track", "YasMarina"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=duration * 10 + 300,
+        )
         total = time.time() - start
         if result.returncode != 0:
             raise RuntimeError(f"hybrid-race failed: {result.stderr.strip()[-500:]}")
         summary = json.loads(next(Path(out).glob("race_*/summary.json")).read_text())
     episode_wall = float(summary["wall_s"])
-    return {"name": "graph", "duration_s": duration, "startup_s": round(summary["first_step_unix_s"] - start, 2),
-            "episode_wall_s": episode_wall, "sim_s_per_wall_s": round(duration / episode_wall, 3), "total_wall_s": round(total, 1),
-            "trajectory_timeouts": summary["trajectory_timeouts"], "step_wall_ms": summary.get("step_wall_ms"),
-            "planner": summary["race"]["guidance"],
-            "scenario": summary["scenario"]}
+    return {
+        "name": "graph",
+        "duration_s": duration,
+        "startup_s": round(summary["first_step_unix_s"] - start, 2),
+        "episode_wall_s": episode_wall,
+        "sim_s_per_wall_s": round(duration / episode_wall, 3),
+        "total_wall_s": round(total, 1),
+        "trajectory_timeouts": summary["trajectory_timeouts"],
+        "step_wall_ms": summary.get("step_wall_ms"),
+        "planner": summary["race"]["guidance"],
+        "scenario": summary["scenario"],
+    }

@@ -28,7 +28,16 @@ def bench_irp(args: argparse.Namespace) -> dict:
 
     from hybrid_planner_ros.game import compiled
     from hybrid_planner_ros.game import (
-        AgentState, FeatureLayout, GameModel, Normaliser, Theta, load_ascent_config, numpy_potential, solve, synthetic_dataset)
+        AgentState,
+        FeatureLayout,
+        GameModel,
+        Normaliser,
+        Theta,
+        load_ascent_config,
+        numpy_potential,
+        solve,
+        synthetic_dataset,
+    )
     from hybrid_planner_ros.tools.timing import time_it
     from hybrid_planner_ros.track import load_track
 
@@ -54,8 +63,17 @@ def bench_irp(args: argparse.Namespace) -> dict:
         return solve(model, ref, ego, opponents, theta_prev, config)
 
     result = cycle()
-    out = {"name": "irp", "backend": backend, "joint": joint, "track": args.track, "opponents": len(opponents),
-           "iterations": result.iterations, "max_iterations": iterations, "irp_points": int(result.irp.irp.s_m.size),
-           "phi_m": round(result.phi, 3), "s0_m": round(s0, 1)}
+    out = {
+        "name": "irp",
+        "backend": backend,
+        "joint": joint,
+        "track": args.track,
+        "opponents": len(opponents),
+        "iterations": result.iterations,
+        "max_iterations": iterations,
+        "irp_points": int(result.irp.irp.s_m.size),
+        "phi_m": round(result.phi, 3),
+        "s0_m": round(s0, 1),
+    }
     out.update(time_it(cycle, args.repeat, args.warmup))
     return out

@@ -51,10 +51,18 @@ def bench_planner(args: argparse.Namespace) -> dict:
     cycle, predictions = scenario.cycle, scenario.predictions
     result = cycle()
     out = {
-        "name": "planner", "track": args.track, "candidates": result.counts.total, "feasible": result.counts.feasible,
-        "removed": {"curvature": result.counts.removed_curvature, "bounds": result.counts.removed_bounds,
-                    "acceleration": result.counts.removed_acceleration},
-        "fallback": result.fallback, "s0_m": round(scenario.s0, 1), "opponents": predictions.n_opponents,
+        "name": "planner",
+        "track": args.track,
+        "candidates": result.counts.total,
+        "feasible": result.counts.feasible,
+        "removed": {
+            "curvature": result.counts.removed_curvature,
+            "bounds": result.counts.removed_bounds,
+            "acceleration": result.counts.removed_acceleration,
+        },
+        "fallback": result.fallback,
+        "s0_m": round(scenario.s0, 1),
+        "opponents": predictions.n_opponents,
     }
     out.update(time_it(cycle, args.repeat, args.warmup))
     return out

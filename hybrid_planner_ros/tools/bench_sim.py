@@ -19,8 +19,16 @@ from hybrid_planner_ros.tools.timing import summarize_ms
 def bench_sim(args: argparse.Namespace) -> dict:
     """Time whole episodes; args (all optional): episodes (3), duration (10 s), workers (1), seed (0), track."""
     from hybrid_planner_ros.planning.config import load_planner_config
-    from hybrid_planner_ros.sim import (BaselinePolicyFactory, RandomSettings, SimConfig, cached_planner, cached_reference,
-                                        cached_vehicle, randomized_scenarios, summarize)
+    from hybrid_planner_ros.sim import (
+        BaselinePolicyFactory,
+        RandomSettings,
+        SimConfig,
+        cached_planner,
+        cached_reference,
+        cached_vehicle,
+        randomized_scenarios,
+        summarize,
+    )
     from hybrid_planner_ros.sim.runner import run_timed_episodes
 
     episodes = int(getattr(args, "episodes", 3) or 3)
@@ -38,9 +46,18 @@ def bench_sim(args: argparse.Namespace) -> dict:
     factory = BaselinePolicyFactory()
     config = SimConfig()
     n_agents = scenarios[0].n_agents
-    out = {"name": "sim", "track": track, "episodes": episodes, "agents": n_agents, "duration_s": duration,
-           "workers": workers, "backend": "ray" if ray_address else "local",
-           "dt_s": config.dt_s, "replan_period_s": config.replan_period_s, "tracking": config.tracking.value}
+    out = {
+        "name": "sim",
+        "track": track,
+        "episodes": episodes,
+        "agents": n_agents,
+        "duration_s": duration,
+        "workers": workers,
+        "backend": "ray" if ray_address else "local",
+        "dt_s": config.dt_s,
+        "replan_period_s": config.replan_period_s,
+        "tracking": config.tracking.value,
+    }
     start = time.perf_counter()
     timed = run_timed_episodes(scenarios, factory, config, workers=workers, seed=seed, ray_address=ray_address)
     wall_ms = (time.perf_counter() - start) * 1e3

@@ -30,35 +30,61 @@ from hybrid_planner_ros.threads import pin_threads
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hybrid-eval", description=__doc__.split("\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n", 2)[2])
+    parser = argparse.ArgumentParser(
+        prog="hybrid-eval", description=__doc__.split("\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n", 2)[2]
+    )
     parser.add_argument("command", choices=sorted(COMMANDS))
     parser.add_argument("--track", default="YasMarina", help="vendored track name or centre-line CSV path (default YasMarina)")
     parser.add_argument("--seed", type=int, default=0, help="episode seeds (SeedSequence children) and bootstrap seed (default 0)")
-    parser.add_argument("--episodes", type=int, default=200,
-                        help="first N episodes of the randomized set; beyond its size in config/scenarios.yaml, a set of N (default 200)")
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=200,
+        help="first N episodes of the randomized set; beyond its size in config/scenarios.yaml, a set of N (default 200)",
+    )
     parser.add_argument("--duration", type=float, default=0.0, help="override every episode's duration [s] (0: the scenario's)")
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
-    parser.add_argument("--ray", metavar="ADDRESS", default=None,
-                        help="run the episodes on the Ray cluster at ADDRESS (e.g. 10.0.0.5:6379 or auto) instead of local workers")
-    parser.add_argument("--guidance", choices=("game", "fixed"), default="game",
-                        help="game: GameIRP with --model; fixed: FixedThetaIRP with --fixed-theta (preliminary)")
+    parser.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help="run the episodes on the Ray cluster at ADDRESS (e.g. 10.0.0.5:6379 or auto) instead of local workers",
+    )
+    parser.add_argument(
+        "--guidance",
+        choices=("game", "fixed"),
+        default="game",
+        help="game: GameIRP with --model; fixed: FixedThetaIRP with --fixed-theta (preliminary)",
+    )
     parser.add_argument("--model", default=DEFAULT_MODEL, help=f"game model file (default {DEFAULT_MODEL})")
-    parser.add_argument("--fixed-theta", type=float, nargs=4, default=[0.975, 0.65, 0.255, 0.5], metavar=("P_VEL", "P_AMP", "P_DECAY", "P_BLOCK"),
-                        help="theta of --guidance fixed (default: the middle of the Table I ranges)")
-    parser.add_argument("--w-default", type=float, default=load_planner_config().w_strat,
-                        help="w_strat of the hybrid (T1/T5, random) and w_max of the schedule (default: planner.w_strat of "
-                             "config/sampling_planner.yaml)")
+    parser.add_argument(
+        "--fixed-theta",
+        type=float,
+        nargs=4,
+        default=[0.975, 0.65, 0.255, 0.5],
+        metavar=("P_VEL", "P_AMP", "P_DECAY", "P_BLOCK"),
+        help="theta of --guidance fixed (default: the middle of the Table I ranges)",
+    )
+    parser.add_argument(
+        "--w-default",
+        type=float,
+        default=load_planner_config().w_strat,
+        help="w_strat of the hybrid (T1/T5, random) and w_max of the schedule (default: planner.w_strat of config/sampling_planner.yaml)",
+    )
     parser.add_argument("--bootstrap", type=int, default=2000, help="bootstrap resamples (default 2000)")
-    parser.add_argument("--extras", action="store_true",
-                        help="also run the extra ablation rows (without it they are reported only when already cached)")
+    parser.add_argument(
+        "--extras", action="store_true", help="also run the extra ablation rows (without it they are reported only when already cached)"
+    )
     parser.add_argument("--only", default="", help="ablation/random: run only these comma-separated configurations, no report")
     parser.add_argument("--estimate-episodes", type=int, default=4, help="episodes per configuration timed by `estimate` (default 4)")
     parser.add_argument("--cache", default="runs/eval", help="cache folder (default runs/eval)")
     parser.add_argument("--out", default="docs/results", help="results folder (default docs/results; other tracks: <out>/<track>)")
     parser.add_argument("--force", action="store_true", help="rerun configurations even when cached")
-    parser.add_argument("--cached", action="store_true",
-                        help="ablation/random/study: run nothing, report the configurations whose cache is complete (the rest as not run)")
+    parser.add_argument(
+        "--cached",
+        action="store_true",
+        help="ablation/random/study: run nothing, report the configurations whose cache is complete (the rest as not run)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     return parser
 

@@ -36,8 +36,7 @@ RACE_OPTIONS: tuple[Option, ...] = (
     Option("raceline_csv", "", "race-line CSV for a CSV track ('' = the computed safe line)"),
     Option("planner", "hybrid", "the ego's planner: 'hybrid' or 'baseline' (w_strat = 0)", ("hybrid", "baseline")),
     Option("w_strat", "", "weight of J_strat (with the schedule its peak); '' = planner.w_strat of config/sampling_planner.yaml"),
-    Option("schedule", "", "situation-aware weight 'on' or 'off'; '' = schedule.enabled of config/sampling_planner.yaml",
-           ("", "on", "off")),
+    Option("schedule", "", "situation-aware weight 'on' or 'off'; '' = schedule.enabled of config/sampling_planner.yaml", ("", "on", "off")),
     Option("scenario", "T1", "T1, T5 or random", ("T1", "T5", "random")),
     Option("episode_index", "0", "with scenario random: which episode of the set"),
     Option("seed", "0", "episode seed"),
@@ -45,8 +44,7 @@ RACE_OPTIONS: tuple[Option, ...] = (
     Option("ego_p_vel", "", "ego speed scale when the IRP carries none; '' = the scenario's"),
     Option("model", "", "game model file; '' = models/game_model.pt"),
     Option("raceline_irp", "false", "hybrid ego with the race line as IRP (no model)", FLAG_CHOICES),
-    Option("controller", "false", "drive the ego through the tracking_controller node (AckermannDriveStamped on ego/drive)",
-           FLAG_CHOICES),
+    Option("controller", "false", "drive the ego through the tracking_controller node (AckermannDriveStamped on ego/drive)", FLAG_CHOICES),
     Option("record", "true", "record a bag", FLAG_CHOICES),
     Option("bag", "", "bag folder to record into ('' = the recorder's default)"),
     Option("topics", "", "comma-separated topics to record ('' = every topic)"),
@@ -105,12 +103,23 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     planner["p_vel"] = float(o["ego_p_vel"]) if o["ego_p_vel"] else scenario_ego_p_vel(o["scenario"])
     # Solve theta* at the simulator's replanning instants (the IRP is still published at 20 Hz): the warm
     # starts, and so the guidance, are those of the core simulator the evaluation ran (docs/simulator.md).
-    irp: dict = {**sim_time, "sync_state": True, "wait_for_opponents_s": 1.0, "raceline_only": raceline_only,
-                 "solve_period_s": load_sim_config().replan_period_s}
+    irp: dict = {
+        **sim_time,
+        "sync_state": True,
+        "wait_for_opponents_s": 1.0,
+        "raceline_only": raceline_only,
+        "solve_period_s": load_sim_config().replan_period_s,
+    }
     if not raceline_only and o["model"]:
         irp["model_file"] = o["model"]
-    simulator = {**track, "scenario": o["scenario"], "episode_index": int(o["episode_index"]), "seed": int(o["seed"]),
-                 "duration_s": float(o["duration"]), "wait_for_topics": "irp,strategy,predictions"}
+    simulator = {
+        **track,
+        "scenario": o["scenario"],
+        "episode_index": int(o["episode_index"]),
+        "seed": int(o["seed"]),
+        "duration_s": float(o["duration"]),
+        "wait_for_topics": "irp,strategy,predictions",
+    }
     # The simulator waits for the subscriptions to its own topics and, when recording, for the recorder's; the
     # settle (config/simulator.yaml) still covers the hops between the other nodes (prediction and IRP to the
     # planner), whose matching the simulator cannot see: a first message lost there breaks determinism.
@@ -143,5 +152,6 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     params_file = o["params_file"]
     if params_file and not Path(params_file).is_file():
         raise ValueError(f"params_file not found: {params_file}")
-    return [NodeProcess(n.executable, n.parameters, n.remaps, namespace=o["namespace"], params_files=(params_file,) if params_file else ())
-            for n in nodes]
+    return [
+        NodeProcess(n.executable, n.parameters, n.remaps, namespace=o["namespace"], params_files=(params_file,) if params_file else ()) for n in nodes
+    ]

@@ -86,8 +86,9 @@ class DomainLease:
 
 def graph_environment(domain_id: int) -> dict:
     """Environment of a private graph: loopback discovery only, in its own domain."""
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1",
-                RCUTILS_LOGGING_BUFFERED_STREAM="0")
+    return dict(
+        os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0"
+    )
 
 
 def last_error_line(lines: list[str]) -> str:

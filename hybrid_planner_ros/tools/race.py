@@ -87,11 +87,16 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
             continue  # booleans below, as flags
         parser.add_argument(flag, default=option.default, choices=option.choices or None, help=option.help)
     parser.add_argument("--raceline-irp", action="store_true", help="hybrid ego with the race line as IRP (no model)")
-    parser.add_argument("--controller", action="store_true",
-                        help="drive the ego through the tracking_controller node (AckermannDriveStamped on ego/drive)")
+    parser.add_argument(
+        "--controller", action="store_true", help="drive the ego through the tracking_controller node (AckermannDriveStamped on ego/drive)"
+    )
     parser.add_argument("--no-record", dest="record", action="store_false", help="do not record a bag")
-    parser.add_argument("--domain-id", type=int, default=None,
-                        help="ROS_DOMAIN_ID of the private graph (default: one no other hybrid-race on this host holds, reported)")
+    parser.add_argument(
+        "--domain-id",
+        type=int,
+        default=None,
+        help="ROS_DOMAIN_ID of the private graph (default: one no other hybrid-race on this host holds, reported)",
+    )
     parser.add_argument("--out", default="bags", help="folder for the run")
     parser.add_argument("--timeout", type=float, default=600.0, help="wall seconds to wait for the episode")
     return parser.parse_args(argv)
@@ -99,9 +104,13 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
 
 def race_options(args: argparse.Namespace, run_dir: Path) -> dict[str, str]:
     options = {o.name: getattr(args, o.name) for o in RACE_OPTIONS if o.name not in _RUN_FOLDER_OPTIONS and o.choices != FLAG_CHOICES}
-    options.update(raceline_irp=str(args.raceline_irp).lower(), controller=str(args.controller).lower(), record=str(args.record).lower(),
-                   bag=str(run_dir / "bag"),
-                   summary_file=str(run_dir / "summary.json"))
+    options.update(
+        raceline_irp=str(args.raceline_irp).lower(),
+        controller=str(args.controller).lower(),
+        record=str(args.record).lower(),
+        bag=str(run_dir / "bag"),
+        summary_file=str(run_dir / "summary.json"),
+    )
     return options
 
 
@@ -133,12 +142,21 @@ def main(argv: list[str] | None = None) -> int:
             exit_codes = group.stop()
             name = _INTERRUPTED_BY.get("signal", "SIGINT")
             # What is there is kept: the bag (closed by the recorder on SIGINT), the logs, and a summary that says so.
-            (run_dir / "summary.json").write_text(json.dumps({"interrupted": True, "signal": name, "node_exit_codes": exit_codes,
-                                                              "bag": str(run_dir / "bag") if args.record else None,
-                                                              "domain_id": args.domain_id, "wall_s": round(time.monotonic() - start, 1)},
-                                                             indent=2) + "\n")
-            print(f"hybrid-race: interrupted by {name}; every node stopped {exit_codes}; logs, bag and summary.json in {run_dir}",
-                  file=sys.stderr)
+            (run_dir / "summary.json").write_text(
+                json.dumps(
+                    {
+                        "interrupted": True,
+                        "signal": name,
+                        "node_exit_codes": exit_codes,
+                        "bag": str(run_dir / "bag") if args.record else None,
+                        "domain_id": args.domain_id,
+                        "wall_s": round(time.monotonic() - start, 1),
+                    },
+                    indent=2,
+                )
+                + "\n"
+            )
+            print(f"hybrid-race: interrupted by {name}; every node stopped {exit_codes}; logs, bag and summary.json in {run_dir}", file=sys.stderr)
             return 128 + int(getattr(signal, name))
         failures = group.failed()
         logged = group.logged_errors() if code != 0 or failures else []  # before stop: the other nodes' own reasons
@@ -152,34 +170,52 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     summary = json.loads((run_dir / "summary.json").read_text())
     metrics = summary["metrics"]
-    report = {"run_dir": str(run_dir), "scenario": summary["scenario"], "planner": args.planner, "seed": int(args.seed),
-              "guidance": guidance_text(args),
-              "nodes": {n.executable: n.parameters for n in nodes if n.executable in ("sampling_planner", "irp_inference")},
-              "wall_s": round(time.monotonic() - start, 1), "episode_wall_s": summary["wall_s"], "metrics": metrics,
-              "node_exit_codes": exit_codes, "domain_id": args.domain_id}
+    report = {
+        "run_dir": str(run_dir),
+        "scenario": summary["scenario"],
+        "planner": args.planner,
+        "seed": int(args.seed),
+        "guidance": guidance_text(args),
+        "nodes": {n.executable: n.parameters for n in nodes if n.executable in ("sampling_planner", "irp_inference")},
+        "wall_s": round(time.monotonic() - start, 1),
+        "episode_wall_s": summary["wall_s"],
+        "metrics": metrics,
+        "node_exit_codes": exit_codes,
+        "domain_id": args.domain_id,
+    }
     if args.record:
         from hybrid_planner_ros.bag.reading import BagError
         from hybrid_planner_ros.tools.bag_cli import plot_race
 
         report["bag"] = bag_figures(run_dir / "bag")
         try:
-            report["plot"] = str(plot_race(run_dir / "bag", run_dir / "race.png",
-                                           title=f"{summary['scenario']} on {track_label}, {args.planner} ego: "
-                                                 f"{report['guidance']} (seed {args.seed})"))
+            report["plot"] = str(
+                plot_race(
+                    run_dir / "bag",
+                    run_dir / "race.png",
+                    title=f"{summary['scenario']} on {track_label}, {args.planner} ego: {report['guidance']} (seed {args.seed})",
+                )
+            )
         except BagError as err:  # e.g. --topics without the vehicle states
             report["plot"] = f"not made: {err}"
     (run_dir / "summary.json").write_text(json.dumps({**summary, "race": report}, indent=2) + "\n")
     ranks = f"ego P{metrics['start_rank'] + 1} -> P{metrics['end_rank'] + 1} (dP {metrics['delta_position']:+d})"
-    print(f"hybrid-race: {summary['scenario']}, {args.planner} ego ({report['guidance']}), track: {track_label}, "
-          f"{metrics['duration_s']:.1f} s sim in {report['wall_s']:.1f} s wall")
+    print(
+        f"hybrid-race: {summary['scenario']}, {args.planner} ego ({report['guidance']}), track: {track_label}, "
+        f"{metrics['duration_s']:.1f} s sim in {report['wall_s']:.1f} s wall"
+    )
     print(f"  positions: {ranks}; progress {', '.join(f'{a} {p:.0f} m' for a, p in zip(summary['agent_ids'], metrics['progress_m']))}")
     drive = f"; driven through tracking_controller, drive timeouts {summary['drive_timeouts']}" if "drive_timeouts" in summary else ""
-    print(f"  collisions (ego): {metrics['ego_collision_events']}; min clearance {metrics['min_clearance_m']:.2f} m; "
-          f"trajectory timeouts {summary['trajectory_timeouts']}{drive}")
+    print(
+        f"  collisions (ego): {metrics['ego_collision_events']}; min clearance {metrics['min_clearance_m']:.2f} m; "
+        f"trajectory timeouts {summary['trajectory_timeouts']}{drive}"
+    )
     if args.record:
         bag = report["bag"]
-        print(f"  IRP rate {bag['irp_rate_hz']:.2f} Hz (sim time); trajectories for {bag['steps_with_trajectory']}/{bag['steps']} steps; "
-              f"planner {bag['planner_ms_median']} ms median, {bag['planner_ms_p95']} ms p95 (wall), 0 s in sim time")
+        print(
+            f"  IRP rate {bag['irp_rate_hz']:.2f} Hz (sim time); trajectories for {bag['steps_with_trajectory']}/{bag['steps']} steps; "
+            f"planner {bag['planner_ms_median']} ms median, {bag['planner_ms_p95']} ms p95 (wall), 0 s in sim time"
+        )
         print(f"  bag: {run_dir / 'bag'}; plot: {report['plot']}")
         degraded = {name: bag[f"steps_without_{name}"] for name in ("predictions", "irp") if bag[f"steps_without_{name}"]}
         if args.planner == "baseline":
@@ -187,8 +223,7 @@ def main(argv: list[str] | None = None) -> int:
         if degraded:
             report["degraded"] = degraded
             (run_dir / "summary.json").write_text(json.dumps({**summary, "race": report}, indent=2) + "\n")
-            print("  DEGRADED: " + ", ".join(f"{n} of {bag['steps']} steps planned without the {k} of their instant"
-                                             for k, n in degraded.items()))
+            print("  DEGRADED: " + ", ".join(f"{n} of {bag['steps']} steps planned without the {k} of their instant" for k, n in degraded.items()))
     print(f"  node exit codes (after SIGINT): {exit_codes}; ROS_DOMAIN_ID {args.domain_id}")
     print(f"  summary: {run_dir / 'summary.json'}")
     return 0

@@ -69,8 +69,10 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
         nodes: list[OpponentPredictionNode | IRPInference | SamplingPlannerNode] = [
             OpponentPredictionNode(parameter_overrides=to_params(sim_time)),
             IRPInference(parameter_overrides=to_params({"sync_state": True, **irp_params, **sim_time})),
-            SamplingPlannerNode(parameter_overrides=to_params({"wait_for_predictions_s": timeout_s, **planner_params, **sim_time}),
-                                cli_args=["--ros-args", "-r", f"trajectory:={TRAJECTORY_TOPIC}", "-r", "trajectory_path:=/ego/trajectory_path"]),
+            SamplingPlannerNode(
+                parameter_overrides=to_params({"wait_for_predictions_s": timeout_s, **planner_params, **sim_time}),
+                cli_args=["--ros-args", "-r", f"trajectory:={TRAJECTORY_TOPIC}", "-r", "trajectory_path:=/ego/trajectory_path"],
+            ),
         ]
         driver = Node("replan_driver")
         clock_pub = driver.create_publisher(Clock, "/clock", QoSProfile(depth=10))
@@ -116,6 +118,14 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
             node.destroy_node()
     finally:
         rclpy.try_shutdown()
-    return {"bag": str(bag), "states": len(data["states"]), "compared": compared, "missing": missing,
-            "max_position_diff_m": worst_xy, "max_speed_diff_mps": worst_v, "tolerance_m": tolerance_m,
-            "over_tolerance": over, "identical_within_tolerance": compared > 0 and over == 0 and missing == 0}
+    return {
+        "bag": str(bag),
+        "states": len(data["states"]),
+        "compared": compared,
+        "missing": missing,
+        "max_position_diff_m": worst_xy,
+        "max_speed_diff_mps": worst_v,
+        "tolerance_m": tolerance_m,
+        "over_tolerance": over,
+        "identical_within_tolerance": compared > 0 and over == 0 and missing == 0,
+    }

@@ -35,10 +35,21 @@ def _settings(args: argparse.Namespace):
     from hybrid_planner_ros.studies.datagen import DatagenSettings
 
     try:
-        return DatagenSettings(episodes=args.episodes, seed=args.seed, scenario_seed=args.scenario_seed, duration_s=args.duration,
-                               warmup_s=args.warmup, sample_period_s=args.sample_period, horizon_s=args.horizon,
-                               w_strat=args.w_strat, shard_size=args.shard_size, lookahead_m=args.lookahead, track=args.track,
-                               planner_config=args.planner_config, sim_config=args.sim_config)
+        return DatagenSettings(
+            episodes=args.episodes,
+            seed=args.seed,
+            scenario_seed=args.scenario_seed,
+            duration_s=args.duration,
+            warmup_s=args.warmup,
+            sample_period_s=args.sample_period,
+            horizon_s=args.horizon,
+            w_strat=args.w_strat,
+            shard_size=args.shard_size,
+            lookahead_m=args.lookahead,
+            track=args.track,
+            planner_config=args.planner_config,
+            sim_config=args.sim_config,
+        )
     except ValueError as err:
         raise CliError(str(err)) from None
 
@@ -62,8 +73,7 @@ def cmd_data(args: argparse.Namespace) -> dict:
     except (ValueError, RuntimeError) as err:
         raise CliError(str(err)) from None
     run = manifest["runs"][-1]
-    _say(f"data: {manifest['rows']} rows in {manifest['n_shards']} shards; this run {run['episodes_run']} episodes in "
-         f"{run['wall_time_s']:.1f} s")
+    _say(f"data: {manifest['rows']} rows in {manifest['n_shards']} shards; this run {run['episodes_run']} episodes in {run['wall_time_s']:.1f} s")
     return manifest
 
 
@@ -73,17 +83,28 @@ def cmd_data(args: argparse.Namespace) -> dict:
 def _options(args: argparse.Namespace):
     from hybrid_planner_ros.game.stages import StageOptions
 
-    return StageOptions(iterations=args.iterations, lr=args.lr, batch=args.batch, seed=args.seed, holdout=args.holdout,
-                        optimizer=args.optimizer, momentum=args.momentum, augment=args.augment, method=getattr(args, "method", "gradient"))
+    return StageOptions(
+        iterations=args.iterations,
+        lr=args.lr,
+        batch=args.batch,
+        seed=args.seed,
+        holdout=args.holdout,
+        optimizer=args.optimizer,
+        momentum=args.momentum,
+        augment=args.augment,
+        method=getattr(args, "method", "gradient"),
+    )
 
 
 def cmd_value(args: argparse.Namespace) -> dict:
     from hybrid_planner_ros.game.stages import PAPER_VALUE_REDUCTION_PCT, VALUE_MODEL, value_stage
 
     summary = value_stage(args.data, args.out, _options(args), say=_say)
-    print(f"value: loss reduction {summary['loss_reduction_pct']:.2f} % (paper {PAPER_VALUE_REDUCTION_PCT} %), held-out RMSE "
-          f"{summary['held_out_rmse_m']:.2f} m (target std {summary['held_out_target_std_m']:.2f} m), {summary['wall_time_s']:.0f} s "
-          f"-> {Path(args.out) / VALUE_MODEL}")
+    print(
+        f"value: loss reduction {summary['loss_reduction_pct']:.2f} % (paper {PAPER_VALUE_REDUCTION_PCT} %), held-out RMSE "
+        f"{summary['held_out_rmse_m']:.2f} m (target std {summary['held_out_target_std_m']:.2f} m), {summary['wall_time_s']:.0f} s "
+        f"-> {Path(args.out) / VALUE_MODEL}"
+    )
     return summary
 
 
@@ -92,9 +113,11 @@ def cmd_potential(args: argparse.Namespace) -> dict:
 
     summary = potential_stage(args.data, args.out, _options(args), args.model, say=_say)
     alpha, warm = summary["alpha_m"], summary["alpha_warm_start_m"]
-    print(f"potential: loss reduction {summary['loss_reduction_pct']:.2f} % (paper {PAPER_POTENTIAL_REDUCTION_PCT} %), alpha on held-out "
-          f"rows: max {alpha['max']:.2f} m, mean {alpha['mean']:.3f} m, p95 {alpha['p95']:.3f} m (warm start: max {warm['max']:.2f} m, "
-          f"mean {warm['mean']:.3f} m), {summary['wall_time_s']:.0f} s -> {Path(args.out) / GAME_MODEL}")
+    print(
+        f"potential: loss reduction {summary['loss_reduction_pct']:.2f} % (paper {PAPER_POTENTIAL_REDUCTION_PCT} %), alpha on held-out "
+        f"rows: max {alpha['max']:.2f} m, mean {alpha['mean']:.3f} m, p95 {alpha['p95']:.3f} m (warm start: max {warm['max']:.2f} m, "
+        f"mean {warm['mean']:.3f} m), {summary['wall_time_s']:.0f} s -> {Path(args.out) / GAME_MODEL}"
+    )
     return summary
 
 
@@ -145,12 +168,12 @@ def _train_options(p: argparse.ArgumentParser, stage: str) -> None:
     p.add_argument("--batch", type=int, default=256, help="mini-batch rows")
     p.add_argument("--optimizer", choices=("sgd", "adam"), default="sgd", help="sgd (the paper) or adam (alpha-RACER)")
     p.add_argument("--momentum", type=float, default=0.9, help="SGD momentum")
-    p.add_argument("--no-augment", dest="augment", action="store_false",
-                   help="do not add the 6 agent orders of every training row")
+    p.add_argument("--no-augment", dest="augment", action="store_false", help="do not add the 6 agent orders of every training row")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     if stage in ("potential", "all"):
-        p.add_argument("--method", choices=("gradient", "finite_difference"), default="gradient",
-                       help="gradient (the paper) or finite_difference (alpha-RACER)")
+        p.add_argument(
+            "--method", choices=("gradient", "finite_difference"), default="gradient", help="gradient (the paper) or finite_difference (alpha-RACER)"
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -196,8 +219,7 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, name, 1) is not None and getattr(args, name, 1) < 1:
             parser.error(f"--{name.replace('_', '-')} must be >= 1")
     try:
-        {"data": cmd_data, "value": cmd_value, "potential": cmd_potential, "all": cmd_all,
-         "release": cmd_release}[args.command](args)
+        {"data": cmd_data, "value": cmd_value, "potential": cmd_potential, "all": cmd_all, "release": cmd_release}[args.command](args)
     except (CliError, TrainingError) as err:
         print(f"hybrid-train: error: {err}", file=sys.stderr)
         return 2

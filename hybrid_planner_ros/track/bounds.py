@@ -55,8 +55,10 @@ def edge_distances(centre: Reference, x_m: FloatArray, y_m: FloatArray, yaw_rad:
     half = int(np.ceil(MAX_EDGE_DISTANCE_M / centre.ds_m))
     window = (np.rint(s_c / centre.ds_m).astype(np.int64)[:, None] + np.arange(-half, half + 1)[None, :]) % centre.n
     results = []
-    for poly, sign, fallback in ((left_poly, 1.0, centre.interp(centre.w_left_m, s_c) - d_c),
-                                 (right_poly, -1.0, centre.interp(centre.w_right_m, s_c) + d_c)):
+    for poly, sign, fallback in (
+        (left_poly, 1.0, centre.interp(centre.w_left_m, s_c) - d_c),
+        (right_poly, -1.0, centre.interp(centre.w_right_m, s_c) + d_c),
+    ):
         a = poly[window]
         b = poly[(window + 1) % centre.n]
         ex, ey = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]

@@ -21,8 +21,9 @@ DEFAULT_DS_M = 1.0
 EDGE_TOLERANCE_M = 0.5
 
 
-def build_reference(name: str, centerline: Centerline, raceline_xy: FloatArray, vehicle: VehicleParams, ds_m: float = DEFAULT_DS_M,
-                    spec: str = "") -> Reference:
+def build_reference(
+    name: str, centerline: Centerline, raceline_xy: FloatArray, vehicle: VehicleParams, ds_m: float = DEFAULT_DS_M, spec: str = ""
+) -> Reference:
     """Smooth closed reference on the race line with edge distances and the vehicle's speed profile.
 
     The race line is resampled at ~``ds_m`` by a periodic cubic spline (s, x, y, yaw, kappa); w_left and

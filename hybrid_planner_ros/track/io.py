@@ -65,12 +65,12 @@ def _read_rows(path: Path, n_columns: int) -> FloatArray:
 
 # Sanity limits of a centre line (the twelve tracks of the racetrack database: 5 m spacing within +-12 %,
 # a width at most 1.3 times, or 2.3 m off, the median of its ten neighbours).
-MIN_SPACING_M = 1e-3          # a point closer than this to the previous one repeats it
-OUTLIER_MIN_M = 10.0          # a point this far (and OUTLIER_SPACINGS spacings) off its neighbours' midpoint
+MIN_SPACING_M = 1e-3  # a point closer than this to the previous one repeats it
+OUTLIER_MIN_M = 10.0  # a point this far (and OUTLIER_SPACINGS spacings) off its neighbours' midpoint
 OUTLIER_SPACINGS = 3.0
-WIDTH_OUTLIER_RATIO = 3.0     # a width this many times off the median of its ten neighbours ...
-WIDTH_OUTLIER_M = 5.0         # ... and this many metres off it
-WIDTH_WINDOW = 5              # neighbours on each side for that median
+WIDTH_OUTLIER_RATIO = 3.0  # a width this many times off the median of its ten neighbours ...
+WIDTH_OUTLIER_M = 5.0  # ... and this many metres off it
+WIDTH_WINDOW = 5  # neighbours on each side for that median
 
 
 def load_centerline(path: str | Path) -> Centerline:
@@ -99,17 +99,22 @@ def _check_centerline_shape(path: Path, data: FloatArray) -> None:
     limit = max(OUTLIER_MIN_M, OUTLIER_SPACINGS * median)
     if off.max() > limit:
         k = int(np.argmax(off))
-        raise TrackFileError(path, f"the point is {off[k]:.1f} m off the line through its neighbours (points are {median:.1f} m apart; "
-                                   f"limit {limit:.1f} m): a misplaced point?", line=_data_line_number(path, k))
-    neighbours = (np.arange(n)[:, None] + np.r_[-WIDTH_WINDOW:0, 1:WIDTH_WINDOW + 1][None, :]) % n
+        raise TrackFileError(
+            path,
+            f"the point is {off[k]:.1f} m off the line through its neighbours (points are {median:.1f} m apart; "
+            f"limit {limit:.1f} m): a misplaced point?",
+            line=_data_line_number(path, k),
+        )
+    neighbours = (np.arange(n)[:, None] + np.r_[-WIDTH_WINDOW:0, 1 : WIDTH_WINDOW + 1][None, :]) % n
     for column, side in ((2, "right"), (3, "left")):
         width = data[:, column]
         local = np.median(width[neighbours], axis=1)
         wrong = (np.maximum(width / local, local / width) > WIDTH_OUTLIER_RATIO) & (np.abs(width - local) > WIDTH_OUTLIER_M)
         if wrong.any():
             k = int(np.flatnonzero(wrong)[0])
-            raise TrackFileError(path, f"the {side} width {width[k]:g} m is far off its neighbours' ({local[k]:.2f} m): a typo?",
-                                 line=_data_line_number(path, k))
+            raise TrackFileError(
+                path, f"the {side} width {width[k]:g} m is far off its neighbours' ({local[k]:.2f} m): a typo?", line=_data_line_number(path, k)
+            )
 
 
 def load_raceline(path: str | Path) -> FloatArray:

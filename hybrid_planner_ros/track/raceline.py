@@ -64,8 +64,18 @@ def _solve_box_least_squares(a_matrix: sp.csr_matrix, rhs: FloatArray, lower: Fl
     hessian = sp.triu(2.0 * (a_matrix.T @ a_matrix) + 2.0 * SHIFT_REGULARISATION * sp.identity(n)).tocsc()
     gradient = -2.0 * (a_matrix.T @ rhs)
     solver = osqp.OSQP()
-    solver.setup(P=hessian, q=gradient, A=sp.identity(n, format="csc"), l=lower, u=upper,
-                 eps_abs=1e-6, eps_rel=1e-6, max_iter=100000, polishing=True, verbose=False)
+    solver.setup(
+        P=hessian,
+        q=gradient,
+        A=sp.identity(n, format="csc"),
+        l=lower,
+        u=upper,
+        eps_abs=1e-6,
+        eps_rel=1e-6,
+        max_iter=100000,
+        polishing=True,
+        verbose=False,
+    )
     result = solver.solve()
     if result.info.status_val not in (1, 2):  # solved, solved inaccurate
         raise RuntimeError(f"race line QP failed: {result.info.status}")

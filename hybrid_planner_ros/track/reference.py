@@ -70,9 +70,12 @@ class Reference:
         # Per-segment constants of the Frenet map (segment k runs from sample k to k+1).
         nx, ny = -np.sin(self.yaw_rad), np.cos(self.yaw_rad)
         derived = {
-            "_nx": nx, "_ny": ny,
-            "_seg_dx": np.roll(self.x_m, -1) - self.x_m, "_seg_dy": np.roll(self.y_m, -1) - self.y_m,
-            "_seg_dnx": np.roll(nx, -1) - nx, "_seg_dny": np.roll(ny, -1) - ny,
+            "_nx": nx,
+            "_ny": ny,
+            "_seg_dx": np.roll(self.x_m, -1) - self.x_m,
+            "_seg_dy": np.roll(self.y_m, -1) - self.y_m,
+            "_seg_dnx": np.roll(nx, -1) - nx,
+            "_seg_dny": np.roll(ny, -1) - ny,
         }
         derived["_seg_a2"] = -(derived["_seg_dx"] * derived["_seg_dny"] - derived["_seg_dy"] * derived["_seg_dnx"])
         derived["_seg_cross_dn0"] = derived["_seg_dx"] * ny - derived["_seg_dy"] * nx
@@ -130,8 +133,9 @@ class Reference:
         k, u = self._segment(s_m)
         return self._cartesian_at(k, u, d_m, self._normal(k, u))
 
-    def _cartesian_at(self, k: NDArray[np.int64], u: FloatArray, d_m: FloatArray,
-                      normal: tuple[FloatArray, FloatArray]) -> tuple[FloatArray, FloatArray]:
+    def _cartesian_at(
+        self, k: NDArray[np.int64], u: FloatArray, d_m: FloatArray, normal: tuple[FloatArray, FloatArray]
+    ) -> tuple[FloatArray, FloatArray]:
         nx, ny = normal
         return self.x_m[k] + u * self._seg_dx[k] + d_m * nx, self.y_m[k] + u * self._seg_dy[k] + d_m * ny
 

@@ -27,7 +27,12 @@ from hybrid_planner_ros.track import raceline as qp
 from hybrid_planner_ros.track.cache import track_cache_dir
 from hybrid_planner_ros.track.builder import DEFAULT_DS_M, build_reference
 from hybrid_planner_ros.track.io import (
-    TrackFileError, load_centerline, load_raceline, vendored_paths, vendored_track_names, write_raceline_csv,
+    TrackFileError,
+    load_centerline,
+    load_raceline,
+    vendored_paths,
+    vendored_track_names,
+    write_raceline_csv,
 )
 from hybrid_planner_ros.track.reference import Reference
 from hybrid_planner_ros.vehicle import VehicleParams
@@ -53,22 +58,30 @@ def centerline_file(spec: str | Path) -> Path:
     path = Path(spec).expanduser()
     if not path.is_file():
         names = ", ".join(vendored_track_names())
-        raise TrackFileError(path, f"file not found, and not a vendored track name ({names}); a track is a vendored "
-                                   "name or a centre-line CSV (x_m,y_m,w_tr_right_m,w_tr_left_m)")
+        raise TrackFileError(
+            path,
+            f"file not found, and not a vendored track name ({names}); a track is a vendored "
+            "name or a centre-line CSV (x_m,y_m,w_tr_right_m,w_tr_left_m)",
+        )
     return path
 
 
 def safe_raceline_key(centerline_bytes: bytes, vehicle_width_m: float, clearance_m: float = qp.SAFE_CLEARANCE_M) -> str:
     """SHA-256 (hex) of a centre line's file content and every setting its safe race line depends on."""
-    settings = {"format": CACHE_FORMAT, "vehicle_width_m": float(vehicle_width_m), "clearance_m": float(clearance_m),
-                "shift_regularisation": qp.SHIFT_REGULARISATION}
+    settings = {
+        "format": CACHE_FORMAT,
+        "vehicle_width_m": float(vehicle_width_m),
+        "clearance_m": float(clearance_m),
+        "shift_regularisation": qp.SHIFT_REGULARISATION,
+    }
     digest = hashlib.sha256(json.dumps(settings, sort_keys=True).encode())
     digest.update(centerline_bytes)
     return digest.hexdigest()
 
 
-def cached_safe_raceline(centerline_path: str | Path, vehicle_width_m: float, clearance_m: float = qp.SAFE_CLEARANCE_M,
-                         cache_dir: str | Path | None = None) -> tuple[FloatArray, Path]:
+def cached_safe_raceline(
+    centerline_path: str | Path, vehicle_width_m: float, clearance_m: float = qp.SAFE_CLEARANCE_M, cache_dir: str | Path | None = None
+) -> tuple[FloatArray, Path]:
     """Safe race line (n, 2) [m] of a centre-line CSV and its cache file, computed only if not cached (module doc)."""
     path = Path(centerline_path)
     try:
@@ -94,8 +107,10 @@ def cached_safe_raceline(centerline_path: str | Path, vehicle_width_m: float, cl
 
 def safe_line_comment(qp_margin_m: float, achieved_m: float, vehicle_width_m: float) -> str:
     """The comment line of a computed safe race line file."""
-    return (f"minimum-curvature QP (hybrid-track raceline), QP margin {qp_margin_m:.3f} m, "
-            f"min edge distance {achieved_m:.3f} m for a {vehicle_width_m} m car")
+    return (
+        f"minimum-curvature QP (hybrid-track raceline), QP margin {qp_margin_m:.3f} m, "
+        f"min edge distance {achieved_m:.3f} m for a {vehicle_width_m} m car"
+    )
 
 
 def resolve_track(
