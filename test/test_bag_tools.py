@@ -71,7 +71,7 @@ def test_plot_draws_the_race(small_bag, tmp_path):
 
 
 def test_race_rows_and_the_gap_panel(small_bag, yas):
-    from hybrid_planner_ros.tools.bag_cli import nearest_gap, race_paths
+    from hybrid_planner_ros.tools.race_plot import nearest_gap, race_paths
 
     paths = race_paths(small_bag)["paths"]
     ego, opp = paths["ego"], paths["opp1"]

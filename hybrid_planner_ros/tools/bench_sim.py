@@ -4,8 +4,9 @@ Workload (fixed by --seed): the first ``--episodes`` scenarios of the randomized
 that seed and ``--duration`` seconds per episode), KINEMATIC tracking, EVALUATION collisions, every agent
 replanning at 10 Hz with the sampling planner, the ego too with w_strat = 0 (the game step's own cost is hybrid-bench irp's).
 The track and planner tables are built before timing. The episodes run as ``run_episodes`` runs them (same
-seeds and results) over --workers processes: episodes per minute is of the wall time of the whole set, and
-median / p95 / p99 are of each episode's own wall time in its worker.
+seeds and results) over --workers processes, or on a Ray cluster with --ray ADDRESS (hybrid_planner_ros.batch):
+episodes per minute is of the wall time of the whole set, and median / p95 / p99 are of each episode's own
+wall time in its worker.
 """
 
 from __future__ import annotations

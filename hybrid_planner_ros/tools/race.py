@@ -185,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     if args.record:
         from hybrid_planner_ros.bag.reading import BagError
-        from hybrid_planner_ros.tools.bag_cli import plot_race
+        from hybrid_planner_ros.tools.race_plot import plot_race
 
         report["bag"] = bag_figures(run_dir / "bag")
         try:

@@ -9,6 +9,8 @@ parameters give the same trajectories; the report says by how much they differ.
 
 from __future__ import annotations
 
+import json
+import sys
 import time
 from pathlib import Path
 
@@ -129,3 +131,29 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
         "over_tolerance": over,
         "identical_within_tolerance": compared > 0 and over == 0 and missing == 0,
     }
+
+
+def race_settings(bag: Path, settings: str | None, model: str | None) -> tuple[dict, dict]:
+    """The planner and IRP node parameters the race ran with: hybrid-race's summary.json next to the bag
+    (a run folder), else ``<bag>.summary.json`` beside it (the committed examples)."""
+    if settings:
+        file = Path(settings)
+    else:
+        beside = bag.parent / "summary.json"
+        file = beside if beside.is_file() else bag.with_name(bag.name + ".summary.json")
+    if not file.is_file():
+        raise BagError(f"{file}: no race settings; pass --settings SUMMARY.json of the race")
+    nodes = json.loads(file.read_text()).get("race", {}).get("nodes")
+    if not nodes:
+        raise BagError(f"{file}: has no node settings (written by an older hybrid-race?)")
+    planner = {k: v for k, v in nodes["sampling_planner"].items() if k != "use_sim_time"}
+    irp = {k: v for k, v in nodes["irp_inference"].items() if k not in ("use_sim_time", "sync_state")}
+    if model:
+        irp.update({"model_file": model, "raceline_only": False})
+    elif irp.get("model_file") and not Path(irp["model_file"]).is_file():
+        from hybrid_planner_ros.paths import default_model_path
+
+        # a race recorded on another machine or checkout: its absolute model path is not here
+        print(f"hybrid-bag: the race's model {irp['model_file']} is not here; using {default_model_path()} (pass --model to choose)", file=sys.stderr)
+        irp["model_file"] = str(default_model_path())
+    return planner, irp
