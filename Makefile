@@ -24,7 +24,7 @@ lint: $(STAMP)
 	$(VENV)/bin/mypy
 
 test: $(STAMP) lint
-	$(PY) -m pytest -q -p no:cacheprovider test
+	$(PY) -m pytest -q -p no:cacheprovider --durations=15 test
 
 race: $(STAMP)
 	$(VENV)/bin/hybrid-race $(RACE_ARGS)

@@ -8,7 +8,7 @@ import yaml
 from conftest import REPO
 from hybrid_planner_ros.nodes import NODE_ENTRY_POINTS
 
-DECLARE = re.compile(r'declare\(self,\s*"\w+",\s*"(\w+)"')
+DECLARE = re.compile(r'declare\(\s*self,\s*"\w+",\s*"(\w+)"')  # a call laid out over lines too
 
 
 # Nodes on the settings model (NodeSettings): their YAML, declared parameters and core values are compared
