@@ -82,7 +82,7 @@ def ray_cluster():
         ray.shutdown()
         os.killpg(head.pid, signal.SIGTERM)  # the head's session: ray start and what it spawned
         try:
-            head.wait(timeout=30)
+            head.wait(timeout=5)  # ray start --block does not always end on SIGTERM
         except subprocess.TimeoutExpired:
             os.killpg(head.pid, signal.SIGKILL)
             head.wait()
