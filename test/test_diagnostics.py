@@ -86,3 +86,33 @@ def test_irp_inference_and_prediction_report_their_model_and_inputs(ros):
         executor.shutdown()
         for node in (irp, prediction, listener):
             node.destroy_node()
+
+
+def test_track_server_recorder_and_simulator_report_too(ros, tmp_path):
+    """Every node of the graph is on /diagnostics: the track it serves, the messages recorded, the episode."""
+    from hybrid_planner_ros.nodes.recorder import Recorder
+    from hybrid_planner_ros.nodes.simulator import SimulatorNode
+    from hybrid_planner_ros.nodes.track_server import TrackServer
+
+    executor = SingleThreadedExecutor()
+    track = TrackServer()
+    recorder = Recorder(parameter_overrides=[Parameter("output", value=str(tmp_path / "bag")), Parameter("topics", value=["/track"])])
+    simulator = SimulatorNode(executor=executor, parameter_overrides=[Parameter("scenario", value="T1")])
+    listener = Node("diagnostics_listener")
+    inbox = []
+    listener.create_subscription(DiagnosticArray, "/diagnostics", inbox.append, 50)
+    nodes = (track, recorder, simulator, listener)
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        assert values(next_status(executor, inbox, "/track_server"))["track"] == "YasMarina"
+        deadline = time.monotonic() + 10.0
+        while "messages" not in values(status := next_status(executor, inbox, "/recorder")) and time.monotonic() < deadline:
+            pass  # the recorder discovers /track, subscribes and writes the latched message
+        assert int(values(status)["messages"]) >= 1 and values(status)["bag"] == str(tmp_path / "bag")
+        status = next_status(executor, inbox, "/simulator")
+        assert values(status)["scenario"] == "t1_defence" and values(status)["ego trajectory age [s]"] == "never"
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()

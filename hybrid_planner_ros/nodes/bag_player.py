@@ -23,6 +23,7 @@ from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.bag.reading import BagError, UndecodableMessage, decode, open_reader, read_messages
 from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.conversions import s_to_stamp
 from hybrid_planner_ros.nodes.recorder import message_class
 
@@ -91,6 +92,8 @@ class BagPlayer(Node):
         self.tf_pub = self.create_publisher(TFMessage, "/tf", 100) if publish_tf and not has_tf else None
         self.published = 0
         self.damaged = 0
+        self.health = Health(self, warn_counters=("damaged messages",))  # /diagnostics: messages published, damaged ones
+        self.health.fact("bag", self.bag)
         self.restart()
         self.create_timer(TICK_S, self.tick)
         self.get_logger().info(f"playing {self.bag}: {len(self.topics)} topics at rate {self.rate:g}{' (loop)' if self.loop else ''}")
@@ -110,6 +113,7 @@ class BagPlayer(Node):
             if err.unknown_type:
                 return False
             self.damaged += 1
+            self.health.count("damaged messages")
             self.get_logger().error(f"{topic}: message at {timestamp_ns} ns not published: {err}", throttle_duration_sec=THROTTLE_S)
             return True
         return False
@@ -158,6 +162,7 @@ class BagPlayer(Node):
                     self.clock_pub.publish(Clock(clock=s_to_stamp(timestamp * 1e-9)))
                 self.publishers_by_topic[topic].publish(raw)
                 self.published += 1
+                self.health.count("messages")
                 if self.tf_pub is not None and msgtype in STATE_TYPES:
                     self.publish_tf(decode(raw, msgtype), msgtype)
                 self.pending = None

@@ -21,6 +21,7 @@ from rclpy.subscription import Subscription
 
 from hybrid_planner_ros.bag.writer import SplitBagWriter, TopicSpec, make_qos
 from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.health import Health
 
 # Graph bookkeeping topics nobody wants in a race bag.
 SKIPPED_TOPICS = {"/parameter_events", "/rosout"}
@@ -66,6 +67,8 @@ class Recorder(Node):
         except (FileExistsError, OSError) as err:
             raise NodeStartupError(str(err)) from None
         self.subscriptions_by_topic: dict[str, Subscription | None] = {}  # None: a topic not recorded
+        self.health = Health(self, warn_counters=("topics not recorded",))  # /diagnostics: messages written, what was refused
+        self.health.fact("bag", path)
         self.discover()
         # Wall clock: under use_sim_time the sim clock may not run yet while topics appear.
         self.create_timer(self.discovery_period_s, self.discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -89,7 +92,8 @@ class Recorder(Node):
                 cls = message_class(type_name)
                 self.writer.add_topic(TopicSpec(topic, type_name, make_qos(reliable, latched)))
             except (ImportError, AttributeError, ValueError) as err:
-                self.get_logger().warn(f"not recording {topic} ({type_name}): {err}")
+                self.get_logger().warn(self.health.noted(f"not recording {topic} ({type_name}): {err}"))
+                self.health.count("topics not recorded")
                 self.subscriptions_by_topic[topic] = None
                 continue
             qos = QoSProfile(
@@ -102,6 +106,7 @@ class Recorder(Node):
 
     def on_message(self, topic: str, data: bytes) -> None:
         self.writer.write(topic, self.stamp_clock.now().nanoseconds, data)
+        self.health.count("messages")
 
     def destroy_node(self) -> None:
         self.writer.close()

@@ -39,6 +39,7 @@ from std_msgs.msg import Header, String
 from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
+from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.conversions import odometry_msg, s_to_stamp, stamp_to_s, trajectory_msg_to_plan, vehicle_state_msg, yaw_to_quaternion
 from hybrid_planner_ros.sim.config import CollisionMode, TrackingMode, load_sim_config
 from hybrid_planner_ros.sim.episodes import ExternalPolicy, build_scenario, scenario_policies
@@ -156,6 +157,10 @@ class SimulatorNode(Node):
         self.create_subscription(Trajectory, f"{self.ego_id}/trajectory", self.on_trajectory, LATEST_QOS)
         self.timeouts = 0
         self.consecutive_timeouts = 0
+        # /diagnostics: steps, the ego's answers (trajectory and drive timeouts warn), the episode
+        self.health = Health(self, inputs=("ego trajectory",), warn_counters=("trajectory timeouts", "drive timeouts"))
+        self.health.fact("scenario", self.scenario.name)
+        self.health.fact("ego control", own.ego_control)
         self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.n_agents} cars, {self.scenario.duration_s:.1f} s, seed {self.seed}")
 
     def spin(self, timeout_s: float) -> None:
@@ -165,6 +170,7 @@ class SimulatorNode(Node):
         self.executor_.spin_once(timeout_sec=timeout_s)
 
     def on_trajectory(self, msg: Trajectory) -> None:
+        self.health.received("ego trajectory")
         self.trajectory = msg
 
     def on_drive(self, msg: AckermannDriveStamped) -> None:
@@ -180,6 +186,7 @@ class SimulatorNode(Node):
                 return float(msg.drive.steering_angle), float(msg.drive.acceleration)
             self.spin(0.002)
         self.drive_timeouts += 1
+        self.health.count("drive timeouts")
         self.get_logger().warn(f"no drive command for t = {t_s:.2f} s after {self.timeout_s:.1f} s: tracking the plan in the simulator for this step")
         return None
 
@@ -234,6 +241,7 @@ class SimulatorNode(Node):
             self.spin(0.01)
         self.timeouts += 1
         self.consecutive_timeouts += 1
+        self.health.count("trajectory timeouts")
         self.get_logger().warn(f"no ego trajectory for t = {t_s:.2f} s after {self.timeout_s:.1f} s: reusing the last one")
         if use and not self.external.has_plan():
             raise NodeStartupError("the ego planner never answered: is sampling_planner running on this graph?")
@@ -361,6 +369,7 @@ class SimulatorNode(Node):
                 self.sim.step()
             else:
                 self.sim.step(ego_command=command)
+            self.health.count("steps")
             for name, seconds in zip(phases, (published - started, answered - published, time.perf_counter() - answered)):
                 phases[name].append(seconds)
         self.clock_pub.publish(Clock(clock=s_to_stamp(self.sim.time_s)))

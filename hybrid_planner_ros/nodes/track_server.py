@@ -10,6 +10,7 @@ from nav_msgs.msg import Path
 from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
+from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.conversions import bounds_to_markers, reference_to_path, reference_to_track_msg
 from hybrid_planner_ros.settings import setting
@@ -58,6 +59,10 @@ class TrackServer(Node):
         self.track_pub.publish(reference_to_track_msg(self.reference, self.frame_id, stamp))
         self.path_pub.publish(reference_to_path(self.reference, self.frame_id, stamp))
         self.bounds_pub.publish(bounds_to_markers(self.reference, self.frame_id, stamp))
+        self.health = Health(self)  # /diagnostics: what is served
+        self.health.fact("track", self.reference.name)
+        self.health.fact("length [m]", f"{self.reference.length_m:.1f}")
+        self.health.fact("frame", self.frame_id)
 
 
 def main(args: list[str] | None = None) -> int:
