@@ -384,3 +384,28 @@ def test_only_with_a_name_the_command_does_not_have_is_refused(tmp_path, capsys)
     err = capsys.readouterr().err
     assert code == 2 and "no configuration named schedul" in err and "w0" in err
     assert not (tmp_path / "c").exists()  # nothing ran
+
+
+def test_only_with_a_name_no_configuration_has_is_an_error_listing_the_known_ones(tmp_path, capsys):
+    from hybrid_planner_ros.tools.eval_cli import main
+
+    args = [
+        "random",
+        "--only",
+        "w0,w1",
+        "--episodes",
+        "2",
+        "--duration",
+        "2",
+        "--guidance",
+        "fixed",
+        "--quiet",
+        "--cache",
+        str(tmp_path / "cache"),
+        "--out",
+        str(tmp_path / "out"),
+    ]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "--only: no configuration named w1" in err and "w0" in err and "hybrid" in err
+    assert not (tmp_path / "cache").exists()  # nothing ran
