@@ -16,7 +16,7 @@ import time
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from geometry_msgs.msg import TransformStamped
+from builtin_interfaces.msg import Time
 from rosbags.interfaces import ConnectionExtRosbag2
 from rosgraph_msgs.msg import Clock
 from tf2_msgs.msg import TFMessage
@@ -24,7 +24,7 @@ from tf2_msgs.msg import TFMessage
 from hybrid_planner_ros.bag.reading import BagError, UndecodableMessage, decode, open_reader, read_messages
 from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
 from hybrid_planner_ros.nodes.health import Health
-from hybrid_planner_ros.nodes.conversions import s_to_stamp
+from hybrid_planner_ros.nodes.conversions import base_link_transform, quaternion_to_yaw, s_to_stamp
 from hybrid_planner_ros.nodes.recorder import message_class
 
 TICK_S = 0.005
@@ -123,13 +123,10 @@ class BagPlayer(Node):
         states = msg.states if msgtype.endswith("VehicleStateArray") else [msg]
         transforms = []
         for state in states:
-            t = TransformStamped(child_frame_id=f"{state.id}/base_link")
-            t.header.frame_id = state.header.frame_id or "map"  # a state without a frame is in the track's
-            t.header.stamp.sec, t.header.stamp.nanosec = state.header.stamp.sec, state.header.stamp.nanosec
-            p, q = state.pose.position, state.pose.orientation
-            t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = p.x, p.y, p.z
-            t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = q.x, q.y, q.z, q.w
-            transforms.append(t)
+            stamp = Time(sec=state.header.stamp.sec, nanosec=state.header.stamp.nanosec)
+            frame = state.header.frame_id or "map"  # a state without a frame is in the track's
+            p = state.pose.position
+            transforms.append(base_link_transform(state.id, frame, stamp, p.x, p.y, quaternion_to_yaw(state.pose.orientation)))
         if transforms:
             if self.tf_pub is None:
                 raise RuntimeError("publish_tf without a /tf publisher (there is one where the bag has no /tf and publish_tf is set)")

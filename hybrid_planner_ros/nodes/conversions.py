@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion
+from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TransformStamped
 from hybrid_planner_msgs.msg import Prediction, PredictionArray, Track, Trajectory, TrajectoryPoint, VehicleState, VehicleStateArray
 from nav_msgs.msg import Odometry, Path
 from rclpy.serialization import deserialize_message
@@ -275,6 +275,14 @@ def plan_to_path(result: PlanResult, frame_id: str, stamp: Time) -> Path:
 def plan_to_path_bytes(result: PlanResult, frame_id: str, stamp: Time) -> bytes:
     """plan_to_path's message as CDR bytes, for a raw publish (cdr module doc: a fraction of the cost)."""
     return path_cdr(result.x_m, result.y_m, result.yaw_rad, frame_id, stamp.sec, stamp.nanosec)
+
+
+def base_link_transform(agent_id: str, frame_id: str, stamp: Time, x: float, y: float, yaw: float) -> TransformStamped:
+    """frame_id -> <agent_id>/base_link: a car's centre and heading (z = 0), as /tf carries it."""
+    transform = TransformStamped(header=Header(frame_id=frame_id, stamp=stamp), child_frame_id=f"{agent_id}/base_link")
+    transform.transform.translation.x, transform.transform.translation.y = float(x), float(y)
+    transform.transform.rotation = yaw_to_quaternion(float(yaw))
+    return transform
 
 
 def yaw_to_quaternion(yaw_rad: float) -> Quaternion:

@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from ackermann_msgs.msg import AckermannDriveStamped
-from geometry_msgs.msg import TransformStamped
 from hybrid_planner_msgs.msg import Trajectory, VehicleState, VehicleStateArray
 from lifecycle_msgs.msg import Transition as LifecycleTransition
 from lifecycle_msgs.srv import ChangeState
@@ -40,7 +39,14 @@ from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.health import Health
-from hybrid_planner_ros.nodes.conversions import odometry_msg, s_to_stamp, stamp_to_s, trajectory_msg_to_plan, vehicle_state_msg, yaw_to_quaternion
+from hybrid_planner_ros.nodes.conversions import (
+    base_link_transform,
+    odometry_msg,
+    s_to_stamp,
+    stamp_to_s,
+    trajectory_msg_to_plan,
+    vehicle_state_msg,
+)
 from hybrid_planner_ros.sim.config import CollisionMode, TrackingMode, load_sim_config
 from hybrid_planner_ros.sim.episodes import ExternalPolicy, build_scenario, scenario_policies
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
@@ -202,11 +208,9 @@ class SimulatorNode(Node):
                 opponents.states.append(state)
         # The opponents first: prediction and IRP nodes react to them before the ego state triggers the plan.
         self.opponents_pub.publish(opponents)
-        self.tf_pub.publish(
-            TFMessage(
-                transforms=[self.base_link(agent, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i]) for i, agent in enumerate(self.scenario.agent_ids)]
-            )
-        )
+        cars = enumerate(self.scenario.agent_ids)
+        transforms = [base_link_transform(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i]) for i, agent in cars]
+        self.tf_pub.publish(TFMessage(transforms=transforms))
         for i, agent in enumerate(self.scenario.agent_ids):
             if self.odom_pubs[agent].get_subscription_count():  # built only for a listener
                 self.odom_pubs[agent].publish(odometry_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i]))
@@ -215,13 +219,6 @@ class SimulatorNode(Node):
                     agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)
                 )
             )
-
-    def base_link(self, agent: str, stamp, x: float, y: float, yaw: float) -> TransformStamped:
-        """map -> <agent>/base_link: the car's centre and heading (z = 0)."""
-        transform = TransformStamped(header=Header(frame_id=self.frame_id, stamp=stamp), child_frame_id=f"{agent}/base_link")
-        transform.transform.translation.x, transform.transform.translation.y = float(x), float(y)
-        transform.transform.rotation = yaw_to_quaternion(float(yaw))
-        return transform
 
     def wait_for_trajectory(self, t_s: float, use: bool) -> None:
         """Wait for the ego's trajectory stamped t; ``use`` hands it to the simulator (a replanning step)."""
