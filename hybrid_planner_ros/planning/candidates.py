@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
@@ -114,6 +115,61 @@ class PlannerTables:
         k = np.minimum(pos.astype(np.int64), self.n_samples - 1)
         u = (pos - k)[..., None]
         return self.table[k] + u * self.table_step[k]
+
+    def lookup_grid(self, s_m: FloatArray) -> FloatArray:
+        """``lookup`` of a (n_lon, n_t) grid of arc lengths in one compiled pass (the same arithmetic)."""
+        return _lookup_grid(np.ascontiguousarray(s_m), self.table, self.table_step, self.length_m, 1.0 / self.ds_m, self.n_samples)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lookup_grid(s_m, table, table_step, length_m, inv_ds, n_samples):
+    n_lon, n_t = s_m.shape
+    n_col = table.shape[1]
+    out = np.empty((n_lon, n_t, n_col))
+    for j in range(n_lon):
+        for t in range(n_t):
+            pos = np.mod(s_m[j, t], length_m) * inv_ds
+            k = min(int(pos), n_samples - 1)
+            u = pos - k
+            for c in range(n_col):
+                out[j, t, c] = table[k, c] + u * table_step[k, c]
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lateral_profiles(lat_c, basis5, blend, shift, shift_dot, shift_ddot, n_sets):
+    """d, d', d'' (n_sets, n_lat, n_lon, n_t) of the quintics lat_c (n_lat, n_lon, 6) on the power basis, and of
+    set 1 (the track-relative re-expression of the module doc) when n_sets is 2; one pass, no temporaries."""
+    n_lat, n_lon, _ = lat_c.shape
+    n_t = basis5.shape[2]
+    d = np.empty((n_sets, n_lat, n_lon, n_t))
+    d_dot = np.empty_like(d)
+    d_ddot = np.empty_like(d)
+    b0, b1, b2 = basis5[0], basis5[1], basis5[2]
+    for i in range(n_lat):
+        for j in range(n_lon):
+            c0, c1, c2, c3, c4, c5 = lat_c[i, j, 0], lat_c[i, j, 1], lat_c[i, j, 2], lat_c[i, j, 3], lat_c[i, j, 4], lat_c[i, j, 5]
+            for t in range(n_t):
+                value = c0 * b0[0, t] + c1 * b0[1, t] + c2 * b0[2, t] + c3 * b0[3, t] + c4 * b0[4, t] + c5 * b0[5, t]
+                rate = c1 * b1[1, t] + c2 * b1[2, t] + c3 * b1[3, t] + c4 * b1[4, t] + c5 * b1[5, t]
+                accel = c2 * b2[2, t] + c3 * b2[3, t] + c4 * b2[4, t] + c5 * b2[5, t]
+                d[0, i, j, t] = value
+                d_dot[0, i, j, t] = rate
+                d_ddot[0, i, j, t] = accel
+                if n_sets == 2:
+                    phi, dphi, ddphi = blend[0, t], blend[1, t], blend[2, t]
+                    sh, sh_dot, sh_ddot = shift[j, t], shift_dot[j, t], shift_ddot[j, t]
+                    d[1, i, j, t] = value + phi * sh
+                    d_dot[1, i, j, t] = rate + (dphi * sh + phi * sh_dot)
+                    d_ddot[1, i, j, t] = accel + (ddphi * sh + 2.0 * dphi * sh_dot + phi * sh_ddot)
+    return d, d_dot, d_ddot
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) the generation kernels on a tiny pool."""
+    grid = np.zeros((1, 2))
+    _lookup_grid(grid, np.zeros((2, 8)), np.zeros((1, 8)), 1.0, 1.0, 1)
+    _lateral_profiles(np.zeros((1, 1, 6)), np.zeros((3, 6, 2)), np.zeros((3, 2)), grid, grid, grid, 2)
 
 
 @dataclass(frozen=True)
@@ -227,29 +283,17 @@ def generate_candidates(
     speeds = end_speeds(state, v_rl0, vehicle, config, p_vel)
     lon_c = quartic_coefficients(s0, state.s_dot_mps, state.s_ddot_mps2, speeds, T)
     s, s_dot, s_ddot = lon_c @ tables.basis4[0], lon_c @ tables.basis4[1], lon_c @ tables.basis4[2]
-    ref_at = tables.lookup(s)
+    ref_at = tables.lookup_grid(s)
     kappa_ref = ref_at[..., _COL["kappa"]]
     w_left, w_right = ref_at[..., _COL["w_left"]], ref_at[..., _COL["w_right"]]
     offsets = end_offsets(w_left[:, -1], w_right[:, -1], tables.half_width_m, config.n_end_offsets)
     lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, T)
-    n_lat, n_lon, n_t = offsets.shape[0], speeds.size, tables.t_s.size
-    shape = (config.n_sets, n_lat, n_lon, n_t)
-    flat_c = lat_c.reshape(-1, 6)
-    d = np.empty(shape)
-    d_dot = np.empty(shape)
-    d_ddot = np.empty(shape)
-    d[0] = (flat_c @ tables.basis5[0]).reshape(n_lat, n_lon, n_t)
-    d_dot[0] = (flat_c @ tables.basis5[1]).reshape(n_lat, n_lon, n_t)
-    d_ddot[0] = (flat_c @ tables.basis5[2]).reshape(n_lat, n_lon, n_t)
-    if config.n_sets == 2:
-        centre, dcentre, ddcentre = ref_at[..., _COL["centre"]], ref_at[..., _COL["dcentre"]], ref_at[..., _COL["ddcentre"]]
-        phi, dphi, ddphi = tables.blend
-        shift = centre - centre[:, -1:]
-        shift_dot = dcentre * s_dot
-        shift_ddot = ddcentre * s_dot * s_dot + dcentre * s_ddot
-        d[1] = d[0] + phi * shift
-        d_dot[1] = d_dot[0] + (dphi * shift + phi * shift_dot)
-        d_ddot[1] = d_ddot[0] + (ddphi * shift + 2.0 * dphi * shift_dot + phi * shift_ddot)
+    # Set 1's shift from the track centre: c(s(t)) - c(s_end) and its first two time derivatives.
+    centre, dcentre, ddcentre = ref_at[..., _COL["centre"]], ref_at[..., _COL["dcentre"]], ref_at[..., _COL["ddcentre"]]
+    shift = centre - centre[:, -1:]
+    shift_dot = dcentre * s_dot
+    shift_ddot = ddcentre * s_dot * s_dot + dcentre * s_ddot
+    d, d_dot, d_ddot = _lateral_profiles(lat_c, tables.basis5, tables.blend, shift, shift_dot, shift_ddot, config.n_sets)
     dkappa = ref_at[..., _COL["dkappa"]]
     kin = frenet_kinematics(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, dkappa, config.min_s_dot_mps) if kinematics else None
     return Candidates(

@@ -28,7 +28,7 @@ from numba import njit
 
 from hybrid_planner_ros.planning.candidates import Candidates
 from hybrid_planner_ros.planning.config import GGShape, PlannerConfig
-from hybrid_planner_ros.planning.cost import Costs, proximity_along
+from hybrid_planner_ros.planning.cost import Costs
 from hybrid_planner_ros.planning.feasibility import MIN_LIMIT_MPS2, Feasibility, from_violations
 from hybrid_planner_ros.planning.kinematics import MIN_G, MIN_V_MPS
 from hybrid_planner_ros.planning.types import IRP, Predictions
@@ -197,6 +197,37 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
     return curvature, bounds, acceleration, performance, strategy
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def proximity_factors(s_m, t_s, pred_t, pred_s, pred_d, length_m, w_proximity, a_ds):
+    """cost.proximity_along in one compiled pass: the opponents' s (unwrapped from their first stamp, gaps
+    wrapped to [-L/2, L/2)) and d at t_s, s extrapolated past the last stamp at the last segment's speed and d
+    held; returns w_pr exp(-a ds^2) (n_opp, n_lon, n_t) with ds the wrapped gap to each candidate's s, and
+    d_opp (n_opp, n_t)."""
+    n_opp, n_pred = pred_s.shape
+    n_lon, n_t = s_m.shape
+    half = 0.5 * length_m
+    along = np.empty((n_opp, n_lon, n_t))
+    d_opp = np.empty((n_opp, n_t))
+    s_unwrapped = np.empty(n_pred)
+    s_at = np.empty(n_t)
+    for o in range(n_opp):
+        s_unwrapped[0] = pred_s[o, 0]
+        for k in range(1, n_pred):
+            s_unwrapped[k] = s_unwrapped[k - 1] + (np.mod(pred_s[o, k] - pred_s[o, k - 1] + half, length_m) - half)
+        times = pred_t[o]
+        s_at[:] = np.interp(t_s, times, s_unwrapped)
+        d_opp[o] = np.interp(t_s, times, pred_d[o])
+        rate = (s_unwrapped[n_pred - 1] - s_unwrapped[n_pred - 2]) / (times[n_pred - 1] - times[n_pred - 2])
+        for t in range(n_t):
+            if t_s[t] > times[n_pred - 1]:
+                s_at[t] += (t_s[t] - times[n_pred - 1]) * rate
+        for j in range(n_lon):
+            for t in range(n_t):
+                gap = np.mod(s_m[j, t] - s_at[t] + half, length_m) - half
+                along[o, j, t] = w_proximity * np.exp(-a_ds * gap * gap)
+    return along, d_opp
+
+
 _P_VEL, _DT, _STRAT_SCALE, _HAS_IRP = (PARAMETERS.index(name) for name in ("p_vel", "dt", "strat_scale", "has_irp"))
 
 
@@ -236,6 +267,8 @@ def warm_up() -> None:
     lon = np.ones((1, 2))
     lat = np.zeros((1, 1, 2))
     evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, lat, lat, lat, np.zeros((1, 1, 2)), np.zeros((1, 2)), np.ones(len(PARAMETERS)))
+    stamps = np.array([[0.0, 1.0]])
+    proximity_factors(lon, np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0, 1.0, 1.0)
 
 
 def fused_evaluation(
@@ -255,7 +288,16 @@ def fused_evaluation(
     shape = (n_sets * n_lat, n_lon, n_t)
     d = cands.d_m.reshape(shape)
     if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
-        along, d_opp = proximity_along(cands, config, lap_length_m, predictions)
+        along, d_opp = proximity_factors(
+            cands.s_m,
+            cands.t_s,
+            np.ascontiguousarray(predictions.t_s),
+            predictions.s_m,
+            predictions.d_m,
+            float(lap_length_m),
+            float(config.w_proximity),
+            float(config.proximity_ds_coeff_1pm2),
+        )
     else:
         along, d_opp = np.zeros((0, n_lon, n_t)), np.zeros((0, n_t))
     irp_offset = irp.offset_at(cands.s_m, lap_length_m) if irp is not None else cands.s_m  # the latter is not read

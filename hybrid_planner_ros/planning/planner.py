@@ -22,12 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hybrid_planner_ros.planning import candidates as candidate_kernels
 from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, generate_candidates
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.planning.cost import candidate_costs, opponents_at
 from hybrid_planner_ros.planning.feasibility import check_feasibility
-from hybrid_planner_ros.planning.fused import fused_evaluation, warm_up
+from hybrid_planner_ros.planning import fused as fused_kernel
+from hybrid_planner_ros.planning.fused import fused_evaluation
 from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.track import Reference
 from hybrid_planner_ros.vehicle import VehicleParams
@@ -58,8 +60,10 @@ class SamplingPlanner:
     @classmethod
     def create(cls, reference: Reference, vehicle: VehicleParams, config: PlannerConfig | None = None) -> "SamplingPlanner":
         config = config if config is not None else load_planner_config()
+        # Compile or load the kernels now, not in the first cycle.
+        candidate_kernels.warm_up()
         if config.evaluation == "fused":
-            warm_up()  # compile or load the kernel now, not in the first cycle
+            fused_kernel.warm_up()
         return cls(reference, vehicle, config, PlannerTables.build(reference, vehicle, config))
 
     def candidates(self, state: FrenetState, p_vel: float = 1.0) -> Candidates:

@@ -61,6 +61,28 @@ def separating_axis_overlap(
     return overlap.min(axis=0)
 
 
+def screened_overlap(
+    xa_m: FloatArray,
+    ya_m: FloatArray,
+    yawa_rad: FloatArray,
+    xb_m: FloatArray,
+    yb_m: FloatArray,
+    yawb_rad: FloatArray,
+    length_m: float,
+    width_m: float,
+) -> FloatArray:
+    """``separating_axis_overlap`` for the pairs whose centres are closer than the diagonal sqrt(L^2 + W^2) (only
+    those can intersect); for the others diagonal - centre distance, which is < 0 and whose negative is a lower
+    bound on their distance, as the overlap's is. The same contacts and depths at a fraction of the work when
+    the cars are apart, which they are on almost every step."""
+    xa, ya, ta, xb, yb, tb = (np.atleast_1d(np.asarray(v, dtype=np.float64)) for v in (xa_m, ya_m, yawa_rad, xb_m, yb_m, yawb_rad))
+    out = np.hypot(length_m, width_m) - np.hypot(xb - xa, yb - ya)
+    near = out > 0.0
+    if near.any():
+        out[near] = separating_axis_overlap(xa[near], ya[near], ta[near], xb[near], yb[near], tb[near], length_m, width_m)
+    return out
+
+
 def penetration_depth(
     xa_m: FloatArray,
     ya_m: FloatArray,

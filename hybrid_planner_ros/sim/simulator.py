@@ -33,7 +33,7 @@ from hybrid_planner_ros.sim.config import CollisionMode, SimConfig, StartAcceler
 from hybrid_planner_ros.sim.controller import tracking_commands
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, slip_angle, step_bicycle
-from hybrid_planner_ros.sim.geometry import pair_indices, rectangle_clearance, separating_axis_overlap
+from hybrid_planner_ros.sim.geometry import pair_indices, rectangle_clearance, screened_overlap
 from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics, ranks
 from hybrid_planner_ros.sim.policies import Observation, Policy
@@ -162,7 +162,7 @@ class Simulator:
         self._frenet_history: deque[tuple[FloatArray, FloatArray]] = deque(maxlen=max(int(round(CONTACT_LOOKBACK_S / self.config.dt_s)), 1))
         self._frenet_history.append((self.s_m.copy(), self.d_m.copy()))
         self._log: list[tuple] = []
-        self._update_gaps(separating_axis_overlap(*self._pair_poses(), vehicle.length_m, vehicle.width_m))
+        self._update_gaps(screened_overlap(*self._pair_poses(), vehicle.length_m, vehicle.width_m))
         if self.config.record_log:
             self._record()
 
@@ -325,7 +325,7 @@ class Simulator:
         if self._pairs[0].size == 0:
             return changed
         i, j = self._pairs
-        overlap = separating_axis_overlap(*self._pair_poses(), self.vehicle.length_m, self.vehicle.width_m)
+        overlap = screened_overlap(*self._pair_poses(), self.vehicle.length_m, self.vehicle.width_m)
         contact = overlap > 0.0
         new = contact & ~self._contact
         np.add.at(self.collision_events, i[new], 1)

@@ -49,10 +49,16 @@ class Trajectory:
         present = [getattr(self, f) is not None for f in _FRENET_FIELDS]
         if any(present) and not all(present):
             raise ValueError("Trajectory Frenet arrays must be given all together or not at all")
-        for name in _MAP_FIELDS + (_FRENET_FIELDS if all(present) else ()):
-            array = np.asarray(getattr(self, name), dtype=np.float64)
-            if array.shape != t.shape or not np.all(np.isfinite(array)):
-                raise ValueError(f"Trajectory.{name} must be finite with shape {t.shape}, got {array.shape}")
+        names = _MAP_FIELDS + (_FRENET_FIELDS if all(present) else ())
+        arrays = [np.asarray(getattr(self, name), dtype=np.float64) for name in names]
+        # One finiteness test over all arrays (a trajectory is built at every replan); the loop below runs
+        # only to name the array at fault.
+        shapes_ok = all(array.shape == t.shape for array in arrays)
+        if not (shapes_ok and np.isfinite(np.stack(arrays)).all()):
+            for name, array in zip(names, arrays):
+                if array.shape != t.shape or not np.all(np.isfinite(array)):
+                    raise ValueError(f"Trajectory.{name} must be finite with shape {t.shape}, got {array.shape}")
+        for name, array in zip(names, arrays):
             object.__setattr__(self, name, array)
 
     @property
@@ -68,23 +74,31 @@ class Trajectory:
         cls, plan: PlanResult, start: FrenetState, x_m: float, y_m: float, yaw_rad: float, v_mps: float, a_mps2: float, lap_length_m: float
     ) -> "Trajectory":
         """The plan with the planning-time state (Frenet ``start`` and map pose) prepended at t = 0."""
-        s = np.concatenate([[start.s_m], plan.s_m])
-        s = start.s_m + np.concatenate([[0.0], np.cumsum(wrap_gap(np.diff(s), lap_length_m))])
-        yaw = np.unwrap(np.concatenate([[yaw_rad], plan.yaw_rad]))
-        return cls(
-            t_s=np.concatenate([[0.0], plan.t_s]),
-            x_m=np.concatenate([[x_m], plan.x_m]),
-            y_m=np.concatenate([[y_m], plan.y_m]),
-            yaw_rad=yaw,
-            v_mps=np.concatenate([[v_mps], plan.v_mps]),
-            a_mps2=np.concatenate([[a_mps2], plan.ax_mps2]),
-            s_m=s,
-            s_dot_mps=np.concatenate([[start.s_dot_mps], plan.s_dot_mps]),
-            s_ddot_mps2=np.concatenate([[start.s_ddot_mps2], plan.s_ddot_mps2]),
-            d_m=np.concatenate([[start.d_m], plan.d_m]),
-            d_dot_mps=np.concatenate([[start.d_dot_mps], plan.d_dot_mps]),
-            d_ddot_mps2=np.concatenate([[start.d_ddot_mps2], plan.d_ddot_mps2]),
+        n = plan.t_s.size + 1
+        rows = np.empty((12, n))
+        rows[:, 0] = (
+            0.0,
+            x_m,
+            y_m,
+            yaw_rad,
+            v_mps,
+            a_mps2,
+            start.s_m,
+            start.s_dot_mps,
+            start.s_ddot_mps2,
+            start.d_m,
+            start.d_dot_mps,
+            start.d_ddot_mps2,
         )
+        for row, values in enumerate(
+            (plan.t_s, plan.x_m, plan.y_m, plan.yaw_rad, plan.v_mps, plan.ax_mps2, plan.s_m)
+            + (plan.s_dot_mps, plan.s_ddot_mps2, plan.d_m, plan.d_dot_mps, plan.d_ddot_mps2)
+        ):
+            rows[row, 1:] = values
+        rows[6, 1:] = start.s_m + np.cumsum(wrap_gap(np.diff(rows[6]), lap_length_m))  # s unwrapped from the start's
+        rows[3] = np.unwrap(rows[3])
+        t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot = rows
+        return cls(t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot)
 
     @classmethod
     def from_plan_pose(cls, plan: PlanResult, x_m: float, y_m: float, yaw_rad: float, v_mps: float, a_mps2: float) -> "Trajectory":
