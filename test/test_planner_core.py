@@ -346,3 +346,13 @@ def test_collision_horizon_chooses_a_candidate_clear_of_the_predicted_car(ref, v
     # No opponent near: the same choice as the published planner.
     far = Predictions(t_pred, (STRAIGHT_S_M + 400.0 + 40.0 * t_pred)[None, :], np.zeros((1, t_pred.size)))
     assert SamplingPlanner.create(ref, vehicle, on).plan(state, far).index == SamplingPlanner.create(ref, vehicle, off).plan(state, far).index
+
+
+def test_a_candidate_ending_exactly_on_the_shrunk_bound_passes_the_bounds_check_whatever_the_rounding():
+    from hybrid_planner_ros.planning.feasibility import from_violations
+
+    # The outermost end offsets lie on the shrunk bound, so their bounds value is 0 up to a few ulp either way.
+    feas = from_violations(np.zeros(4), np.array([4.4e-15, -4.4e-15, 0.0, 1e-3]), np.zeros(4))
+    assert feas.feasible.tolist() == [True, True, True, False]
+    assert feas.bounds_violation_m.tolist() == [0.0, 0.0, 0.0, 1e-3]
+    assert feas.counts.removed_bounds == 1

@@ -2,7 +2,7 @@
 
 Checks, applied in this order for the counts:
 1. curvature:    max_t |kappa| <= kappa_max                         violation (max|kappa| - kappa_max) / kappa_max
-2. bounds:       -w_r(s) + h <= d <= w_l(s) - h for all t,          violation in metres beyond the corridor
+2. bounds:       -w_r(s) + h <= d <= w_l(s) - h for all t (to 1e-9 m), violation in metres beyond the corridor
                  h = width / 2 + bound margin
 3. acceleration: the tyre demand a_t = ax + c_d v^2 / m (drag helps braking, costs drive force) and ay
                  inside the gg shape with limits reduced by the margin m_a:
@@ -30,6 +30,9 @@ FloatArray = NDArray[np.float64]
 
 # Smallest acceleration limit after the margin, so a large margin cannot divide by zero.
 MIN_LIMIT_MPS2 = 0.1
+# The outermost end offsets are sampled exactly on the shrunk bounds, so their bounds value is 0 up to
+# rounding: without a tolerance the last bit of the arithmetic decided whether they passed.
+BOUNDS_TOLERANCE_M = 1e-9
 
 
 @dataclass(frozen=True)
@@ -80,7 +83,7 @@ def check_feasibility(cands: Candidates, vehicle: VehicleParams, config: Planner
 def from_violations(curvature: FloatArray, bounds: FloatArray, acceleration: FloatArray) -> Feasibility:
     """Feasibility from the signed per-candidate check values (<= 0: passed), with the sequential counts."""
     ok_curv = curvature <= 0.0
-    ok_bounds = bounds <= 0.0
+    ok_bounds = bounds <= BOUNDS_TOLERANCE_M
     ok_acc = acceleration <= 0.0
     after_curv = ok_curv
     after_bounds = after_curv & ok_bounds
@@ -93,4 +96,5 @@ def from_violations(curvature: FloatArray, bounds: FloatArray, acceleration: Flo
         removed_acceleration=int(np.count_nonzero(after_bounds) - np.count_nonzero(feasible)),
         feasible=int(np.count_nonzero(feasible)),
     )
-    return Feasibility(feasible, np.maximum(curvature, 0.0), np.maximum(bounds, 0.0), np.maximum(acceleration, 0.0), counts)
+    bounds_violation = np.where(ok_bounds, 0.0, bounds)
+    return Feasibility(feasible, np.maximum(curvature, 0.0), bounds_violation, np.maximum(acceleration, 0.0), counts)
