@@ -16,4 +16,6 @@ opponent_prediction:
       lateral_time_constant_s: 1.0  # tau of the lateral model d0 + d_dot0 tau (1 - exp(-t/tau)); 0 = d held [s]
       lateral_bounds: edges   # 'edges': inside the edges at s(t) or no further out than d0, only with a lateral speed; 'track': edge_clearance_m inside the edges at s(t), always
       edge_clearance_m: 0.95  # with lateral_bounds 'track': the predicted centre stays this far inside the edges (half the car width) [m]
+      speed_ratio_time_constant_s: 0.0  # 'raceline' model: the ratio to v_ref relaxes to 1 with this time constant; 0 = ratio held [s]
+      follow_gap_m: 0.0       # a car predicted to close on a car ahead in its lane keeps this gap along s (no pass-through); 0 = off [m]
       track_hold_offset_m: 0.0  # a car this far off the race line holds its place on the track (the centre line's shift added; less off: that share); 0 = off [m]

@@ -78,6 +78,18 @@ class PredictionConfig:
         choices=LATERAL_BOUNDS,
     )
     edge_clearance_m: float = setting("with lateral_bounds 'track': the predicted centre stays this far inside the edges", "m", 0.0, 10.0)
+    speed_ratio_time_constant_s: float = setting(
+        "'raceline' model: the ratio r to v_ref relaxes to 1 with this time constant, r(t) = 1 + (r0 - 1) exp(-t / tau); 0 = r held",
+        "s",
+        0.0,
+        100.0,
+    )
+    follow_gap_m: float = setting(
+        "a car predicted to close on a car ahead of it in its lane keeps at least this gap along s (no pass-through); 0 = off",
+        "m",
+        0.0,
+        100.0,
+    )
     track_hold_offset_m: float = setting(
         "a car this far (or more) off the race line holds its place on the track, not its offset "
         "from the race line (the shift of the centre line is added; less off: that share of it); 0 = off",
@@ -143,6 +155,25 @@ def _as_row(name: str, value: FloatArray) -> FloatArray:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _integrate_relaxing(s0, ratio, tau_s, v_ref, length_m, ds_m, h, n_steps, substeps, s_out, s_dot_out):
+    """The RACELINE model's RK2 steps with the ratio relaxing to 1, r(t) = 1 + (r0 - 1) exp(-t / tau)."""
+    n = v_ref.size
+    for i in range(s0.size):
+        current = s0[i]
+        excess = ratio[i] - 1.0
+        t = 0.0
+        for column in range(n_steps):
+            for _ in range(substeps):
+                r_now = 1.0 + excess * np.exp(-t / tau_s)
+                r_mid = 1.0 + excess * np.exp(-(t + 0.5 * h) / tau_s)
+                mid = current + 0.5 * h * r_now * _interp(v_ref, n, length_m, ds_m, current)
+                current = current + h * r_mid * _interp(v_ref, n, length_m, ds_m, mid)
+                t += h
+            s_out[i, column] = current
+            s_dot_out[i, column] = (1.0 + excess * np.exp(-t / tau_s)) * _interp(v_ref, n, length_m, ds_m, current)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _integrate_raceline(s0, ratio, v_ref, length_m, ds_m, h, n_steps, substeps, s_out, s_dot_out):
     """The RACELINE model's RK2 steps (module doc), sample by sample into s_out, s_dot_out (n_opp, n_steps).
     v_ref is interpolated as Reference.interp does, operation for operation, so the result equals the numpy
@@ -202,9 +233,7 @@ def predict_opponents(
         if config.include_start:
             s[:, 0], s_dot[:, 0] = s0, v0
             column = 1
-        _integrate_raceline(
-            s0,
-            ratio,
+        steps = (
             ref.v_ref_mps,
             ref.length_m,
             ref.ds_m,
@@ -214,6 +243,12 @@ def predict_opponents(
             s[:, column:],
             s_dot[:, column:],
         )
+        if config.speed_ratio_time_constant_s > 0.0:
+            _integrate_relaxing(s0, ratio, config.speed_ratio_time_constant_s, *steps)
+        else:
+            _integrate_raceline(s0, ratio, *steps)
+    if config.follow_gap_m > 0.0:
+        s, s_dot = _follow(s0, d0, s, s_dot, length, config.follow_gap_m)
     s = np.mod(s, length)
     d, d_dot = _lateral(ref, s, d0, lateral, t, config.lateral_time_constant_s)
     if config.track_hold_offset_m > 0.0:
@@ -224,6 +259,37 @@ def predict_opponents(
     along = s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d)
     v = along if d_dot is None else np.hypot(along, d_dot)
     return OpponentPrediction(t_s=t, s_m=s, d_m=d, s_dot_mps=s_dot, x_m=x, y_m=y, v_mps=v)
+
+
+# A car counts as in the lane of the car ahead when their offsets differ by less than this (about a car
+# width and a half): closer than that it cannot pass without moving over, which the prediction does not foresee.
+FOLLOW_LANE_M = 3.0
+# Cars further ahead than this do not constrain the prediction (3 s at the speed difference of a pass).
+FOLLOW_RANGE_M = 60.0
+
+
+def _follow(s0: FloatArray, d0: FloatArray, s: FloatArray, s_dot: FloatArray, length_m: float, gap_m: float) -> tuple[FloatArray, FloatArray]:
+    """s, s_dot (n, n_pred, unwrapped from each s0) with no car closing to less than ``gap_m`` on the car ahead of
+    it in its lane (or closer than it already is); n - 1 passes over all pairs, so a chain of n cars slows
+    behind its leader. A car behind is not pushed back by the one ahead braking into it
+    (what is predicted for it already came from the cars ahead of it)."""
+    n = s0.size
+    if n < 2:
+        return s, s_dot
+    s, s_dot = s.copy(), s_dot.copy()
+    gaps = np.mod(s0[None, :] - s0[:, None] + 0.5 * length_m, length_m) - 0.5 * length_m  # gaps[i, j] = s_j - s_i
+    for _ in range(n - 1):  # enough passes for a chain of n cars
+        for i in range(n):
+            for j in range(n):
+                g0 = gaps[i, j]
+                if i == j or not (0.0 < g0 <= FOLLOW_RANGE_M) or abs(d0[i] - d0[j]) >= FOLLOW_LANE_M:
+                    continue
+                limit = s0[i] + max(g0 - gap_m, 0.0) + (s[j] - s0[j])
+                over = s[i] > limit
+                if over.any():
+                    s[i] = np.where(over, limit, s[i])
+                    s_dot[i] = np.where(over, np.minimum(s_dot[i], s_dot[j]), s_dot[i])
+    return s, s_dot
 
 
 def _lateral(ref: Reference, s: FloatArray, d0: FloatArray, d_dot0: FloatArray, t: FloatArray, tau_s: float):

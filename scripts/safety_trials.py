@@ -10,7 +10,8 @@ that screening does not look at the episodes a later study decides on.
 
 GROUP is pred (config/opponent_prediction.yaml's prediction, for every car), opp (the prediction the
 simulated opponents plan against, SimConfig.opponents_prediction: the shipped prediction with these keys laid
-over it, while pred then applies to the ego alone), plan (sampling_planner's planner), sched (its schedule)
+over it, while pred then applies to the ego alone), plan (sampling_planner's planner, every car), ego (the
+ego's planner alone, over plan), sched (its schedule)
 irp (irp_inference's IRP construction) or sim (the core simulator's SimConfig, e.g. sim.collision_mode=data_generation:
 contacts slow the cars involved, as in the game data, instead of only being counted).
 Prints one line per row (collisions, at-fault collisions, avg dP, contacts by kind) and
@@ -39,7 +40,7 @@ STUDY_EPISODES = 1000  # the pre-registered study's set; the first N of it are r
 
 
 def parse(arguments: list[str]) -> tuple[dict, list[str] | None]:
-    overrides: dict = {"pred": {}, "opp": {}, "plan": {}, "sched": {}, "irp": {}, "sim": {}}
+    overrides: dict = {"pred": {}, "opp": {}, "plan": {}, "ego": {}, "sched": {}, "irp": {}, "sim": {}}
     rows = None
     for argument in arguments:
         key, _, value = argument.partition("=")
@@ -51,7 +52,7 @@ def parse(arguments: list[str]) -> tuple[dict, list[str] | None]:
             continue
         group, _, name = key.partition(".")
         if group not in overrides or not name or not value:
-            sys.exit(f"bad override {argument!r}: expected GROUP.KEY=VALUE (pred, opp, plan, sched, irp, sim) or rows=...")
+            sys.exit(f"bad override {argument!r}: expected GROUP.KEY=VALUE (pred, opp, plan, ego, sched, irp, sim) or rows=...")
         overrides[group][name] = {"true": True, "false": False}.get(value, None)
         if overrides[group][name] is None:
             try:
@@ -64,7 +65,7 @@ def parse(arguments: list[str]) -> tuple[dict, list[str] | None]:
 def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] | None, record_log: bool = False):
     """(specs, scenarios, seeds, context) of a screening run: the first n episodes of the set ``over['set']``
     with the overrides laid over the shipped settings (also used by scripts/trace_divergence.py)."""
-    over = {**over, **{g: dict(over.get(g, {})) for g in ("pred", "opp", "plan", "sched", "irp", "sim")}}
+    over = {**over, **{g: dict(over.get(g, {})) for g in ("pred", "opp", "plan", "ego", "sched", "irp", "sim")}}
     ref, vehicle = cached_reference(track), cached_vehicle()
     options = StudyOptions(guidance="game", w_default=10.0, episodes=STUDY_EPISODES)
     specs = [
@@ -91,6 +92,12 @@ def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] |
         planner_file = Path("runs/trials") / f"{track}-{name}-planner.yaml"
         planner_file.parent.mkdir(parents=True, exist_ok=True)
         planner_file.write_text(yaml.safe_dump({"sampling_planner": {"ros__parameters": {"planner": over["plan"]}}}))
+    ego_planner_file = None
+    if over["ego"]:  # the ego's planner: every car's overrides (plan.) with these laid over them
+        ego_planner_file = Path("runs/trials") / f"{track}-{name}-ego-planner.yaml"
+        ego_planner_file.parent.mkdir(parents=True, exist_ok=True)
+        section = {"planner": {**over["plan"], **over["ego"]}}
+        ego_planner_file.write_text(yaml.safe_dump({"sampling_planner": {"ros__parameters": section}}))
     irp_file = None
     if over["irp"]:
         irp_file = Path("runs/trials") / f"{track}-{name}-irp.yaml"
@@ -103,6 +110,7 @@ def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] |
         record_log=record_log,
         planner_config_path=None if planner_file is None else str(planner_file),
         irp_config_path=None if irp_file is None else str(irp_file),
+        ego_planner_config_path=None if ego_planner_file is None else str(ego_planner_file),
     )
     return specs, scenarios, seeds, context
 

@@ -356,3 +356,20 @@ def test_a_candidate_ending_exactly_on_the_shrunk_bound_passes_the_bounds_check_
     assert feas.feasible.tolist() == [True, True, True, False]
     assert feas.bounds_violation_m.tolist() == [0.0, 0.0, 0.0, 1e-3]
     assert feas.counts.removed_bounds == 1
+
+
+def test_the_contact_check_can_also_keep_clear_of_a_car_that_holds_its_place_on_the_track():
+    """collision_hold_offset_m: in Monza's first chicane the race line sweeps across the track, so a car 4 m off
+    it that holds its place on the track ends up elsewhere in the race-line frame; the alternative is the
+    prediction plus the centre line's shift (a share of it below the offset, none on the line)."""
+    from hybrid_planner_ros.planning.planner import track_hold_alternative
+
+    monza = load_track("Monza")
+    s = np.array([[905.0, 915.0, 925.0]] * 3)
+    d = np.array([[-4.0] * 3, [0.0] * 3, [-1.0] * 3])
+    alternative = track_hold_alternative(monza, s, d, 2.0)
+    shift = monza.centre_offset(s[0]) - monza.centre_offset(s[0, :1])
+    assert abs(shift[-1]) > 0.5  # the sweep is there
+    np.testing.assert_allclose(alternative[0], -4.0 + shift)
+    np.testing.assert_allclose(alternative[1], 0.0)
+    np.testing.assert_allclose(alternative[2], -1.0 + 0.5 * shift)

@@ -192,3 +192,36 @@ def test_compiled_raceline_model_equals_the_numpy_loop_bit_for_bit(track):
         first = 1 if config.include_start else 0
         np.testing.assert_array_equal(prediction.s_m[:, first:], np.mod(s, ref.length_m))
         np.testing.assert_array_equal(prediction.s_dot_mps[:, first:], s_dot)
+
+
+def test_a_speed_ratio_that_relaxes_moves_a_slow_car_towards_the_race_line_speed(ref):
+    """speed_ratio_time_constant_s: r(t) = 1 + (r0 - 1) exp(-t / tau); a car at half the race line's speed is
+    predicted further on than with its ratio held, its end speed between the two ratios' speeds as the
+    formula says, and a long tau (100 s) is close to the held ratio."""
+    s0 = np.array([1300.0])
+    v0 = 0.5 * ref.interp(ref.v_ref_mps, s0)
+    base = replace(load_prediction_config(), speed_model=SpeedModel.RACELINE, substeps=8)
+    held = predict_opponents(ref, s0, [0.0], v0, base)
+    relaxing = predict_opponents(ref, s0, [0.0], v0, replace(base, speed_ratio_time_constant_s=1.0))
+    assert np.all(np.diff(relaxing.s_m[0]) > 0.0)
+    assert relaxing.s_m[0, -1] > held.s_m[0, -1] + 5.0
+    ratio_end = 1.0 - 0.5 * np.exp(-3.0)
+    assert relaxing.s_dot_mps[0, -1] == pytest.approx(ratio_end * ref.interp(ref.v_ref_mps, relaxing.s_m[:, -1])[0], rel=1e-9)
+    nearly_held = predict_opponents(ref, s0, [0.0], v0, replace(base, speed_ratio_time_constant_s=100.0))
+    travelled = [p.s_m[0, -1] - s0[0] for p in (held, nearly_held)]
+    assert travelled[0] < travelled[1] < 1.02 * travelled[0]  # r(3 s) = 0.515 against 0.5
+
+
+def test_a_car_closing_on_one_ahead_in_its_lane_keeps_the_follow_gap(ref):
+    """follow_gap_m: a fast car 20 m behind a slow one in its lane is predicted to close to the gap and then
+    go at the leader's speed; one that is a lane over (3 m across) passes as before; the leader is unchanged."""
+    config = replace(CONSTANT, follow_gap_m=8.0)
+    s0, speeds = [500.0, 520.0, 500.0], [40.0, 20.0, 40.0]
+    free = predict_opponents(ref, s0, [0.0, 0.0, 3.5], speeds, CONSTANT)
+    pred = predict_opponents(ref, s0, [0.0, 0.0, 3.5], speeds, config)
+    gap = pred.s_m[1] - pred.s_m[0]
+    assert gap.min() == pytest.approx(8.0)
+    assert free.s_m[0, -1] > free.s_m[1, -1]  # unconstrained, it would have driven through the leader
+    np.testing.assert_allclose(pred.s_dot_mps[0, free.s_m[1] - free.s_m[0] < 8.0 - 1e-9], 20.0)
+    np.testing.assert_allclose(pred.s_m[1], free.s_m[1])
+    np.testing.assert_allclose(pred.s_m[2], free.s_m[2])  # a lane over: not held up

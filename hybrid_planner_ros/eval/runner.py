@@ -97,6 +97,7 @@ class EvalContext:
     planner_config_path: str | None = None
     irp_config_path: str | None = None
     sim_config: SimConfig = field(default_factory=SimConfig)
+    ego_planner_config_path: str | None = None  # the ego's planner settings, where they differ from every car's
     record_log: bool = False
     irp_record_period_s: float = 0.0
 
@@ -132,6 +133,8 @@ def file_sha256(path: str) -> str:
 def warm_caches(context: EvalContext, specs: Sequence[EvalSpec]) -> None:
     """Build the track, planner and model in this process, so that forked workers share them."""
     cached_planner(context.track, _planner_config(context.planner_config_path))
+    if context.ego_planner_config_path:
+        cached_planner(context.track, _planner_config(context.ego_planner_config_path))
     cached_vehicle()
     if any(s.guidance == "game" for s in specs):
         if not context.model_path or not Path(context.model_path).is_file():
@@ -196,7 +199,10 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
     index, scenario, seed, spec, context = job
     ref, vehicle = cached_reference(scenario.track_name), cached_vehicle()
     planner = cached_planner(scenario.track_name, _planner_config(context.planner_config_path))
-    timed = TimedPlanner(planner)
+    ego_planner = (
+        cached_planner(scenario.track_name, _planner_config(context.ego_planner_config_path)) if context.ego_planner_config_path else planner
+    )
+    timed = TimedPlanner(ego_planner)
     provider = _provider(spec, context, scenario)
     ego = SamplingPolicy(timed, w_strat=spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider, schedule=spec.schedule)
     policies = [ego] + [SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[k]) for k in range(1, scenario.n_agents)]
@@ -274,6 +280,8 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
         "irp_record_period_s": context.irp_record_period_s,
         "n_episodes": len(scenarios),
     }
+    if context.ego_planner_config_path:  # only when set, so that the keys of the caches before it stay valid
+        settings["ego_planner_config"] = asdict(_planner_config(context.ego_planner_config_path))
     hashed = {**settings, "scenarios": [json.loads(json.dumps(asdict(s), default=str)) for s in scenarios]}
     digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()
     return digest, settings

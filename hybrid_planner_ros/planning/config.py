@@ -61,6 +61,13 @@ class PlannerConfig:
         0.0,
         20.0,
     )
+    collision_hold_offset_m: float = setting(
+        "with collision_horizon_s: also keep clear of each opponent as if it held its place on the track where it is at "
+        "least this far off the race line (a share of that below), not only of its prediction; 0 = off",
+        "m",
+        0.0,
+        20.0,
+    )
     collision_margin_m: float = setting(
         "a candidate keeps clear when its centre is at least a car length (along s) or a car width (across) plus this from the opponent's",
         "m",

@@ -98,7 +98,7 @@ class SamplingPlanner:
         if feas.counts.feasible:
             allowed = feas.feasible
             if self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents:
-                clear = allowed & ~predicted_contact(cands, predictions, self.tables.length_m, self.vehicle, self.config)
+                clear = allowed & ~predicted_contact(cands, predictions, self.tables.length_m, self.vehicle, self.config, self.reference)
                 allowed = clear if clear.any() else allowed
             index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
@@ -199,16 +199,37 @@ def braking_trajectory(ref: Reference, vehicle: VehicleParams, config: PlannerCo
     return _planner(ref, vehicle, config).braking_trajectory(state)
 
 
-def predicted_contact(cands: Candidates, predictions: Predictions, lap_length_m: float, vehicle: VehicleParams, config: PlannerConfig) -> np.ndarray:
+def predicted_contact(
+    cands: Candidates,
+    predictions: Predictions,
+    lap_length_m: float,
+    vehicle: VehicleParams,
+    config: PlannerConfig,
+    reference: Reference | None = None,
+) -> np.ndarray:
     """(n_candidates,) True where a candidate comes within a car length along s and a car width across (each
     plus ``collision_margin_m``) of a predicted opponent at a step within ``collision_horizon_s``: the
     rectangles of two cars aligned with the race line overlap. The proximity cost alone trades such a
-    trajectory against speed and, in the hybrid, J_strat."""
+    trajectory against speed and, in the hybrid, J_strat. With ``collision_hold_offset_m`` > 0 (and the
+    ``reference``) each opponent is also checked as if it held its place on the track (``track_hold_alternative``):
+    where the race line sweeps across the track the two differ, and the ego cannot tell which one the car does."""
     steps = cands.t_s <= config.collision_horizon_s + 1e-9
     t = cands.t_s[steps]
     s_opp, d_opp = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
+    if config.collision_hold_offset_m > 0.0 and reference is not None and t.size:
+        s_opp = np.concatenate([s_opp, s_opp])
+        d_opp = np.concatenate([d_opp, track_hold_alternative(reference, s_opp[: len(d_opp)], d_opp, config.collision_hold_offset_m)])
     n_sets, n_lat, n_lon = cands.grid_shape
     d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
     across = np.abs(d[None] - d_opp[:, None, None, :]) < vehicle.width_m + config.collision_margin_m
     return (across & along[:, None]).any(axis=(0, 3)).ravel()
+
+
+def track_hold_alternative(reference: Reference, s_m: np.ndarray, d_m: np.ndarray, offset_m: float) -> np.ndarray:
+    """d (n_opp, n_t) of opponents at s (unwrapped) that hold their place on the track from the first step on
+    instead of their offset from the race line: the centre line's shift c(s(t)) - c(s(t_1)) added, in the share
+    min(|d(t_1)| / offset_m, 1) (a car on the race line follows it)."""
+    share = np.minimum(np.abs(d_m[:, :1]) / offset_m, 1.0)
+    centre = reference.centre_offset(np.mod(s_m, reference.length_m))
+    return d_m + share * (centre - centre[:, :1])
