@@ -1,12 +1,14 @@
 """Track model: Frenet conversions, curvature, speed profile, race line safety and file errors."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import REPO
-from hybrid_planner_ros.track import TrackFileError, build_reference, load_centerline, load_raceline, load_track
+from hybrid_planner_ros.track import vendored_track_names, TrackFileError, build_reference, load_centerline, load_raceline, load_track
 from hybrid_planner_ros.track.io import Centerline, vendored_paths
 from hybrid_planner_ros.track.reference import resample_closed_curve
 from hybrid_planner_ros.track.speed_profile import speed_profile
@@ -115,13 +117,20 @@ def test_speed_profile_on_a_circle_is_the_cornering_limit():
     np.testing.assert_allclose(v, np.sqrt(vehicle.ay_max_mps2 * 40.0), rtol=1e-3)
 
 
-@pytest.mark.parametrize("name", ["YasMarina", "Monza"])
+@pytest.mark.parametrize("name", vendored_track_names())
 def test_safe_raceline_keeps_half_width_plus_half_metre_from_edges(name):
     vehicle = load_vehicle()
     ref = load_track(name, raceline="safe")
     assert min(ref.w_left_m.min(), ref.w_right_m.min()) >= 0.5 * vehicle.width_m + 0.5
-    tum = load_track(name, raceline="tum")
-    assert min(tum.w_left_m.min(), tum.w_right_m.min()) < 0.5 * vehicle.width_m  # why we have our own line
+    if name in ("YasMarina", "Monza"):
+        tum = load_track(name, raceline="tum")
+        assert min(tum.w_left_m.min(), tum.w_right_m.min()) < 0.5 * vehicle.width_m  # why we have our own line
+
+
+def test_a_tum_race_line_that_leaves_the_track_is_refused_with_where():
+    """Austin's TUM line (for a point-like car) leaves our track model at s = 662 m; the safe line is used."""
+    with pytest.raises(TrackFileError, match="race line leaves the track at s = 66"):
+        load_track("Austin", raceline="tum")
 
 
 def test_shipped_safe_raceline_is_what_the_command_computes(tmp_path):
@@ -254,3 +263,12 @@ def test_the_projection_grid_is_cached_on_disk_and_a_bad_cache_file_is_rebuilt(t
     x, y = base.to_cartesian(np.array([100.0, 2000.0]), np.array([1.0, -2.0]))
     s, d = replace(base).to_frenet(x, y)
     np.testing.assert_allclose(s, [100.0, 2000.0], atol=1e-6)
+
+
+def test_the_twelve_tracks_of_the_database_are_vendored_with_their_licence():
+    names = vendored_track_names()
+    assert len(names) == 12 and {"YasMarina", "Monza", "Silverstone", "Zandvoort"} <= set(names)
+    tracks = Path(__file__).resolve().parents[1] / "config" / "tracks"
+    assert (tracks / "LICENSE").read_text().startswith("                   GNU LESSER GENERAL PUBLIC LICENSE")
+    origin = (tracks / "ORIGIN.md").read_text()
+    assert all(name in origin for name in names)

@@ -50,7 +50,13 @@ def cmd_laptimes(args: argparse.Namespace) -> int:
     for name in args.track or vendored_track_names():
         entry = {}
         for kind in ("tum", "safe") if is_vendored(name) else ("safe",):
-            ref = resolve_track(name, vehicle=vehicle, raceline=kind)
+            try:
+                ref = resolve_track(name, vehicle=vehicle, raceline=kind)
+            except TrackFileError as err:
+                if kind != "tum":
+                    raise
+                entry[kind] = {"error": str(err)}  # TUM's line for a point-like car can leave our track model (Austin)
+                continue
             entry[kind] = {
                 "lap_time_s": round(lap_time_s(ref.v_ref_mps, ref.ds_m), 3),
                 "length_m": round(ref.length_m, 2),
