@@ -339,3 +339,26 @@ def test_bench_irp_reports_the_json_fields():
     assert out["name"] == "irp" and out["opponents"] == 2 and out["iterations"] == 20 and out["n"] == 3
     assert out["irp_points"] == 126 and out["backend"] == load_ascent_config().backend == "compiled"
     assert 0.0 < out["median_ms"] <= out["p95_ms"] <= out["p99_ms"]
+
+
+def test_datasets_of_several_tracks_join_with_each_tracks_own_gaps(yas, monza, tmp_path):
+    """GameDataset.across_tracks: the joined rows give the same features as each track's rows on their own lap
+    (the gaps of Yas Marina and Monza wrap at different lengths), episode ids stay whole and unique, and
+    load_dataset joins comma-separated folders the same way."""
+    from hybrid_planner_ros.game.dataset import load_dataset
+
+    parts = [synthetic_dataset(yas, 60, seed=1), synthetic_dataset(monza, 60, seed=2)]
+    joined = GameDataset.across_tracks(parts)
+    assert joined.track == f"{yas.name}+{monza.name}" and len(joined) == 120
+    np.testing.assert_allclose(joined.features(), np.concatenate([p.features() for p in parts]), atol=1e-8)
+    episodes = [set(p.rows["episode"].tolist()) for p in parts]
+    assert episodes[0] & episodes[1]  # the parts share ids before the join ...
+    assert len(set(joined.rows["episode"].tolist())) == len(episodes[0]) + len(episodes[1])  # ... and not after
+    train, held = joined.split(0.25, seed=0)
+    assert not set(train.rows["episode"].tolist()) & set(held.rows["episode"].tolist())
+    for k, part in enumerate(parts):
+        part.save(tmp_path / f"track{k}" / "shard_0000")
+    loaded = load_dataset(f"{tmp_path / 'track0'},{tmp_path / 'track1'}")
+    np.testing.assert_allclose(loaded.features(), joined.features())
+    with pytest.raises(ValueError, match="different lookaheads"):
+        GameDataset.across_tracks([parts[0], GameDataset(monza.name, monza.length_m, 20.0, parts[1].rows)])

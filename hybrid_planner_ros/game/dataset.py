@@ -22,10 +22,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, ROW_AGENT_KEYS, ROW_KEYS, features_from_rows
+from hybrid_planner_ros.laps import wrap_gap
 
 FloatArray = NDArray[np.float64]
 
 DATASET_VERSION = 1
+# The lap of a dataset joined from several tracks (GameDataset.across_tracks): longer than any gap can be.
+ACROSS_TRACKS_LENGTH_M = 1.0e7
+# Part k of such a dataset has its episode ids offset by k times this.
+EPISODE_STRIDE = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -116,6 +121,29 @@ class GameDataset:
         rows = {k: np.concatenate([p.rows[k] for p in parts], axis=0) for k in ROW_KEYS}
         return cls(first.track, first.length_m, first.lookahead_m, rows)
 
+    @classmethod
+    def across_tracks(cls, parts: Sequence["GameDataset"]) -> "GameDataset":
+        """One dataset of datasets from several tracks (one lookahead): each row's arc lengths are re-expressed
+        around its seat-0 car, s_i' = s_0 + wrap(s_i - s_0) on the part's own lap, on one lap of
+        ACROSS_TRACKS_LENGTH_M that no gap wraps on, so every gap feature is the one of its own track (the
+        curvatures are stored per row already); episode ids become unique, part k's offset by k
+        EPISODE_STRIDE, so a split by episode keeps each episode whole. Track names joined by '+'."""
+        if not parts:
+            raise ValueError("across_tracks needs at least one dataset")
+        if len({p.lookahead_m for p in parts}) > 1:
+            raise ValueError(f"datasets of different lookaheads cannot be joined: {sorted({p.lookahead_m for p in parts})} m")
+        name = "+".join(dict.fromkeys(p.track for p in parts))
+        pieces = []
+        for k, part in enumerate(parts):
+            episodes = part.rows["episode"]
+            if len(part) and (episodes.min() < 0 or episodes.max() >= EPISODE_STRIDE):
+                raise ValueError(f"dataset of {part.track}: episode ids must be in [0, {EPISODE_STRIDE}) to be joined")
+            s = part.rows["s_m"]
+            around = s[:, :1] + wrap_gap(s - s[:, :1], part.length_m)
+            rows = {**part.rows, "s_m": around, "episode": episodes + k * EPISODE_STRIDE}
+            pieces.append(cls(name, ACROSS_TRACKS_LENGTH_M, part.lookahead_m, rows))
+        return cls.concatenate(pieces)
+
     def save(self, path: str | Path) -> Path:
         """Write the shard as compressed npz (the suffix .npz is added by numpy if missing); returns the path."""
         file = Path(path)
@@ -177,5 +205,9 @@ def dataset_shards(folder: str | Path) -> list[Path]:
 
 
 def load_dataset(folder: str | Path) -> GameDataset:
-    """All shards of a dataset folder as one GameDataset."""
+    """All shards of a dataset folder as one GameDataset; several folders separated by commas (one per track,
+    e.g. "data/multi/Austin,data/multi/Sakhir") are joined by ``GameDataset.across_tracks``."""
+    folders = [part for part in str(folder).split(",") if part]
+    if len(folders) > 1:
+        return GameDataset.across_tracks([GameDataset.load_many(dataset_shards(f)) for f in folders])
     return GameDataset.load_many(dataset_shards(folder))
