@@ -45,10 +45,10 @@ def cmd_raceline(args: argparse.Namespace) -> int:
 
 def cmd_laptimes(args: argparse.Namespace) -> int:
     vehicle = load_vehicle(args.vehicle)
-    tracks: dict[str, dict[str, dict[str, float]]] = {}
+    tracks: dict[str, dict[str, dict[str, float | str]]] = {}
     report = {"vehicle": vehicle.name, "required_edge_distance_m": 0.5 * vehicle.width_m + SAFE_CLEARANCE_M, "tracks": tracks}
     for name in args.track or vendored_track_names():
-        entry = {}
+        entry: dict[str, dict[str, float | str]] = {}
         for kind in ("tum", "safe") if is_vendored(name) else ("safe",):
             try:
                 ref = resolve_track(name, vehicle=vehicle, raceline=kind)
