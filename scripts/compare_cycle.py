@@ -1,35 +1,47 @@
-"""The planning cycle of this checkout against another one's candidate generation and fused evaluation, in one
-process, alternating blocks (the host's speed drifts by up to 60 % between runs, so separate runs cannot
-show a 15 % change).
+"""The planning cycle of this checkout against another checkout's, in alternating blocks (the host's speed
+drifts by up to 60 % between runs, so separate runs cannot show a 15 % change).
 
     .venv/bin/python scripts/compare_cycle.py OTHER_CHECKOUT [TRACK] [--blocks 8] [--repeat 150]
 
-OTHER_CHECKOUT is a checkout of this project (e.g. `git worktree add /tmp/old <commit>`): its
-planning/candidates.py and planning/fused.py are loaded under other names and swapped into this checkout's
-planner; everything else (input checks, selection, the chosen trajectory's pose) is this checkout's. Prints
-the choice and cost of both, then the median of each block and the ratio this / other per block.
+OTHER_CHECKOUT is a checkout of this project (e.g. `git worktree add /tmp/old <commit>`). Two worker
+processes, one importing each checkout (PYTHONPATH), build `hybrid-bench planner`'s scenario and wait; the
+parent then has them time one block of --repeat cycles each in turn (never both at once), so the two see
+the same phases of the host. Prints the choice and cost of both, then the median of each block and the
+ratio this / other per block.
 """
 
 import argparse
-import importlib.util
+import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from hybrid_planner_ros.planning import planner
+WORKER = """
+import json, sys
 from hybrid_planner_ros.tools.bench_planner import planner_scenario
 from hybrid_planner_ros.tools.timing import time_it
+scenario = planner_scenario(sys.argv[1], 0)
+result = scenario.cycle()
+print(json.dumps({"index": int(result.index), "cost": float(result.cost), "feasible": int(result.counts.feasible)}), flush=True)
+for line in sys.stdin:
+    print(json.dumps(time_it(scenario.cycle, int(line), 20)["median_ms"]), flush=True)
+"""
 
 
-def load_module(name: str, path: Path):
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
-        sys.exit(f"cannot load {path}")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+def start(checkout: Path, track: str) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
+    return subprocess.Popen([sys.executable, "-c", WORKER, track], cwd=checkout, env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+
+def ask(worker: subprocess.Popen, line: str | None = None):
+    assert worker.stdin is not None and worker.stdout is not None
+    if line is not None:
+        worker.stdin.write(line + "\n")
+        worker.stdin.flush()
+    return json.loads(worker.stdout.readline())
 
 
 def main() -> None:
@@ -39,24 +51,19 @@ def main() -> None:
     parser.add_argument("--blocks", type=int, default=8)
     parser.add_argument("--repeat", type=int, default=150)
     args = parser.parse_args()
-    source = args.other / "hybrid_planner_ros" / "planning"
-    other_candidates = load_module("other_candidates", source / "candidates.py")
-    other_fused = load_module("other_fused", source / "fused.py")
-    other_fused.warm_up()
-    variants = {
-        "other": (other_candidates.generate_candidates, other_fused.fused_evaluation),
-        "this": (planner.generate_candidates, planner.fused_evaluation),
-    }
-    scenario = planner_scenario(args.track, 0)
-    for name, (generate, evaluate) in variants.items():
-        planner.generate_candidates, planner.fused_evaluation = generate, evaluate
-        result = scenario.cycle()
-        print(f"{name}: chosen {result.index}, cost {result.cost:.12g}, feasible {result.counts.feasible}")
-    blocks: dict[str, list[float]] = {name: [] for name in variants}
-    for _ in range(args.blocks):
-        for name, (generate, evaluate) in variants.items():
-            planner.generate_candidates, planner.fused_evaluation = generate, evaluate
-            blocks[name].append(time_it(scenario.cycle, args.repeat, 20)["median_ms"])
+    workers = {"other": start(args.other.resolve(), args.track), "this": start(Path(__file__).resolve().parents[1], args.track)}
+    try:
+        for name, worker in workers.items():
+            print(f"{name}: {ask(worker)}")
+        blocks: dict[str, list[float]] = {name: [] for name in workers}
+        for _ in range(args.blocks):
+            for name, worker in workers.items():
+                blocks[name].append(ask(worker, str(args.repeat)))
+    finally:
+        for worker in workers.values():
+            if worker.stdin is not None:
+                worker.stdin.close()
+            worker.wait()
     for name, values in blocks.items():
         print(f"{name}: block medians {np.round(values, 3).tolist()} ms, median {np.median(values):.3f} ms")
     print("this / other per block:", np.round(np.array(blocks["this"]) / np.array(blocks["other"]), 3).tolist())

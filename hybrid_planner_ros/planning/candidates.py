@@ -136,6 +136,22 @@ def _lookup_grid(s_m, table, table_step, length_m, inv_ds, n_samples):
     return out
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t):
+    """d, d', d'' of one quintic at sample t of the power basis rows b0, b1, b2 (6, n_t); the one expression of
+    the lateral profiles, which the fused evaluation computes with too (so both give the same bits)."""
+    value = c0 * b0[0, t] + c1 * b0[1, t] + c2 * b0[2, t] + c3 * b0[3, t] + c4 * b0[4, t] + c5 * b0[5, t]
+    rate = c1 * b1[1, t] + c2 * b1[2, t] + c3 * b1[3, t] + c4 * b1[4, t] + c5 * b1[5, t]
+    accel = c2 * b2[2, t] + c3 * b2[3, t] + c4 * b2[4, t] + c5 * b2[5, t]
+    return value, rate, accel
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def track_relative_at(value, rate, accel, phi, dphi, ddphi, sh, sh_dot, sh_ddot):
+    """Set 1's d, d', d'' from set 0's at one sample (module doc): the blended shift of the track centre added."""
+    return value + phi * sh, rate + (dphi * sh + phi * sh_dot), accel + (ddphi * sh + 2.0 * dphi * sh_dot + phi * sh_ddot)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _lateral_profiles(lat_c, basis5, blend, shift, shift_dot, shift_ddot, n_sets):
     """d, d', d'' (n_sets, n_lat, n_lon, n_t) of the quintics lat_c (n_lat, n_lon, 6) on the power basis, and of
@@ -150,19 +166,50 @@ def _lateral_profiles(lat_c, basis5, blend, shift, shift_dot, shift_ddot, n_sets
         for j in range(n_lon):
             c0, c1, c2, c3, c4, c5 = lat_c[i, j, 0], lat_c[i, j, 1], lat_c[i, j, 2], lat_c[i, j, 3], lat_c[i, j, 4], lat_c[i, j, 5]
             for t in range(n_t):
-                value = c0 * b0[0, t] + c1 * b0[1, t] + c2 * b0[2, t] + c3 * b0[3, t] + c4 * b0[4, t] + c5 * b0[5, t]
-                rate = c1 * b1[1, t] + c2 * b1[2, t] + c3 * b1[3, t] + c4 * b1[4, t] + c5 * b1[5, t]
-                accel = c2 * b2[2, t] + c3 * b2[3, t] + c4 * b2[4, t] + c5 * b2[5, t]
+                value, rate, accel = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
                 d[0, i, j, t] = value
                 d_dot[0, i, j, t] = rate
                 d_ddot[0, i, j, t] = accel
                 if n_sets == 2:
-                    phi, dphi, ddphi = blend[0, t], blend[1, t], blend[2, t]
-                    sh, sh_dot, sh_ddot = shift[j, t], shift_dot[j, t], shift_ddot[j, t]
-                    d[1, i, j, t] = value + phi * sh
-                    d_dot[1, i, j, t] = rate + (dphi * sh + phi * sh_dot)
-                    d_ddot[1, i, j, t] = accel + (ddphi * sh + 2.0 * dphi * sh_dot + phi * sh_ddot)
+                    one = track_relative_at(value, rate, accel, blend[0, t], blend[1, t], blend[2, t], shift[j, t], shift_dot[j, t], shift_ddot[j, t])
+                    d[1, i, j, t], d_dot[1, i, j, t], d_ddot[1, i, j, t] = one
     return d, d_dot, d_ddot
+
+
+@dataclass(frozen=True)
+class LateralSource:
+    """What a pool's lateral profiles are computed from: the quintics' coefficients (n_lat, n_lon, 6), the power
+    basis (3, 6, n_t), the blend phi, phi', phi'' (3, n_t), set 1's shift of the track centre and its two time
+    derivatives (n_lon, n_t each) and n_sets. The fused evaluation reads these and never the (n_sets, n_lat,
+    n_lon, n_t) arrays, which are only computed when something asks for them."""
+
+    coefficients: FloatArray
+    basis5: FloatArray
+    blend: FloatArray
+    shift: FloatArray
+    shift_dot: FloatArray
+    shift_ddot: FloatArray
+    n_sets: int
+
+    def profiles(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """d, d', d'' of every candidate (n_sets, n_lat, n_lon, n_t)."""
+        return _lateral_profiles(self.coefficients, self.basis5, self.blend, self.shift, self.shift_dot, self.shift_ddot, self.n_sets)
+
+    def row(self, pick: tuple[int | np.integer, int | np.integer, int | np.integer]) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """d, d', d'' (n_t,) of the candidate (set, lat, lon), by the same arithmetic as ``profiles``."""
+        k_set, k_lat, k_lon = (int(k) for k in pick)
+        lon = slice(k_lon, k_lon + 1)
+        one = _lateral_profiles(
+            np.ascontiguousarray(self.coefficients[k_lat : k_lat + 1, lon]),
+            self.basis5,
+            self.blend,
+            np.ascontiguousarray(self.shift[lon]),
+            np.ascontiguousarray(self.shift_dot[lon]),
+            np.ascontiguousarray(self.shift_ddot[lon]),
+            self.n_sets,
+        )
+        d, d_dot, d_ddot = (values[k_set, 0, 0] for values in one)
+        return d, d_dot, d_ddot
 
 
 def warm_up() -> None:
@@ -190,9 +237,7 @@ class Candidates:
     w_left_m: FloatArray
     w_right_m: FloatArray
     v_ref_mps: FloatArray
-    d_m: FloatArray
-    d_dot_mps: FloatArray
-    d_ddot_mps2: FloatArray
+    lateral: LateralSource | None  # None: the profiles were given (profiles)
     kin: PathKinematics | None  # None: not computed (the fused evaluation computes it on the fly)
     end_speeds_mps: FloatArray
     end_offsets_m: FloatArray
@@ -200,6 +245,35 @@ class Candidates:
     s_dot0_mps: float = 0.0  # the start state's s_dot [m/s]
     dkappa_ref_1pm2: FloatArray | None = None  # d kappa_ref / ds at s (n_lon, n_t) [1/m^2]
     min_s_dot_mps: float | None = None  # the config's floor of s_dot in the kinematics [m/s]
+    # d, d', d'' (n_sets, n_lat, n_lon, n_t): given, or computed from ``lateral`` when first read
+    profiles: tuple[FloatArray, FloatArray, FloatArray] | None = None
+
+    def _profiles(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        if self.profiles is None:
+            if self.lateral is None:
+                raise ValueError("Candidates need their lateral profiles or the LateralSource to compute them")
+            object.__setattr__(self, "profiles", self.lateral.profiles())
+        assert self.profiles is not None
+        return self.profiles
+
+    @property
+    def d_m(self) -> FloatArray:
+        return self._profiles()[0]
+
+    @property
+    def d_dot_mps(self) -> FloatArray:
+        return self._profiles()[1]
+
+    @property
+    def d_ddot_mps2(self) -> FloatArray:
+        return self._profiles()[2]
+
+    def lateral_of(self, pick: tuple[int | np.integer, int | np.integer, int | np.integer]) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """d, d', d'' (n_t,) of one candidate, without computing the others' when they were not yet."""
+        if self.profiles is None and self.lateral is not None:
+            return self.lateral.row(pick)
+        d, d_dot, d_ddot = self._profiles()
+        return d[pick], d_dot[pick], d_ddot[pick]
 
     def computed_kin(self, user: str) -> PathKinematics:
         """kin, for ``user`` (a function that reads every candidate's kinematics); ValueError when it was not computed."""
@@ -214,12 +288,13 @@ class Candidates:
         if self.dkappa_ref_1pm2 is None or self.min_s_dot_mps is None:
             raise ValueError("Candidates without kin need dkappa_ref_1pm2 and min_s_dot_mps to compute a candidate's kinematics")
         k_lon = pick[2]
+        d, d_dot, d_ddot = self.lateral_of(pick)
         return frenet_kinematics(
             self.s_dot_mps[k_lon],
             self.s_ddot_mps2[k_lon],
-            self.d_m[pick],
-            self.d_dot_mps[pick],
-            self.d_ddot_mps2[pick],
+            d,
+            d_dot,
+            d_ddot,
             self.kappa_ref_1pm[k_lon],
             self.dkappa_ref_1pm2[k_lon],
             self.min_s_dot_mps,
@@ -228,7 +303,11 @@ class Candidates:
     @property
     def grid_shape(self) -> tuple[int, int, int]:
         """(n_sets, n_lat, n_lon)."""
-        return self.d_m.shape[:3]
+        if self.profiles is None and self.lateral is not None:
+            n_lat, n_lon = self.lateral.coefficients.shape[:2]
+            return self.lateral.n_sets, n_lat, n_lon
+        n_sets, n_lat, n_lon = self._profiles()[0].shape[:3]
+        return n_sets, n_lat, n_lon
 
     @property
     def n_candidates(self) -> int:
@@ -242,7 +321,7 @@ class Candidates:
     def flat(self, values: FloatArray) -> FloatArray:
         """A longitudinal (n_lon, n_t) or lateral array as (n_candidates, n_t)."""
         n_t = self.t_s.size
-        return np.broadcast_to(values, self.d_m.shape).reshape(-1, n_t)
+        return np.broadcast_to(values, self.grid_shape + (n_t,)).reshape(-1, n_t)
 
 
 def end_speeds(state: FrenetState, v_rl_mps: float, vehicle: VehicleParams, config: PlannerConfig, p_vel: float = 1.0) -> FloatArray:
@@ -293,9 +372,12 @@ def generate_candidates(
     shift = centre - centre[:, -1:]
     shift_dot = dcentre * s_dot
     shift_ddot = ddcentre * s_dot * s_dot + dcentre * s_ddot
-    d, d_dot, d_ddot = _lateral_profiles(lat_c, tables.basis5, tables.blend, shift, shift_dot, shift_ddot, config.n_sets)
+    lateral = LateralSource(lat_c, tables.basis5, tables.blend, shift, shift_dot, shift_ddot, config.n_sets)
     dkappa = ref_at[..., _COL["dkappa"]]
-    kin = frenet_kinematics(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, dkappa, config.min_s_dot_mps) if kinematics else None
+    kin, profiles = None, None
+    if kinematics:  # every candidate's arrays (the numpy path, inspection); the fused path reads ``lateral``
+        profiles = lateral.profiles()
+        kin = frenet_kinematics(s_dot, s_ddot, *profiles, kappa_ref, dkappa, config.min_s_dot_mps)
     return Candidates(
         t_s=tables.t_s,
         s_m=s,
@@ -305,9 +387,7 @@ def generate_candidates(
         w_left_m=w_left,
         w_right_m=w_right,
         v_ref_mps=ref_at[..., _COL["v_ref"]],
-        d_m=d,
-        d_dot_mps=d_dot,
-        d_ddot_mps2=d_ddot,
+        lateral=lateral,
         kin=kin,
         end_speeds_mps=speeds,
         end_offsets_m=offsets,
@@ -315,6 +395,7 @@ def generate_candidates(
         s_dot0_mps=float(state.s_dot_mps),
         dkappa_ref_1pm2=dkappa,
         min_s_dot_mps=config.min_s_dot_mps,
+        profiles=profiles,
     )
 
 
@@ -351,9 +432,8 @@ def braking_candidate(tables: PlannerTables, config: PlannerConfig, state: Frene
         w_left_m=ref_at[..., _COL["w_left"]],
         w_right_m=ref_at[..., _COL["w_right"]],
         v_ref_mps=ref_at[..., _COL["v_ref"]],
-        d_m=d,
-        d_dot_mps=d_dot,
-        d_ddot_mps2=d_ddot,
+        lateral=None,
+        profiles=(d, d_dot, d_ddot),
         kin=kin,
         end_speeds_mps=np.array([0.0]),
         end_offsets_m=np.array([[hold]]),

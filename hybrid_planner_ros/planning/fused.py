@@ -26,7 +26,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from hybrid_planner_ros.planning.candidates import Candidates
+from hybrid_planner_ros.planning.candidates import Candidates, quintic_at, track_relative_at
 from hybrid_planner_ros.planning.config import GGShape, PlannerConfig
 from hybrid_planner_ros.planning.cost import Costs
 from hybrid_planner_ros.planning.feasibility import MIN_LIMIT_MPS2, Feasibility, from_violations
@@ -102,11 +102,35 @@ def exp_nonpositive(x):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, irp_offset, d, d_dot, d_ddot, along, d_opp, prm):
+def evaluate_pool(
+    s_dot,
+    s_ddot,
+    kappa_ref,
+    dkappa_ref,
+    w_left,
+    w_right,
+    inv_v_ref,
+    irp_offset,
+    lat_c,
+    basis5,
+    blend,
+    shift,
+    shift_dot,
+    shift_ddot,
+    n_sets,
+    along,
+    d_opp,
+    prm,
+):
     """Per-candidate (curvature violation, bounds violation [m], acceleration violation, J_perf, J_strat)
-    (module doc). along (n_opp, n_lon, n_t): w_pr exp(-a ds_i^2); d_opp (n_opp, n_t): the opponents'
-    offsets, for the lateral factor exp(-b dd_i^2)."""
-    n_lat, n_lon, n_t = d.shape
+    (module doc). The lateral profiles are computed here from the quintics' coefficients lat_c (n_lat, n_lon,
+    6), the basis and set 1's shift (candidates.LateralSource), with the expressions of candidates.py.
+    along (n_opp, n_lon, n_t): w_pr exp(-a ds_i^2); d_opp (n_opp, n_t): the opponents' offsets, for the
+    lateral factor exp(-b dd_i^2)."""
+    n_lat_one, n_lon, _ = lat_c.shape
+    n_t = basis5.shape[2]
+    n_lat = n_sets * n_lat_one
+    b0, b1, b2 = basis5[0], basis5[1], basis5[2]
     n_opp = along.shape[0]
     n = n_lat * n_lon
     curvature = np.empty(n)
@@ -131,6 +155,9 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
     usage_b = np.empty(n_t)
     excess_b = np.empty(n_t)
     value_b = np.empty(n_t)
+    d_b = np.empty(n_t)
+    d1_b = np.empty(n_t)
+    d2_b = np.empty(n_t)
     inv_s_dot = np.empty((n_lon, n_t))
     upper = np.empty((n_lon, n_t))
     lower = np.empty((n_lon, n_t))
@@ -140,11 +167,24 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
             upper[j, t] = w_left[j, t] - h
             lower[j, t] = h - w_right[j, t]
     for i in range(n_lat):
+        track_relative = i >= n_lat_one
+        row = i - n_lat_one if track_relative else i
         for j in range(n_lon):
             k = i * n_lon + j
+            c0, c1, c2, c3, c4, c5 = lat_c[row, j, 0], lat_c[row, j, 1], lat_c[row, j, 2], lat_c[row, j, 3], lat_c[row, j, 4], lat_c[row, j, 5]
+            # The profile first, in loops of its own (a branch inside the main loop stops it vectorising).
+            if track_relative:
+                for t in range(n_t):
+                    dd0, dd1, dd2 = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
+                    d_b[t], d1_b[t], d2_b[t] = track_relative_at(
+                        dd0, dd1, dd2, blend[0, t], blend[1, t], blend[2, t], shift[j, t], shift_dot[j, t], shift_ddot[j, t]
+                    )
+            else:
+                for t in range(n_t):
+                    d_b[t], d1_b[t], d2_b[t] = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
             for t in range(n_t):
                 sd, sdd, kr, dkr = s_dot[j, t], s_ddot[j, t], kappa_ref[j, t], dkappa_ref[j, t]
-                dd0, dd1, dd2 = d[i, j, t], d_dot[i, j, t], d_ddot[i, j, t]
+                dd0, dd1, dd2 = d_b[t], d1_b[t], d2_b[t]
                 # -- kinematics (kinematics.py) --
                 g = max(1.0 - kr * dd0, MIN_G)
                 inv = inv_s_dot[j, t]
@@ -173,7 +213,7 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
                 value_b[t] = w_v * (rel * rel) + w_k * (dk * dk) + w_rl * (dd0 * dd0)
             for o in range(n_opp):
                 for t in range(n_t):
-                    gap = d[i, j, t] - d_opp[o, t]
+                    gap = d_b[t] - d_opp[o, t]
                     value_b[t] = value_b[t] + along[o, j, t] * exp_nonpositive(-b_dd * (gap * gap))
             max_abs_kappa = -np.inf
             max_bounds = -np.inf
@@ -188,7 +228,7 @@ def evaluate_pool(s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_r
                 max_excess = max(max_excess, excess_b[t])
                 integral += value_b[t]
                 if has_irp:
-                    deviation += abs(d[i, j, t] - irp_offset[j, t])
+                    deviation += abs(d_b[t] - irp_offset[j, t])
             curvature[k] = (max_abs_kappa - kappa_max) / kappa_max
             bounds[k] = max_bounds
             acceleration[k] = max(max_usage - 1.0, max(max_excess, backwards[j]))
@@ -265,8 +305,9 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
 def warm_up() -> None:
     """Compile (or load from the disk cache) the kernel on a tiny pool."""
     lon = np.ones((1, 2))
-    lat = np.zeros((1, 1, 2))
-    evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, lat, lat, lat, np.zeros((1, 1, 2)), np.zeros((1, 2)), np.ones(len(PARAMETERS)))
+    coefficients, basis, blend = np.zeros((1, 1, 6)), np.zeros((3, 6, 2)), np.zeros((3, 2))
+    prm = np.ones(len(PARAMETERS))
+    evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, coefficients, basis, blend, lon, lon, lon, 2, np.zeros((1, 1, 2)), np.zeros((1, 2)), prm)
     stamps = np.array([[0.0, 1.0]])
     proximity_factors(lon, np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0, 1.0, 1.0)
 
@@ -285,8 +326,9 @@ def fused_evaluation(
     n_sets, n_lat, n_lon = cands.grid_shape
     n_t = cands.t_s.size
     dt = float(cands.t_s[1] - cands.t_s[0]) if n_t > 1 else config.dt_s
-    shape = (n_sets * n_lat, n_lon, n_t)
-    d = cands.d_m.reshape(shape)
+    source = cands.lateral
+    if source is None:
+        raise ValueError("the fused evaluation needs the pool's LateralSource (generate_candidates)")
     if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
         along, d_opp = proximity_factors(
             cands.s_m,
@@ -304,7 +346,7 @@ def fused_evaluation(
     prm = _static_parameters(vehicle, config).copy()
     prm[_P_VEL], prm[_DT], prm[_HAS_IRP] = float(p_vel), dt, float(irp is not None)
     prm[_STRAT_SCALE] = max(cands.s_dot0_mps, config.min_s_dot_mps) * dt
-    # Unpacked by name (not *list) so that the type checker sees evaluate_pool's 14 arguments.
+    # Unpacked by name (not *list) so that the type checker sees evaluate_pool's 18 arguments.
     s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, offset = (
         np.ascontiguousarray(a)
         for a in (
@@ -327,9 +369,13 @@ def fused_evaluation(
         w_right,
         inv_v_ref,
         offset,
-        d,
-        cands.d_dot_mps.reshape(shape),
-        cands.d_ddot_mps2.reshape(shape),
+        source.coefficients,
+        source.basis5,
+        source.blend,
+        np.ascontiguousarray(source.shift),
+        np.ascontiguousarray(source.shift_dot),
+        np.ascontiguousarray(source.shift_ddot),
+        source.n_sets,
         np.ascontiguousarray(along),
         np.ascontiguousarray(d_opp),
         prm,

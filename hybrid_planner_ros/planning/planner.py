@@ -135,7 +135,7 @@ class SamplingPlanner:
         k_set, k_lat, k_lon = np.unravel_index(index, grid)
         pick = (k_set, k_lat, k_lon)
         s = cands.s_m[k_lon].copy()
-        d = cands.d_m[pick].copy()
+        d, d_dot, d_ddot = (values.copy() for values in cands.lateral_of(pick))
         kin = cands.kinematics_of(pick)
         at = self.reference.at(s)  # one segment lookup and normal for both the position and the heading
         x, y = at.to_cartesian(d)
@@ -147,8 +147,8 @@ class SamplingPlanner:
             s_dot_mps=cands.s_dot_mps[k_lon].copy(),
             s_ddot_mps2=cands.s_ddot_mps2[k_lon].copy(),
             d_m=d,
-            d_dot_mps=cands.d_dot_mps[pick].copy(),
-            d_ddot_mps2=cands.d_ddot_mps2[pick].copy(),
+            d_dot_mps=d_dot,
+            d_ddot_mps2=d_ddot,
             x_m=x,
             y_m=y,
             yaw_rad=yaw,
