@@ -11,9 +11,10 @@ the predictions start from are the logged ones; s_dot and d_dot are central diff
 simulator's own are from the pose, so they differ a little). Prints, per setting and horizon, the median
 and 90th percentile of the lateral error |d_pred - d| [m] (race-line frame, the frame of the planner's
 proximity cost) and of the longitudinal error |s_pred - s| [m] with its signed median (> 0: the car was
-predicted further on than it got), for all predicted cars and for the ones the
-ego plans against most closely (within 40 m ahead of the ego, or 10 m behind), split by whether the car is
-off the race line (|d| >= 2 m) and in the 2 s before an ego contact. A diagnostic: nothing is decided on it.
+predicted further on than it got): for the ego's predictions of the others (all, and the ones it plans
+against most closely: within 40 m ahead of it or 10 m behind), split by whether the car is off the race line
+(|d| >= 2 m) and in the 2 s before an ego contact; and for the others' prediction of the ego (what a car
+behind expects it to do), while the ego's IRP shifts it (|shift| > 0.5 m) and before its contacts. A diagnostic: nothing is decided on it.
 """
 
 import sys
@@ -36,6 +37,7 @@ EVERY_S = 0.5
 HORIZONS_S = (1.0, 2.0, 3.0)
 NEAR_AHEAD_M, NEAR_BEHIND_M = 40.0, 10.0
 OFF_LINE_M = 2.0
+SHIFTING_M = 0.5  # the ego's IRP counts as shifting when its shift is above this
 BEFORE_CONTACT_S = 2.0
 
 
@@ -67,6 +69,9 @@ def samples(entry: dict, ref, configs: dict, dt: float) -> list[dict]:
     t = np.asarray(log["t_s"])
     s, d, progress = (np.asarray(log[k]) for k in ("s_m", "d_m", "progress_m"))
     contacts = [c["t_s"] for c in entry["contacts"]]
+    guidance = log.get("ego_guidance")
+    shift_t = np.asarray(guidance["t_s"]) if guidance else np.zeros(0)
+    shift = np.abs(np.asarray(guidance["irp_shift_m"])) if guidance else np.zeros(0)
     step = int(round(EVERY_S / dt))
     out = []
     for k in range(step, t.size, step):
@@ -76,6 +81,8 @@ def samples(entry: dict, ref, configs: dict, dt: float) -> list[dict]:
         d_dot = (d[k + 1] - d[k - 1]) / (2 * dt)
         gap_to_ego = progress[k] - progress[k, 0]
         before_contact = any(0.0 <= c - t[k] <= BEFORE_CONTACT_S for c in contacts)
+        last = np.flatnonzero(shift_t <= t[k] + 1e-9)
+        shifting = bool(last.size and shift[last[-1]] > SHIFTING_M)
         for name, config in configs.items():
             prediction = predict_opponents(ref, s[k], d[k], s_dot, config, d_dot)
             for horizon in HORIZONS_S:
@@ -85,16 +92,21 @@ def samples(entry: dict, ref, configs: dict, dt: float) -> list[dict]:
                 column = int(np.argmin(np.abs(prediction.t_s - horizon)))
                 lateral = np.abs(prediction.d_m[:, column] - d[j])
                 along = wrap_gap(prediction.s_m[:, column] - s[j], ref.length_m)  # > 0: predicted ahead of where it was
-                for car in range(1, s.shape[1]):  # the ego's prediction of the others
+                for car in range(s.shape[1]):  # car 0: the ego, as the others predict it
+                    near = -NEAR_BEHIND_M <= gap_to_ego[car] <= NEAR_AHEAD_M
+                    if car == 0:  # a car behind plans against the ego within 40 m, one ahead within 10 m
+                        near = bool(np.any((-gap_to_ego[1:] >= -NEAR_BEHIND_M) & (-gap_to_ego[1:] <= NEAR_AHEAD_M)))
                     out.append(
                         {
                             "setting": name,
                             "horizon": horizon,
+                            "ego": car == 0,
                             "lateral": float(lateral[car]),
                             "along": float(along[car]),
-                            "near": bool(-NEAR_BEHIND_M <= gap_to_ego[car] <= NEAR_AHEAD_M),
+                            "near": bool(near),
                             "off_line": bool(abs(d[k, car]) >= OFF_LINE_M),
                             "before_contact": before_contact,
+                            "shifting": shifting,
                         }
                     )
     return out
@@ -102,11 +114,14 @@ def samples(entry: dict, ref, configs: dict, dt: float) -> list[dict]:
 
 def table(records: list[dict], settings: list[str]) -> None:
     subsets = {
-        "all": lambda r: True,
-        "near": lambda r: r["near"],
-        "near, off the line": lambda r: r["near"] and r["off_line"],
-        "near, on the line": lambda r: r["near"] and not r["off_line"],
-        "near, 2 s before an ego contact": lambda r: r["near"] and r["before_contact"],
+        "others: all": lambda r: not r["ego"],
+        "others: near": lambda r: not r["ego"] and r["near"],
+        "others: near, off the line": lambda r: not r["ego"] and r["near"] and r["off_line"],
+        "others: near, on the line": lambda r: not r["ego"] and r["near"] and not r["off_line"],
+        "others: near, 2 s before an ego contact": lambda r: not r["ego"] and r["near"] and r["before_contact"],
+        "the ego: near another car": lambda r: r["ego"] and r["near"],
+        "the ego: near, its IRP shifted": lambda r: r["ego"] and r["near"] and r["shifting"],
+        "the ego: near, 2 s before its contact": lambda r: r["ego"] and r["near"] and r["before_contact"],
     }
     header = " | ".join(f"{name}: lateral median / p90, along median / p90 / signed median [m]" for name in settings)
     print(f"| subset | horizon [s] | n | {header} |")
