@@ -100,7 +100,7 @@ def test_unknown_name_or_missing_file_is_a_clear_error(cache, spec):
     with pytest.raises(TrackFileError) as info:
         resolve_track(spec)
     message = str(info.value)
-    assert message.startswith(spec) and "file not found" in message and "Monza, YasMarina" in message
+    assert message.startswith(spec) and "file not found" in message and "Monza, Sakhir" in message and "YasMarina, Zandvoort" in message
     assert not cache.exists()
 
 
