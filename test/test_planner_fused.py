@@ -86,3 +86,28 @@ def test_the_kernels_exp_matches_libm_on_the_exponents_it_sees():
     np.testing.assert_allclose(ours, np.exp(x), rtol=1e-12, atol=0)
     assert exp_nonpositive(0.0) == 1.0
     assert 0.0 < exp_nonpositive(-5000.0) <= 1.1 * np.exp(-700.0)  # floored at e^-700, far below anything a cost tells
+
+
+def test_the_compiled_proximity_factors_are_the_numpy_ones_bit_for_bit():
+    """fused.proximity_factors against cost.proximity_along on random predictions (uneven stamps, s jumping
+    over the lap line, times before and after the stamps): the same bits, so the fused path's proximity term
+    is the reference's."""
+    from hybrid_planner_ros.planning.cost import proximity_along
+    from hybrid_planner_ros.planning.fused import proximity_factors
+
+    ref, vehicle, config = cached_reference("YasMarina"), cached_vehicle(), load_planner_config()
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    rng = np.random.default_rng(5)
+    cands = generate_candidates(planner.tables, vehicle, config, FrenetState(ref.length_m - 30.0, 60.0, 0.0, 0.5, 0.0, 0.0), kinematics=False)
+    for _ in range(100):
+        stamps = np.unique(rng.uniform(-0.5, 3.5, int(rng.integers(2, 40))))
+        if stamps.size < 2:
+            continue
+        times = np.vstack([stamps, stamps + rng.uniform(0.0, 0.2)])
+        predictions = Predictions(times, rng.uniform(0.0, ref.length_m, times.shape), rng.uniform(-5.0, 5.0, times.shape))
+        expected = proximity_along(cands, config, ref.length_m, predictions)
+        got = proximity_factors(
+            cands.s_m, cands.t_s, predictions.t_s, predictions.s_m, predictions.d_m, ref.length_m, config.w_proximity, config.proximity_ds_coeff_1pm2
+        )
+        for a, b in zip(expected, got):
+            assert np.array_equal(a, b)

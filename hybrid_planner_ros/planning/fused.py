@@ -237,6 +237,27 @@ def evaluate_pool(
     return curvature, bounds, acceleration, performance, strategy
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _interp_into(x, xp, fp, out):
+    """np.interp(x, xp, fp) into ``out`` for increasing x and xp, with numpy's formula slope (x - xp_j) + fp_j
+    and its end values, so the same bits; written out because numba's np.interp takes seconds to compile,
+    which every node would pay on its first start."""
+    n = xp.size
+    j = 0
+    for i in range(x.size):
+        value = x[i]
+        if value <= xp[0]:
+            out[i] = fp[0]
+            continue
+        if value >= xp[n - 1]:
+            out[i] = fp[n - 1]
+            continue
+        while xp[j + 1] <= value:
+            j += 1
+        slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+        out[i] = slope * (value - xp[j]) + fp[j]
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def proximity_factors(s_m, t_s, pred_t, pred_s, pred_d, length_m, w_proximity, a_ds):
     """cost.proximity_along in one compiled pass: the opponents' s (unwrapped from their first stamp, gaps
@@ -252,11 +273,13 @@ def proximity_factors(s_m, t_s, pred_t, pred_s, pred_d, length_m, w_proximity, a
     s_at = np.empty(n_t)
     for o in range(n_opp):
         s_unwrapped[0] = pred_s[o, 0]
+        travelled = 0.0  # summed first, then added to s0, in numpy's order (cost.opponents_at)
         for k in range(1, n_pred):
-            s_unwrapped[k] = s_unwrapped[k - 1] + (np.mod(pred_s[o, k] - pred_s[o, k - 1] + half, length_m) - half)
+            travelled += np.mod(pred_s[o, k] - pred_s[o, k - 1] + half, length_m) - half
+            s_unwrapped[k] = pred_s[o, 0] + travelled
         times = pred_t[o]
-        s_at[:] = np.interp(t_s, times, s_unwrapped)
-        d_opp[o] = np.interp(t_s, times, pred_d[o])
+        _interp_into(t_s, times, s_unwrapped, s_at)
+        _interp_into(t_s, times, pred_d[o], d_opp[o])
         rate = (s_unwrapped[n_pred - 1] - s_unwrapped[n_pred - 2]) / (times[n_pred - 1] - times[n_pred - 2])
         for t in range(n_t):
             if t_s[t] > times[n_pred - 1]:
