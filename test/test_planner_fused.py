@@ -111,3 +111,21 @@ def test_the_compiled_proximity_factors_are_the_numpy_ones_bit_for_bit():
         )
         for a, b in zip(expected, got):
             assert np.array_equal(a, b)
+
+
+def test_the_first_cycle_after_the_warm_up_compiles_nothing_more():
+    """A node's first plan must not wait for numba: every kernel the cycle calls was compiled (or loaded) for
+    the argument types of the real call at planner creation, including the read-only, broadcast arrays of
+    Predictions (a first trajectory that came 2 s late once failed the graph race)."""
+    from hybrid_planner_ros.planning import candidates, fused
+
+    ref, vehicle, config = cached_reference("YasMarina"), cached_vehicle(), load_planner_config()
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    kernels = (fused.evaluate_pool, fused.proximity_factors, candidates._lateral_profiles, candidates._lookup_grid)
+    before = [len(k.signatures) for k in kernels]
+    t = np.arange(1, 31) * 0.1
+    predictions = Predictions(t, np.array([[1020.0], [1050.0]]) + 30.0 * t, np.array([[2.0], [-2.0]]) * np.ones_like(t))
+    irp = IRP(1000.0 + np.arange(0.0, 400.0, 2.0), np.zeros(200))
+    result = planner.plan(FrenetState(1000.0, 40.0, 0.0, 0.3, 0.0, 0.0), predictions, irp, w_strat=10.0)
+    assert result.counts.feasible > 0
+    assert [len(k.signatures) for k in kernels] == before

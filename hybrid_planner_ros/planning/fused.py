@@ -353,12 +353,14 @@ def fused_evaluation(
     if source is None:
         raise ValueError("the fused evaluation needs the pool's LateralSource (generate_candidates)")
     if predictions is not None and predictions.n_opponents and config.w_proximity > 0.0:
+        # Writable C copies (Predictions' arrays are read-only, a type numba would compile once more for, in the
+        # first planning cycle of a node: that cost the graph its first trajectory).
         along, d_opp = proximity_factors(
-            cands.s_m,
-            cands.t_s,
-            np.ascontiguousarray(predictions.t_s),
-            predictions.s_m,
-            predictions.d_m,
+            np.array(cands.s_m, order="C"),
+            np.array(cands.t_s, order="C"),
+            np.array(predictions.t_s, order="C"),
+            np.array(predictions.s_m, order="C"),
+            np.array(predictions.d_m, order="C"),
             float(lap_length_m),
             float(config.w_proximity),
             float(config.proximity_ds_coeff_1pm2),
