@@ -217,8 +217,8 @@ def predicted_contact(
     t = cands.t_s[steps]
     s_opp, d_opp = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
     if config.collision_hold_offset_m > 0.0 and reference is not None and t.size:
-        s_opp = np.concatenate([s_opp, s_opp])
-        d_opp = np.concatenate([d_opp, track_hold_alternative(reference, s_opp[: len(d_opp)], d_opp, config.collision_hold_offset_m)])
+        held = track_hold_alternative(reference, s_opp, d_opp, config.collision_hold_offset_m)
+        s_opp, d_opp = np.concatenate([s_opp, s_opp]), np.concatenate([d_opp, held])  # each opponent twice
     n_sets, n_lat, n_lon = cands.grid_shape
     d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
