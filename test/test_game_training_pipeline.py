@@ -243,6 +243,33 @@ def test_cli_value_and_potential_end_to_end(tiny_dataset, tmp_path, capsys):
     assert "potential file not found" in _error(capsys, ["release", "--run", str(out), "--data", str(data_dir), "--out", str(release)])
 
 
+def test_a_model_of_two_tracks_is_trained_and_released_with_both_datasets(tiny_dataset, tmp_path, capsys):
+    """--data A,B trains on both tracks' rows, and release checks both manifests and writes one card for them;
+    a dataset of another design (here: other episode lengths) or other folders than the run's are refused."""
+    settings, yas_dir, _ = tiny_dataset
+    monza_dir = tmp_path / "monza"
+    generate(DatagenSettings(**{**TINY, "seed": 4, "track": "Monza"}), monza_dir, workers=1, progress=False)
+    data = f"{yas_dir},{monza_dir}"
+    run = tmp_path / "run"
+    assert train_cli.main(["value", "--data", data, "--out", str(run), "--iterations", "100", "--holdout", "0.25"]) == 0
+    value = json.loads((run / "value_summary.json").read_text())
+    per_episode = settings.sample_times_s().size
+    assert value["rows"] == 8 * per_episode and value["episodes"] == 8  # both tracks' rows
+    assert train_cli.main(["potential", "--data", data, "--out", str(run), "--iterations", "50", "--holdout", "0.25"]) == 0
+    release = tmp_path / "models" / "multi"
+    assert train_cli.main(["release", "--run", str(run), "--data", data, "--out", str(release)]) == 0
+    card = (release / "MODEL_CARD.md").read_text()
+    assert "| tracks | YasMarina, Monza |" in card and "| episodes | 8 x 6.5 s" in card and "Trained on 2 tracks" in card
+    assert "seed 3, 4 |" in card
+    summary = json.loads((release / "training_summary.json").read_text())
+    assert summary["manifest"]["rows"] == 8 * per_episode and [m["settings"]["track"] for m in summary["manifests"]] == ["YasMarina", "Monza"]
+    assert "was trained on" in _error(capsys, ["release", "--run", str(run), "--data", str(yas_dir), "--out", str(tmp_path / "x")])
+    manifest = json.loads((monza_dir / "manifest.json").read_text())
+    manifest["settings"]["duration_s"] = 8.0
+    (monza_dir / "manifest.json").write_text(json.dumps(manifest))
+    assert "not one design" in _error(capsys, ["release", "--run", str(run), "--data", data, "--out", str(tmp_path / "x")])
+
+
 # -- CLI errors ---------------------------------------------------------------------------------------------------
 
 

@@ -13,7 +13,7 @@ import time
 from dataclasses import dataclass
 from itertools import permutations
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -230,16 +230,44 @@ def _fmt_pct(value: float) -> str:
     return f"{value:.2f} %"
 
 
-def model_card(manifest: dict, value: dict, potential: dict, sha256: str, size_bytes: int, commands: list[str]) -> str:
+def joined_manifest(manifests: Sequence[dict]) -> dict:
+    """One manifest for datasets of several tracks trained together (``--data A,B,...``), for the card: the
+    tracks' names joined by ', ', the seeds and scenario seeds as lists, the counts and run records summed.
+    The other settings must agree (one dataset design on every track); ValueError names the first that does not."""
+    if len(manifests) == 1:
+        return manifests[0]
+    first = manifests[0]["settings"]
+    varying = ("track", "seed", "episodes", "scenario_seed")
+    for m in manifests[1:]:
+        for key, value in m["settings"].items():
+            if key not in varying and value != first.get(key):
+                raise ValueError(f"the datasets differ in setting {key!r} ({first.get(key)!r} and {value!r}): they are not one design")
+    settings = {**first, "track": ", ".join(m["settings"]["track"] for m in manifests), "seed": [m["settings"]["seed"] for m in manifests]}
+    return {
+        **manifests[0],
+        "settings": settings,
+        "episodes": sum(m["episodes"] for m in manifests),
+        "rows": sum(m["rows"] for m in manifests),
+        "scenario_seed": [m["scenario_seed"] for m in manifests],
+        "runs": [r for m in manifests for r in m.get("runs", [])],
+        "wall_time_s_total": round(sum(m["wall_time_s_total"] for m in manifests), 2),
+        "datasets": len(manifests),
+    }
+
+
+def model_card(
+    manifest: dict, value: dict, potential: dict, sha256: str, size_bytes: int, commands: list[str], path: str = "models/game_model.pt"
+) -> str:
     """The model card's markdown; every figure comes from the dataset manifest and the two stage summaries."""
     settings = manifest["settings"]
+    tracks = manifest.get("datasets", 1)
     runs = manifest.get("runs", [])
     collisions = sum(r.get("collision_events", 0) for r in runs)
     offtrack = sum(r.get("offtrack_events", 0) for r in runs)
     rate = [r["episodes_per_min"] for r in runs if r.get("episodes_per_min")]
     alpha, warm = potential["alpha_m"], potential["alpha_warm_start_m"]
     lines = [
-        "# Game model card (`models/game_model.pt`)",
+        f"# Game model card (`{path}`)",
         "",
         "Written by `hybrid-train release` from the dataset manifest and the value / potential summaries of the run;",
         "no figure here is typed by hand.",
@@ -255,11 +283,11 @@ def model_card(manifest: dict, value: dict, potential: dict, sha256: str, size_b
         "",
         "| item | value |",
         "|---|---|",
-        f"| track | {settings['track']} |",
+        f"| {'tracks' if tracks > 1 else 'track'} | {settings['track']} |",
         f"| episodes | {manifest['episodes']} x {settings['duration_s']:g} s, 3 cars, "
         f"every car the hybrid planner (w_strat {settings['w_strat']:g}) with its own theta |",
-        f"| theta resampling | one agent per episode (unilateral deviations), seed {settings['seed']} |",
-        f"| start states | randomized set, seed {manifest['scenario_seed']} |",
+        f"| theta resampling | one agent per episode (unilateral deviations), seed {_seeds(settings['seed'])} |",
+        f"| start states | randomized set, seed {_seeds(manifest['scenario_seed'])} |",
         f"| rows | {manifest['rows']} (every {settings['sample_period_s']:g} s from t = {settings['warmup_s']:g} s; "
         f"target: progress over {settings['horizon_s']:g} s with collision penalties) |",
         f"| collision events / off-track events | {collisions} / {offtrack} |",
@@ -288,8 +316,16 @@ def model_card(manifest: dict, value: dict, potential: dict, sha256: str, size_b
         "",
         "## Limits",
         "",
-        f"- Trained on {settings['track']} only; the features are track-relative (curvature, offsets, progress gaps), so",
-        "  other tracks run, but their results are out of distribution (docs/results/ has a Monza study).",
+        (
+            f"- Trained on {tracks} tracks ({settings['track']}); the features are track-relative (curvature, offsets,"
+            if tracks > 1
+            else f"- Trained on {settings['track']} only; the features are track-relative (curvature, offsets, progress gaps), so"
+        ),
+        (
+            "  progress gaps), each row's gaps on its own lap; a track not among them is out of distribution."
+            if tracks > 1
+            else "  other tracks run, but their results are out of distribution (docs/results/ has a Monza study)."
+        ),
         "- The value targets come from our kinematic simulator, not from the paper's; the absolute scale of Phi is ours.",
         "",
     ]
@@ -298,12 +334,14 @@ def model_card(manifest: dict, value: dict, potential: dict, sha256: str, size_b
 
 def release(run_dir: str | Path, data_dir: str | Path, out_dir: str | Path, commands: list[str] | None = None) -> dict:
     """Copy the trained game model of a run (and its loss plots) into ``out_dir`` with MODEL_CARD.md and
-    training_summary.json, checking that the run's stages were trained on ``data_dir`` and that the data is
-    complete; returns {"sha256", "path", "size_bytes"}."""
+    training_summary.json, checking that the run's stages were trained on ``data_dir`` (one folder, or several
+    separated by commas as for training) and that the data is complete; returns {"sha256", "path", "size_bytes"}."""
     run = Path(run_dir)
     model_file = run / GAME_MODEL
-    files = {"manifest": Path(data_dir) / "manifest.json", "value": run / "value_summary.json", "potential": run / "potential_summary.json"}
-    for name, file in [("model", model_file), *files.items()]:
+    folders = [Path(part) for part in str(data_dir).split(",") if part]
+    manifests = [folder / "manifest.json" for folder in folders]
+    files = {"value": run / "value_summary.json", "potential": run / "potential_summary.json"}
+    for name, file in [("model", model_file), *(("manifest", m) for m in manifests), *files.items()]:
         if not file.is_file():
             raise TrainingError(f"{name} file not found: {file} (run the earlier hybrid-train stages first)")
     try:
@@ -311,11 +349,19 @@ def release(run_dir: str | Path, data_dir: str | Path, out_dir: str | Path, comm
     except ValueError as err:
         raise TrainingError(str(err)) from None
     docs = {k: json.loads(v.read_text()) for k, v in files.items()}
-    if docs["manifest"].get("status") != "complete":
-        raise TrainingError(f"dataset {data_dir} is not complete (status {docs['manifest'].get('status')!r}); finish `hybrid-train data` first")
+    parts = [json.loads(m.read_text()) for m in manifests]
+    for folder, manifest in zip(folders, parts):
+        if manifest.get("status") != "complete":
+            raise TrainingError(f"dataset {folder} is not complete (status {manifest.get('status')!r}); finish `hybrid-train data` first")
+    wanted = [f.resolve() for f in folders]
     for stage in ("value", "potential"):
-        if Path(docs[stage]["data"]).resolve() != Path(data_dir).resolve():
+        trained = [Path(part).resolve() for part in str(docs[stage]["data"]).split(",") if part]
+        if trained != wanted:
             raise TrainingError(f"the {stage} stage in {run} was trained on {docs[stage]['data']}, not on --data {data_dir}")
+    try:
+        manifest = joined_manifest(parts)
+    except ValueError as err:
+        raise TrainingError(str(err)) from None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(model_file, out / GAME_MODEL)
@@ -324,6 +370,22 @@ def release(run_dir: str | Path, data_dir: str | Path, out_dir: str | Path, comm
             shutil.copyfile(run / png, out / png)
     data = bytes((out / GAME_MODEL).read_bytes())
     sha = hashlib.sha256(data).hexdigest()
-    (out / "MODEL_CARD.md").write_text(model_card(docs["manifest"], docs["value"], docs["potential"], sha, len(data), commands or []))
-    write_summary(out, "training_summary.json", {"model_sha256": sha, **docs})
+    card = model_card(manifest, docs["value"], docs["potential"], sha, len(data), commands or [], path=_display_path(out / GAME_MODEL))
+    (out / "MODEL_CARD.md").write_text(card)
+    summary = {"model_sha256": sha, "manifest": manifest, **docs}
+    if len(parts) > 1:
+        summary["manifests"] = parts
+    write_summary(out, "training_summary.json", summary)
     return {"sha256": sha, "path": str(out / GAME_MODEL), "size_bytes": len(data)}
+
+
+def _seeds(seed) -> str:
+    return ", ".join(str(s) for s in seed) if isinstance(seed, list) else str(seed)
+
+
+def _display_path(path: Path) -> str:
+    """The file relative to the working directory where it lies under it (models/...), else as given."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
