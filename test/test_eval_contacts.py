@@ -323,3 +323,20 @@ def test_in_the_track_frame_the_car_following_a_sweeping_race_line_is_the_mover(
     assert classify(straight, sweep, frame="track") == classify(straight, sweep)
     with pytest.raises(ValueError, match="frame"):
         classify(c, sweep, frame="centre")
+
+
+def test_a_long_title_is_wrapped_to_the_figure_width():
+    """A study's title holds its command; one line of it ran off both edges of the contact figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hybrid_planner_ros.eval.plots import wrapped_title
+
+    fig = plt.figure(figsize=(13.0, 8.0))
+    command = "Ego contacts on Spielberg (hybrid-eval study --track Spielberg --episodes 300 " + "--model models/multi_track/game_model.pt " * 4 + ")"
+    lines = wrapped_title(command, fig, 9).split("\n")
+    plt.close(fig)
+    assert len(lines) > 1 and max(len(line) for line in lines) <= 13.0 * 72.0 / (0.55 * 9)
+    assert " ".join(lines) == command and wrapped_title("short", plt.figure(), 9) == "short"

@@ -14,12 +14,19 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 COLOURS = {"ego": "tab:blue", "opponent": "tab:red", "irp": "tab:green"}
+
+
+def wrapped_title(title: str, fig, fontsize: float) -> str:
+    """The title broken into lines that fit the figure's width (a long command in it ran off both edges)."""
+    chars_per_line = int(fig.get_figwidth() * 72.0 / (0.55 * fontsize))  # about 0.55 em per character
+    return "\n".join(textwrap.fill(line, chars_per_line) for line in title.split("\n"))
 
 
 def _pyplot():
@@ -33,7 +40,7 @@ def _pyplot():
 
 def _finish(fig, plt, title: str, path: str | Path) -> Path:
     """Title, layout, save as PNG (110 dpi), close; returns the path."""
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(wrapped_title(title, fig, 9), fontsize=9)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
@@ -110,7 +117,7 @@ def plot_scenario(
     ax.set_ylabel("ego lead [m]")
     ax.legend(fontsize=7)
     axes[-2].set_xlabel("s along the race line [m] (time marks every 1 s, labels in s)")
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(wrapped_title(title, fig, 10), fontsize=10)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -327,7 +334,7 @@ def plot_contacts(
             ha="center",
             fontsize=8,
         )
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(wrapped_title(title, fig, 9), fontsize=9)
     fig.tight_layout(rect=(0, 0.06, 1, 0.98))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
