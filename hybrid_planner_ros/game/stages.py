@@ -242,9 +242,13 @@ def joined_manifest(manifests: Sequence[dict]) -> dict:
         for key, value in m["settings"].items():
             if key not in varying and value != first.get(key):
                 raise ValueError(f"the datasets differ in setting {key!r} ({first.get(key)!r} and {value!r}): they are not one design")
+        if m.get("effective_configs") != manifests[0].get("effective_configs"):
+            raise ValueError("the datasets were generated with other planner/simulator settings: they are not one design")
     settings = {**first, "track": ", ".join(m["settings"]["track"] for m in manifests), "seed": [m["settings"]["seed"] for m in manifests]}
+    # Per-dataset records (shards, status, ...) stay in each dataset's own manifest; only the shared design is kept.
+    shared = ("format", "version", "effective_configs", "sample_times_s")
     return {
-        **manifests[0],
+        **{key: manifests[0][key] for key in shared if key in manifests[0]},
         "settings": settings,
         "episodes": sum(m["episodes"] for m in manifests),
         "rows": sum(m["rows"] for m in manifests),
