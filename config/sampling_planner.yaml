@@ -43,6 +43,7 @@ sampling_planner:
       fallback_bounds_relief_m: 0.5  # no feasible candidate: the cheapest within curvature and gg whose bounds violation is within this of the least [m]
       collision_horizon_s: 0.0     # choose among feasible candidates clear of every predicted opponent over this first part of the horizon, if any; 0 = off [s]
       collision_hold_offset_m: 0.0 # with collision_horizon_s: keep clear too of each opponent holding its place on the track where it is this far off the race line (a share below); 0 = off [m]
+      collision_rejoin_time_s: 0.0 # with collision_horizon_s: keep clear too of each opponent turning back to the race line, its offset falling with this time constant; 0 = off [s]
       collision_margin_m: 0.3      # clear: centres a car length along s or a car width across apart, plus this [m]
       # -- cost J = w_v c_v + w_k c_k + w_rl c_rl + w_pr sum_i c_pr,i + w J_strat ----------------------
       w_velocity: 100.0            # c_v = int ((v - p_vel v_ref(s)) / v_ref(s))^2 dt   [s]  -> weight [1/s]

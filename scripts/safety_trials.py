@@ -5,6 +5,9 @@ pre-registered 1000-episode study then tests.
 
     .venv/bin/python scripts/safety_trials.py TRACK N NAME [GROUP.KEY=VALUE ...] [rows=w0,schedule] [set=SEED]
 
+rows: the study's w0 and schedule (the default), or rows that take the default apart: schedule_path_only (the
+schedule's IRP with the baseline's p_vel) and w0_theta_speed (no IRP, p_vel = theta*).
+
 set=SEED draws the 1000-episode set (scenarios and episode seeds) from another seed than the study's 0, so
 that screening does not look at the episodes a later study decides on.
 
@@ -31,7 +34,7 @@ import yaml
 
 from hybrid_planner_ros.eval.contacts import ContactEvent, classify_contact
 from hybrid_planner_ros.eval.runner import EvalContext, run_episode_job, warm_caches
-from hybrid_planner_ros.eval.studies import StudyOptions, scenario_set, study_specs
+from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, scenario_set, study_specs
 from hybrid_planner_ros.sim.config import load_sim_config
 from hybrid_planner_ros.sim.scenarios import load_scenario_settings, randomized_scenarios
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle, episode_seeds
@@ -62,6 +65,15 @@ def parse(arguments: list[str]) -> tuple[dict, list[str] | None]:
     return overrides, rows
 
 
+def screening_specs(options: StudyOptions) -> list:
+    """The study's rows, then the two that take its default apart: its path alone and its speed alone."""
+    rows = study_specs(options)
+    default = rows[-1]
+    path_only = replace(default, name="schedule_path_only", strategy_speed=False, label="the schedule's IRP, the baseline's p_vel")
+    speed_only = next(s for s in ablation_specs(options) if s.name == "w0_theta_speed")
+    return [*rows, path_only, speed_only]
+
+
 def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] | None, record_log: bool = False):
     """(specs, scenarios, seeds, context) of a screening run: the first n episodes of the set ``over['set']``
     with the overrides laid over the shipped settings (also used by scripts/trace_divergence.py)."""
@@ -70,9 +82,12 @@ def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] |
     options = StudyOptions(guidance="game", w_default=10.0, episodes=STUDY_EPISODES)
     specs = [
         replace(s, schedule=replace(s.schedule, **over["sched"])) if s.schedule is not None and over["sched"] else s
-        for s in study_specs(options)
+        for s in screening_specs(options)
         if rows is None or s.name in rows
     ]
+    unknown = set(rows or ()) - {s.name for s in specs}
+    if unknown:
+        sys.exit(f"unknown rows {sorted(unknown)}: expected some of {[s.name for s in screening_specs(options)]}")
     set_seed = over.get("set", 0)
     if set_seed == 0:  # the study's own set
         scenarios = scenario_set(ref, vehicle, "random", options)[:n]

@@ -373,3 +373,28 @@ def test_the_contact_check_can_also_keep_clear_of_a_car_that_holds_its_place_on_
     np.testing.assert_allclose(alternative[0], -4.0 + shift)
     np.testing.assert_allclose(alternative[1], 0.0)
     np.testing.assert_allclose(alternative[2], -1.0 + 0.5 * shift)
+
+
+def test_the_contact_check_can_also_keep_clear_of_a_car_turning_back_to_the_race_line(ref, vehicle):
+    """collision_rejoin_time_s: a slow car 4 m off the line just ahead, predicted to stay there, lets the
+    ego pass it on the line; as a car that turns back to the line (its offset falling with tau) it is in the
+    way of those candidates, and the check then keeps the ego clear of both hypotheses."""
+    from hybrid_planner_ros.planning.planner import predicted_contact, rejoin_alternative
+
+    t = np.arange(0.1, 3.05, 0.1)
+    d = np.array([[-4.0] * t.size, [0.0] * t.size])
+    rejoin = rejoin_alternative(t, d, 1.0)
+    np.testing.assert_allclose(rejoin[0], -4.0 * np.exp(-(t - 0.1)))
+    np.testing.assert_allclose(rejoin[1], 0.0)
+    state = FrenetState(STRAIGHT_S_M, 20.0, 0.0, 0.0, 0.0, 0.0)
+    predictions = Predictions(t, (STRAIGHT_S_M + 12.0 + 5.0 * t)[None, :], np.full((1, t.size), -4.0))
+    held = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5)
+    rejoining = dataclasses.replace(held, collision_rejoin_time_s=1.0)
+    cands = SamplingPlanner.create(ref, vehicle, held).candidates(state)
+    only_prediction = predicted_contact(cands, predictions, ref.length_m, vehicle, held)
+    both = predicted_contact(cands, predictions, ref.length_m, vehicle, rejoining)
+    assert np.all(both[only_prediction])  # the prediction is one of the hypotheses
+    assert np.count_nonzero(both) > np.count_nonzero(only_prediction)
+    published = SamplingPlanner.create(ref, vehicle, held).plan(state, predictions)
+    careful = SamplingPlanner.create(ref, vehicle, rejoining).plan(state, predictions)
+    assert both[published.index] and not both[careful.index]

@@ -68,6 +68,13 @@ class PlannerConfig:
         0.0,
         20.0,
     )
+    collision_rejoin_time_s: float = setting(
+        "with collision_horizon_s: also keep clear of each opponent as if it turned back to the race line from where it is "
+        "at its first predicted step, its offset falling with this time constant, not only of its prediction; 0 = off",
+        "s",
+        0.0,
+        20.0,
+    )
     collision_margin_m: float = setting(
         "a candidate keeps clear when its centre is at least a car length (along s) or a car width (across) plus this from the opponent's",
         "m",

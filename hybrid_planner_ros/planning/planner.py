@@ -212,18 +212,33 @@ def predicted_contact(
     rectangles of two cars aligned with the race line overlap. The proximity cost alone trades such a
     trajectory against speed and, in the hybrid, J_strat. With ``collision_hold_offset_m`` > 0 (and the
     ``reference``) each opponent is also checked as if it held its place on the track (``track_hold_alternative``):
-    where the race line sweeps across the track the two differ, and the ego cannot tell which one the car does."""
+    where the race line sweeps across the track the two differ, and the ego cannot tell which one the car does.
+    With ``collision_rejoin_time_s`` > 0 each is also checked as if it turned back to the race line
+    (``rejoin_alternative``)."""
     steps = cands.t_s <= config.collision_horizon_s + 1e-9
     t = cands.t_s[steps]
-    s_opp, d_opp = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
+    s_pred, d_pred = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
+    s_alternatives, d_alternatives = [s_pred], [d_pred]  # each opponent once per hypothesis
     if config.collision_hold_offset_m > 0.0 and reference is not None and t.size:
-        held = track_hold_alternative(reference, s_opp, d_opp, config.collision_hold_offset_m)
-        s_opp, d_opp = np.concatenate([s_opp, s_opp]), np.concatenate([d_opp, held])  # each opponent twice
+        s_alternatives.append(s_pred)
+        d_alternatives.append(track_hold_alternative(reference, s_pred, d_pred, config.collision_hold_offset_m))
+    if config.collision_rejoin_time_s > 0.0 and t.size:
+        s_alternatives.append(s_pred)
+        d_alternatives.append(rejoin_alternative(t, d_pred, config.collision_rejoin_time_s))
+    s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
     n_sets, n_lat, n_lon = cands.grid_shape
     d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
     across = np.abs(d[None] - d_opp[:, None, None, :]) < vehicle.width_m + config.collision_margin_m
     return (across & along[:, None]).any(axis=(0, 3)).ravel()
+
+
+def rejoin_alternative(t_s: np.ndarray, d_m: np.ndarray, time_constant_s: float) -> np.ndarray:
+    """d (n_opp, n_t) of opponents that turn back to the race line from their first predicted offset:
+    d(t_1) exp(-(t - t_1) / tau). A car gone wide and slow in a chicane rejoins across the line while the ego
+    passes it (docs/evaluation.md, "The chicane contacts"); a prediction that carries its lateral speed on
+    sees that move only once it has begun."""
+    return d_m[:, :1] * np.exp(-(t_s[None, :] - t_s[0]) / time_constant_s)
 
 
 def track_hold_alternative(reference: Reference, s_m: np.ndarray, d_m: np.ndarray, offset_m: float) -> np.ndarray:
