@@ -36,3 +36,4 @@ irp_inference:
       side_deadband_m: 0.5      # closer offsets pass on the roomier side [m]
       block_overlap_gap_m: 0.0  # G: no blocking shift while the car behind is within G along s, full at 2 G; 0 = off [m]
       pass_clearance_m: 0.0     # C: a passing shift keeps at least C beside the opponent's offset; 0 = off [m]
+      pass_hold_gap_m: 0.0      # H: a pass lasts until the overtaken car is H behind (no block of a car beside); 0 = off, ends at level noses [m]

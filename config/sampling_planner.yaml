@@ -65,3 +65,4 @@ sampling_planner:
       alongside_gap_m: 0.0         # A: f = 0 while a car is within this gap along s (beside the ego); 0 = off [m]
       clear_gap_m: 0.0             # F: f back in full once every car is this far along s (<= A: a step at A) [m]
       behind_min_p_vel: 0.0        # P: p_vel >= P while a car behind counts (no brake test); 0 = off [-]
+      pass_hold_gap_m: 0.0         # H: a car less than this behind is still being passed (counts as ahead, f_i = 1); 0 = off [m]

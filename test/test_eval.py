@@ -109,6 +109,12 @@ def test_schedule_safety_rules_alongside_and_no_brake_test():
     assert floor.speed_scale(0.9, 100.0, 40.0, [110.0], [30.0], 5000.0) == 0.9  # only a car ahead
     assert floor.speed_scale(0.9, 2.0, 40.0, [4995.0], [45.0], 5000.0) == 1.0  # behind across the finish line
     assert replace(floor, enabled=False).speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 0.9
+    # pass hold: a car less than H behind is still being passed (f_i = 1), even while it drops back
+    held = replace(sch, pass_hold_gap_m=6.0)
+    assert sch.factor([-3.0], [-8.0]) == 0.0 and held.factor([-3.0], [-8.0]) == 1.0
+    assert held.factor([-7.0], [-8.0]) == 0.0 and held.factor([-7.0], [5.0]) == sch.factor([-7.0], [5.0])  # beyond H: behind
+    assert held.factor([12.0], [0.0]) == sch.factor([12.0], [0.0])  # ahead: unchanged
+    assert replace(floor, pass_hold_gap_m=6.0).speed_scale(0.9, 100.0, 40.0, [97.0], [45.0], 5000.0) == 0.9  # beside, not behind
 
 
 def test_schedule_weight_wraps_the_gap_over_the_finish_line():

@@ -236,3 +236,24 @@ def test_irp_stays_inside_the_clip_bounds(yas, s_ego, gaps, d, dv, u):
     # Clearly out of range (1e-6 m from the 60 m edges, where s_ego + g - s_ego may round across them).
     if not any(0.0 < g <= 60.0 + 1e-6 or (-60.0 - 1e-6 <= g < 0.0 and dv[k] > 0.0) for k, g in enumerate(gaps)):
         np.testing.assert_array_equal(path.irp.d_m, 0.0)
+
+
+def test_a_pass_lasts_until_the_overtaken_car_is_the_hold_gap_behind(yas):
+    """pass_hold_gap_m = H: a car up to H behind the ego is still being passed (the passing shift, to the ego's
+    side of it), never blocked towards; beyond H the published rules (a block of a faster car, nothing for a
+    slower one). Off (0), a pass ends at level noses."""
+    config = replace(load_irp_config(), pass_hold_gap_m=6.0)
+    ego = AgentState(S0, 0.5, 40.0)
+    s_grid = build_irp(yas, ego, [], THETA).irp.s_m
+    w_left = yas.interp(yas.w_left_m, s_grid)
+    for v_other in (20.0, 50.0):  # slower (dropping back) and faster (closing) than the ego
+        beside = AgentState(S0 - 3.0, -3.0, v_other)  # 3 m behind, 3.5 m to the right of the ego
+        held = build_irp(yas, ego, [beside], THETA, config)
+        np.testing.assert_allclose(held.irp.d_m, 0.3 * w_left * gauss(s_grid, S0 - 3.0, 0.1), rtol=1e-12)
+    published_slower = build_irp(yas, ego, [AgentState(S0 - 3.0, -3.0, 20.0)], THETA)
+    assert np.all(published_slower.irp.d_m == 0.0)
+    published_faster = build_irp(yas, ego, [AgentState(S0 - 3.0, -3.0, 50.0)], THETA)
+    assert np.all(published_faster.irp.d_m <= 0.0) and published_faster.irp.d_m.min() < 0.0  # towards it: a block
+    # Beyond H a faster car behind is blocked as before.
+    far = AgentState(S0 - 10.0, -3.0, 50.0)
+    np.testing.assert_allclose(build_irp(yas, ego, [far], THETA, config).irp.d_m, build_irp(yas, ego, [far], THETA).irp.d_m, rtol=1e-12)

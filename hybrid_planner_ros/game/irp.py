@@ -12,6 +12,9 @@ off the race line (d = 0, positive left):
 
 * I_block,i = 1 when the opponent is behind and approaching: 0 < s_ego - s_i <= block_range_m and dv_i > 0.
 * I_ot,i = 1 when the opponent is ahead: 0 < s_i - s_ego <= overtake_range_m (at equal s neither is active).
+  With H = ``pass_hold_gap_m`` > 0 a pass lasts until the overtaken car is H behind: I_ot,i = 1 for
+  -H < s_i - s_ego <= overtake_range_m, and I_block,i needs s_ego - s_i > H (a car beside the ego is passed,
+  never blocked towards). Level noses are not the end of a pass: a car length later the two still overlap.
 * sigma_i = sign(d_ego - d_i), the side the ego already is on relative to the opponent, when
   |d_ego - d_i| >= side_deadband_m; otherwise the side with more room beside the opponent at s_i
   (left if w_l(s_i) - d_i >= w_r(s_i) + d_i). w_side,i(s) is w_l(s) for sigma_i = +1, w_r(s) for -1, so
@@ -146,6 +149,9 @@ class IRPConfig:
     side_deadband_m: float = setting("lateral offsets closer than this pass on the roomier side", "m", 0.0, 10.0)
     block_overlap_gap_m: float = setting("G: no blocking shift while the car behind is within G along s, full at 2 G; 0 = off", "m", 0.0, 100.0)
     pass_clearance_m: float = setting("C: a passing shift keeps at least C beside the opponent's offset; 0 = off", "m", 0.0, 20.0)
+    pass_hold_gap_m: float = setting(
+        "H: a pass lasts until the overtaken car is H behind the ego along s; 0 = off (ends at level noses)", "m", 0.0, 100.0
+    )
 
     def __post_init__(self) -> None:
         check_fields(self, "IRPConfig")
@@ -203,8 +209,9 @@ def _lateral_shift(
         v_i = np.array([o.v_mps for o in opponents])
         gap = wrap_gap(s_i - ego.s_m, ref.length_m)  # > 0: opponent ahead
         dv = v_i - ego.v_mps
-        block = (gap < 0.0) & (-gap <= config.block_range_m) & (dv > 0.0)
-        overtake = (gap > 0.0) & (gap <= config.overtake_range_m)
+        hold = config.pass_hold_gap_m
+        block = (gap < -hold) & (-gap <= config.block_range_m) & (dv > 0.0)
+        overtake = (gap > -hold) & (gap <= config.overtake_range_m) if hold > 0.0 else (gap > 0.0) & (gap <= config.overtake_range_m)
         active = block | overtake
         if np.any(active):
             s_i, d_i, gap, dv, block = s_i[active], d_i[active], gap[active], dv[active], block[active]
