@@ -59,7 +59,7 @@ sampling_planner:
     schedule:
       enabled: true                # false: the fixed weight w_strat
       behind_range_m: 40.0         # R_behind [m]
-      ahead_range_m: 30.0          # R_ahead [m]
+      ahead_range_m: 0.0           # R_ahead [m]; 0 = a car ahead never counts: the term is the blocks' (docs/evaluation.md, "The chicane contacts")
       closing_ref_mps: 5.0         # c_ref [m/s]
       closing_offset_mps: 1.0      # c_0 [m/s]
       alongside_gap_m: 0.0         # A: f = 0 while a car is within this gap along s (beside the ego); 0 = off [m]

@@ -109,6 +109,10 @@ def test_schedule_safety_rules_alongside_and_no_brake_test():
     assert floor.speed_scale(0.9, 100.0, 40.0, [110.0], [30.0], 5000.0) == 0.9  # only a car ahead
     assert floor.speed_scale(0.9, 2.0, 40.0, [4995.0], [45.0], 5000.0) == 1.0  # behind across the finish line
     assert replace(floor, enabled=False).speed_scale(0.9, 100.0, 40.0, [90.0], [45.0], 5000.0) == 0.9
+    # R_ahead = 0: a car ahead never counts, a car behind as before
+    blocks_only = replace(sch, ahead_range_m=0.0)
+    assert blocks_only.factor([0.0, 5.0, 20.0], [0.0, 0.0, 0.0]) == 0.0
+    assert blocks_only.factor([5.0, -10.0], [0.0, 5.0]) == sch.factor([-10.0], [5.0]) > 0.0
     # pass hold: a car less than H behind is still being passed (f_i = 1), even while it drops back
     held = replace(sch, pass_hold_gap_m=6.0)
     assert sch.factor([-3.0], [-8.0]) == 0.0 and held.factor([-3.0], [-8.0]) == 1.0

@@ -4,7 +4,7 @@ For the planned car e and every opponent i, with the wrapped arc-length gap g_i 
 (> 0: i is ahead) and the Frenet speeds s_dot [m/s]:
 
     behind (g_i < 0):  f_i = prox(-g_i / R_behind) * clip((c_i + c_0) / c_ref, 0, 1),  c_i = s_dot_i - s_dot_e
-    ahead  (g_i >= 0): f_i = prox( g_i / R_ahead)
+    ahead  (g_i >= 0): f_i = prox( g_i / R_ahead)                     (R_ahead = 0: f_i = 0, blocks only)
     prox(x) = clip(1 - x, 0, 1),   f = max_i f_i,   w = w_strat * f   (schedule off: w = w_strat)
 
 so the strategic term counts when an opponent is close behind and closing (a block is worth its cost) or
@@ -43,7 +43,7 @@ class WStratSchedule:
 
     enabled: bool = setting("scale w_strat by the situation factor f (false: the fixed weight w_strat)")
     behind_range_m: float = setting("R_behind: a car behind counts within this gap", "m", 0.1, 1000.0)
-    ahead_range_m: float = setting("R_ahead: a car ahead counts within this gap", "m", 0.1, 1000.0)
+    ahead_range_m: float = setting("R_ahead: a car ahead counts within this gap; 0 = a car ahead never counts (blocks only)", "m", 0.0, 1000.0)
     closing_ref_mps: float = setting("c_ref: closing speed at which a car behind counts fully", "m/s", 0.01, 100.0)
     closing_offset_mps: float = setting("c_0: a car behind counts until it drops back faster than this", "m/s", -100.0, 100.0)
     alongside_gap_m: float = setting("A: f = 0 while a car is within this gap along s (beside the ego); 0 = off", "m", 0.0, 100.0)
@@ -77,7 +77,8 @@ class WStratSchedule:
     def _factors(self, g: np.ndarray, c: np.ndarray) -> np.ndarray:
         """f_i of every opponent (module doc), before the alongside rule."""
         behind = g < -self.pass_hold_gap_m if self.pass_hold_gap_m > 0.0 else g < 0.0
-        prox = np.clip(1.0 - np.where(behind, -g / self.behind_range_m, np.maximum(g, 0.0) / self.ahead_range_m), 0.0, 1.0)
+        ahead = np.maximum(g, 0.0) / self.ahead_range_m if self.ahead_range_m > 0.0 else np.inf
+        prox = np.clip(1.0 - np.where(behind, -g / self.behind_range_m, ahead), 0.0, 1.0)
         closing = np.clip((c + self.closing_offset_mps) / self.closing_ref_mps, 0.0, 1.0)
         return np.where(behind, prox * closing, prox)
 
