@@ -211,7 +211,7 @@ def _lateral_shift(
         dv = v_i - ego.v_mps
         hold = config.pass_hold_gap_m
         block = (gap < -hold) & (-gap <= config.block_range_m) & (dv > 0.0)
-        overtake = (gap > -hold) & (gap <= config.overtake_range_m) if hold > 0.0 else (gap > 0.0) & (gap <= config.overtake_range_m)
+        overtake = (gap > -hold) & (gap <= config.overtake_range_m)  # H = 0: strictly ahead
         active = block | overtake
         if np.any(active):
             s_i, d_i, gap, dv, block = s_i[active], d_i[active], gap[active], dv[active], block[active]

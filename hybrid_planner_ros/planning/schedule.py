@@ -10,7 +10,7 @@ For the planned car e and every opponent i, with the wrapped arc-length gap g_i 
 so the strategic term counts when an opponent is close behind and closing (a block is worth its cost) or
 close ahead (the overtaking path matters), and fades out when nobody is near or a car behind drops back
 faster than c_0. c_0 > 0 keeps a car sitting right behind at equal speed (slipstream) in play.
-With H = ``pass_hold_gap_m`` > 0 a car less than H behind counts as ahead (f_i = 1): it is still being
+With H = ``pass_hold_gap_m`` > 0 a car less than H behind counts as ahead (f_i = 1 while R_ahead > 0): it is still being
 passed, and the IRP keeps its passing shift until then (irp.pass_hold_gap_m), so the weight must not fade
 as it would for a car behind that drops back.
 
@@ -49,7 +49,7 @@ class WStratSchedule:
     alongside_gap_m: float = setting("A: f = 0 while a car is within this gap along s (beside the ego); 0 = off", "m", 0.0, 100.0)
     clear_gap_m: float = setting("F: f is back in full once every car is this far along s (<= A: a step at A)", "m", 0.0, 100.0)
     behind_min_p_vel: float = setting("P: p_vel is at least this while a car behind counts; 0 = off", "", 0.0, 2.0)
-    pass_hold_gap_m: float = setting("H: a car less than this behind counts as one being passed (ahead, f_i = 1); 0 = off", "m", 0.0, 100.0)
+    pass_hold_gap_m: float = setting("H: a car less than this behind counts as one being passed (as a car ahead); 0 = off", "m", 0.0, 100.0)
 
     def __post_init__(self) -> None:
         check_fields(self, "schedule")
@@ -76,7 +76,7 @@ class WStratSchedule:
 
     def _factors(self, g: np.ndarray, c: np.ndarray) -> np.ndarray:
         """f_i of every opponent (module doc), before the alongside rule."""
-        behind = g < -self.pass_hold_gap_m if self.pass_hold_gap_m > 0.0 else g < 0.0
+        behind = g < -self.pass_hold_gap_m  # H = 0: g < 0
         ahead = np.maximum(g, 0.0) / self.ahead_range_m if self.ahead_range_m > 0.0 else np.inf
         prox = np.clip(1.0 - np.where(behind, -g / self.behind_range_m, ahead), 0.0, 1.0)
         closing = np.clip((c + self.closing_offset_mps) / self.closing_ref_mps, 0.0, 1.0)
@@ -97,7 +97,7 @@ class WStratSchedule:
         if not self.enabled or self.behind_min_p_vel <= 0.0 or p_vel >= self.behind_min_p_vel:
             return float(p_vel)
         g, c = _gaps_and_closing(ego_s_m, ego_s_dot_mps, others_s_m, others_s_dot_mps, lap_length_m)
-        behind = g < -self.pass_hold_gap_m if self.pass_hold_gap_m > 0.0 else g < 0.0
+        behind = g < -self.pass_hold_gap_m
         if g.size and np.any(behind & (self._factors(g, c) > 0.0)):
             return float(self.behind_min_p_vel)
         return float(p_vel)
