@@ -34,7 +34,7 @@ import yaml
 
 from hybrid_planner_ros.eval.contacts import ContactEvent, classify_contact
 from hybrid_planner_ros.eval.runner import EvalContext, run_episode_job, warm_caches
-from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, scenario_set, study_specs
+from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, scenario_set, specs_by_name, study_specs
 from hybrid_planner_ros.sim.config import load_sim_config
 from hybrid_planner_ros.sim.scenarios import load_scenario_settings, randomized_scenarios
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle, episode_seeds
@@ -67,11 +67,9 @@ def parse(arguments: list[str]) -> tuple[dict, list[str] | None]:
 
 def screening_specs(options: StudyOptions) -> list:
     """The study's rows, then the two that take its default apart: its path alone and its speed alone."""
-    rows = study_specs(options)
-    default = rows[-1]
-    path_only = replace(default, name="schedule_path_only", strategy_speed=False, label="the schedule's IRP, the baseline's p_vel")
-    speed_only = next(s for s in ablation_specs(options) if s.name == "w0_theta_speed")
-    return [*rows, path_only, speed_only]
+    specs = specs_by_name(ablation_specs(options))
+    path_only = replace(specs["schedule"], name="schedule_path_only", strategy_speed=False, label="the schedule's IRP, the baseline's p_vel")
+    return [*study_specs(options), path_only, specs["w0_theta_speed"]]
 
 
 def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] | None, record_log: bool = False):
