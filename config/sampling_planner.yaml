@@ -4,7 +4,9 @@
 # hybrid-eval, hybrid-train and the simulator's opponents read the same file. Every parameter can be
 # changed live with `ros2 param set` from the next planning cycle, except the read-only ones (marked).
 # The defaults are the best configuration of the evaluation (docs/evaluation.md): the hybrid planner with
-# the situation-aware schedule at w_strat = 10.
+# the situation-aware schedule at w_strat = 10 for blocks only, and the ego's contact check over 1.5 s. The
+# simulator's own cars (opponents, data generation, the studies' baseline) drive this planner with
+# config/sim.yaml's opponent_planner_* keys laid over it: the published planner, without the contact check.
 sampling_planner:
   ros__parameters:
     mode: hybrid               # 'hybrid' (J_strat with the IRP, p_vel from StrategyParams) or 'baseline' (w_strat = 0, own p_vel)
@@ -41,8 +43,8 @@ sampling_planner:
       gg_margin_mps2: 0.8          # every acceleration limit reduced by this margin [m/s^2]
       speed_tolerance_mps: 0.5     # speeds above v_max + tolerance violate the acceleration check [m/s]
       fallback_bounds_relief_m: 0.5  # no feasible candidate: the cheapest within curvature and gg whose bounds violation is within this of the least [m]
-      collision_horizon_s: 0.0     # choose among feasible candidates clear of every predicted opponent over this first part of the horizon, if any; 0 = off [s]
-      collision_hold_offset_m: 0.0 # with collision_horizon_s: keep clear too of each opponent holding its place on the track where it is this far off the race line (a share below); 0 = off [m]
+      collision_horizon_s: 1.5     # choose among feasible candidates clear of every predicted opponent over this first part of the horizon, if any; 0 = off [s]
+      collision_hold_offset_m: 2.0 # with collision_horizon_s: keep clear too of each opponent holding its place on the track where it is this far off the race line (a share below); 0 = off [m]
       collision_rejoin_time_s: 0.0 # with collision_horizon_s: keep clear too of each opponent turning back to the race line, its offset falling with this time constant; 0 = off [s]
       collision_margin_m: 0.3      # clear: centres a car length along s or a car width across apart, plus this [m]
       # -- cost J = w_v c_v + w_k c_k + w_rl c_rl + w_pr sum_i c_pr,i + w J_strat ----------------------

@@ -18,3 +18,9 @@ simulator:
   controller_lookahead_min_m: 4.0    # [m]
   controller_lookahead_max_m: 30.0   # [m]
   controller_speed_gain_1ps: 2.0     # a_cmd = a_plan + k (v_plan - v) [1/s]
+  # Planner settings of every car the simulator plans itself (the opponents, every car of data generation,
+  # the studies' baseline row), laid over config/sampling_planner.yaml's planner: any planner key with this
+  # prefix. They drive the published planner, so the ego's contact check is off for them.
+  opponent_planner_collision_horizon_s: 0.0
+  opponent_planner_collision_hold_offset_m: 0.0
+  opponent_planner_collision_rejoin_time_s: 0.0

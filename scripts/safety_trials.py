@@ -13,8 +13,9 @@ that screening does not look at the episodes a later study decides on.
 
 GROUP is pred (config/opponent_prediction.yaml's prediction, for every car), opp (the prediction the
 simulated opponents plan against, SimConfig.opponents_prediction: the shipped prediction with these keys laid
-over it, while pred then applies to the ego alone), plan (sampling_planner's planner, every car), ego (the
-ego's planner alone, over plan), sched (its schedule)
+over it, while pred then applies to the ego alone), plan (sampling_planner's planner: the ego's, and the
+opponents' and the baseline row's under config/sim.yaml's opponent_planner_* keys), ego (the ego's planner
+alone, over plan; not the baseline row's), sched (its schedule)
 irp (irp_inference's IRP construction) or sim (the core simulator's SimConfig, e.g. sim.collision_mode=data_generation:
 contacts slow the cars involved, as in the game data, instead of only being counted).
 Prints one line per row (collisions, at-fault collisions, avg dP, contacts by kind) and

@@ -5,7 +5,7 @@ Tiny sets only: 2 episodes of 2 s."""
 from __future__ import annotations
 
 import json
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import numpy as np
 import pytest
@@ -131,7 +131,7 @@ def test_schedule_weight_wraps_the_gap_over_the_finish_line():
 
 
 def test_baseline_config_equals_run_episodes_and_is_deterministic(tiny_set, tmp_path):
-    spec = EvalSpec("w0")
+    spec = EvalSpec("w0", baseline_planner=True)
     a = run_config("t", spec, tiny_set, EvalContext(), seed=3, workers=2, cache_dir=tmp_path / "a", progress=False)
     b = run_config("t", spec, tiny_set, EvalContext(), seed=3, workers=1, cache_dir=tmp_path / "b", progress=False)
     reference = run_episodes(tiny_set, BaselinePolicyFactory(), None, workers=1, seed=3)
@@ -195,6 +195,29 @@ def test_cache_key_covers_spec_seed_scenarios_and_guidance(tiny_set):
     assert key != cache_key(EvalSpec("a", 1.0, "fixed"), ctx, tiny_set, 1)[0]
     assert key != cache_key(EvalSpec("a", 1.0, "fixed"), ctx, tiny_set[:1], 0)[0]
     assert key != cache_key(EvalSpec("a", 1.0, "fixed"), replace(ctx, fixed_theta=(1.0, 0.5, 0.1, 0.2)), tiny_set, 0)[0]
+
+
+def test_the_baseline_row_drives_the_opponents_planner_and_the_key_holds_what_each_car_drives(tiny_set):
+    from hybrid_planner_ros.eval.runner import ego_planner_config, opponents_planner_config
+    from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, study_specs
+    from hybrid_planner_ros.planning.config import load_planner_config
+
+    ctx = EvalContext()
+    own, opponents = load_planner_config(), opponents_planner_config(ctx)
+    assert own.collision_horizon_s > 0.0 and opponents.collision_horizon_s == 0.0
+    baseline, hybrid = study_specs(StudyOptions(guidance="fixed", w_default=10.0))
+    assert baseline.baseline_planner and not hybrid.baseline_planner
+    assert ego_planner_config(baseline, ctx) == opponents and ego_planner_config(hybrid, ctx) == own
+    extra = {s.name: s for s in ablation_specs(StudyOptions(guidance="fixed", w_default=10.0))}["w0_own_planner"]
+    assert ego_planner_config(extra, ctx) == own
+    base_key, base_settings = cache_key(baseline, ctx, tiny_set, 0)
+    own_key, own_settings = cache_key(replace(baseline, baseline_planner=False), ctx, tiny_set, 0)
+    assert base_settings["planner_config"] == own_settings["planner_config"] == asdict(opponents)
+    assert "ego_planner_config" not in base_settings and own_settings["ego_planner_config"] == asdict(own)
+    assert base_key != own_key
+    # opponents that drive the ego's planner: the flag changes nothing, so neither does the key
+    same = replace(ctx, sim_config=replace(ctx.sim_config, opponent_planner=()))
+    assert cache_key(baseline, same, tiny_set, 0) == cache_key(replace(baseline, baseline_planner=False), same, tiny_set, 0)
 
 
 # -- the command and its result file ----------------------------------------------------------------------------

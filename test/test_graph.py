@@ -112,7 +112,7 @@ class RecordingPolicy:
 def run_core(scenario_name, duration_s, seed, hybrid=False):
     ref, vehicle = cached_reference("YasMarina"), cached_vehicle()
     scenario = build_scenario(scenario_name, ref, vehicle, 0, duration_s)
-    config = load_planner_config()
+    config, sim = load_planner_config(), load_sim_config()
     planner = cached_planner("YasMarina", config)
     if hybrid:  # what the node runs by default: GameIRP's guidance engine, planner.w_strat, the schedule
         ego = SamplingPolicy(
@@ -121,7 +121,9 @@ def run_core(scenario_name, duration_s, seed, hybrid=False):
     else:
         ego = SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[0])
     recording = RecordingPolicy(ego)
-    metrics = Simulator(ref, vehicle, scenario, scenario_policies(scenario, recording), load_sim_config(), seed).run().metrics
+    metrics = (
+        Simulator(ref, vehicle, scenario, scenario_policies(scenario, recording, opponent_planner=sim.opponent_planner), sim, seed).run().metrics
+    )
     return metrics, recording.plans
 
 

@@ -54,6 +54,17 @@ def test_hybrid_race_and_launch_defaults_start_the_same_nodes(tmp_path):
     # The evaluated default is the nodes' own (config/sampling_planner.yaml): nothing overrides the weight or the schedule.
     assert planner.parameters["mode"] == "hybrid" and "planner.w_strat" not in planner.parameters
     assert "schedule.enabled" not in planner.parameters
+    assert not any(k.startswith("planner.collision") for k in planner.parameters)  # the ego's own contact check
+
+
+def test_the_graphs_baseline_is_the_studies_baseline_the_published_planner_the_opponents_drive():
+    from hybrid_planner_ros.sim.config import load_sim_config
+
+    planner = next(n for n in graph.race_graph({"planner": "baseline"}) if n.executable == "sampling_planner")
+    assert planner.parameters["mode"] == "baseline"
+    given = {k: v for k, v in planner.parameters.items() if k.startswith("planner.")}
+    assert given == {f"planner.{k}": v for k, v in load_sim_config().opponent_planner}
+    assert given["planner.collision_horizon_s"] == 0.0
 
 
 def test_bad_options_are_refused_by_name():

@@ -1,6 +1,7 @@
 """Core simulator: rectangle geometry, single-track model, tracking, collision modes, scenarios, episodes."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -317,6 +318,31 @@ def test_config_validation():
     with pytest.raises(ConfigError):
         SimConfig(tracking="teleport")
     assert SimConfig(tracking="ideal").tracking is TrackingMode.IDEAL and SimConfig().replan_steps == 2
+
+
+def test_the_simulators_own_cars_drive_the_published_planner_without_the_egos_contact_check():
+    from hybrid_planner_ros.planning.config import load_planner_config
+    from hybrid_planner_ros.sim.config import load_sim_config, opponent_planner_config
+
+    ego = load_planner_config()
+    assert ego.collision_horizon_s > 0.0  # the shipped ego checks contacts
+    shipped = load_sim_config()
+    assert shipped == SimConfig()  # config/sim.yaml writes the dataclass defaults
+    opponents = opponent_planner_config(ego, shipped)
+    assert opponents.collision_horizon_s == opponents.collision_hold_offset_m == opponents.collision_rejoin_time_s == 0.0
+    assert replace(opponents, collision_horizon_s=ego.collision_horizon_s, collision_hold_offset_m=ego.collision_hold_offset_m) == ego
+    # a key of the file is laid over the defaults; the order of the pairs does not matter
+    body = {"opponent_planner_w_proximity": 100.0}
+    own = SimConfig.from_mapping(body)
+    assert dict(own.opponent_planner) == {**dict(shipped.opponent_planner), "w_proximity": 100.0}
+    assert opponent_planner_config(ego, own).w_proximity == 100.0
+    assert SimConfig(opponent_planner=(("w_raceline", 1.0), ("n_steps", 30))) == SimConfig(opponent_planner=(("n_steps", 30), ("w_raceline", 1.0)))
+    with pytest.raises(ConfigError, match="unknown simulator keys"):
+        SimConfig.from_mapping({"opponent_planner_no_such_key": 1.0})
+    with pytest.raises(ConfigError, match="unknown planner keys"):
+        SimConfig(opponent_planner=(("no_such_key", 1.0),))
+    with pytest.raises(ConfigError, match="opponent_planner"):
+        opponent_planner_config(ego, SimConfig(opponent_planner=(("horizon_s", -1.0),)))
 
 
 # -- scenarios and episodes ---------------------------------------------------------------------------------

@@ -1,7 +1,10 @@
 """Evaluation configurations, their episodes over worker processes, and the per-configuration cache.
 
 An ``EvalSpec`` says how the ego drives (agents 1.. are always the baseline planner, w_strat = 0, the
-scenario's p_vel):
+scenario's p_vel, with the opponents' planner settings: config/sampling_planner.yaml's ``planner`` with
+config/sim.yaml's ``opponent_planner_*`` laid over it, sim.config.opponent_planner_config). The ego drives
+its own planner settings, or with ``baseline_planner`` the opponents' (the published planner: the
+studies' baseline row):
 
 * guidance "none": the baseline planner (no IRP, the scenario's p_vel);
 * guidance "game": ``GameIRP`` (theta* by ascent on the learned potential, warm-started) gives the IRP and,
@@ -45,7 +48,7 @@ from hybrid_planner_ros.eval.contacts import guidance_at
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.planning.schedule import WStratSchedule
-from hybrid_planner_ros.sim.config import SimConfig
+from hybrid_planner_ros.sim.config import SimConfig, opponent_planner_config
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics
 from hybrid_planner_ros.sim.policies import IRPProvider, SamplingPolicy
 from hybrid_planner_ros.sim.runner import cached_planner, cached_reference, cached_vehicle, episode_seeds
@@ -70,6 +73,7 @@ class EvalSpec:
     schedule: WStratSchedule | None = None
     label: str = ""
     extra: bool = False
+    baseline_planner: bool = False  # the ego drives the opponents' planner settings, not its own (module doc)
 
     def __post_init__(self) -> None:
         if self.guidance not in GUIDANCE:
@@ -83,6 +87,7 @@ class EvalSpec:
         d = asdict(self)
         d.pop("label")
         d.pop("extra")
+        d.pop("baseline_planner")  # its effect is the planner settings the cache key holds
         return d
 
 
@@ -110,6 +115,19 @@ def _planner_config(path: str | None) -> PlannerConfig:
     return load_planner_config(Path(path) if path else None)
 
 
+def opponents_planner_config(context: EvalContext) -> PlannerConfig:
+    """The planner settings of agents 1.. (module doc)."""
+    return opponent_planner_config(_planner_config(context.planner_config_path), context.sim_config)
+
+
+def ego_planner_config(spec: EvalSpec, context: EvalContext) -> PlannerConfig:
+    """The ego's planner settings: its own file's (``ego_planner_config_path``, else every car's file), or
+    with ``spec.baseline_planner`` the opponents'."""
+    if spec.baseline_planner:
+        return opponents_planner_config(context)
+    return _planner_config(context.ego_planner_config_path or context.planner_config_path)
+
+
 @lru_cache(maxsize=4)
 def _ascent_config(path: str | None):
     from hybrid_planner_ros.game.inference import load_ascent_config
@@ -132,9 +150,8 @@ def file_sha256(path: str) -> str:
 
 def warm_caches(context: EvalContext, specs: Sequence[EvalSpec]) -> None:
     """Build the track, planner and model in this process, so that forked workers share them."""
-    cached_planner(context.track, _planner_config(context.planner_config_path))
-    if context.ego_planner_config_path:
-        cached_planner(context.track, _planner_config(context.ego_planner_config_path))
+    for config in {opponents_planner_config(context), *(ego_planner_config(s, context) for s in specs)}:
+        cached_planner(context.track, config)
     cached_vehicle()
     if any(s.guidance == "game" for s in specs):
         if not context.model_path or not Path(context.model_path).is_file():
@@ -198,11 +215,8 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
     """Run episode ``index`` of a set: returns its cache entry (metrics, diagnostics, timings, optional log)."""
     index, scenario, seed, spec, context = job
     ref, vehicle = cached_reference(scenario.track_name), cached_vehicle()
-    planner = cached_planner(scenario.track_name, _planner_config(context.planner_config_path))
-    ego_planner = (
-        cached_planner(scenario.track_name, _planner_config(context.ego_planner_config_path)) if context.ego_planner_config_path else planner
-    )
-    timed = TimedPlanner(ego_planner)
+    planner = cached_planner(scenario.track_name, opponents_planner_config(context))
+    timed = TimedPlanner(cached_planner(scenario.track_name, ego_planner_config(spec, context)))
     provider = _provider(spec, context, scenario)
     ego = SamplingPolicy(timed, w_strat=spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider, schedule=spec.schedule)
     policies = [ego] + [SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[k]) for k in range(1, scenario.n_agents)]
@@ -269,19 +283,22 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
         guidance["theta"] = list(context.fixed_theta)
     if spec.guidance != "none":
         guidance["ascent_config"] = json.loads(json.dumps(asdict(_ascent_config(context.irp_config_path)), default=str))
+    opponents, ego = opponents_planner_config(context), ego_planner_config(spec, context)
+    sim_settings = json.loads(json.dumps(asdict(replace(context.sim_config, record_log=context.record_log)), default=str))
+    sim_settings.pop("opponent_planner")  # held by planner_config, the opponents' settings it makes
     settings = {
         "cache_version": CACHE_VERSION,
         "spec": spec.as_dict(),
         "track": context.track,
         "guidance": guidance,
         "seed": int(seed),
-        "planner_config": asdict(_planner_config(context.planner_config_path)),
-        "sim_config": json.loads(json.dumps(asdict(replace(context.sim_config, record_log=context.record_log)), default=str)),
+        "planner_config": asdict(opponents),
+        "sim_config": sim_settings,
         "irp_record_period_s": context.irp_record_period_s,
         "n_episodes": len(scenarios),
     }
-    if context.ego_planner_config_path:  # only when set, so that the keys of the caches before it stay valid
-        settings["ego_planner_config"] = asdict(_planner_config(context.ego_planner_config_path))
+    if ego != opponents:  # only when they differ, so that the keys of the caches before it stay valid
+        settings["ego_planner_config"] = asdict(ego)
     hashed = {**settings, "scenarios": [json.loads(json.dumps(asdict(s), default=str)) for s in scenarios]}
     digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()
     return digest, settings

@@ -1,13 +1,14 @@
 """The studies of the evaluation: which configurations run on which episodes, and their summaries.
 
-* scenarios: T1 and T5 (config/scenarios.yaml), the baseline ego vs the hybrid ego (guidance, w_strat =
+* scenarios: T1 and T5 (config/scenarios.yaml), the baseline ego (the opponents' planner) vs the hybrid ego (guidance, w_strat =
   ``w_default``, p_vel = theta*.p_vel), the hybrid with the scenario's p_vel (IRP only) and the hybrid with
   the schedule (the shipped default), with the state log and the IRP every second.
 * random / ablation: the first ``episodes`` of the randomized set (200, seed in config/scenarios.yaml),
-  ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline, no guidance) and in
+  ego vs 2 baseline opponents; w_strat in ``PAPER_WEIGHTS`` (0 = the baseline: no guidance, the
+  opponents' planner settings, i.e. the published planner) and in
   ``SCALE_WEIGHTS`` (where J_strat and the velocity term are of one size on our cost scale), the w_strat
   schedule at w_max = ``w_default``, and extra rows that explain the result (the strategy's speed without
-  its path, the schedule at the paper's w_max). ``random`` is the w_strat = 0 and w_default rows.
+  its path, the schedule at the paper's w_max, w_strat = 0 with the ego's own planner settings). ``random`` is the w_strat = 0 and w_default rows.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ class StudyOptions:
 def scenario_specs(opts: StudyOptions) -> list[EvalSpec]:
     w = opts.w_default
     return [
-        EvalSpec("baseline", 0.0, "none", label="baseline (w_strat = 0)"),
+        EvalSpec("baseline", 0.0, "none", label="baseline (w_strat = 0)", baseline_planner=True),
         EvalSpec("hybrid", w, opts.guidance, label=f"hybrid (w_strat = {w:g}, p_vel = theta*)"),
         EvalSpec("hybrid_irp_only", w, opts.guidance, strategy_speed=False, label=f"hybrid, IRP only (w_strat = {w:g}, scenario p_vel)"),
         EvalSpec(
@@ -70,10 +71,11 @@ def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
     rows ``all`` runs), then the extra rows (run with --extras)."""
     g = opts.guidance
     weights = list(dict.fromkeys((0.0, opts.w_default, *PAPER_WEIGHTS, *SCALE_WEIGHTS)))
-    specs = [EvalSpec(weight_name(w), w, "none" if w == 0 else g, label=_weight_label(w)) for w in weights]
+    specs = [EvalSpec(weight_name(w), w, "none" if w == 0 else g, label=_weight_label(w), baseline_planner=w == 0) for w in weights]
     specs.append(EvalSpec("schedule", opts.w_default, g, schedule=load_schedule(), label=f"schedule (w_max = {opts.w_default:g})"))
     if opts.extras:
         specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)", extra=True))
+        specs.append(EvalSpec("w0_own_planner", 0.0, "none", label="w_strat = 0 with the ego's own planner settings (extra)", extra=True))
         if opts.w_default != PAPER_SCALE_W_MAX:
             specs.append(
                 EvalSpec(

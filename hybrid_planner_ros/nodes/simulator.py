@@ -146,7 +146,7 @@ class SimulatorNode(Node):
         if self.ego_id != self.scenario.agent_ids[config.ego_index]:
             raise NodeStartupError(f"ego_id '{self.ego_id}' is not the scenario's ego '{self.scenario.agent_ids[config.ego_index]}'")
         self.external = ExternalPolicy()
-        policies = scenario_policies(self.scenario, ego_policy=self.external, ego_index=config.ego_index)
+        policies = scenario_policies(self.scenario, ego_policy=self.external, ego_index=config.ego_index, opponent_planner=config.opponent_planner)
         self.sim = Simulator(self.ref, self.vehicle, self.scenario, policies, config, self.seed)
         self.config = config
         self.clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=10))

@@ -1,7 +1,15 @@
 """ROS-free multi-agent racing simulator: kinematic single-track cars tracking their planners' trajectories,
 separating-axis collisions, seeded scenarios and episode metrics (see docs/simulator.md)."""
 
-from hybrid_planner_ros.sim.config import CollisionMode, ControllerConfig, SimConfig, StartAcceleration, TrackingMode, load_sim_config
+from hybrid_planner_ros.sim.config import (
+    CollisionMode,
+    ControllerConfig,
+    SimConfig,
+    StartAcceleration,
+    TrackingMode,
+    load_sim_config,
+    opponent_planner_config,
+)
 from hybrid_planner_ros.sim.contacts import CONTACT_LOOKBACK_S, ContactEvent
 from hybrid_planner_ros.sim.controller import lookahead_points, tracking_commands
 from hybrid_planner_ros.angles import wrap_angle
@@ -70,6 +78,7 @@ __all__ = [
     "interp_rows",
     "load_scenario_settings",
     "load_sim_config",
+    "opponent_planner_config",
     "lookahead_points",
     "low_curvature_stretches",
     "pair_indices",

@@ -3,6 +3,9 @@
 The file holds a top-level ``simulator:`` mapping; every key is optional (the dataclass defaults apply) and
 unknown keys raise ConfigError naming the file. The opponent prediction is the opponent_prediction node's
 (config/opponent_prediction.yaml, one source for graph and core); ``prediction_*`` keys override it.
+``opponent_planner_*`` keys are planner settings (config/sampling_planner.yaml's ``planner`` section) laid
+over it for every car the simulator plans itself: the opponents, every car of data generation and the
+studies' baseline row. They drive the published planner, so the ego's own options are off for them.
 """
 
 from __future__ import annotations
@@ -10,15 +13,23 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 from enum import Enum
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 
 from hybrid_planner_ros.paths import config_dir
+from hybrid_planner_ros.planning.config import PlannerConfig
 from hybrid_planner_ros.settings import read_yaml
 from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel, load_prediction_config
 from hybrid_planner_ros.vehicle import ConfigError
 
 DEFAULT_SIM_FILE = "sim.yaml"
+OPPONENT_PLANNER_PREFIX = "opponent_planner_"
+# The ego's contact check is ours, not the published planner's: the cars the simulator plans itself go without it.
+DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
+    ("collision_horizon_s", 0.0),
+    ("collision_hold_offset_m", 0.0),
+    ("collision_rejoin_time_s", 0.0),
+)
 
 
 class TrackingMode(str, Enum):
@@ -78,8 +89,17 @@ class SimConfig:
     # are other teams' cars: how they predict the ego is not ours to choose, and a gain that needs them to
     # mispredict it is worth checking with another model of them.
     opponents_prediction: PredictionConfig | None = None
+    # (planner key, value) pairs laid over the ego's planner settings for every car the simulator plans
+    # itself (module doc); sorted by key, so that equal settings compare and hash equal.
+    opponent_planner: tuple[tuple[str, Any], ...] = DEFAULT_OPPONENT_PLANNER
 
     def __post_init__(self) -> None:
+        planner_keys = {f.name for f in fields(PlannerConfig)}
+        pairs = tuple(sorted(dict(self.opponent_planner).items()))
+        unknown = sorted(k for k, _ in pairs if k not in planner_keys)
+        if unknown:
+            raise ConfigError(f"simulator opponent_planner: unknown planner keys {unknown}")
+        object.__setattr__(self, "opponent_planner", pairs)
         for name, enum in (("tracking", TrackingMode), ("collision_mode", CollisionMode), ("start_acceleration", StartAcceleration)):
             value = getattr(self, name)
             if not isinstance(value, enum):
@@ -116,8 +136,11 @@ class SimConfig:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "simulator config") -> "SimConfig":
-        """Build from a flat mapping; ``controller_*`` and ``prediction_*`` keys go to the nested configs."""
-        top = {f.name for f in fields(cls)} - {"controller", "prediction", "opponents_prediction"}
+        """Build from a flat mapping; ``controller_*`` and ``prediction_*`` keys go to the nested configs,
+        ``opponent_planner_*`` keys are laid over DEFAULT_OPPONENT_PLANNER."""
+        top = {f.name for f in fields(cls)} - {"controller", "prediction", "opponents_prediction", "opponent_planner"}
+        planner_names = {f.name for f in fields(PlannerConfig)}
+        opponent_vals: dict[str, Any] = dict(DEFAULT_OPPONENT_PLANNER)
         ctrl_names = {f.name for f in fields(ControllerConfig)}
         pred_names = {f.name for f in fields(PredictionConfig)}
         top_vals: dict[str, Any] = {}
@@ -131,6 +154,8 @@ class SimConfig:
                 ctrl_vals[key[len("controller_") :]] = float(value)
             elif key.startswith("prediction_") and key[len("prediction_") :] in pred_names:
                 pred_vals[key[len("prediction_") :]] = value
+            elif key.startswith(OPPONENT_PLANNER_PREFIX) and key[len(OPPONENT_PLANNER_PREFIX) :] in planner_names:
+                opponent_vals[key[len(OPPONENT_PLANNER_PREFIX) :]] = value
             else:
                 unknown.append(key)
         if unknown:
@@ -138,7 +163,12 @@ class SimConfig:
         try:
             if "speed_model" in pred_vals:
                 pred_vals["speed_model"] = SpeedModel(str(pred_vals["speed_model"]))
-            return cls(**top_vals, controller=ControllerConfig(**ctrl_vals), prediction=replace(load_prediction_config(), **pred_vals))
+            return cls(
+                **top_vals,
+                controller=ControllerConfig(**ctrl_vals),
+                prediction=replace(load_prediction_config(), **pred_vals),
+                opponent_planner=tuple(opponent_vals.items()),
+            )
         except (ConfigError, ValueError, TypeError) as err:
             raise ConfigError(f"{source}: {err}") from None
 
@@ -153,3 +183,19 @@ def load_sim_config(path: str | Path | None = None) -> SimConfig:
     if not isinstance(body, dict):
         raise ConfigError(f"{file}: the simulator settings must be a mapping")
     return SimConfig.from_mapping(body, source=str(file))
+
+
+def with_planner_overrides(planner: PlannerConfig, overrides: Sequence[tuple[str, Any]]) -> PlannerConfig:
+    """``planner`` with the (key, value) pairs laid over it; ConfigError on a value out of range."""
+    if not overrides:
+        return planner
+    try:
+        return replace(planner, **dict(overrides))
+    except (ConfigError, ValueError, TypeError) as err:
+        raise ConfigError(f"simulator opponent_planner: {err}") from None
+
+
+def opponent_planner_config(planner: PlannerConfig, sim: SimConfig) -> PlannerConfig:
+    """The planner settings of every car the simulator plans itself: ``planner`` (the ego's) with
+    ``sim.opponent_planner`` laid over it (module doc)."""
+    return with_planner_overrides(planner, sim.opponent_planner)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from typing import Any, Sequence
 
 from hybrid_planner_ros.planning.config import load_planner_config
 from hybrid_planner_ros.planning.types import PlanResult
+from hybrid_planner_ros.sim.config import DEFAULT_OPPONENT_PLANNER, with_planner_overrides
 from hybrid_planner_ros.sim.policies import Observation, Policy, SamplingPolicy
 from hybrid_planner_ros.sim.runner import cached_planner
 from hybrid_planner_ros.sim.scenarios import RANDOM_P_VEL, Scenario, load_scenario_settings, randomized_scenarios, t1_defence, t5_defence
@@ -65,7 +67,15 @@ class ExternalPolicy:
         return self._plan
 
 
-def scenario_policies(scenario: Scenario, ego_policy: Policy, ego_index: int = 0, planner_config_path: str | None = None) -> list[Policy]:
-    """``ego_policy`` for the ego; the baseline planner (w_strat = 0, the scenario's p_vel) for every other car."""
-    planner = cached_planner(scenario.track_name, load_planner_config(Path(planner_config_path) if planner_config_path else None))
+def scenario_policies(
+    scenario: Scenario,
+    ego_policy: Policy,
+    ego_index: int = 0,
+    planner_config_path: str | None = None,
+    opponent_planner: Sequence[tuple[str, Any]] = DEFAULT_OPPONENT_PLANNER,
+) -> list[Policy]:
+    """``ego_policy`` for the ego; the baseline planner (w_strat = 0, the scenario's p_vel) for every other car,
+    with the opponents' planner settings (``planner_config_path``'s with ``opponent_planner`` laid over them)."""
+    base = load_planner_config(Path(planner_config_path) if planner_config_path else None)
+    planner = cached_planner(scenario.track_name, with_planner_overrides(base, opponent_planner))
     return [ego_policy if k == ego_index else SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[k]) for k in range(scenario.n_agents)]

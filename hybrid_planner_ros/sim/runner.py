@@ -12,7 +12,7 @@ import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -20,7 +20,7 @@ from hybrid_planner_ros.assets import cached_reference, cached_vehicle
 from hybrid_planner_ros.batch import check_workers, run_jobs
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.planning.planner import SamplingPlanner
-from hybrid_planner_ros.sim.config import SimConfig
+from hybrid_planner_ros.sim.config import DEFAULT_OPPONENT_PLANNER, SimConfig, with_planner_overrides
 from hybrid_planner_ros.sim.policies import IRPProvider, Policy, SamplingPolicy
 from hybrid_planner_ros.sim.scenarios import Scenario
 from hybrid_planner_ros.sim.simulator import EpisodeResult, Simulator
@@ -36,16 +36,21 @@ def cached_planner(track_name: str, config: PlannerConfig) -> SamplingPlanner:
 class BaselinePolicyFactory:
     """Sampling-planner policies for a scenario: agent k drives with p_vel = scenario.p_vel[k]; the ego
     (``ego_index``) with weight ``ego_w_strat`` and ``ego_irp_provider`` (must be picklable for workers > 1);
-    the others with w_strat = 0 (the baseline planner). ``planner_config_path`` None: config/sampling_planner.yaml's ``planner`` section."""
+    the others with w_strat = 0. Every car drives the baseline planner: ``planner_config_path`` (None:
+    config/sampling_planner.yaml's ``planner`` section) with ``opponent_planner`` laid over it (sim.config)."""
 
     ego_w_strat: float = 0.0
     ego_index: int = 0
     ego_irp_provider: IRPProvider | None = None
     planner_config_path: str | None = None
+    opponent_planner: tuple[tuple[str, Any], ...] = DEFAULT_OPPONENT_PLANNER
+
+    def planner_config(self) -> PlannerConfig:
+        base = load_planner_config(Path(self.planner_config_path) if self.planner_config_path else None)
+        return with_planner_overrides(base, self.opponent_planner)
 
     def __call__(self, scenario: Scenario) -> list[Policy]:
-        config = load_planner_config(Path(self.planner_config_path) if self.planner_config_path else None)
-        planner = cached_planner(scenario.track_name, config)
+        planner = cached_planner(scenario.track_name, self.planner_config())
         return [
             SamplingPolicy(
                 planner,

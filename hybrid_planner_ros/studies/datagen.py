@@ -61,6 +61,7 @@ from hybrid_planner_ros.sim import (
     cached_vehicle,
     episode_seeds,
     load_sim_config,
+    opponent_planner_config,
     randomized_scenarios,
 )
 
@@ -183,8 +184,10 @@ def _episode_inputs(settings: DatagenSettings):
         scenarios = randomized_scenarios(
             ref, vehicle, RandomSettings(n_episodes=settings.episodes, n_opponents=N_AGENTS - 1, duration_s=settings.duration_s, seed=scenario_seed)
         )
-        planner = cached_planner(settings.track, load_planner_config(Path(settings.planner_config) if settings.planner_config else None))
         sim = load_sim_config(settings.sim_config)
+        # Every car of the data is one the simulator plans itself: the opponents' planner settings.
+        planner_config = opponent_planner_config(load_planner_config(Path(settings.planner_config) if settings.planner_config else None), sim)
+        planner = cached_planner(settings.track, planner_config)
         sim = replace(sim, collision_mode=CollisionMode.DATA_GENERATION, record_log=True)
         cached = (
             ref,

@@ -19,7 +19,6 @@ from hybrid_planner_ros.tools.timing import summarize_ms
 
 def bench_sim(args: argparse.Namespace) -> dict:
     """Time whole episodes; args (all optional): episodes (3), duration (10 s), workers (1), seed (0), track."""
-    from hybrid_planner_ros.planning.config import load_planner_config
     from hybrid_planner_ros.sim import (
         BaselinePolicyFactory,
         RandomSettings,
@@ -42,9 +41,9 @@ def bench_sim(args: argparse.Namespace) -> dict:
         raise ValueError(f"episodes and workers must be >= 1 and duration > 0, got {episodes}, {workers}, {duration}")
 
     ref, vehicle = cached_reference(track), cached_vehicle()
-    cached_planner(track, load_planner_config())
-    scenarios = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=episodes, duration_s=duration, seed=seed))
     factory = BaselinePolicyFactory()
+    cached_planner(track, factory.planner_config())
+    scenarios = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=episodes, duration_s=duration, seed=seed))
     config = SimConfig()
     n_agents = scenarios[0].n_agents
     out = {

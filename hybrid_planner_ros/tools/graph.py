@@ -34,7 +34,12 @@ FLAG_CHOICES = ("true", "false")  # a yes/no option: a --flag on the command lin
 RACE_OPTIONS: tuple[Option, ...] = (
     Option("track", "YasMarina", "vendored track name or centre-line CSV path"),
     Option("raceline_csv", "", "race-line CSV for a CSV track ('' = the computed safe line)"),
-    Option("planner", "hybrid", "the ego's planner: 'hybrid' or 'baseline' (w_strat = 0)", ("hybrid", "baseline")),
+    Option(
+        "planner",
+        "hybrid",
+        "the ego's planner: 'hybrid' or 'baseline' (w_strat = 0 and the opponents' planner settings, as the studies' baseline)",
+        ("hybrid", "baseline"),
+    ),
     Option("w_strat", "", "weight of J_strat (with the schedule its peak); '' = planner.w_strat of config/sampling_planner.yaml"),
     Option("schedule", "", "situation-aware weight 'on' or 'off'; '' = schedule.enabled of config/sampling_planner.yaml", ("", "on", "off")),
     Option("scenario", "T1", "T1, T5 or random", ("T1", "T5", "random")),
@@ -99,6 +104,8 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         planner["planner.w_strat"] = float(o["w_strat"])
     if o["schedule"]:
         planner["schedule.enabled"] = o["schedule"] == "on"
+    if not hybrid:  # the studies' baseline row: the published planner the simulated opponents drive
+        planner.update({f"planner.{key}": value for key, value in load_sim_config().opponent_planner})
     # the scenario's ego speed scale (T1 runs the ego at 0.9 v_ref so the opponent closes in)
     planner["p_vel"] = float(o["ego_p_vel"]) if o["ego_p_vel"] else scenario_ego_p_vel(o["scenario"])
     # Solve theta* at the simulator's replanning instants (the IRP is still published at 20 Hz): the warm
