@@ -1,6 +1,8 @@
 """The fused evaluation (planning/fused.py) against the numpy reference: on 50 random states per track, with
 opponents and an IRP, the same feasible set, the same violations and costs to 1e-9 relative, the same choice."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -113,6 +115,30 @@ def test_the_compiled_proximity_factors_are_the_numpy_ones_bit_for_bit():
             assert np.array_equal(a, b)
 
 
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_the_compiled_contact_check_is_the_numpy_one(track):
+    """planner.predicted_contact on a fused pool (fused.contact_pool, from the LateralSource) and on the same
+    pool with its profiles (the numpy reference), with the shipped hypotheses and the rejoin one too."""
+    from hybrid_planner_ros.planning.planner import predicted_contact
+
+    ref, vehicle = cached_reference(track), cached_vehicle()
+    config = replace(load_planner_config(), collision_rejoin_time_s=1.0)
+    assert config.collision_horizon_s > 0.0 and config.collision_hold_offset_m > 0.0
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    rng = np.random.default_rng(11)
+    flagged = 0
+    for _ in range(N_STATES):
+        state, predictions, _, p_vel, _ = random_case(ref, rng)
+        if predictions is None:
+            continue
+        pools = [generate_candidates(planner.tables, vehicle, config, state, p_vel, kinematics=k) for k in (False, True)]
+        fast, reference = (predicted_contact(c, predictions, ref.length_m, vehicle, config, planner.reference) for c in pools)
+        assert pools[0].profiles is None  # the compiled path ran
+        assert np.array_equal(fast, reference)
+        flagged += int(fast.sum())
+    assert flagged > 0
+
+
 def test_the_first_cycle_after_the_warm_up_compiles_nothing_more():
     """A node's first plan must not wait for numba: every kernel the cycle calls was compiled (or loaded) for
     the argument types of the real call at planner creation, including the read-only, broadcast arrays of
@@ -121,7 +147,8 @@ def test_the_first_cycle_after_the_warm_up_compiles_nothing_more():
 
     ref, vehicle, config = cached_reference("YasMarina"), cached_vehicle(), load_planner_config()
     planner = SamplingPlanner.create(ref, vehicle, config)
-    kernels = (fused.evaluate_pool, fused.proximity_factors, candidates._lateral_profiles, candidates._lookup_grid)
+    assert config.collision_horizon_s > 0.0  # the shipped contact check runs in the cycle
+    kernels = (fused.evaluate_pool, fused.proximity_factors, fused.contact_pool, candidates._lateral_profiles, candidates._lookup_grid)
     before = [len(k.signatures) for k in kernels]
     t = np.arange(1, 31) * 0.1
     predictions = Predictions(t, np.array([[1020.0], [1050.0]]) + 30.0 * t, np.array([[2.0], [-2.0]]) * np.ones_like(t))

@@ -325,14 +325,58 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
     return np.array([values[name] for name in PARAMETERS])
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def contact_pool(coefficients, basis5, blend, shift, n_sets, n_check, along, d_opp, across_m):
+    """The planner's predicted_contact on a pool's LateralSource: (n_sets * n_lat * n_lon,) True where, at a
+    step t < n_check, a candidate's d is within ``across_m`` of opponent hypothesis h's d_opp[h, t] while
+    along[h, j, t] (its s within a car length of the candidate's, longitudinal profile j). d is the lateral
+    profiles' own expression (quintic_at, track_relative_at), so the answer is the numpy one bit for bit; a
+    longitudinal profile that no opponent comes near skips its lateral profiles, and a hit ends the search."""
+    n_lat, n_lon, _ = coefficients.shape
+    n_h = d_opp.shape[0]
+    out = np.zeros(n_sets * n_lat * n_lon, dtype=np.bool_)
+    b0, b1, b2 = basis5[0], basis5[1], basis5[2]
+    for j in range(n_lon):
+        near = False
+        for h in range(n_h):
+            for t in range(n_check):
+                near = near or along[h, j, t]
+        if not near:
+            continue
+        for i in range(n_lat):
+            c0, c1, c2, c3, c4, c5 = (
+                coefficients[i, j, 0],
+                coefficients[i, j, 1],
+                coefficients[i, j, 2],
+                coefficients[i, j, 3],
+                coefficients[i, j, 4],
+                coefficients[i, j, 5],
+            )
+            for k in range(n_sets):
+                hit = False
+                for t in range(n_check):
+                    value, rate, accel = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
+                    if k == 1:
+                        value = track_relative_at(value, rate, accel, blend[0, t], blend[1, t], blend[2, t], shift[j, t], 0.0, 0.0)[0]
+                    for h in range(n_h):
+                        if along[h, j, t] and abs(value - d_opp[h, t]) < across_m:
+                            hit = True
+                            break
+                    if hit:
+                        break
+                out[(k * n_lat + i) * n_lon + j] = hit
+    return out
+
+
 def warm_up() -> None:
-    """Compile (or load from the disk cache) the kernel on a tiny pool."""
+    """Compile (or load from the disk cache) the kernels on a tiny pool."""
     lon = np.ones((1, 2))
     coefficients, basis, blend = np.zeros((1, 1, 6)), np.zeros((3, 6, 2)), np.zeros((3, 2))
     prm = np.ones(len(PARAMETERS))
     evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, coefficients, basis, blend, lon, lon, lon, 2, np.zeros((1, 1, 2)), np.zeros((1, 2)), prm)
     stamps = np.array([[0.0, 1.0]])
     proximity_factors(lon, np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0, 1.0, 1.0)
+    contact_pool(coefficients, basis, blend, lon, 2, 2, np.ones((1, 1, 2), dtype=np.bool_), lon, 1.0)
 
 
 def fused_evaluation(

@@ -214,7 +214,9 @@ def predicted_contact(
     ``reference``) each opponent is also checked as if it held its place on the track (``track_hold_alternative``):
     where the race line sweeps across the track the two differ, and the ego cannot tell which one the car does.
     With ``collision_rejoin_time_s`` > 0 each is also checked as if it turned back to the race line
-    (``rejoin_alternative``)."""
+    (``rejoin_alternative``). A pool whose lateral profiles were not computed (the fused path) is checked by
+    the compiled ``fused.contact_pool`` from its LateralSource, with the same answer; this numpy code is the
+    reference."""
     steps = cands.t_s <= config.collision_horizon_s + 1e-9
     t = cands.t_s[steps]
     s_pred, d_pred = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
@@ -227,9 +229,15 @@ def predicted_contact(
         d_alternatives.append(rejoin_alternative(t, d_pred, config.collision_rejoin_time_s))
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
     n_sets, n_lat, n_lon = cands.grid_shape
-    d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
-    across = np.abs(d[None] - d_opp[:, None, None, :]) < vehicle.width_m + config.collision_margin_m
+    across_m = vehicle.width_m + config.collision_margin_m
+    source = cands.lateral
+    if cands.profiles is None and source is not None:
+        return fused_kernel.contact_pool(
+            source.coefficients, source.basis5, source.blend, source.shift, source.n_sets, t.size, along, d_opp, across_m
+        )
+    d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
+    across = np.abs(d[None] - d_opp[:, None, None, :]) < across_m
     return (across & along[:, None]).any(axis=(0, 3)).ravel()
 
 
