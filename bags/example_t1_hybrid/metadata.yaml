@@ -3,68 +3,22 @@ rosbag2_bagfile_information:
   compression_mode: ''
   custom_data: null
   duration:
-    nanoseconds: 7423586697
+    nanoseconds: 10000000000
   files:
   - duration:
-      nanoseconds: 7423586697
+      nanoseconds: 10000000000
     message_count: 1611
     path: bag.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797546677260932817
+      nanoseconds_since_epoch: 0
   message_count: 1611
   relative_file_paths:
   - bag.mcap
   ros_distro: jazzy
   starting_time:
-    nanoseconds_since_epoch: 1797546677260932817
+    nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 1
-    topic_metadata:
-      name: /raceline
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: transient_local
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: nav_msgs/msg/Path
-      type_description_hash: 
-        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-  - message_count: 1
-    topic_metadata:
-      name: /track
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: transient_local
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/Track
-      type_description_hash: 
-        RIHS01_56c6335f264b22125cb685ddce22ac5611b394f81019caa71fae58f7c366a7d3
   - message_count: 201
     topic_metadata:
       name: /clock
@@ -157,29 +111,6 @@ rosbag2_bagfile_information:
       type: hybrid_planner_msgs/msg/VehicleStateArray
       type_description_hash: 
         RIHS01_dd134db17517c9bcacffb64c85a7831430cb8edec93aa3ae993d162bda1293e5
-  - message_count: 201
-    topic_metadata:
-      name: /predictions
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/PredictionArray
-      type_description_hash: 
-        RIHS01_3608158666dd413f28266d20245cf22807286fc5bfb4768ea9b6fd447989724e
   - message_count: 1
     topic_metadata:
       name: /race_summary
@@ -203,6 +134,98 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/String
       type_description_hash: 
         RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+  - message_count: 1
+    topic_metadata:
+      name: /raceline
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: transient_local
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: nav_msgs/msg/Path
+      type_description_hash: 
+        RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
+  - message_count: 1
+    topic_metadata:
+      name: /track
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: transient_local
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/Track
+      type_description_hash: 
+        RIHS01_56c6335f264b22125cb685ddce22ac5611b394f81019caa71fae58f7c366a7d3
+  - message_count: 201
+    topic_metadata:
+      name: /predictions
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/PredictionArray
+      type_description_hash: 
+        RIHS01_3608158666dd413f28266d20245cf22807286fc5bfb4768ea9b6fd447989724e
+  - message_count: 201
+    topic_metadata:
+      name: /ego/trajectory
+      offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 4294967295
+          sec: 2147483647
+        depth: 1
+        durability: volatile
+        history: keep_last
+        lifespan:
+          nsec: 4294967295
+          sec: 2147483647
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 4294967295
+          sec: 2147483647
+        reliability: reliable
+      serialization_format: cdr
+      type: hybrid_planner_msgs/msg/Trajectory
+      type_description_hash: 
+        RIHS01_f8325c8d493c83fe185e6ec2b1718fb3612c212aebbb5f344d543e06199ca27e
   - message_count: 201
     topic_metadata:
       name: /irp
@@ -249,27 +272,4 @@ rosbag2_bagfile_information:
       type: hybrid_planner_msgs/msg/StrategyParams
       type_description_hash: 
         RIHS01_69195befa6055cce23fe6be791f8019cb35503f9fc337d7cd82e212de732c0c8
-  - message_count: 201
-    topic_metadata:
-      name: /ego/trajectory
-      offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 4294967295
-          sec: 2147483647
-        depth: 1
-        durability: volatile
-        history: keep_last
-        lifespan:
-          nsec: 4294967295
-          sec: 2147483647
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 4294967295
-          sec: 2147483647
-        reliability: reliable
-      serialization_format: cdr
-      type: hybrid_planner_msgs/msg/Trajectory
-      type_description_hash: 
-        RIHS01_f8325c8d493c83fe185e6ec2b1718fb3612c212aebbb5f344d543e06199ca27e
   version: 9
