@@ -85,7 +85,8 @@ class DatagenSettings:
     w_strat: weight of J_strat for every agent (the hybrid planner); shard_size: episodes per shard file;
     lookahead_m: kappa_ahead distance of the features; track: a vendored name or centre-line CSV path; planner_config /
     sim_config: YAML paths (None: config/sampling_planner.yaml's planner section, config/sim.yaml; the collision mode is set to
-    data_generation and the log is recorded whatever the file says).
+    data_generation and the log is recorded whatever the file says; every car drives the planner section with the sim file's
+    opponent_planner_* keys laid over it, the published planner).
     """
 
     episodes: int = 2247
