@@ -228,7 +228,6 @@ def predicted_contact(
         s_alternatives.append(s_pred)
         d_alternatives.append(rejoin_alternative(t, d_pred, config.collision_rejoin_time_s))
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
-    n_sets, n_lat, n_lon = cands.grid_shape
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
     across_m = vehicle.width_m + config.collision_margin_m
     source = cands.lateral
@@ -236,6 +235,7 @@ def predicted_contact(
         return fused_kernel.contact_pool(
             source.coefficients, source.basis5, source.blend, source.shift, source.n_sets, t.size, along, d_opp, across_m
         )
+    n_sets, n_lat, n_lon = cands.grid_shape
     d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
     across = np.abs(d[None] - d_opp[:, None, None, :]) < across_m
     return (across & along[:, None]).any(axis=(0, 3)).ravel()
