@@ -344,13 +344,21 @@ def test_study_decision_follows_the_pre_registered_rule():
 
     base = {"episodes": [_entry(k, k % 3 == 0, 0) for k in range(30)]}  # 10 collisions
     better = {"episodes": [_entry(k, False, 1) for k in range(30)]}
-    base_contacts = [{"episode": k, "at_fault": k % 6 == 0} for k in range(0, 30, 3)]  # 5 episodes at fault
+    # 5 episodes at fault; 4 collisions decided at the start (their first contact, at 1 s, before a later one)
+    base_contacts = [
+        {"episode": k, "at_fault": k % 6 == 0, "t_s": 1.0 if k < 12 else 9.0, "phase": "start" if k < 12 else "race"} for k in range(0, 30, 3)
+    ]
+    base_contacts.append({"episode": 0, "at_fault": False, "t_s": 7.0, "phase": "race"})
     decision = study_decision(base, better, base_contacts, [], 500, 0)
     assert decision["fewer_collisions"] and decision["higher_avg_delta_p"] and decision["fewer_at_fault_collisions"]
     assert decision["collisions_change_pct"] == -100.0
     assert decision["at_fault_collisions"] == {"baseline": 5, "default": 0, "diff": -5, "diff_ci95": decision["at_fault_collisions"]["diff_ci95"]}
+    assert decision["start_collisions"] == {"baseline": 4, "default": 0, "both": 0}
+    race = decision["race_collisions"]
+    assert (race["baseline"], race["default"], race["diff"]) == (6, 0, -6) and race["diff_ci95"][1] < 0
     same = study_decision(base, base, base_contacts, base_contacts, 500, 0)
     assert not (same["fewer_collisions"] or same["higher_avg_delta_p"] or same["fewer_at_fault_collisions"])
+    assert same["start_collisions"] == {"baseline": 4, "default": 4, "both": 4} and same["race_collisions"]["diff_ci95"] == [0.0, 0.0]
     with pytest.raises(ValueError, match="same episodes"):
         study_decision(base, {"episodes": [dict(e, seed=0) for e in better["episodes"]]}, [], [], 500, 0)
 

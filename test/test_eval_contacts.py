@@ -15,10 +15,12 @@ from hybrid_planner_ros.eval.contacts import (
     IRP_SHIFT_MIN_M,
     LATERAL_MOVE_M,
     MOVER_SHARE,
+    START_PHASE_S,
     classified_contacts,
     classify_contact,
     guidance_at,
     lap_zone,
+    start_collisions,
     study_contacts,
     tally,
 )
@@ -248,7 +250,25 @@ def test_tally_counts_kinds_fault_zones_and_episodes(ref):
         "straight": {"at_fault": 2, "not_at_fault": 0},
     }
     assert t["irp_shifting"] == {"at_fault": 1, "not_at_fault": 1}
+    assert t["by_phase"] == {"start": {"at_fault": 0, "not_at_fault": 0}, "race": {"at_fault": 2, "not_at_fault": 2}} and t["episodes_start"] == 0
     assert study_contacts({"a": doc}, ref, L, W)["a"][1] == t
+
+
+def test_phase_and_the_collisions_decided_at_the_start(ref):
+    doc = _document(
+        ref,
+        [
+            [(contact(t_s=START_PHASE_S + 4.0), 0.0), (contact(t_s=1.0, gap_m=-5.0), 0.0)],  # first contact (listed second) at 1 s
+            [(contact(t_s=START_PHASE_S), 0.0)],  # at the boundary: a race contact
+            [(contact(t_s=START_PHASE_S - 0.05), 0.0)],
+        ],
+    )
+    rows = classified_contacts(doc, ref, L, W)
+    assert [r["phase"] for r in rows] == ["race", "start", "race", "start"]
+    assert start_collisions(rows) == {0, 2}
+    t = tally(rows, doc["episodes"])
+    assert t["episodes_start"] == 2
+    assert t["by_phase"] == {"start": {"at_fault": 1, "not_at_fault": 1}, "race": {"at_fault": 2, "not_at_fault": 0}}
 
 
 def test_an_entry_without_a_contact_record_is_refused(ref):
@@ -267,8 +287,9 @@ def test_report_table_and_figure(ref, tmp_path):
     )
     assert "| baseline | 2 | 2 | 1 | 1 | 2 | 1 | 1 |" in text
     assert "| baseline | 1 / 0 | 0 / 1 | 0 / 0 | 0 | 0 |" in text
-    assert "| schedule | 1 / 0 | 0 / 1 |" in text and text.count("| baseline |") == 4  # no IRP row for the baseline
+    assert "| schedule | 1 / 0 | 0 / 1 |" in text and text.count("| baseline |") == 5  # no IRP row for the baseline
     assert "| baseline | 1 | 1 | 0 | 0 |" in text  # the track-frame table: on this synthetic lap both frames agree
+    assert "| baseline | 0 / 0 | 1 / 1 | 0 | 2 |" in text  # the phase table: both contacts at 5 s
     png = plots.plot_contacts(tmp_path / "contacts.png", "test", ref, [("baseline", study["w0"][0]), ("schedule", [])])
     assert png.is_file() and png.stat().st_size > 10_000
 

@@ -34,7 +34,11 @@ rectangle, psi a car's yaw relative to the race line. Every threshold is a named
    The same rules with the moves of rule 2 measured against the track (``track_frame_move``) give the
    track-frame columns of the report: where the race line sweeps across the track, a car that holds its
    place moves in the race-line frame and one that follows the race line does not.
-6. IRP shifting: at the ego's last replan before the contact the planner weighed an IRP (w_strat > 0) whose
+6. Phase: ``start`` if the contact came within ``START_PHASE_S`` of the episode's start, else ``race``. The
+   randomized set draws the start speeds and spacing independently, so some starts put a car behind another
+   that it could not avoid by braking (docs/evaluation.md, "Start collisions"); those contacts come in the
+   first seconds whatever either planner does.
+7. IRP shifting: at the ego's last replan before the contact the planner weighed an IRP (w_strat > 0) whose
    largest |d_IRP| over the next 50 m (``RecordingIRP.shift_m``) was at least ``IRP_SHIFT_MIN_M``; None for
    an ego without guidance (the baseline).
 """
@@ -50,13 +54,15 @@ from hybrid_planner_ros.sim.contacts import ContactEvent
 
 KINDS = ("rear_end_by_ego", "rear_ended", "side", "lateral_move")
 ZONES = ("braking", "corner", "straight")
+PHASES = ("start", "race")
 LATERAL_MOVE_M = 0.5  # rule c: the lateral gap closed by at least this over the lookback [m]
 MOVER_SHARE = 2.0 / 3.0  # rule c: the mover did at least this share of the closing [-]
 CORNER_KAPPA_1PM = 0.01  # rule 5: |kappa| of a corner (radius <= 100 m) [1/m]
 CORNER_WINDOW_M = 15.0  # rule 5: the corner test looks this far either side of the ego [m]
 BRAKING_DVDS_1PS = 0.05  # rule 5: v_ref falling faster than this along s [1/s] (2.5 m/s^2 at 50 m/s)
 BRAKING_LOOKAHEAD_M = 100.0  # rule 5: the braking test looks this far ahead of the ego [m]
-IRP_SHIFT_MIN_M = 0.25  # rule 6: an IRP off the race line by at least this within 50 m [m]
+IRP_SHIFT_MIN_M = 0.25  # rule 7: an IRP off the race line by at least this within 50 m [m]
+START_PHASE_S = 3.0  # rule 6: a contact this soon after the start is a start contact [s]
 ZONE_STEP_M = 1.0  # sampling of the race line for the zone tests [m]
 THRESHOLDS = {
     "LATERAL_MOVE_M": LATERAL_MOVE_M,
@@ -66,6 +72,7 @@ THRESHOLDS = {
     "BRAKING_DVDS_1PS": BRAKING_DVDS_1PS,
     "BRAKING_LOOKAHEAD_M": BRAKING_LOOKAHEAD_M,
     "IRP_SHIFT_MIN_M": IRP_SHIFT_MIN_M,
+    "START_PHASE_S": START_PHASE_S,
 }
 
 
@@ -73,7 +80,7 @@ THRESHOLDS = {
 class ContactClass:
     """The classification of one contact (module doc): kind in KINDS; mover 'ego' | 'other' for a lateral
     move, else None; at_fault: the ego is responsible; zone in ZONES; irp_shifting (None: no guidance);
-    axis 'in_line' | 'alongside' with the penetrations p_s, p_d [m] and the moves m_E, m_O [m]."""
+    axis 'in_line' | 'alongside' with the penetrations p_s, p_d [m] and the moves m_E, m_O [m]; phase in PHASES."""
 
     kind: str
     at_fault: bool
@@ -85,6 +92,7 @@ class ContactClass:
     p_d_m: float
     ego_move_m: float
     other_move_m: float
+    phase: str
 
 
 def _half_extents(yaw_rel_rad: float, length_m: float, width_m: float) -> tuple[float, float]:
@@ -170,7 +178,9 @@ def classify_contact(
     shifting = None
     if irp_shift_m is not None:
         shifting = bool(irp_shift_m >= IRP_SHIFT_MIN_M and (w_strat is None or w_strat > 0.0))
-    return ContactClass(kind, bool(at_fault), mover, lap_zone(ref, contact.ego_s_m), shifting, axis, float(p_s), float(p_d), float(m_e), float(m_o))
+    phase = "start" if contact.t_s < START_PHASE_S else "race"
+    zone = lap_zone(ref, contact.ego_s_m)
+    return ContactClass(kind, bool(at_fault), mover, zone, shifting, axis, float(p_s), float(p_d), float(m_e), float(m_o), phase)
 
 
 def guidance_at(t_s: float, call_t_s: Sequence[float], values: Sequence[float], dt_s: float) -> float | None:
@@ -208,17 +218,29 @@ def classified_contacts(document: Mapping, ref, length_m: float, width_m: float)
     return rows
 
 
+def start_collisions(rows: Sequence[Mapping]) -> set[int]:
+    """The episodes whose first ego contact is a start contact (rule 6), of classified contacts."""
+    first: dict[int, Mapping] = {}
+    for r in rows:
+        if r["episode"] not in first or r["t_s"] < first[r["episode"]]["t_s"]:
+            first[r["episode"]] = r
+    return {e for e, r in first.items() if r["phase"] == "start"}
+
+
 def tally(rows: Sequence[Mapping], episodes: Sequence[Mapping]) -> dict:
     """Counts of classified contacts: total, at fault / not, by kind (with the lateral moves split by mover),
-    by zone, with the IRP shifting (0 for an ego without guidance), and the episodes with an at-fault contact / with contacts none at fault."""
+    by zone, by phase, with the IRP shifting (0 for an ego without guidance), and the episodes with an at-fault contact / with
+    contacts none at fault / whose first contact is a start contact."""
     by_kind = {k: {"at_fault": 0, "not_at_fault": 0} for k in KINDS}
     by_zone = {z: {"at_fault": 0, "not_at_fault": 0} for z in ZONES}
+    by_phase = {p: {"at_fault": 0, "not_at_fault": 0} for p in PHASES}
     shifting = {"at_fault": 0, "not_at_fault": 0}
     movers = {"ego": 0, "other": 0}
     for r in rows:
         f = "at_fault" if r["at_fault"] else "not_at_fault"
         by_kind[r["kind"]][f] += 1
         by_zone[r["zone"]][f] += 1
+        by_phase[r["phase"]][f] += 1
         if r["irp_shifting"]:
             shifting[f] += 1
         if r["mover"] is not None:
@@ -235,9 +257,11 @@ def tally(rows: Sequence[Mapping], episodes: Sequence[Mapping]) -> dict:
         "episodes_with_contact": len(contact_eps),
         "episodes_at_fault": len(fault_eps),
         "episodes_not_at_fault_only": len(contact_eps - fault_eps),
+        "episodes_start": len(start_collisions(rows)),
         "by_kind": by_kind,
         "lateral_move_by": movers,
         "by_zone": by_zone,
+        "by_phase": by_phase,
         "irp_shifting": shifting,
         "track_frame": {
             "at_fault": sum(bool(r["track_at_fault"]) for r in track_rows),

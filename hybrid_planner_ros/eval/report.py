@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Sequence
 
 from hybrid_planner_ros.jsonfiles import write_json_atomic
+from hybrid_planner_ros.eval.contacts import START_PHASE_S
 from hybrid_planner_ros.eval.studies import outcome_text
 
 REQUIRED_KEYS = ("episodes", "ablation", "scenarios")
@@ -251,6 +252,18 @@ def contacts_markdown(
     for name, t in tallies.items():
         z = t["by_zone"]
         lines.append(f"| {labels.get(name, name)} | {_af(z['braking'])} | {_af(z['corner'])} | {_af(z['straight'])} |")
+    lines += [
+        "",
+        f"When in the episode, at fault / not at fault (start: within the first {START_PHASE_S:g} s; "
+        "collisions decided at the start: the episode's first contact is a start contact):",
+        "",
+        "| configuration | start contacts | race contacts | collisions decided at the start | the other collisions |",
+        "|---|---|---|---|---|",
+    ]
+    for name, t in tallies.items():
+        ph = t["by_phase"]
+        rest = t["episodes_with_contact"] - t["episodes_start"]
+        lines.append(f"| {labels.get(name, name)} | {_af(ph['start'])} | {_af(ph['race'])} | {t['episodes_start']} | {rest} |")
     guided_tallies = {n: t for n, t in tallies.items() if n in set(guided)}
     if guided_tallies:
         lines += [
@@ -312,6 +325,16 @@ def study_markdown(rows: dict, decision: dict, labels: dict, command: str, seed:
         f"{'fewer (CI below 0)' if d['fewer_at_fault_collisions'] else 'not fewer (CI reaches 0 or above)'} |",
         f"| avg dP | {d['avg_delta_p_diff']:+.3f} | {_ci(d['avg_delta_p_diff_ci95'], 3)} | "
         f"{'higher (CI above 0)' if d['higher_avg_delta_p'] else 'not higher (CI reaches 0 or below)'} |",
+    ]
+    start, race = d.get("start_collisions"), d.get("race_collisions")
+    if start is not None and race is not None:
+        lines += [
+            "",
+            f"Descriptive (no verdict): collisions decided at the start (the first contact within the first {START_PHASE_S:g} s): "
+            f"baseline {start['baseline']}, shipped default {start['default']}, in both rows {start['both']}; "
+            f"the other collisions: {race['baseline']} -> {race['default']}, {race['diff']:+d} {_ci(race['diff_ci95'], 0)}.",
+        ]
+    lines += [
         "",
         "Who hit whom for both rows: `contacts.md`, `contacts.png` in this folder.",
     ]

@@ -18,6 +18,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from hybrid_planner_ros.eval.contacts import start_collisions
 from hybrid_planner_ros.eval.runner import EvalSpec, metrics_from_entry
 from hybrid_planner_ros.planning.schedule import load_schedule
 from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
@@ -130,7 +131,16 @@ def study_decision(
                 flags[r["episode"]] = 1.0
         return flags
 
+    def decided_at_start(rows: Sequence[dict]) -> np.ndarray:
+        flags = np.zeros(n)
+        flags[sorted(start_collisions(rows))] = 1.0
+        return flags
+
     f1, f0 = at_fault(default_contacts), at_fault(baseline_contacts)
+    s1, s0 = decided_at_start(default_contacts), decided_at_start(baseline_contacts)
+    c1 = np.array([float(e["metrics"]["ego_collided"]) for e in default["episodes"]])
+    c0 = np.array([float(e["metrics"]["ego_collided"]) for e in baseline["episodes"]])
+    r1, r0 = c1 * (1.0 - s1), c0 * (1.0 - s0)
     base_collisions = int(sum(e["metrics"]["ego_collided"] for e in baseline["episodes"]))
     out = {
         **paired,
@@ -141,6 +151,15 @@ def study_decision(
             "diff_ci95": list(bootstrap_ci(f1 - f0, "sum", resamples, 0.95, seed)),
         },
         "collisions_change_pct": round(100.0 * paired["collisions_diff"] / base_collisions, 1) if base_collisions else None,
+        # Descriptive, not a verdict: the collisions whose first contact came at the start (eval.contacts rule 6)
+        # and the others, which the planners decide.
+        "start_collisions": {"baseline": int(s0.sum()), "default": int(s1.sum()), "both": int((s0 * s1).sum())},
+        "race_collisions": {
+            "baseline": int(r0.sum()),
+            "default": int(r1.sum()),
+            "diff": int(r1.sum() - r0.sum()),
+            "diff_ci95": list(bootstrap_ci(r1 - r0, "sum", resamples, 0.95, seed)),
+        },
     }
     out["fewer_collisions"] = out["collisions_diff_ci95"][1] < 0
     out["fewer_at_fault_collisions"] = out["at_fault_collisions"]["diff_ci95"][1] < 0
