@@ -10,7 +10,7 @@ from dataclasses import asdict, replace
 import numpy as np
 import pytest
 
-from hybrid_planner_ros.eval.runner import EvalContext, EvalSpec, cache_key, run_config
+from hybrid_planner_ros.eval.runner import KEY_NEUTRAL_PLANNER_SETTINGS, EvalContext, EvalSpec, keyed_planner_settings, cache_key, run_config
 from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.planning.schedule import load_schedule
 from hybrid_planner_ros.eval.stats import bootstrap_ci, percentiles_ms
@@ -197,7 +197,7 @@ def test_cache_key_covers_spec_seed_scenarios_and_guidance(tiny_set):
     assert key != cache_key(EvalSpec("a", 1.0, "fixed"), replace(ctx, fixed_theta=(1.0, 0.5, 0.1, 0.2)), tiny_set, 0)[0]
 
 
-def test_the_baseline_row_drives_the_opponents_planner_and_the_key_holds_what_each_car_drives(tiny_set):
+def test_the_baseline_row_drives_the_opponents_planner_and_the_key_holds_what_each_car_drives(tiny_set, tmp_path):
     from hybrid_planner_ros.eval.runner import ego_planner_config, opponents_planner_config
     from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, study_specs
     from hybrid_planner_ros.planning.config import load_planner_config
@@ -212,9 +212,18 @@ def test_the_baseline_row_drives_the_opponents_planner_and_the_key_holds_what_ea
     assert ego_planner_config(extra, ctx) == own
     base_key, base_settings = cache_key(baseline, ctx, tiny_set, 0)
     own_key, own_settings = cache_key(replace(baseline, baseline_planner=False), ctx, tiny_set, 0)
-    assert base_settings["planner_config"] == own_settings["planner_config"] == asdict(opponents)
-    assert "ego_planner_config" not in base_settings and own_settings["ego_planner_config"] == asdict(own)
+    assert base_settings["planner_config"] == own_settings["planner_config"] == keyed_planner_settings(opponents)
+    assert "ego_planner_config" not in base_settings and own_settings["ego_planner_config"] == keyed_planner_settings(own)
     assert base_key != own_key
+    # a setting added after the studies' caches is left out of the key at its neutral value, and only then
+    assert not own.collision_prediction_fallback and "collision_prediction_fallback" not in own_settings["ego_planner_config"]
+    assert set(asdict(own)) - set(own_settings["ego_planner_config"]) == set(KEY_NEUTRAL_PLANNER_SETTINGS)
+    fallback_file = tmp_path / "fallback.yaml"
+    fallback_file.write_text("sampling_planner:\n  ros__parameters:\n    planner:\n      collision_prediction_fallback: true\n")
+    fallback_key, fallback_settings = cache_key(
+        replace(baseline, baseline_planner=False), replace(ctx, ego_planner_config_path=str(fallback_file)), tiny_set, 0
+    )
+    assert fallback_settings["ego_planner_config"]["collision_prediction_fallback"] is True and fallback_key != own_key
     # opponents that drive the ego's planner: the flag changes nothing, so neither does the key
     same = replace(ctx, sim_config=replace(ctx.sim_config, opponent_planner=()))
     assert cache_key(baseline, same, tiny_set, 0) == cache_key(replace(baseline, baseline_planner=False), same, tiny_set, 0)

@@ -398,3 +398,33 @@ def test_the_contact_check_can_also_keep_clear_of_a_car_turning_back_to_the_race
     published = SamplingPlanner.create(ref, vehicle, held).plan(state, predictions)
     careful = SamplingPlanner.create(ref, vehicle, rejoining).plan(state, predictions)
     assert both[published.index] and not both[careful.index]
+
+
+def test_with_the_prediction_fallback_a_pool_blocked_by_a_hypothesis_keeps_clear_of_the_prediction(ref, vehicle):
+    """collision_prediction_fallback: a car 4 m off the line alongside, rejoining with tau = 0.2 s, leaves no
+    candidate clear of both hypotheses. Without the fallback the check then drops out (every feasible
+    candidate is allowed); with it the allowed ones are those clear of the prediction, and the choice is one."""
+    from hybrid_planner_ros.planning.feasibility import check_feasibility
+    from hybrid_planner_ros.planning.planner import predicted_contact
+
+    t = np.arange(0.1, 3.05, 0.1)
+    state = FrenetState(STRAIGHT_S_M, 20.0, 0.0, -1.5, 0.0, 0.0)
+    predictions = Predictions(t, (STRAIGHT_S_M + 3.0 + 20.0 * t)[None, :], np.full((1, t.size), -4.0))
+    rejoining = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5, collision_hold_offset_m=0.0, collision_rejoin_time_s=0.2)
+    fallback = dataclasses.replace(rejoining, collision_prediction_fallback=True)
+    planner, careful = SamplingPlanner.create(ref, vehicle, rejoining), SamplingPlanner.create(ref, vehicle, fallback)
+    cands = planner.candidates(state)
+    feasible = check_feasibility(cands, vehicle, rejoining).feasible
+    both = predicted_contact(cands, predictions, ref.length_m, vehicle, rejoining, ref)
+    alone = predicted_contact(cands, predictions, ref.length_m, vehicle, rejoining, ref, alternatives=False)
+    assert feasible.any() and both.all() and alone.any() and not alone[feasible].all()  # the hypothesis blocks every candidate
+    np.testing.assert_array_equal(planner._clear_of_contact(cands, predictions, feasible), feasible)
+    np.testing.assert_array_equal(careful._clear_of_contact(cands, predictions, feasible), feasible & ~alone)
+    kept = careful.plan(state, predictions)
+    assert feasible[kept.index] and not alone[kept.index] and not kept.fallback
+    # off the extra hypotheses the setting changes nothing
+    plain = dataclasses.replace(fallback, collision_rejoin_time_s=0.0)
+    assert (
+        SamplingPlanner.create(ref, vehicle, plain).plan(state, predictions).index
+        == SamplingPlanner.create(ref, vehicle, dataclasses.replace(plain, collision_prediction_fallback=False)).plan(state, predictions).index
+    )

@@ -273,6 +273,16 @@ def metrics_from_entry(entry: dict) -> EpisodeMetrics:
 # -- a configuration over a set, with its cache ----------------------------------------------------------
 
 
+# Planner settings added after the studies' caches were made, each with the value that runs as the code before
+# it did: at that value a setting is left out of the key, so that those caches stay valid.
+KEY_NEUTRAL_PLANNER_SETTINGS = {"collision_prediction_fallback": False}
+
+
+def keyed_planner_settings(config) -> dict:
+    """A PlannerConfig as the cache key holds it: its fields, less the neutral ones at their neutral value."""
+    return {k: v for k, v in asdict(config).items() if not (k in KEY_NEUTRAL_PLANNER_SETTINGS and v == KEY_NEUTRAL_PLANNER_SETTINGS[k])}
+
+
 def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario], seed: int) -> tuple[str, dict]:
     """(SHA-256 key, the settings it hashes) of one configuration on one set (module doc)."""
     guidance: dict = {"kind": spec.guidance}
@@ -283,7 +293,7 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
         guidance["theta"] = list(context.fixed_theta)
     if spec.guidance != "none":
         guidance["ascent_config"] = json.loads(json.dumps(asdict(_ascent_config(context.irp_config_path)), default=str))
-    opponents, ego = opponents_planner_config(context), ego_planner_config(spec, context)
+    opponents, ego = (keyed_planner_settings(c) for c in (opponents_planner_config(context), ego_planner_config(spec, context)))
     sim_settings = json.loads(json.dumps(asdict(replace(context.sim_config, record_log=context.record_log)), default=str))
     sim_settings.pop("opponent_planner")  # held by planner_config, the opponents' settings it makes
     settings = {
@@ -292,13 +302,13 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
         "track": context.track,
         "guidance": guidance,
         "seed": int(seed),
-        "planner_config": asdict(opponents),
+        "planner_config": opponents,
         "sim_config": sim_settings,
         "irp_record_period_s": context.irp_record_period_s,
         "n_episodes": len(scenarios),
     }
     if ego != opponents:  # only when they differ, so that the keys of the caches before it stay valid
-        settings["ego_planner_config"] = asdict(ego)
+        settings["ego_planner_config"] = ego
     hashed = {**settings, "scenarios": [json.loads(json.dumps(asdict(s), default=str)) for s in scenarios]}
     digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()
     return digest, settings

@@ -75,6 +75,10 @@ class PlannerConfig:
         0.0,
         20.0,
     )
+    collision_prediction_fallback: bool = setting(
+        "with collision_hold_offset_m or collision_rejoin_time_s: when no feasible candidate is clear of every hypothesis, "
+        "choose among those clear of the prediction alone (false: among all feasible candidates, as with none clear of it)"
+    )
     collision_margin_m: float = setting(
         "a candidate keeps clear when its centre is at least a car length (along s) or a car width (across) plus this from the opponent's",
         "m",

@@ -2,7 +2,9 @@
 
     tau* = argmin_{tau feasible} J_perf(tau) + w_strat J_strat(tau)
 With ``collision_horizon_s`` > 0 the choice is among the feasible candidates that keep clear of every
-predicted opponent over that first part of the horizon (``predicted_contact``), when there are any.
+predicted opponent over that first part of the horizon (``predicted_contact``), when there are any. With the
+extra hypotheses (a car holding its place on the track, a car turning back to the line) and
+``collision_prediction_fallback``, a pool with none clear of all of them keeps those clear of the prediction.
 If no candidate is feasible, tau* is flagged ``fallback``: among the candidates that pass the curvature and
 acceleration checks, the cheapest whose bounds violation is within ``fallback_bounds_relief_m`` of the
 least of them; if none passes those two checks (or the relief is 0), the candidate with the least total
@@ -98,14 +100,24 @@ class SamplingPlanner:
         if feas.counts.feasible:
             allowed = feas.feasible
             if self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents:
-                clear = allowed & ~predicted_contact(cands, predictions, self.tables.length_m, self.vehicle, self.config, self.reference)
-                allowed = clear if clear.any() else allowed
+                allowed = self._clear_of_contact(cands, predictions, allowed)
             index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
         else:
             index = self._fallback_index(feas, costs.total)
             fallback = True
         return self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, fallback, False)
+
+    def _clear_of_contact(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> np.ndarray:
+        """The feasible candidates that the contact check allows (module doc): those clear of every hypothesis;
+        with ``collision_prediction_fallback``, if there are none, those clear of the prediction alone; else, or
+        if there are none of those either, every feasible candidate."""
+        config, length = self.config, self.tables.length_m
+        clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference)
+        has_alternatives = config.collision_hold_offset_m > 0.0 or config.collision_rejoin_time_s > 0.0
+        if not clear.any() and config.collision_prediction_fallback and has_alternatives:
+            clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference, alternatives=False)
+        return clear if clear.any() else feasible
 
     def _fallback_index(self, feas, total_cost) -> int:
         """The fallback choice of the module doc."""
@@ -206,6 +218,7 @@ def predicted_contact(
     vehicle: VehicleParams,
     config: PlannerConfig,
     reference: Reference | None = None,
+    alternatives: bool = True,
 ) -> np.ndarray:
     """(n_candidates,) True where a candidate comes within a car length along s and a car width across (each
     plus ``collision_margin_m``) of a predicted opponent at a step within ``collision_horizon_s``: the
@@ -214,17 +227,17 @@ def predicted_contact(
     ``reference``) each opponent is also checked as if it held its place on the track (``track_hold_alternative``):
     where the race line sweeps across the track the two differ, and the ego cannot tell which one the car does.
     With ``collision_rejoin_time_s`` > 0 each is also checked as if it turned back to the race line
-    (``rejoin_alternative``). A pool whose lateral profiles were not computed (the fused path) is checked by
-    the compiled ``fused.contact_pool`` from its LateralSource, with the same answer; this numpy code is the
-    reference."""
+    (``rejoin_alternative``). ``alternatives`` False checks the prediction alone. A pool whose lateral
+    profiles were not computed (the fused path) is checked by the compiled ``fused.contact_pool`` from its
+    LateralSource, with the same answer; this numpy code is the reference."""
     steps = cands.t_s <= config.collision_horizon_s + 1e-9
     t = cands.t_s[steps]
     s_pred, d_pred = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
     s_alternatives, d_alternatives = [s_pred], [d_pred]  # each opponent once per hypothesis
-    if config.collision_hold_offset_m > 0.0 and reference is not None and t.size:
+    if alternatives and config.collision_hold_offset_m > 0.0 and reference is not None and t.size:
         s_alternatives.append(s_pred)
         d_alternatives.append(track_hold_alternative(reference, s_pred, d_pred, config.collision_hold_offset_m))
-    if config.collision_rejoin_time_s > 0.0 and t.size:
+    if alternatives and config.collision_rejoin_time_s > 0.0 and t.size:
         s_alternatives.append(s_pred)
         d_alternatives.append(rejoin_alternative(t, d_pred, config.collision_rejoin_time_s))
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)

@@ -1,0 +1,96 @@
+"""The collisions decided at the start of the randomized set: for two cached rows of a study (the baseline and
+the shipped default), how many collided episodes have their first ego contact within the first seconds
+(eval.contacts.START_PHASE_S), how many of those are the same episodes in both rows, and what their starts
+were like against the episodes with no contact in either row (docs/evaluation.md, "Start collisions").
+
+For each episode the pair of cars with the ego in it (the car behind and the car ahead within 200 m) with the
+shortest time to contact at the start speeds is taken: its time to contact (gap less a car length over the
+closing speed), the braking that the car behind would need to come down to the speed of the car ahead
+within that gap, (v_behind^2 - v_ahead^2) / (2 (gap - car length)), and the lateral offset between the two.
+Reads the cache files; runs no episode.
+
+    .venv/bin/python scripts/start_collisions.py TRACK CACHE_DIR [STUDY] [BASELINE_ROW] [DEFAULT_ROW]
+
+STUDY defaults to TRACK-random-n1000-d0, the rows to w0 and schedule.
+"""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hybrid_planner_ros.eval.contacts import START_PHASE_S
+from hybrid_planner_ros.eval.studies import StudyOptions, scenario_set
+from hybrid_planner_ros.laps import wrap_gap
+from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+
+LOOK_AHEAD_M = 200.0
+
+
+def first_contacts(document: dict) -> dict[int, float]:
+    """{episode: time of its first ego contact [s]} of a cached row."""
+    return {e["index"]: min(c["t_s"] for c in e["contacts"]) for e in document["episodes"] if e.get("contacts")}
+
+
+def tightest_pair(states, length_m: float, car_length_m: float) -> tuple[float, float, float] | None:
+    """(time to contact [s], braking needed [m/s^2], lateral offset [m]) of the ego's tightest pair at the start."""
+    best = None
+    for behind in range(len(states)):
+        for ahead in range(len(states)):
+            if behind == ahead or 0 not in (behind, ahead):
+                continue
+            gap = wrap_gap(states[ahead].s_m - states[behind].s_m, length_m)
+            if not 0.0 < gap < LOOK_AHEAD_M:
+                continue
+            closing = states[behind].s_dot_mps - states[ahead].s_dot_mps
+            room = max(gap - car_length_m, 0.1)
+            ttc = room / closing if closing > 0.0 else np.inf
+            need = max(states[behind].s_dot_mps ** 2 - states[ahead].s_dot_mps ** 2, 0.0) / (2.0 * room)
+            lateral = abs(states[behind].d_m - states[ahead].d_m)
+            if best is None or ttc < best[0]:
+                best = (ttc, need, lateral)
+    return best
+
+
+def describe(label: str, values: list[tuple[float, float, float]]) -> str:
+    a = np.array(values)
+    finite = a[np.isfinite(a[:, 0]), 0]
+    ttc = np.percentile(finite, [10, 50, 90]) if finite.size else [np.nan] * 3
+    need = np.percentile(a[:, 1], [10, 50, 90])
+    return (
+        f"{label}: {len(a)} episodes; time to contact p10/p50/p90 {ttc[0]:.2f} / {ttc[1]:.2f} / {ttc[2]:.2f} s (finite in {finite.size}); "
+        f"braking needed {need[0]:.1f} / {need[1]:.1f} / {need[2]:.1f} m/s^2; lateral offset median {np.median(a[:, 2]):.2f} m"
+    )
+
+
+def main() -> None:
+    if len(sys.argv) < 3:
+        sys.exit(__doc__)
+    track, cache = sys.argv[1], Path(sys.argv[2])
+    study = sys.argv[3] if len(sys.argv) > 3 else f"{track}-random-n1000-d0"
+    rows = (sys.argv[4] if len(sys.argv) > 4 else "w0", sys.argv[5] if len(sys.argv) > 5 else "schedule")
+    docs = {row: json.loads((cache / study / f"{row}.json").read_text()) for row in rows}
+    n = len(docs[rows[0]]["episodes"])
+    ref, vehicle = cached_reference(track), cached_vehicle()
+    scenarios = scenario_set(ref, vehicle, "random", StudyOptions(guidance="game", w_default=10.0, episodes=n))
+    seeds = [e["seed"] for e in docs[rows[0]]["episodes"]]
+    if [s.seed for s in scenarios] != seeds:
+        sys.exit(f"{cache / study}: its episodes are not the randomized set of config/scenarios.yaml ({n} episodes)")
+    firsts = {row: first_contacts(doc) for row, doc in docs.items()}
+    start = {row: {e for e, t in f.items() if t < START_PHASE_S} for row, f in firsts.items()}
+    race = {row: set(f) - start[row] for row, f in firsts.items()}
+    both = start[rows[0]] & start[rows[1]]
+    print(f"{track}, {n} episodes, rows {rows[0]} and {rows[1]} ({cache / study}); start: the first {START_PHASE_S:g} s")
+    for row in rows:
+        print(f"  {row}: {len(firsts[row])} collisions, {len(start[row])} decided at the start, {len(race[row])} others")
+    print(f"  decided at the start in both rows: {len(both)}; in one row only: {len(start[rows[0]] ^ start[rows[1]])}")
+    quiet = set(range(n)) - set(firsts[rows[0]]) - set(firsts[rows[1]])
+    pairs = [tightest_pair(s.initial_states, ref.length_m, vehicle.length_m) for s in scenarios]
+    for label, chosen in (("  decided at the start in both rows", both), ("  no contact in either row", quiet)):
+        values = [p for k, p in enumerate(pairs) if k in chosen and p is not None]
+        print(describe(label, values))
+
+
+if __name__ == "__main__":
+    main()
