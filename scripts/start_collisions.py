@@ -23,7 +23,7 @@ import numpy as np
 from hybrid_planner_ros.eval.contacts import START_PHASE_S
 from hybrid_planner_ros.eval.studies import StudyOptions, scenario_set
 from hybrid_planner_ros.laps import wrap_gap
-from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle, episode_seeds
 
 LOOK_AHEAD_M = 200.0
 
@@ -75,7 +75,7 @@ def main() -> None:
     ref, vehicle = cached_reference(track), cached_vehicle()
     scenarios = scenario_set(ref, vehicle, "random", StudyOptions(guidance="game", w_default=10.0, episodes=n))
     seeds = [e["seed"] for e in docs[rows[0]]["episodes"]]
-    if [s.seed for s in scenarios] != seeds:
+    if seeds != [int(s) for s in episode_seeds(n, 0)] or [e["scenario"] for e in docs[rows[0]]["episodes"]] != [s.name for s in scenarios]:
         sys.exit(f"{cache / study}: its episodes are not the randomized set of config/scenarios.yaml ({n} episodes)")
     firsts = {row: first_contacts(doc) for row, doc in docs.items()}
     start = {row: {e for e, t in f.items() if t < START_PHASE_S} for row, f in firsts.items()}
