@@ -20,17 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from hybrid_planner_ros.eval.contacts import START_PHASE_S
+from hybrid_planner_ros.eval.contacts import START_PHASE_S, classified_contacts, start_collisions
 from hybrid_planner_ros.eval.studies import StudyOptions, scenario_set
 from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle, episode_seeds
 
 LOOK_AHEAD_M = 200.0
-
-
-def first_contacts(document: dict) -> dict[int, float]:
-    """{episode: time of its first ego contact [s]} of a cached row."""
-    return {e["index"]: min(c["t_s"] for c in e["contacts"]) for e in document["episodes"] if e.get("contacts")}
 
 
 def tightest_pair(states, length_m: float, car_length_m: float) -> tuple[float, float, float] | None:
@@ -77,15 +72,16 @@ def main() -> None:
     seeds = [e["seed"] for e in docs[rows[0]]["episodes"]]
     if seeds != [int(s) for s in episode_seeds(n, 0)] or [e["scenario"] for e in docs[rows[0]]["episodes"]] != [s.name for s in scenarios]:
         sys.exit(f"{cache / study}: its episodes are not the randomized set of config/scenarios.yaml ({n} episodes)")
-    firsts = {row: first_contacts(doc) for row, doc in docs.items()}
-    start = {row: {e for e, t in f.items() if t < START_PHASE_S} for row, f in firsts.items()}
-    race = {row: set(f) - start[row] for row, f in firsts.items()}
+    contacts = {row: classified_contacts(doc, ref, vehicle.length_m, vehicle.width_m) for row, doc in docs.items()}
+    collided = {row: {r["episode"] for r in rows_} for row, rows_ in contacts.items()}
+    start = {row: start_collisions(rows_) for row, rows_ in contacts.items()}
+    race = {row: collided[row] - start[row] for row in rows}
     both = start[rows[0]] & start[rows[1]]
     print(f"{track}, {n} episodes, rows {rows[0]} and {rows[1]} ({cache / study}); start: the first {START_PHASE_S:g} s")
     for row in rows:
-        print(f"  {row}: {len(firsts[row])} collisions, {len(start[row])} decided at the start, {len(race[row])} others")
+        print(f"  {row}: {len(collided[row])} collisions, {len(start[row])} decided at the start, {len(race[row])} others")
     print(f"  decided at the start in both rows: {len(both)}; in one row only: {len(start[rows[0]] ^ start[rows[1]])}")
-    quiet = set(range(n)) - set(firsts[rows[0]]) - set(firsts[rows[1]])
+    quiet = set(range(n)) - collided[rows[0]] - collided[rows[1]]
     pairs = [tightest_pair(s.initial_states, ref.length_m, vehicle.length_m) for s in scenarios]
     for label, chosen in (("  decided at the start in both rows", both), ("  no contact in either row", quiet)):
         values = [p for k, p in enumerate(pairs) if k in chosen and p is not None]

@@ -326,15 +326,12 @@ def study_markdown(rows: dict, decision: dict, labels: dict, command: str, seed:
         f"| avg dP | {d['avg_delta_p_diff']:+.3f} | {_ci(d['avg_delta_p_diff_ci95'], 3)} | "
         f"{'higher (CI above 0)' if d['higher_avg_delta_p'] else 'not higher (CI reaches 0 or below)'} |",
     ]
-    start, race = d.get("start_collisions"), d.get("race_collisions")
-    if start is not None and race is not None:
-        lines += [
-            "",
-            f"Descriptive (no verdict): collisions decided at the start (the first contact within the first {START_PHASE_S:g} s): "
-            f"baseline {start['baseline']}, shipped default {start['default']}, in both rows {start['both']}; "
-            f"the other collisions: {race['baseline']} -> {race['default']}, {race['diff']:+d} {_ci(race['diff_ci95'], 0)}.",
-        ]
+    start, race = d["start_collisions"], d["race_collisions"]
     lines += [
+        "",
+        f"Descriptive (no verdict): collisions decided at the start (the first contact within the first {START_PHASE_S:g} s): "
+        f"baseline {start['baseline']}, shipped default {start['default']}, in both rows {start['both']}; "
+        f"the other collisions: {race['baseline']} -> {race['default']}, {race['diff']:+d} {_ci(race['diff_ci95'], 0)}.",
         "",
         "Who hit whom for both rows: `contacts.md`, `contacts.png` in this folder.",
     ]
