@@ -3,10 +3,12 @@
 with settings laid over the shipped ones. Not a study: no decision is taken on these; they pick what the
 pre-registered 1000-episode study then tests.
 
-    .venv/bin/python scripts/safety_trials.py TRACK N NAME [GROUP.KEY=VALUE ...] [rows=w0,schedule] [set=SEED]
+    .venv/bin/python scripts/safety_trials.py TRACK N NAME [GROUP.KEY=VALUE ...] [rows=w0,schedule] [set=SEED] [model=PATH]
 
 rows: the study's w0 and schedule (the default), or rows that take the default apart: schedule_path_only (the
 schedule's IRP with the baseline's p_vel) and w0_theta_speed (no IRP, p_vel = theta*).
+
+model=PATH runs the hybrid rows with another game model file (default models/game_model.pt).
 
 set=SEED draws the 1000-episode set (scenarios and episode seeds) from another seed than the study's 0, so
 that screening does not look at the episodes a later study decides on.
@@ -53,6 +55,11 @@ def parse(arguments: list[str]) -> tuple[dict, list[str] | None]:
             continue
         if key == "set":
             overrides["set"] = int(value)
+            continue
+        if key == "model":
+            if not Path(value).is_file():
+                sys.exit(f"model={value}: no such game model file")
+            overrides["model"] = value
             continue
         group, _, name = key.partition(".")
         if group not in overrides or not name or not value:
@@ -119,7 +126,7 @@ def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] |
         irp_file.write_text(yaml.safe_dump({"irp_inference": {"ros__parameters": {"irp": over["irp"]}}}))
     context = EvalContext(
         track=track,
-        model_path="models/game_model.pt",
+        model_path=over.get("model", "models/game_model.pt"),
         sim_config=sim,
         record_log=record_log,
         planner_config_path=None if planner_file is None else str(planner_file),
