@@ -1,13 +1,16 @@
 """The screening table of docs/evaluation.md from runs/trials/*.json (scripts/safety_trials.py's output):
 one line per run and row, with the paired difference to a baseline run on the same episodes.
 
-    .venv/bin/python scripts/screening_table.py TRACK SET BASELINE_RUN [RUN ...]
+    .venv/bin/python scripts/screening_table.py TRACK SET BASELINE_RUN [RUN ...] [vs=REFERENCE_RUN]
 
 BASELINE_RUN names the run whose w0 row the schedule rows are compared with (e.g. default); a run with
 its own w0 row (settings for every car) is also compared with that row. The 95 % interval is a paired
 bootstrap over the episodes (2000 resamples, seed 0), as in the studies. avg dP is split into the episodes
 without an ego collision ("clean") and those with one: in the evaluation a contact costs no speed, so a
 place gained through one counts as much as a clean pass.
+
+vs=REFERENCE_RUN adds the paired differences (collisions, avg dP) of each run's rows to the same row of
+REFERENCE_RUN, e.g. a setting or a model against the shipped default on the same episodes.
 """
 
 import json
@@ -29,16 +32,27 @@ def paired(a: list[bool], b: list[bool]) -> str:
     return f"{int(diff.sum()):+d} [{low:.0f}, {high:.0f}]"
 
 
+def paired_mean(a: list[float], b: list[float]) -> str:
+    diff = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    draws = np.random.default_rng(0).integers(0, diff.size, (2000, diff.size))
+    low, high = np.percentile(diff[draws].mean(axis=1), [2.5, 97.5])
+    return f"{diff.mean():+.3f} [{low:+.3f}, {high:+.3f}]"
+
+
 def main() -> None:
     if len(sys.argv) < 4:
         sys.exit(__doc__)
-    track, set_seed, base_name, names = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[3:]
+    arguments = [a for a in sys.argv[1:] if not a.startswith("vs=")]
+    references = [a.removeprefix("vs=") for a in sys.argv[1:] if a.startswith("vs=")]
+    track, set_seed, base_name, names = arguments[0], int(arguments[1]), arguments[2], arguments[2:]
     base = load(track, base_name, set_seed)["w0"]
+    reference = load(track, references[-1], set_seed) if references else None
+    versus = f" collisions vs {references[-1]} | avg dP vs {references[-1]} |" if references else ""
     print(
         "| run | row | collisions | vs the published baseline | vs the run's own baseline | at fault (race-line / track frame) "
-        "| avg dP | dP clean / with a collision |"
+        f"| avg dP | dP clean / with a collision |{versus}"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|" + ("---|---|" if references else ""))
     for name in names:
         results = load(track, name, set_seed)
         own = results.get("w0")
@@ -48,9 +62,14 @@ def main() -> None:
             fault = f"{r['at_fault_episodes']} / {'-' if track_fault is None else track_fault}"
             collided, dp = np.asarray(r["collided"], dtype=bool), np.asarray(r["dp"], dtype=float)
             split = f"{dp[~collided].mean():+.3f} / {dp[collided].mean() if collided.any() else 0.0:+.3f}"
+            against = ""
+            if reference is not None and row in reference:
+                against = f" {paired(r['collided'], reference[row]['collided'])} | {paired_mean(r['dp'], reference[row]['dp'])} |"
+            elif reference is not None:
+                against = "  |  |"
             print(
                 f"| {name} | {row} | {sum(r['collided'])} | {paired(r['collided'], base['collided'])} | {versus_own} | {fault} | "
-                f"{np.mean(r['dp']):+.3f} | {split} |"
+                f"{np.mean(r['dp']):+.3f} | {split} |{against}"
             )
 
 

@@ -400,6 +400,37 @@ def test_the_contact_check_can_also_keep_clear_of_a_car_turning_back_to_the_race
     assert both[published.index] and not both[careful.index]
 
 
+def test_the_rejoin_hypothesis_can_be_kept_to_cars_far_below_the_race_lines_speed(ref, vehicle):
+    """collision_rejoin_speed_ratio: only an opponent slower than ratio v_ref(s) is checked as turning back; a
+    car off the line at racing speed keeps its prediction alone, and a ratio of 0 checks every opponent."""
+    from hybrid_planner_ros.planning.planner import predicted_contact, slow_opponents
+
+    t = np.arange(0.1, 3.05, 0.1)
+    v_ref = float(ref.interp(ref.v_ref_mps, STRAIGHT_S_M + 12.0))
+    slow_s = STRAIGHT_S_M + 7.0 + 0.2 * v_ref * t  # both closed on by the ego at 30 m/s
+    fast_s = STRAIGHT_S_M + 7.0 + 0.35 * v_ref * t
+    s = np.stack([slow_s, fast_s])
+    np.testing.assert_array_equal(slow_opponents(ref, s, t, 0.3, ref.length_m), [True, False])
+    np.testing.assert_array_equal(slow_opponents(ref, s, t, 0.0, ref.length_m), [True, True])
+    np.testing.assert_array_equal(slow_opponents(None, s, t, 0.5, ref.length_m), [True, True])
+    # across the lap's end the step is taken along the track, not back over the whole lap
+    wrapped = np.mod(np.stack([ref.length_m - 1.0 + 0.2 * v_ref * t]), ref.length_m)
+    np.testing.assert_array_equal(slow_opponents(ref, wrapped, t, 0.3, ref.length_m), [True])
+
+    state = FrenetState(STRAIGHT_S_M, 30.0, 0.0, 0.0, 0.0, 0.0)
+    rejoining = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5, collision_hold_offset_m=0.0, collision_rejoin_time_s=1.0)
+    cands = SamplingPlanner.create(ref, vehicle, rejoining).candidates(state)
+    for speed_s, counted in ((slow_s, True), (fast_s, False)):
+        predictions = Predictions(t, speed_s[None, :], np.full((1, t.size), -4.0))
+        every = predicted_contact(cands, predictions, ref.length_m, vehicle, rejoining, ref)
+        only_slow = predicted_contact(
+            cands, predictions, ref.length_m, vehicle, dataclasses.replace(rejoining, collision_rejoin_speed_ratio=0.3), ref
+        )
+        alone = predicted_contact(cands, predictions, ref.length_m, vehicle, rejoining, ref, alternatives=False)
+        assert np.count_nonzero(every) > np.count_nonzero(alone)  # the hypothesis matters in both cases
+        np.testing.assert_array_equal(only_slow, every if counted else alone)
+
+
 def test_with_the_prediction_fallback_a_pool_blocked_by_a_hypothesis_keeps_clear_of_the_prediction(ref, vehicle):
     """collision_prediction_fallback: a car 4 m off the line alongside, rejoining with tau = 0.2 s, leaves no
     candidate clear of both hypotheses. Without the fallback the check then drops out (every feasible

@@ -75,6 +75,13 @@ class PlannerConfig:
         0.0,
         20.0,
     )
+    collision_rejoin_speed_ratio: float = setting(
+        "with collision_rejoin_time_s: only opponents slower than this share of the race line's speed where they are "
+        "(over their first predicted step) are checked as turning back; 0 = every opponent",
+        "-",
+        0.0,
+        2.0,
+    )
     collision_prediction_fallback: bool = setting(
         "with collision_hold_offset_m or collision_rejoin_time_s: when no feasible candidate is clear of every hypothesis, "
         "choose among those clear of the prediction alone (false: among all feasible candidates, as with none clear of it)"

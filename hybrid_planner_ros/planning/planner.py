@@ -227,7 +227,8 @@ def predicted_contact(
     ``reference``) each opponent is also checked as if it held its place on the track (``track_hold_alternative``):
     where the race line sweeps across the track the two differ, and the ego cannot tell which one the car does.
     With ``collision_rejoin_time_s`` > 0 each is also checked as if it turned back to the race line
-    (``rejoin_alternative``). ``alternatives`` False checks the prediction alone. A pool whose lateral
+    (``rejoin_alternative``; with ``collision_rejoin_speed_ratio`` > 0 only the slow ones, ``slow_opponents``).
+    ``alternatives`` False checks the prediction alone. A pool whose lateral
     profiles were not computed (the fused path) is checked by the compiled ``fused.contact_pool`` from its
     LateralSource, with the same answer; this numpy code is the reference."""
     steps = cands.t_s <= config.collision_horizon_s + 1e-9
@@ -239,7 +240,9 @@ def predicted_contact(
         d_alternatives.append(track_hold_alternative(reference, s_pred, d_pred, config.collision_hold_offset_m))
     if alternatives and config.collision_rejoin_time_s > 0.0 and t.size:
         s_alternatives.append(s_pred)
-        d_alternatives.append(rejoin_alternative(t, d_pred, config.collision_rejoin_time_s))
+        rejoining = rejoin_alternative(t, d_pred, config.collision_rejoin_time_s)
+        slow = slow_opponents(reference, s_pred, t, config.collision_rejoin_speed_ratio, lap_length_m)
+        d_alternatives.append(np.where(slow[:, None], rejoining, d_pred))
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
     across_m = vehicle.width_m + config.collision_margin_m
@@ -260,6 +263,17 @@ def rejoin_alternative(t_s: np.ndarray, d_m: np.ndarray, time_constant_s: float)
     passes it (docs/evaluation.md, "The chicane contacts"); a prediction that carries its lateral speed on
     sees that move only once it has begun."""
     return d_m[:, :1] * np.exp(-(t_s[None, :] - t_s[0]) / time_constant_s)
+
+
+def slow_opponents(reference: Reference | None, s_m: np.ndarray, t_s: np.ndarray, speed_ratio: float, lap_length_m: float) -> np.ndarray:
+    """(n_opp,) True for the opponents at s (n_opp, n_t) slower over their first predicted step than
+    ``speed_ratio`` v_ref(s): a car far below the race line's speed has left it (braked wide, recovering) and is
+    the one that turns back across it. Every opponent with a ratio of 0, no reference or one step."""
+    every = np.ones(s_m.shape[0], dtype=bool)
+    if speed_ratio <= 0.0 or reference is None or t_s.size < 2:
+        return every
+    speed = wrap_gap(s_m[:, 1] - s_m[:, 0], lap_length_m) / (t_s[1] - t_s[0])
+    return speed < speed_ratio * reference.interp(reference.v_ref_mps, s_m[:, 0])
 
 
 def track_hold_alternative(reference: Reference, s_m: np.ndarray, d_m: np.ndarray, offset_m: float) -> np.ndarray:

@@ -238,16 +238,19 @@ def _interrupt(signum, frame) -> None:
 
 
 def guidance_text(args: argparse.Namespace) -> str:
-    """'w_strat = 10 with the schedule', 'w_strat = 0 (baseline)', ... from the options and config/."""
+    """'w_strat = 10 with the schedule, contact check over 1.5 s', 'w_strat = 0' (baseline), ... from the options and config/."""
     if args.planner == "baseline":
         return "w_strat = 0"
     from hybrid_planner_ros.planning.config import load_planner_config
     from hybrid_planner_ros.planning.schedule import load_schedule
 
-    w = float(args.w_strat) if args.w_strat else load_planner_config().w_strat
+    planner = load_planner_config()
+    w = float(args.w_strat) if args.w_strat else planner.w_strat
     scheduled = (args.schedule == "on") if args.schedule else load_schedule().enabled
     irp = ", race-line IRP" if args.raceline_irp else ""
-    return f"w_strat = {w:g}{' with the schedule' if scheduled else ''}{irp}"
+    # the ego's contact check is part of the shipped hybrid; the title says so, the baseline has none
+    check = f", contact check over {planner.collision_horizon_s:g} s" if planner.collision_horizon_s > 0.0 else ""
+    return f"w_strat = {w:g}{' with the schedule' if scheduled else ''}{irp}{check}"
 
 
 if __name__ == "__main__":
