@@ -302,7 +302,7 @@ def model_card(
         "",
         "| stage | setting | loss reduction (paper) | held out |",
         "|---|---|---|---|",
-        f"| V_i | {value['iterations']} it, {value['optimizer']} lr {value['lr']:g} momentum {value['momentum']:g}, batch {value['batch']}, "
+        f"| V_i | {value['iterations']} it, {value['optimizer']} lr {value['lr']:g}{_momentum(value)}, batch {value['batch']}, "
         f"{value['train_rows']} rows{' (6 agent orders)' if value['augment_permutations'] else ''}, {value['wall_time_s'] / 60.0:.1f} min | "
         f"{_fmt_pct(value['loss_reduction_pct'])} ({value['paper_loss_reduction_pct']} %) | RMSE {value['held_out_rmse_m']:.1f} m "
         f"(target std {value['held_out_target_std_m']:.1f} m), {value['held_out_rows']} rows |",
@@ -381,6 +381,11 @@ def release(run_dir: str | Path, data_dir: str | Path, out_dir: str | Path, comm
         summary["manifests"] = parts
     write_summary(out, "training_summary.json", summary)
     return {"sha256": sha, "path": str(out / GAME_MODEL), "size_bytes": len(data)}
+
+
+def _momentum(stage: dict) -> str:
+    """' momentum 0.9' for SGD; Adam has none to report."""
+    return f" momentum {stage['momentum']:g}" if stage["optimizer"] == "sgd" else ""
 
 
 def _seeds(seed) -> str:
