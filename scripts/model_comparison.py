@@ -13,8 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from hybrid_planner_ros.eval.runner import metrics_from_entry
-from hybrid_planner_ros.eval.studies import paired_difference
+from hybrid_planner_ros.eval.studies import paired_difference, row_figures as figures
 
 HELD_OUT = ("Catalunya", "Spielberg")
 TRAINING = ("YasMarina", "Monza")
@@ -37,15 +36,6 @@ def load(cache: Path, model: str, track: str, row: str) -> dict:
 
 def pooled(documents: list[dict]) -> dict:
     return {"episodes": [e for d in documents for e in d["episodes"]]}
-
-
-def figures(document: dict) -> dict:
-    metrics = [metrics_from_entry(e) for e in document["episodes"]]
-    return {
-        "episodes": len(metrics),
-        "collisions": int(sum(m.ego_collided for m in metrics)),
-        "avg_delta_p": round(sum(m.delta_position for m in metrics) / len(metrics), 4),
-    }
 
 
 def compare(base: dict, yas: dict, multi: dict) -> dict:

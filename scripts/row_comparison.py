@@ -14,8 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from hybrid_planner_ros.eval.runner import metrics_from_entry
-from hybrid_planner_ros.eval.studies import paired_difference
+from hybrid_planner_ros.eval.studies import paired_difference, row_figures as figures
 
 RESAMPLES, SEED = 2000, 0
 
@@ -25,15 +24,6 @@ def load(path: str) -> dict:
     if not document.get("complete"):
         sys.exit(f"{path}: the row is not complete")
     return document
-
-
-def figures(document: dict) -> dict:
-    metrics = [metrics_from_entry(e) for e in document["episodes"]]
-    return {
-        "episodes": len(metrics),
-        "collisions": int(sum(m.ego_collided for m in metrics)),
-        "avg_delta_p": round(sum(m.delta_position for m in metrics) / len(metrics), 4),
-    }
 
 
 def pooled(documents: list[dict]) -> dict:

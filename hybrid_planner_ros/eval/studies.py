@@ -196,6 +196,16 @@ def _collided_and_dp(metrics: Sequence) -> tuple[np.ndarray, np.ndarray]:
     return (np.array([m.ego_collided for m in metrics], dtype=float), np.array([m.delta_position for m in metrics], dtype=float))
 
 
+def row_figures(document: dict) -> dict:
+    """Episodes, collisions and avg dP of one cached row (the figures that the model comparisons tabulate)."""
+    metrics = [metrics_from_entry(e) for e in document["episodes"]]
+    return {
+        "episodes": len(metrics),
+        "collisions": int(sum(m.ego_collided for m in metrics)),
+        "avg_delta_p": round(sum(m.delta_position for m in metrics) / len(metrics), 4),
+    }
+
+
 def paired_difference(document: dict, baseline: dict, resamples: int, seed: int) -> dict | None:
     """The row minus the baseline on the same episodes: collisions and avg dP, with paired-bootstrap intervals
     (episodes resampled together, so the shared difficulty of an episode cancels). None if the episodes differ."""
