@@ -76,8 +76,7 @@ def parse(arguments: list[str]) -> tuple[dict, list[str] | None]:
 def screening_specs(options: StudyOptions) -> list:
     """The study's rows, then the two that take its default apart: its path alone and its speed alone."""
     specs = specs_by_name(ablation_specs(options))
-    path_only = replace(specs["schedule"], name="schedule_path_only", strategy_speed=False, label="the schedule's IRP, the baseline's p_vel")
-    return [*study_specs(options), path_only, specs["w0_theta_speed"]]
+    return [*study_specs(options), specs["schedule_path_only"], specs["w0_theta_speed"]]
 
 
 def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] | None, record_log: bool = False):

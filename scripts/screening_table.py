@@ -10,7 +10,9 @@ without an ego collision ("clean") and those with one: in the evaluation a conta
 place gained through one counts as much as a clean pass.
 
 vs=REFERENCE_RUN adds the paired differences (collisions, avg dP) of each run's rows to the same row of
-REFERENCE_RUN, e.g. a setting or a model against the shipped default on the same episodes.
+REFERENCE_RUN, e.g. a setting or a model against the shipped default on the same episodes;
+vs=REFERENCE_RUN:ROW compares every row with that one row of it instead (e.g. a row that takes the default
+apart against the default's `schedule` row).
 """
 
 import json
@@ -46,7 +48,10 @@ def main() -> None:
     references = [a.removeprefix("vs=") for a in sys.argv[1:] if a.startswith("vs=")]
     track, set_seed, base_name, names = arguments[0], int(arguments[1]), arguments[2], arguments[2:]
     base = load(track, base_name, set_seed)["w0"]
-    reference = load(track, references[-1], set_seed) if references else None
+    reference_name, _, reference_row = references[-1].partition(":") if references else ("", "", "")
+    reference = load(track, reference_name, set_seed) if references else None
+    if reference is not None and reference_row and reference_row not in reference:
+        sys.exit(f"{reference_name} has no row {reference_row!r} (rows: {', '.join(reference)})")
     versus = f" collisions vs {references[-1]} | avg dP vs {references[-1]} |" if references else ""
     print(
         "| run | row | collisions | vs the published baseline | vs the run's own baseline | at fault (race-line / track frame) "
@@ -63,8 +68,9 @@ def main() -> None:
             collided, dp = np.asarray(r["collided"], dtype=bool), np.asarray(r["dp"], dtype=float)
             split = f"{dp[~collided].mean():+.3f} / {dp[collided].mean() if collided.any() else 0.0:+.3f}"
             against = ""
-            if reference is not None and row in reference:
-                against = f" {paired(r['collided'], reference[row]['collided'])} | {paired_mean(r['dp'], reference[row]['dp'])} |"
+            compared = reference_row or row
+            if reference is not None and compared in reference:
+                against = f" {paired(r['collided'], reference[compared]['collided'])} | {paired_mean(r['dp'], reference[compared]['dp'])} |"
             elif reference is not None:
                 against = "  |  |"
             print(

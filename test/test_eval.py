@@ -197,6 +197,20 @@ def test_cache_key_covers_spec_seed_scenarios_and_guidance(tiny_set):
     assert key != cache_key(EvalSpec("a", 1.0, "fixed"), replace(ctx, fixed_theta=(1.0, 0.5, 0.1, 0.2)), tiny_set, 0)[0]
 
 
+def test_the_path_only_extra_is_the_default_without_its_speed_part(tiny_set):
+    """schedule_path_only (the fifth study's candidate) is the schedule row with the baseline's p_vel: the same
+    weight, schedule and guidance, strategy_speed off, and so a key of its own."""
+    from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs
+
+    specs = {s.name: s for s in ablation_specs(StudyOptions(guidance="fixed", w_default=10.0))}
+    default, path_only = specs["schedule"], specs["schedule_path_only"]
+    assert path_only.extra and not path_only.strategy_speed and default.strategy_speed
+    assert replace(path_only, name=default.name, strategy_speed=True, label=default.label, extra=False) == default
+    ctx = EvalContext()
+    assert cache_key(path_only, ctx, tiny_set, 0)[0] != cache_key(default, ctx, tiny_set, 0)[0]
+    assert "schedule_path_only" not in {s.name for s in ablation_specs(StudyOptions(guidance="fixed", w_default=10.0, extras=False))}
+
+
 def test_the_baseline_row_drives_the_opponents_planner_and_the_key_holds_what_each_car_drives(tiny_set, tmp_path):
     from hybrid_planner_ros.eval.runner import ego_planner_config, opponents_planner_config
     from hybrid_planner_ros.eval.studies import StudyOptions, ablation_specs, study_specs
