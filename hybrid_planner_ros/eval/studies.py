@@ -73,15 +73,14 @@ def ablation_specs(opts: StudyOptions) -> list[EvalSpec]:
     g = opts.guidance
     weights = list(dict.fromkeys((0.0, opts.w_default, *PAPER_WEIGHTS, *SCALE_WEIGHTS)))
     specs = [EvalSpec(weight_name(w), w, "none" if w == 0 else g, label=_weight_label(w), baseline_planner=w == 0) for w in weights]
-    specs.append(EvalSpec("schedule", opts.w_default, g, schedule=load_schedule(), label=f"schedule (w_max = {opts.w_default:g})"))
+    default = EvalSpec("schedule", opts.w_default, g, schedule=load_schedule(), label=f"schedule (w_max = {opts.w_default:g})")
+    specs.append(default)
     if opts.extras:
         specs.append(EvalSpec("w0_theta_speed", 0.0, g, label="w_strat = 0 with p_vel = theta* (extra)", extra=True))
         specs.append(EvalSpec("w0_own_planner", 0.0, "none", label="w_strat = 0 with the ego's own planner settings (extra)", extra=True))
         # The default's path without its speed part: the fifth study's candidate (docs/evaluation.md).
-        path_only_label = f"schedule (w_max = {opts.w_default:g}) with the baseline's p_vel (extra)"
-        specs.append(
-            EvalSpec("schedule_path_only", opts.w_default, g, schedule=load_schedule(), strategy_speed=False, label=path_only_label, extra=True)
-        )
+        path_only_label = f"{default.label} with the baseline's p_vel (extra)"
+        specs.append(replace(default, name="schedule_path_only", strategy_speed=False, label=path_only_label, extra=True))
         if opts.w_default != PAPER_SCALE_W_MAX:
             specs.append(
                 EvalSpec(
