@@ -4,7 +4,8 @@ against the shipped default and the baseline), per track and pooled over the tra
     .venv/bin/python scripts/row_comparison.py OUT_JSON TRACK:LABEL=ROW.json[,LABEL=ROW.json...] [TRACK:...]
 
 Each TRACK: group names its rows as LABEL=path of a cached row file (`hybrid-eval`'s cache,
-<cache>/<track>-random-n<N>-d0/<row>.json); every group has the same labels, and the first label is the
+<cache>/<track>-random-n<N>-d0/<row>.json) or of its archive (<row>.json.gz: `hybrid-eval study` writes them to
+<out>/study/rows/, scripts/archive_rows.py any other row; eval/archive.py); every group has the same labels, and the first label is the
 reference that the others are compared with. Prints a markdown table and writes OUT_JSON. Intervals: 95 %
 paired bootstrap, 2000 resamples, seed 0, episodes resampled together (pooled: the episodes of every track
 in one sample), as in the studies.
@@ -14,13 +15,17 @@ import json
 import sys
 from pathlib import Path
 
+from hybrid_planner_ros.eval.archive import RowFileError, read_row
 from hybrid_planner_ros.eval.studies import paired_difference, row_figures as figures
 
 RESAMPLES, SEED = 2000, 0
 
 
 def load(path: str) -> dict:
-    document = json.loads(Path(path).read_text())
+    try:
+        document = read_row(path)
+    except RowFileError as error:
+        sys.exit(str(error))
     if not document.get("complete"):
         sys.exit(f"{path}: the row is not complete")
     return document

@@ -414,6 +414,37 @@ def test_cli_study_runs_the_two_rows_and_writes_the_decision(tmp_path):
     assert {"fewer_collisions", "higher_avg_delta_p", "at_fault_collisions"} <= set(doc["study"]["decision"])
     assert "hybrid-eval study" in (study / "study.md").read_text()
     assert sorted(p.name for p in (tmp_path / "cache").glob("*/*.json")) == ["schedule.json", "w0.json"]
+    # the rows' episodes are archived beside the report, and compare as the cache's rows do
+    from hybrid_planner_ros.eval.archive import TIMING_SERIES, read_row
+    from hybrid_planner_ros.eval.studies import paired_difference, row_figures
+
+    cached = {p.stem: json.loads(p.read_text()) for p in (tmp_path / "cache").glob("*/*.json")}
+    archived = {name: read_row(study / "rows" / f"{name}.json.gz") for name in ("w0", "schedule")}
+    for name, doc in archived.items():
+        assert doc["key"] == cached[name]["key"] and row_figures(doc) == row_figures(cached[name])
+        assert not any(series in e for e in doc["episodes"] for series in TIMING_SERIES)
+        assert all("plan_ms" in e for e in cached[name]["episodes"])  # what the archive leaves out is there to leave
+    assert paired_difference(archived["schedule"], archived["w0"], 200, 0) == paired_difference(cached["schedule"], cached["w0"], 200, 0)
+
+
+def test_a_row_archive_is_the_same_bytes_twice_and_refuses_what_is_not_a_complete_row(tmp_path):
+    from hybrid_planner_ros.eval.archive import RowFileError, read_row, write_row_archive
+
+    row = {"key": "k", "settings": {"seed": 0}, "complete": True, "episodes": [_entry(k, k == 1, k - 1) | {"plan_ms": [1.0]} for k in range(3)]}
+    first, second = write_row_archive(row, tmp_path / "a" / "r.json.gz"), write_row_archive(row, tmp_path / "b" / "r.json.gz")
+    assert first.read_bytes() == second.read_bytes()
+    back = read_row(first)
+    assert back["complete"] and back["archived"] and [e["seed"] for e in back["episodes"]] == [e["seed"] for e in row["episodes"]]
+    assert "plan_ms" not in back["episodes"][0] and back["episodes"][1]["metrics"] == row["episodes"][1]["metrics"]
+    with pytest.raises(RowFileError, match="complete"):
+        write_row_archive(dict(row, complete=False), tmp_path / "c.json.gz")
+    with pytest.raises(RowFileError, match=r"\.json\.gz"):
+        write_row_archive(row, tmp_path / "c.json")
+    with pytest.raises(RowFileError, match="no such row file"):
+        read_row(tmp_path / "missing.json.gz")
+    (tmp_path / "bad.json.gz").write_bytes(b"not gzip")
+    with pytest.raises(RowFileError, match="not a row file"):
+        read_row(tmp_path / "bad.json.gz")
 
 
 def test_a_set_larger_than_the_configured_one_is_a_new_draw_of_that_size():

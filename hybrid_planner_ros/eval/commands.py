@@ -340,6 +340,7 @@ def cmd_study(session: Session) -> dict:
     """The pre-registered comparison (docs/evaluation.md): the baseline and the shipped default on --episodes
     episodes of the randomized set, the paired decision, and who hit whom; written to <out>/study."""
     from hybrid_planner_ros.eval import report
+    from hybrid_planner_ros.eval.archive import write_row_archive
     from hybrid_planner_ros.eval.studies import scenario_set, set_summary, study_decision, study_specs
 
     a = session.args
@@ -353,6 +354,8 @@ def cmd_study(session: Session) -> dict:
     out = session.out / "study"
     out.mkdir(parents=True, exist_ok=True)
     contacts = _write_contacts(session, docs, specs, out)
+    for name, doc in docs.items():  # the episodes, for paired comparisons once the cache is gone (eval.archive)
+        write_row_archive(doc, out / "rows" / f"{name}.json.gz")
     base, default = (spec.name for spec in specs)
     rows = {spec.name: set_summary(docs[spec.name], spec, a.bootstrap, a.seed) for spec in specs}
     decision = study_decision(docs[base], docs[default], contacts[base][0], contacts[default][0], a.bootstrap, a.seed)
