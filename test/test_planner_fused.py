@@ -90,10 +90,12 @@ def test_the_kernels_exp_matches_libm_on_the_exponents_it_sees():
     assert 0.0 < exp_nonpositive(-5000.0) <= 1.1 * np.exp(-700.0)  # floored at e^-700, far below anything a cost tells
 
 
-def test_the_compiled_proximity_factors_are_the_numpy_ones_bit_for_bit():
+def test_the_compiled_proximity_factors_are_the_numpy_ones():
     """fused.proximity_factors against cost.proximity_along on random predictions (uneven stamps, s jumping
-    over the lap line, times before and after the stamps): the same bits, so the fused path's proximity term
-    is the reference's."""
+    over the lap line, times before and after the stamps): the opponents' d the same bits, the factors within
+    2 ulp. They were the same bits on the AVX2-only host; on a host with AVX-512 numpy's exp is its own SIMD
+    loop, which differs from the scalar exp of the compiled code in the last bit for about 5 % of arguments
+    (2 ulp once multiplied by w_pr)."""
     from hybrid_planner_ros.planning.cost import proximity_along
     from hybrid_planner_ros.planning.fused import proximity_factors
 
@@ -111,18 +113,18 @@ def test_the_compiled_proximity_factors_are_the_numpy_ones_bit_for_bit():
         got = proximity_factors(
             cands.s_m, cands.t_s, predictions.t_s, predictions.s_m, predictions.d_m, ref.length_m, config.w_proximity, config.proximity_ds_coeff_1pm2
         )
-        for a, b in zip(expected, got):
-            assert np.array_equal(a, b)
+        np.testing.assert_array_max_ulp(expected[0], got[0], maxulp=2)
+        assert np.array_equal(expected[1], got[1])
 
 
 @pytest.mark.parametrize("track", ["YasMarina", "Monza"])
 def test_the_compiled_contact_check_is_the_numpy_one(track):
     """planner.predicted_contact on a fused pool (fused.contact_pool, from the LateralSource) and on the same
-    pool with its profiles (the numpy reference), with the shipped hypotheses and the rejoin one too."""
+    pool with its profiles (the numpy reference), with the shipped hypotheses and the rejoin and brake ones too."""
     from hybrid_planner_ros.planning.planner import predicted_contact
 
     ref, vehicle = cached_reference(track), cached_vehicle()
-    config = replace(load_planner_config(), collision_rejoin_time_s=1.0)
+    config = replace(load_planner_config(), collision_rejoin_time_s=1.0, collision_brake_decel_mps2=3.0)
     assert config.collision_horizon_s > 0.0 and config.collision_hold_offset_m > 0.0
     planner = SamplingPlanner.create(ref, vehicle, config)
     rng = np.random.default_rng(11)
