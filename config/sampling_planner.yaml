@@ -47,7 +47,8 @@ sampling_planner:
       collision_hold_offset_m: 2.0 # with collision_horizon_s: keep clear too of each opponent holding its place on the track where it is this far off the race line (a share below); 0 = off [m]
       collision_rejoin_time_s: 0.0 # with collision_horizon_s: keep clear too of each opponent turning back to the race line, its offset falling with this time constant; 0 = off [s]
       collision_rejoin_speed_ratio: 0.0 # with collision_rejoin_time_s: only opponents slower than this share of v_ref(s) turn back; 0 = every one [-]
-      collision_prediction_fallback: false # with the hold or rejoin hypotheses: none clear of all of them -> among those clear of the prediction alone; false: among all feasible
+      collision_brake_decel_mps2: 0.0 # with collision_horizon_s: keep clear too of each opponent braking this much harder than predicted (never backwards); 0 = off [m/s^2]
+      collision_prediction_fallback: false # with the hold, rejoin or brake hypotheses: none clear of all of them -> among those clear of the prediction alone; false: among all feasible
       collision_margin_m: 0.3      # clear: centres a car length along s or a car width across apart, plus this [m]
       # -- cost J = w_v c_v + w_k c_k + w_rl c_rl + w_pr sum_i c_pr,i + w J_strat ----------------------
       w_velocity: 100.0            # c_v = int ((v - p_vel v_ref(s)) / v_ref(s))^2 dt   [s]  -> weight [1/s]

@@ -24,3 +24,4 @@ simulator:
   opponent_planner_collision_horizon_s: 0.0
   opponent_planner_collision_hold_offset_m: 0.0
   opponent_planner_collision_rejoin_time_s: 0.0
+  opponent_planner_collision_brake_decel_mps2: 0.0

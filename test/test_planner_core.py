@@ -400,6 +400,37 @@ def test_the_contact_check_can_also_keep_clear_of_a_car_turning_back_to_the_race
     assert both[published.index] and not both[careful.index]
 
 
+def test_the_contact_check_can_also_keep_clear_of_a_car_braking_harder_than_predicted(ref, vehicle):
+    """collision_brake_decel_mps2: a car 14 m ahead on the line, predicted at 25 m/s, is clear of an ego at 30
+    m/s that holds its speed behind it over 1.5 s (7 m left); braking 4 m/s^2 harder it is 2.5 m ahead at 1.5 s,
+    in the way. The braked car stops rather than reverses. Without the proximity cost (so that the check alone
+    decides) the ego pulls out and accelerates past, in the braked car's way early on; with the hypothesis it
+    picks a pass clear of both."""
+    from hybrid_planner_ros.planning.planner import braking_alternative, predicted_contact
+
+    t = np.arange(0.1, 3.05, 0.1)
+    s = np.stack([100.0 + 25.0 * t, np.full(t.size, 50.0)])
+    braked = braking_alternative(t, s, 4.0)
+    np.testing.assert_allclose(braked[0, :20], (100.0 + 25.0 * t - 2.0 * (t - 0.1) ** 2)[:20])  # still moving up to 3 s
+    assert np.all(np.diff(braked, axis=1) >= 0.0) and np.all(braked <= s)
+    np.testing.assert_allclose(braked[1], 50.0)  # a standing car stays where it is
+    stopping = braking_alternative(t, s[:1], 40.0)[0]
+    assert stopping[-1] == stopping.max() and np.ptp(stopping[t > 0.8]) == 0.0  # stopped at 25 / 40 s, then held
+
+    state = FrenetState(STRAIGHT_S_M, 30.0, 0.0, 0.0, 0.0, 0.0)
+    predictions = Predictions(t, (STRAIGHT_S_M + 14.0 + 25.0 * t)[None, :], np.zeros((1, t.size)))
+    held = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5, collision_hold_offset_m=0.0, w_proximity=0.0)
+    braking = dataclasses.replace(held, collision_brake_decel_mps2=4.0)
+    cands = SamplingPlanner.create(ref, vehicle, held).candidates(state)
+    only_prediction = predicted_contact(cands, predictions, ref.length_m, vehicle, held, ref)
+    both = predicted_contact(cands, predictions, ref.length_m, vehicle, braking, ref)
+    assert np.all(both[only_prediction]) and np.count_nonzero(both) > np.count_nonzero(only_prediction)
+    np.testing.assert_array_equal(predicted_contact(cands, predictions, ref.length_m, vehicle, braking, ref, alternatives=False), only_prediction)
+    published = SamplingPlanner.create(ref, vehicle, held).plan(state, predictions)
+    careful = SamplingPlanner.create(ref, vehicle, braking).plan(state, predictions)
+    assert both[published.index] and not both[careful.index]
+
+
 def test_the_rejoin_hypothesis_can_be_kept_to_cars_far_below_the_race_lines_speed(ref, vehicle):
     """collision_rejoin_speed_ratio: only an opponent slower than ratio v_ref(s) is checked as turning back; a
     car off the line at racing speed keeps its prediction alone, and a ratio of 0 checks every opponent."""

@@ -82,6 +82,13 @@ class PlannerConfig:
         0.0,
         2.0,
     )
+    collision_brake_decel_mps2: float = setting(
+        "with collision_horizon_s: also keep clear of each opponent as if it braked this much harder than predicted from "
+        "its first predicted step on (never driving backwards), not only of its prediction; 0 = off",
+        "m/s^2",
+        0.0,
+        30.0,
+    )
     collision_prediction_fallback: bool = setting(
         "with collision_hold_offset_m or collision_rejoin_time_s: when no feasible candidate is clear of every hypothesis, "
         "choose among those clear of the prediction alone (false: among all feasible candidates, as with none clear of it)"

@@ -114,7 +114,7 @@ class SamplingPlanner:
         if there are none of those either, every feasible candidate."""
         config, length = self.config, self.tables.length_m
         clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference)
-        has_alternatives = config.collision_hold_offset_m > 0.0 or config.collision_rejoin_time_s > 0.0
+        has_alternatives = config.collision_hold_offset_m > 0.0 or config.collision_rejoin_time_s > 0.0 or config.collision_brake_decel_mps2 > 0.0
         if not clear.any() and config.collision_prediction_fallback and has_alternatives:
             clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference, alternatives=False)
         return clear if clear.any() else feasible
@@ -228,6 +228,8 @@ def predicted_contact(
     where the race line sweeps across the track the two differ, and the ego cannot tell which one the car does.
     With ``collision_rejoin_time_s`` > 0 each is also checked as if it turned back to the race line
     (``rejoin_alternative``; with ``collision_rejoin_speed_ratio`` > 0 only the slow ones, ``slow_opponents``).
+    With ``collision_brake_decel_mps2`` > 0 each is also checked as if it braked that much harder than predicted
+    (``braking_alternative``): before the ego's rear-end contacts the car met was slower than its prediction.
     ``alternatives`` False checks the prediction alone. A pool whose lateral
     profiles were not computed (the fused path) is checked by the compiled ``fused.contact_pool`` from its
     LateralSource, with the same answer; this numpy code is the reference."""
@@ -243,6 +245,9 @@ def predicted_contact(
         rejoining = rejoin_alternative(t, d_pred, config.collision_rejoin_time_s)
         slow = slow_opponents(reference, s_pred, t, config.collision_rejoin_speed_ratio, lap_length_m)
         d_alternatives.append(np.where(slow[:, None], rejoining, d_pred))
+    if alternatives and config.collision_brake_decel_mps2 > 0.0 and t.size:
+        s_alternatives.append(braking_alternative(t, s_pred, config.collision_brake_decel_mps2))
+        d_alternatives.append(d_pred)
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
     across_m = vehicle.width_m + config.collision_margin_m
@@ -263,6 +268,15 @@ def rejoin_alternative(t_s: np.ndarray, d_m: np.ndarray, time_constant_s: float)
     passes it (docs/evaluation.md, "The chicane contacts"); a prediction that carries its lateral speed on
     sees that move only once it has begun."""
     return d_m[:, :1] * np.exp(-(t_s[None, :] - t_s[0]) / time_constant_s)
+
+
+def braking_alternative(t_s: np.ndarray, s_m: np.ndarray, decel_mps2: float) -> np.ndarray:
+    """s (n_opp, n_t, unwrapped) of opponents that brake ``decel_mps2`` harder than predicted from their first
+    predicted step: s(t) - decel (t - t_1)^2 / 2, held where that would go back (a braked car stops, it does not
+    reverse). Before the ego's contacts on Monza the car it met was slower than predicted, by 2.8 m at 2 s
+    (docs/evaluation.md, "How good the prediction is"); the prediction follows the race line's speed."""
+    braked = s_m - 0.5 * decel_mps2 * (t_s[None, :] - t_s[0]) ** 2
+    return np.maximum.accumulate(braked, axis=1)
 
 
 def slow_opponents(reference: Reference | None, s_m: np.ndarray, t_s: np.ndarray, speed_ratio: float, lap_length_m: float) -> np.ndarray:
