@@ -140,6 +140,72 @@ def test_path_bytes_interoperate_with_rclpy_serialisation(frame, n):
     np.testing.assert_allclose(np.angle(np.exp(1j * (points.yaw_rad - yaw))), 0.0, atol=1e-12)
 
 
+def _random_plan(n: int, rng: np.random.Generator, fallback: bool):
+    from hybrid_planner_ros.planning.types import CheckCounts, PlanResult
+
+    columns = rng.normal(size=(13, n)) * 50.0
+    names = ("t_s", "s_m", "s_dot_mps", "s_ddot_mps2", "d_m", "d_dot_mps", "d_ddot_mps2", "x_m", "y_m", "yaw_rad", "kappa_1pm", "v_mps", "ax_mps2")
+    arrays = dict(zip(names, columns))
+    counts = CheckCounts(*(int(c) for c in rng.integers(0, 2000, 5)))
+    return PlanResult(**arrays, ay_mps2=arrays["v_mps"] ** 2 * arrays["kappa_1pm"], cost=float(rng.normal()), strategy_cost=float(rng.normal()),
+                      counts=counts, fallback=fallback, braking=False, index=-1)  # fmt: skip
+
+
+@pytest.mark.parametrize("agent", ["", "e", "ego", "car1", "opp_12", "abcdefgh", "a_longer_agent_id"])
+@pytest.mark.parametrize("frame, n", [("map", 31), ("", 2), ("m", 0), ("odom1", 1), ("world_frame_x", 31)])
+def test_trajectory_bytes_are_rclpys_and_read_back_as_the_message_does(agent, frame, n):
+    """Every alignment case of the two strings and the points: the bytes the planner publishes raw are rclpy's
+    serialisation of plan_to_trajectory_msg (the same length, and rclpy reads them as that message; rclpy leaves
+    its padding bytes unset, so those are not compared), rclpy's bytes read back as arrays, and the simulator's
+    reading gives the plan that trajectory_msg_to_plan gives of the message."""
+    from hybrid_planner_ros.nodes.cdr import trajectory_from_cdr
+    from hybrid_planner_ros.nodes.conversions import (
+        header_stamp_s,
+        plan_to_trajectory_bytes,
+        plan_to_trajectory_msg,
+        trajectory_bytes_to_plan,
+        trajectory_msg_to_plan,
+    )
+
+    rng = np.random.default_rng(n + 7 * len(agent) + len(frame))
+    plan = _random_plan(n, rng, fallback=bool(len(agent) % 2))
+    stamp = Time(sec=12, nanosec=345_000_000)
+    msg = plan_to_trajectory_msg(plan, agent, frame, stamp, 1.25)
+    ours = plan_to_trajectory_bytes(plan, agent, frame, stamp, 1.25)
+    theirs = serialize_message(msg)
+    assert len(ours) == len(theirs) and deserialize_message(ours, Trajectory) == msg
+    fields = trajectory_from_cdr(theirs)
+    assert (fields.agent_id, fields.frame_id, fields.sec, fields.nanosec, fields.planning_time_ms) == (agent, frame, 12, 345_000_000, 1.25)
+    assert header_stamp_s(ours) == 12.345
+    if n < 2:
+        for reader in (trajectory_msg_to_plan, lambda m: trajectory_bytes_to_plan(serialize_message(m))[1]):
+            with pytest.raises(ValueError, match="at least 2 points"):
+                reader(msg)
+        return
+    expected = trajectory_msg_to_plan(msg)
+    stamp_s, got = trajectory_bytes_to_plan(theirs)
+    np.testing.assert_array_equal(trajectory_bytes_to_plan(ours)[1].x_m, expected.x_m)
+    assert stamp_s == 12.345
+    for name in ("t_s", "s_m", "d_m", "x_m", "y_m", "yaw_rad", "kappa_1pm", "v_mps", "ax_mps2", "ay_mps2", "s_dot_mps", "d_ddot_mps2"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(expected, name))
+    assert (got.cost, got.strategy_cost, got.counts, got.fallback) == (expected.cost, expected.strategy_cost, expected.counts, expected.fallback)
+    assert got.counts == plan.counts
+
+
+def test_trajectory_bytes_that_are_no_trajectory_or_hold_non_finite_points_are_refused():
+    from hybrid_planner_ros.nodes.conversions import header_stamp_s, plan_to_trajectory_bytes, trajectory_bytes_to_plan
+
+    plan = _random_plan(31, np.random.default_rng(3), fallback=False)
+    good = plan_to_trajectory_bytes(plan, "ego", "map", Time(sec=1), 1.0)
+    for garbage in (b"", b"\x00\x01\x00\x00", good[:40], good[:-9], b"\x01\x00" + good[2:]):
+        with pytest.raises(ValueError):
+            trajectory_bytes_to_plan(garbage)
+    assert math.isnan(header_stamp_s(b"\x00\x01\x00\x00"))
+    plan.v_mps[4] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        trajectory_bytes_to_plan(plan_to_trajectory_bytes(plan, "ego", "map", Time(sec=1), 1.0))
+
+
 def test_path_bytes_with_mixed_pose_frames_and_garbage():
     from nav_msgs.msg import Path
     from std_msgs.msg import Header

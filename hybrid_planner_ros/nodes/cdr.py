@@ -1,16 +1,21 @@
-"""nav_msgs/Path as CDR bytes, written and read with numpy instead of one Python object per pose.
+"""nav_msgs/Path and hybrid_planner_msgs/Trajectory as CDR bytes, written and read with numpy instead of one
+Python object per pose or point.
 
 A Path of n poses is 4 n + 3 message objects in rclpy (PoseStamped, Header, Pose, Point, Quaternion per
 pose), and building or taking one took milliseconds per IRP in the graph (docs/benchmarks.md, "graph"). The
-bytes here are what rclpy's serialisation writes (test/test_msgs_and_conversions.py compares them byte for
-byte), so a raw publisher and a raw subscription interoperate with every other Path publisher and
-subscriber and with the bags.
+bytes here are laid out as rclpy's serialisation writes them (test/test_msgs_and_conversions.py: rclpy reads
+ours as the same message and we read rclpy's, in every alignment case; the padding is zero here, while rclpy
+leaves it unset), so a raw publisher and a raw subscription interoperate with every other publisher and
+subscriber of the type and with the bags.
 
 Layout (XCDR1, little endian, offsets from the end of the 4-byte encapsulation header, each field aligned
 to its size): header (int32 sec, uint32 nanosec, string frame_id as uint32 length incl. NUL + bytes), then
 uint32 n, then n PoseStamped records: header as above, 3 + 4 float64 (position, orientation) aligned to 8.
 Every record but the first starts 8-aligned, so with one frame_id for all poses records 2..n have one
-layout and are written and read as rows of one array.
+layout and are written and read as rows of one array. A Trajectory (the planner's answer, every step of a
+graph race, 31 TrajectoryPoint objects in rclpy) is header, string agent_id, uint32 n, n points of 13 float64
+after one 8-alignment, then float64 cost and strategy_cost, five uint32 counts, a bool and float64
+planning_time_ms aligned to 8.
 """
 
 from __future__ import annotations
@@ -120,3 +125,78 @@ def path_points_from_cdr(data: bytes) -> PathPoints | None:
     qx, qy, qz, qw = values[:, 3], values[:, 4], values[:, 5], values[:, 6]
     yaw = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     return PathPoints(sec, nanosec, frame, values[:, 0].copy(), values[:, 1].copy(), yaw)
+
+
+# -- hybrid_planner_msgs/Trajectory ------------------------------------------------------------------------
+# The fields of one TrajectoryPoint, in the message's order: 13 float64, 104 bytes, so that after the first
+# point's 8-alignment the points are rows of one (n, 13) array.
+TRAJECTORY_POINT_FIELDS = ("t", "s", "d", "x", "y", "yaw", "kappa", "v", "a", "s_dot", "s_ddot", "d_dot", "d_ddot")
+# The uint32 check counts after cost and strategy_cost, in the message's order.
+TRAJECTORY_COUNT_FIELDS = ("n_candidates", "n_feasible", "n_removed_curvature", "n_removed_bounds", "n_removed_acceleration")
+
+
+class TrajectoryFields(NamedTuple):
+    """A Trajectory message's fields, its points as an (n, 13) array in TRAJECTORY_POINT_FIELDS order and its
+    check counts as a tuple in TRAJECTORY_COUNT_FIELDS order."""
+
+    sec: int
+    nanosec: int
+    frame_id: str
+    agent_id: str
+    points: np.ndarray
+    cost: float
+    strategy_cost: float
+    counts: tuple[int, int, int, int, int]
+    fallback: bool
+    planning_time_ms: float
+
+
+def trajectory_cdr(fields: TrajectoryFields) -> bytes:
+    """The CDR bytes of a Trajectory (the layout of the module doc: header, agent_id, the points after an
+    8-alignment, then the scalars, each aligned to its size), as rclpy writes them."""
+    points = np.ascontiguousarray(fields.points, dtype="<f8")
+    if points.ndim != 2 or points.shape[1] != len(TRAJECTORY_POINT_FIELDS):
+        raise ValueError(f"points must be (n, {len(TRAJECTORY_POINT_FIELDS)}), got {points.shape}")
+    out = bytearray(np.array([fields.sec], "<i4").tobytes() + np.array([fields.nanosec], _U32).tobytes() + _string(fields.frame_id.encode()))
+    out += b"\x00" * _pad(len(out), 4) + _string(fields.agent_id.encode())
+    out += b"\x00" * _pad(len(out), 4) + np.array([points.shape[0]], _U32).tobytes()
+    out += b"\x00" * _pad(len(out), 8) + points.tobytes()
+    out += b"\x00" * _pad(len(out), 8) + np.array([fields.cost, fields.strategy_cost], "<f8").tobytes()
+    out += np.array(fields.counts, _U32).tobytes() + bytes([1 if fields.fallback else 0])
+    out += b"\x00" * _pad(len(out), 8) + np.array([fields.planning_time_ms], "<f8").tobytes()
+    return ENCAPSULATION + bytes(out)
+
+
+def trajectory_from_cdr(data: bytes) -> TrajectoryFields:
+    """The fields of Trajectory CDR bytes (trajectory_cdr's inverse, and rclpy's bytes read back). Raises
+    ValueError for bytes that are not a Trajectory."""
+    body = np.frombuffer(data, np.uint8)[4:]
+    try:
+        if bytes(data[:2]) != ENCAPSULATION[:2]:
+            raise ValueError("not little-endian CDR")
+        sec, nanosec = int(body[0:4].view("<i4")[0]), int(body[4:8].view(_U32)[0])
+        offset = 8
+        strings = []
+        for _ in range(2):  # frame_id, agent_id
+            offset += _pad(offset, 4)
+            length = int(body[offset : offset + 4].view(_U32)[0])
+            strings.append(bytes(body[offset + 4 : offset + 3 + length]).decode())
+            offset += 4 + length
+        offset += _pad(offset, 4)
+        n = int(body[offset : offset + 4].view(_U32)[0])
+        offset += 4
+        offset += _pad(offset, 8)
+        size = 8 * len(TRAJECTORY_POINT_FIELDS) * n
+        points = body[offset : offset + size].copy().view("<f8").reshape(n, len(TRAJECTORY_POINT_FIELDS))
+        offset += size
+        offset += _pad(offset, 8)
+        cost, strategy = body[offset : offset + 16].copy().view("<f8")
+        counts = tuple(int(c) for c in body[offset + 16 : offset + 36].copy().view(_U32))
+        fallback = bool(body[offset + 36])
+        offset += 37
+        offset += _pad(offset, 8)
+        (planning_ms,) = body[offset : offset + 8].copy().view("<f8")
+    except (IndexError, ValueError, UnicodeDecodeError) as err:
+        raise ValueError(f"not a hybrid_planner_msgs/Trajectory in CDR: {err}") from None
+    frame_id, agent_id = strings
+    return TrajectoryFields(sec, nanosec, frame_id, agent_id, points, float(cost), float(strategy), counts, fallback, float(planning_ms))  # type: ignore[arg-type]

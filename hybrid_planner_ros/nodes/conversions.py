@@ -18,7 +18,16 @@ from visualization_msgs.msg import Marker, MarkerArray
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.frames import FrameTree
 from hybrid_planner_ros.game.irp import AgentState
-from hybrid_planner_ros.nodes.cdr import PathPoints, path_cdr, path_points_from_cdr
+from hybrid_planner_ros.nodes.cdr import (
+    TRAJECTORY_COUNT_FIELDS,
+    TRAJECTORY_POINT_FIELDS,
+    PathPoints,
+    TrajectoryFields,
+    path_cdr,
+    path_points_from_cdr,
+    trajectory_cdr,
+    trajectory_from_cdr,
+)
 from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
 from hybrid_planner_ros.planning.types import IRP, CheckCounts, FrenetState, PlanResult, Predictions
 from hybrid_planner_ros.prediction import OpponentPrediction
@@ -272,6 +281,41 @@ def plan_to_path(result: PlanResult, frame_id: str, stamp: Time) -> Path:
     return xy_to_path(result.x_m, result.y_m, result.yaw_rad, frame_id, stamp)
 
 
+def plan_to_trajectory_bytes(result: PlanResult, agent_id: str, frame_id: str, stamp: Time, planning_time_ms: float) -> bytes:
+    """plan_to_trajectory_msg's message as CDR bytes, for a raw publish (cdr module doc)."""
+    columns = {
+        "t": result.t_s,
+        "s": result.s_m,
+        "d": result.d_m,
+        "x": result.x_m,
+        "y": result.y_m,
+        "yaw": result.yaw_rad,
+        "kappa": result.kappa_1pm,
+        "v": result.v_mps,
+        "a": result.ax_mps2,
+        "s_dot": result.s_dot_mps,
+        "s_ddot": result.s_ddot_mps2,
+        "d_dot": result.d_dot_mps,
+        "d_ddot": result.d_ddot_mps2,
+    }
+    points = np.stack([np.asarray(columns[name], dtype=np.float64) for name in TRAJECTORY_POINT_FIELDS], axis=1)
+    c = result.counts
+    counts = (int(c.total), int(c.feasible), int(c.removed_curvature), int(c.removed_bounds), int(c.removed_acceleration))
+    fields = TrajectoryFields(
+        stamp.sec,
+        stamp.nanosec,
+        frame_id,
+        agent_id,
+        points,
+        float(result.cost),
+        float(result.strategy_cost),
+        counts,
+        bool(result.fallback),
+        float(planning_time_ms),
+    )
+    return trajectory_cdr(fields)
+
+
 def plan_to_path_bytes(result: PlanResult, frame_id: str, stamp: Time) -> bytes:
     """plan_to_path's message as CDR bytes, for a raw publish (cdr module doc: a fraction of the cost)."""
     return path_cdr(result.x_m, result.y_m, result.yaw_rad, frame_id, stamp.sec, stamp.nanosec)
@@ -394,15 +438,36 @@ def trajectory_msg_to_plan(msg: Trajectory) -> PlanResult:
 
     Raises ValueError for fewer than two points or non-finite values.
     """
-    if len(msg.points) < 2:
-        raise ValueError(f"trajectory needs at least 2 points, got {len(msg.points)}")
-    names = ("t", "s", "s_dot", "s_ddot", "d", "d_dot", "d_ddot", "x", "y", "yaw", "kappa", "v", "a")
-    cols = {n: np.array([getattr(p, n) for p in msg.points], dtype=np.float64) for n in names}
-    if not all(np.all(np.isfinite(c)) for c in cols.values()):
+    points = np.array([[getattr(p, name) for name in TRAJECTORY_POINT_FIELDS] for p in msg.points], dtype=np.float64)
+    counts = tuple(int(getattr(msg, name)) for name in TRAJECTORY_COUNT_FIELDS)
+    return _plan_of(points.reshape(-1, len(TRAJECTORY_POINT_FIELDS)), counts, float(msg.cost), float(msg.strategy_cost), bool(msg.fallback))
+
+
+def header_stamp_s(data: bytes) -> float:
+    """The header stamp [s] of CDR bytes of a message that starts with a std_msgs/Header (a Trajectory, a Path),
+    without reading the rest; NaN (matching no time) for bytes too short to hold one."""
+    if len(data) < 12:
+        return math.nan
+    sec, nanosec = np.frombuffer(data, "<u4", count=2, offset=4)
+    return int(sec.astype("<i4")) + 1e-9 * int(nanosec)
+
+
+def trajectory_bytes_to_plan(data: bytes) -> tuple[float, PlanResult]:
+    """(stamp [s], PlanResult) of Trajectory CDR bytes, as trajectory_msg_to_plan of the message they hold;
+    for a raw subscription (cdr module doc). Raises ValueError as it does, and for bytes that are no Trajectory."""
+    fields = trajectory_from_cdr(data)
+    plan = _plan_of(fields.points, fields.counts, fields.cost, fields.strategy_cost, fields.fallback)
+    return fields.sec + 1e-9 * fields.nanosec, plan
+
+
+def _plan_of(points: np.ndarray, counts: tuple[int, ...], cost: float, strategy_cost: float, fallback: bool) -> PlanResult:
+    """A PlanResult of a Trajectory's points (n, 13), in TRAJECTORY_POINT_FIELDS order, and its other fields."""
+    if points.shape[0] < 2:
+        raise ValueError(f"trajectory needs at least 2 points, got {points.shape[0]}")
+    if not np.all(np.isfinite(points)):
         raise ValueError("trajectory has non-finite values")
-    counts = CheckCounts(
-        int(msg.n_candidates), int(msg.n_removed_curvature), int(msg.n_removed_bounds), int(msg.n_removed_acceleration), int(msg.n_feasible)
-    )
+    cols = {name: points[:, k].copy() for k, name in enumerate(TRAJECTORY_POINT_FIELDS)}
+    total, feasible, curvature, bounds, acceleration = counts
     return PlanResult(
         t_s=cols["t"],
         s_m=cols["s"],
@@ -418,10 +483,10 @@ def trajectory_msg_to_plan(msg: Trajectory) -> PlanResult:
         v_mps=cols["v"],
         ax_mps2=cols["a"],
         ay_mps2=cols["v"] ** 2 * cols["kappa"],
-        cost=float(msg.cost),
-        strategy_cost=float(msg.strategy_cost),
-        counts=counts,
-        fallback=bool(msg.fallback),
+        cost=cost,
+        strategy_cost=strategy_cost,
+        counts=CheckCounts(total, curvature, bounds, acceleration, feasible),
+        fallback=fallback,
         braking=False,
         index=-1,
     )

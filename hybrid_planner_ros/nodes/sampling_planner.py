@@ -33,7 +33,7 @@ from hybrid_planner_ros.nodes.conversions import (
     path_points_from_bytes,
     path_to_irp,
     plan_to_path_bytes,
-    plan_to_trajectory_msg,
+    plan_to_trajectory_bytes,
     pose_from_vehicle_state,
     predictions_from_msg,
     s_to_stamp,
@@ -371,7 +371,7 @@ class SamplingPlannerNode(ManagedNode):
         own = self.settings.node
         self.health.count("plans")
         self.health.latency(elapsed_ms)
-        self.traj_pub.publish(plan_to_trajectory_msg(result, own.agent_id, own.frame_id, stamp, elapsed_ms))
+        self.traj_pub.publish(plan_to_trajectory_bytes(result, own.agent_id, own.frame_id, stamp, elapsed_ms))
         self.path_pub.publish(plan_to_path_bytes(result, own.frame_id, stamp))
 
 

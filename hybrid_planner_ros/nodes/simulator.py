@@ -44,7 +44,8 @@ from hybrid_planner_ros.nodes.conversions import (
     odometry_msg,
     s_to_stamp,
     stamp_to_s,
-    trajectory_msg_to_plan,
+    header_stamp_s,
+    trajectory_bytes_to_plan,
     vehicle_state_msg,
 )
 from hybrid_planner_ros.sim.config import CollisionMode, TrackingMode, load_sim_config
@@ -159,8 +160,9 @@ class SimulatorNode(Node):
         self.drive_timeouts = 0
         if self.drive_control:
             self.create_subscription(AckermannDriveStamped, f"{self.ego_id}/drive", self.on_drive, LATEST_QOS)
-        self.trajectory = None
-        self.create_subscription(Trajectory, f"{self.ego_id}/trajectory", self.on_trajectory, LATEST_QOS)
+        self.trajectory: bytes | None = None  # the last Trajectory, as CDR bytes
+        # Taken as bytes and read with numpy (nodes/cdr.py): 31 TrajectoryPoint objects a step otherwise.
+        self.create_subscription(Trajectory, f"{self.ego_id}/trajectory", self.on_trajectory, LATEST_QOS, raw=True)
         self.timeouts = 0
         self.consecutive_timeouts = 0
         # /diagnostics: steps, the ego's answers (trajectory and drive timeouts warn), the episode
@@ -175,9 +177,9 @@ class SimulatorNode(Node):
             self.executor_.add_node(self)
         self.executor_.spin_once(timeout_sec=timeout_s)
 
-    def on_trajectory(self, msg: Trajectory) -> None:
+    def on_trajectory(self, data: bytes) -> None:
         self.health.received("ego trajectory")
-        self.trajectory = msg
+        self.trajectory = data
 
     def on_drive(self, msg: AckermannDriveStamped) -> None:
         self.drive = msg
@@ -199,13 +201,12 @@ class SimulatorNode(Node):
     def publish_states(self, t_s: float) -> None:
         stamp = s_to_stamp(t_s)
         obs = self.sim.observation(predict=False)  # the prediction node predicts; the core's is for its own opponents
-        opponents = VehicleStateArray(header=Header(frame_id=self.frame_id, stamp=stamp))
-        for i, agent in enumerate(self.scenario.agent_ids):
-            state = vehicle_state_msg(
-                agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)
-            )
-            if i != self.config.ego_index:
-                opponents.states.append(state)
+        states = [
+            vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i))
+            for i, agent in enumerate(self.scenario.agent_ids)
+        ]  # built once, for the opponents' array and each car's own topic
+        others = [state for i, state in enumerate(states) if i != self.config.ego_index]
+        opponents = VehicleStateArray(header=Header(frame_id=self.frame_id, stamp=stamp), states=others)
         # The opponents first: prediction and IRP nodes react to them before the ego state triggers the plan.
         self.opponents_pub.publish(opponents)
         cars = enumerate(self.scenario.agent_ids)
@@ -214,21 +215,17 @@ class SimulatorNode(Node):
         for i, agent in enumerate(self.scenario.agent_ids):
             if self.odom_pubs[agent].get_subscription_count():  # built only for a listener
                 self.odom_pubs[agent].publish(odometry_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i]))
-            self.state_pubs[agent].publish(
-                vehicle_state_msg(
-                    agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i)
-                )
-            )
+            self.state_pubs[agent].publish(states[i])
 
     def wait_for_trajectory(self, t_s: float, use: bool) -> None:
         """Wait for the ego's trajectory stamped t; ``use`` hands it to the simulator (a replanning step)."""
         deadline = time.monotonic() + self.timeout_s
         while time.monotonic() < deadline:
-            msg = self.trajectory
-            if msg is not None and abs(stamp_to_s(msg.header.stamp) - t_s) < 1e-6:
+            data = self.trajectory
+            if data is not None and abs(header_stamp_s(data) - t_s) < 1e-6:
                 self.consecutive_timeouts = 0
                 try:
-                    plan = trajectory_msg_to_plan(msg)
+                    _, plan = trajectory_bytes_to_plan(data)
                     if use:
                         self.external.set_plan(plan)
                     return
