@@ -1,12 +1,16 @@
 """The package's layers, read from the source (docs/architecture.md): which way imports go, no circles.
 
 Every ``import`` of a hybrid_planner_ros module counts, at module level or inside a function (a lazy import
-is still a dependency), except the ones under ``if TYPE_CHECKING``, which never run.
+is still a dependency), except the ones under ``if TYPE_CHECKING``, which never run. The last test runs
+the imports: what a node's process loads at start.
 """
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
+import pytest
 from conftest import REPO
 
 PACKAGE = REPO / "hybrid_planner_ros"
@@ -128,3 +132,21 @@ def test_no_circle_of_imports():
         if v not in index:
             visit(v)
     assert not circles, circles
+
+
+@pytest.mark.parametrize(
+    "node, not_loaded",
+    [
+        ("track_server", ("torch", "numba", "scipy.interpolate", "scipy.ndimage", "hybrid_planner_ros.planning.candidates")),
+        ("opponent_prediction", ("torch", "scipy.interpolate", "scipy.ndimage", "hybrid_planner_ros.planning.candidates")),
+        ("sampling_planner", ("torch",)),
+        ("simulator", ("torch",)),
+    ],
+)
+def test_a_node_imports_only_what_it_uses(node, not_loaded):
+    """Every process of the graph imports at once on two cores, so each import is start-up time (docs/benchmarks.md,
+    "graph"): the game's and the planner's packages load their submodules on first use, and the track builder's
+    spline and the prediction's compiled kernels are not needed to convert messages."""
+    code = f"import sys, hybrid_planner_ros.nodes.{node}; print(','.join(m for m in {list(not_loaded)!r} if m in sys.modules))"
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert loaded == "", f"{node} imports {loaded}"

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -30,8 +31,10 @@ from hybrid_planner_ros.nodes.cdr import (
 )
 from hybrid_planner_ros.planning.ego_state import frenet_state_from_pose
 from hybrid_planner_ros.planning.types import IRP, CheckCounts, FrenetState, PlanResult, Predictions
-from hybrid_planner_ros.prediction import OpponentPrediction
 from hybrid_planner_ros.track import Reference
+
+if TYPE_CHECKING:  # the prediction module compiles numba kernels: not for every node that converts messages
+    from hybrid_planner_ros.prediction import OpponentPrediction
 
 
 def stamp_to_s(stamp: Time) -> float:

@@ -1,13 +1,34 @@
-"""ROS-free core of the Frenet sampling planner (Werling primitives, soft checks, J_perf + w_strat J_strat)."""
+"""ROS-free core of the Frenet sampling planner (Werling primitives, soft checks, J_perf + w_strat J_strat).
 
-from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, end_offsets, end_speeds, generate_candidates
-from hybrid_planner_ros.planning.config import GGShape, PlannerConfig, load_planner_config
-from hybrid_planner_ros.planning.cost import Costs, candidate_costs, opponents_at
-from hybrid_planner_ros.planning.feasibility import Feasibility, check_feasibility
-from hybrid_planner_ros.planning.kinematics import PathKinematics, frenet_kinematics
-from hybrid_planner_ros.planning.planner import SamplingPlanner, braking_trajectory, plan
-from hybrid_planner_ros.planning.polynomials import evaluate, power_basis, quartic_coefficients, quintic_coefficients
-from hybrid_planner_ros.planning.types import IRP, CheckCounts, FrenetState, PlanResult, Predictions
+The names below load their submodule on first use (PEP 562), as in hybrid_planner_ros.game: the message
+conversions every node imports need only ``planning.types``, and importing the whole planner (numba, scipy's
+ndimage) cost every node that does not plan (the track server, the prediction) start-up time.
+"""
+
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, end_offsets, end_speeds, generate_candidates
+    from hybrid_planner_ros.planning.config import GGShape, PlannerConfig, load_planner_config
+    from hybrid_planner_ros.planning.cost import Costs, candidate_costs, opponents_at
+    from hybrid_planner_ros.planning.feasibility import Feasibility, check_feasibility
+    from hybrid_planner_ros.planning.kinematics import PathKinematics, frenet_kinematics
+    from hybrid_planner_ros.planning.planner import SamplingPlanner, braking_trajectory, plan
+    from hybrid_planner_ros.planning.polynomials import evaluate, power_basis, quartic_coefficients, quintic_coefficients
+    from hybrid_planner_ros.planning.types import IRP, CheckCounts, FrenetState, PlanResult, Predictions
+
+_EXPORTS = {
+    "candidates": ("Candidates", "PlannerTables", "end_offsets", "end_speeds", "generate_candidates"),
+    "config": ("GGShape", "PlannerConfig", "load_planner_config"),
+    "cost": ("Costs", "candidate_costs", "opponents_at"),
+    "feasibility": ("Feasibility", "check_feasibility"),
+    "kinematics": ("PathKinematics", "frenet_kinematics"),
+    "planner": ("SamplingPlanner", "braking_trajectory", "plan"),
+    "polynomials": ("evaluate", "power_basis", "quartic_coefficients", "quintic_coefficients"),
+    "types": ("IRP", "CheckCounts", "FrenetState", "PlanResult", "Predictions"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
     "IRP",
@@ -38,3 +59,16 @@ __all__ = [
     "quartic_coefficients",
     "quintic_coefficients",
 ]
+
+
+def __getattr__(name: str):
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
 from hybrid_planner_ros.track.cache import track_cache_dir
@@ -256,6 +255,8 @@ def resample_closed_curve(x_m: FloatArray, y_m: FloatArray, ds_target_m: float) 
     Returns (x, y, yaw, kappa, length) at n = round(length / ds_target) samples. Curvature is positive for a
     left (counter-clockwise) turn: kappa = (x' y'' - y' x'') / (x'^2 + y'^2)^1.5.
     """
+    from scipy.interpolate import CubicSpline  # here, not at the top: only a track build needs it, not each node
+
     if ds_target_m <= 0:
         raise ValueError(f"ds_target_m must be > 0, got {ds_target_m}")
     pts = np.column_stack([x_m, y_m])
