@@ -8,7 +8,7 @@ The names below load their submodule on first use (PEP 562), so that importing o
 about 2.5 s of every node's start-up.
 """
 
-import importlib
+from hybrid_planner_ros.lazy import lazy_exports
 
 _EXPORTS = {
     "dataset": ("DATASET_VERSION", "GameDataset"),
@@ -35,19 +35,7 @@ _EXPORTS = {
     "synthetic": ("synthetic_dataset",),
     "train": ("AlphaEstimate", "estimate_alpha", "loss_reduction_pct", "plot_loss", "train_potential", "train_value", "value_theta_gradients"),
 }
-_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
-__all__ = sorted(_MODULE_OF)
+__all__ = sorted(name for names in _EXPORTS.values() for name in names)
 
-
-def __getattr__(name: str):
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

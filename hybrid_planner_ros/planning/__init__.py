@@ -5,7 +5,7 @@ conversions every node imports need only ``planning.types``, and importing the w
 ndimage) cost every node that does not plan (the track server, the prediction) start-up time.
 """
 
-import importlib
+from hybrid_planner_ros.lazy import lazy_exports
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -28,7 +28,6 @@ _EXPORTS = {
     "polynomials": ("evaluate", "power_basis", "quartic_coefficients", "quintic_coefficients"),
     "types": ("IRP", "CheckCounts", "FrenetState", "PlanResult", "Predictions"),
 }
-_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __all__ = [
     "IRP",
@@ -60,15 +59,4 @@ __all__ = [
     "quintic_coefficients",
 ]
 
-
-def __getattr__(name: str):
-    module = _MODULE_OF.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
