@@ -245,6 +245,25 @@ def test_states_no_car_can_have_are_refused_like_non_finite_ones(yas, field, val
         agent_state_from_pose(pose_from_vehicle_state(msg), yas)
 
 
+@pytest.mark.parametrize("where", ["y = 1e308", "x = -1e308", "150 m east of the map"])
+def test_a_pose_far_off_the_map_is_refused_before_it_is_projected(yas, where):
+    """Found by test_fault_messages: y = 1e308 with a hint took the projection's Newton steps to s = -inf."""
+    from hybrid_planner_ros.nodes.conversions import agent_state_from_pose, pose_from_vehicle_state
+
+    on_track = float(yas.x_m[100]), float(yas.y_m[100])
+    far = {
+        "y = 1e308": (on_track[0], 1e308),
+        "x = -1e308": (-1e308, on_track[1]),
+        "150 m east of the map": (float(yas.x_m.max()) + 150.0, on_track[1]),
+    }
+    msg = VehicleState(id="x", v=40.0, s=100.0, frenet_valid=False)
+    msg.pose.position.x, msg.pose.position.y = far[where]
+    with pytest.raises(ValueError, match="not on this track"):
+        agent_state_from_pose(pose_from_vehicle_state(msg), yas)
+    msg.pose.position.x, msg.pose.position.y = on_track
+    assert agent_state_from_pose(pose_from_vehicle_state(msg), yas).s_m == pytest.approx(float(yas.s_m[100]), abs=1e-6)
+
+
 def test_an_unwrapped_exact_state_is_wrapped_onto_the_lap(yas):
     from hybrid_planner_ros.nodes.conversions import frenet_from_pose, pose_from_vehicle_state
 

@@ -132,6 +132,10 @@ def frenet_from_pose(pose: dict, ref: Reference) -> FrenetState:
             raise ValueError(f"s = {frenet.s_m!r} m is not on a lap of {ref.length_m:.0f} m")
         frenet = replace(frenet, s_m=float(np.mod(frenet.s_m, ref.length_m)))
     else:
+        # A point far off the map would send the projection's Newton steps to infinity: refuse it first.
+        for name, value, samples in (("x", pose["x_m"], ref.x_m), ("y", pose["y_m"], ref.y_m)):
+            if not float(samples.min()) - MAX_OFFSET_M <= value <= float(samples.max()) + MAX_OFFSET_M:
+                raise ValueError(f"{name} = {value!r} m is not on this track (more than {MAX_OFFSET_M:g} m outside its map)")
         frenet = frenet_state_from_pose(ref, pose["x_m"], pose["y_m"], pose["yaw_rad"], pose["v_mps"], pose["a_mps2"], pose["s_hint_m"])
     checks = (
         ("d", frenet.d_m, MAX_OFFSET_M),
