@@ -141,6 +141,7 @@ def test_no_circle_of_imports():
         ("opponent_prediction", ("torch", "scipy.interpolate", "scipy.ndimage", "hybrid_planner_ros.planning.candidates")),
         ("sampling_planner", ("torch",)),
         ("simulator", ("torch",)),
+        ("irp_inference", ("torch",)),
     ],
 )
 def test_a_node_imports_only_what_it_uses(node, not_loaded):

@@ -1,6 +1,8 @@
 """Features, dataset, networks, model files, training and the online ascent of hybrid_planner_ros.game."""
 
 import math
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -31,6 +33,8 @@ from hybrid_planner_ros.game import (
     train_value,
 )
 from hybrid_planner_ros.game.model import MODEL_FORMAT
+from hybrid_planner_ros.game.potential import PotentialWeights, file_sha256, load_potential, snapshot_path
+from hybrid_planner_ros.track import CACHE_ENV
 
 torch.set_num_threads(1)
 
@@ -362,3 +366,74 @@ def test_datasets_of_several_tracks_join_with_each_tracks_own_gaps(yas, monza, t
     np.testing.assert_allclose(loaded.features(), joined.features())
     with pytest.raises(ValueError, match="different lookaheads"):
         GameDataset.across_tracks([parts[0], GameDataset(monza.name, monza.length_m, 20.0, parts[1].rows)])
+
+
+# -- the potential's numpy snapshot (game/potential.py) ----------------------------------------------------
+@pytest.fixture
+def model_file(tmp_path, monkeypatch, random_model):
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
+    return random_model.save(tmp_path / "model.pt")
+
+
+def test_the_snapshot_gives_the_models_theta_bit_for_bit(yas, random_model, model_file, monkeypatch):
+    first = load_potential(model_file)  # reads the .pt, writes the snapshot
+    assert snapshot_path(first.sha256).is_file() and first.sha256 == file_sha256(model_file)
+
+    def no_torch_load(*args, **kwargs):
+        raise AssertionError("the snapshot should have been read, not the model file")
+
+    monkeypatch.setattr(GameModel, "load", no_torch_load)
+    second = load_potential(model_file)
+    assert isinstance(second, PotentialWeights) and second.model_file == model_file
+    rng = np.random.default_rng(5)
+    for backend in ("numpy", "compiled"):
+        config = replace(load_ascent_config(), backend=backend)
+        for _ in range(10):
+            ego = AgentState(float(rng.uniform(0.0, yas.length_m)), float(rng.uniform(-3, 3)), float(rng.uniform(20, 70)))
+            opponents = [AgentState(ego.s_m + float(rng.uniform(-40, 40)), float(rng.uniform(-3, 3)), float(rng.uniform(20, 70))) for _ in range(2)]
+            expected = solve(random_model, yas, ego, opponents, None, config)
+            for potential in (first, second):
+                got = solve(potential, yas, ego, opponents, None, config)
+                assert got.theta == expected.theta and got.phi == expected.phi and got.iterations == expected.iterations
+                np.testing.assert_array_equal(got.irp.irp.d_m, expected.irp.irp.d_m)
+    monkeypatch.undo()
+    # The torch backend reads the model file behind the snapshot.
+    ego, opponents = scenario()
+    config = replace(load_ascent_config(), backend="torch")
+    assert solve(second, yas, ego, opponents, None, config).theta == solve(random_model, yas, ego, opponents, None, config).theta
+
+
+def test_a_bad_or_stale_snapshot_is_rebuilt_from_the_model_file(random_model, model_file, tmp_path):
+    digest = load_potential(model_file).sha256
+    snapshot_path(digest).write_bytes(b"broken")
+    again = load_potential(model_file)
+    assert again.sha256 == digest and PotentialWeights.load(snapshot_path(digest)).sha256 == digest
+    (tmp_path / "broken.npz").write_bytes(b"x")
+    with pytest.raises(ValueError, match="broken.npz: unreadable"):
+        PotentialWeights.load(tmp_path / "broken.npz")
+    # Another model in the same file is another snapshot.
+    other = GameModel.create(random_model.layout, random_model.normaliser, seed=8).save(model_file)
+    changed = load_potential(other)
+    assert changed.sha256 != digest and not np.array_equal(changed.weights[0], again.weights[0])
+    with pytest.raises(FileNotFoundError, match="missing.pt"):
+        load_potential(tmp_path / "missing.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a model")
+    with pytest.raises(ValueError, match="junk.pt: not a readable torch file"):
+        load_potential(tmp_path / "junk.pt")
+
+
+def test_a_snapshot_that_cannot_be_written_costs_nothing_but_time(random_model, tmp_path, monkeypatch):
+    (tmp_path / "not_a_dir").write_text("a file where the cache folder should be")
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "not_a_dir"))
+    potential = load_potential(random_model.save(tmp_path / "model.pt"))
+    np.testing.assert_array_equal(potential.weights[-1], random_model.potential[-1].weight.detach().numpy())
+
+
+def test_with_its_snapshot_cached_the_potential_loads_without_torch(model_file):
+    load_potential(model_file)
+    code = (
+        "import sys; from hybrid_planner_ros.game.potential import load_potential; "
+        f"p = load_potential({str(model_file)!r}); print(len(p.weights), 'torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["4", "False"]

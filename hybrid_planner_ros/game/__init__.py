@@ -14,7 +14,7 @@ _EXPORTS = {
     "dataset": ("DATASET_VERSION", "GameDataset"),
     "features": ("N_AGENTS", "ROW_KEYS", "FeatureLayout", "Normaliser", "curvature_at", "features_from_rows", "joint_features", "make_rows"),
     "guidance": ("Guidance", "GuidanceConfig", "GuidanceEngine", "load_guidance_config"),
-    "inference": ("AscentConfig", "NumpyPotential", "SolveResult", "load_ascent_config", "numpy_potential", "seat_agents", "solve"),
+    "inference": ("AscentConfig", "NumpyPotential", "SolveResult", "check_model", "load_ascent_config", "numpy_potential", "seat_agents", "solve"),
     "irp": (
         "THETA_HIGH",
         "THETA_LOW",
@@ -32,6 +32,7 @@ _EXPORTS = {
         "wrap_gap",
     ),
     "model": ("MODEL_VERSION", "POTENTIAL_HIDDEN", "VALUE_HIDDEN", "GameModel", "block_diagonal_potential", "mlp"),
+    "potential": ("PotentialWeights", "load_potential"),
     "synthetic": ("synthetic_dataset",),
     "train": ("AlphaEstimate", "estimate_alpha", "loss_reduction_pct", "plot_loss", "train_potential", "train_value", "value_theta_gradients"),
 }

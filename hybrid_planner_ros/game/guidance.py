@@ -24,17 +24,20 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from hybrid_planner_ros.game import compiled
-from hybrid_planner_ros.game.inference import AscentConfig, load_ascent_config, solve
+from hybrid_planner_ros.game.inference import AscentConfig, check_model, load_ascent_config, solve
 from hybrid_planner_ros.game.irp import AgentState, IRPPath, Theta, build_irp
+from hybrid_planner_ros.game.potential import PotentialWeights
 from hybrid_planner_ros.laps import wrap_gap
-from hybrid_planner_ros.game.model import GameModel
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
+
+if TYPE_CHECKING:
+    from hybrid_planner_ros.game.model import GameModel
 
 GUIDANCE_NODE = "irp_inference"
 
@@ -79,21 +82,21 @@ class Guidance:
 class GuidanceEngine:
     """theta*, IRP and p_vel for one car (module doc).
 
-    model: a GameModel, or None for the race-line IRP only; ref: the race-line reference; ascent: the
+    model: a GameModel or its PotentialWeights (game/potential.py: the node's, read without torch), or None for
+    the race-line IRP only; ref: the race-line reference; ascent: the
     ascent and IRP settings; config: the opponent selection; opponent_thetas: the assumed thetas of the
     two other seats (default: the middle of the ranges).
     """
 
     def __init__(
         self,
-        model: GameModel | None,
+        model: "GameModel | PotentialWeights | None",
         ref: Reference,
         ascent: AscentConfig | None = None,
         config: GuidanceConfig | None = None,
         opponent_thetas: Sequence[Theta] | None = None,
     ) -> None:
-        if model is not None and not isinstance(model, GameModel):
-            raise ValueError(f"model must be a GameModel or None, got {type(model).__name__}")
+        check_model(model, allow_none=True)
         self.model = model
         self.ref = ref
         self.ascent = ascent if ascent is not None else load_ascent_config()

@@ -26,10 +26,9 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass, replace
-from typing import NamedTuple, Sequence
+from typing import TYPE_CHECKING, NamedTuple, Sequence
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.game.compiled import compiled_ascent
@@ -46,9 +45,12 @@ from hybrid_planner_ros.game.irp import (
     load_irp_config,
     wrap_gap,
 )
-from hybrid_planner_ros.game.model import GameModel, linear_layers
+from hybrid_planner_ros.game.potential import PotentialWeights
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
+
+if TYPE_CHECKING:
+    from hybrid_planner_ros.game.model import GameModel
 
 FloatArray = NDArray[np.float64]
 BACKENDS = ("compiled", "numpy", "torch")
@@ -93,12 +95,14 @@ class SolveResult(NamedTuple):
 
 
 class NumpyPotential:
-    """The potential network as float32 numpy arrays, with its input gradient (module doc)."""
+    """The potential network as float32 numpy arrays, with its input gradient (module doc); from a GameModel
+    or from its PotentialWeights (game/potential.py), which give the same arrays."""
 
-    def __init__(self, model: GameModel) -> None:
-        layers = linear_layers(model.potential)
-        self.weights = [l.weight.detach().cpu().numpy().astype(np.float32).copy() for l in layers]
-        self.biases = [l.bias.detach().cpu().numpy().astype(np.float32).copy() for l in layers]
+    def __init__(self, model: "GameModel | PotentialWeights") -> None:
+        if not isinstance(model, PotentialWeights):
+            model = PotentialWeights.from_model(model)
+        self.weights = list(model.weights)
+        self.biases = list(model.biases)
         self.w_out = self.weights[-1][0].copy()
         self.b_out = float(self.biases[-1][0])
         norm = model.normaliser
@@ -200,8 +204,12 @@ def _projected_ascent(evaluate, u_start: FloatArray, config: AscentConfig) -> tu
     return (u_best, g_best), steps
 
 
-def _torch_ascent(model: GameModel, z0: FloatArray, u0: FloatArray, agents: NDArray[np.int64], config: AscentConfig) -> tuple[FloatArray, float, int]:
+def _torch_ascent(
+    model: "GameModel", z0: FloatArray, u0: FloatArray, agents: NDArray[np.int64], config: AscentConfig
+) -> tuple[FloatArray, float, int]:
     """The same ascent with torch autograd through model.potential (comparison backend)."""
+    import torch  # only this backend needs it: the node's start-up does not pay for it (game/potential.py)
+
     start = model.layout.theta_start
     cols = (agents[:, None] * N_THETA + np.arange(N_THETA)[None, :]).ravel()
     feature_cols = torch.as_tensor(start + cols)
@@ -234,10 +242,22 @@ def _torch_ascent(model: GameModel, z0: FloatArray, u0: FloatArray, agents: NDAr
     return u_out.reshape(N_AGENTS, N_THETA), u_best[1], steps
 
 
-_NUMPY_CACHE: "weakref.WeakKeyDictionary[GameModel, NumpyPotential]" = weakref.WeakKeyDictionary()
+_NUMPY_CACHE: "weakref.WeakKeyDictionary[GameModel | PotentialWeights, NumpyPotential]" = weakref.WeakKeyDictionary()
 
 
-def numpy_potential(model: GameModel) -> NumpyPotential:
+def check_model(model: object, allow_none: bool = False) -> None:
+    """ValueError unless ``model`` is a GameModel or PotentialWeights (or None where allowed); never imports torch
+    for PotentialWeights."""
+    if isinstance(model, PotentialWeights) or (allow_none and model is None):
+        return
+    from hybrid_planner_ros.game.model import GameModel
+
+    if not isinstance(model, GameModel):
+        kinds = "a GameModel, PotentialWeights" + (" or None" if allow_none else "")
+        raise ValueError(f"model must be {kinds}, got {type(model).__name__}")
+
+
+def numpy_potential(model: "GameModel | PotentialWeights") -> NumpyPotential:
     """The numpy copy of ``model``'s potential, extracted on first use and cached per model object.
     (Training returns new GameModel objects; after changing weights in place, call NumpyPotential(model).)"""
     cached = _NUMPY_CACHE.get(model)
@@ -275,7 +295,7 @@ def _start_thetas(theta_prev: Theta | FloatArray | None, opponent_thetas: Sequen
 
 
 def solve(
-    model: GameModel,
+    model: "GameModel | PotentialWeights",
     ref: Reference,
     ego: AgentState,
     opponents: Sequence[AgentState],
@@ -285,14 +305,14 @@ def solve(
 ) -> SolveResult:
     """theta* for the ego by ascent on Phi, and the IRP built from it.
 
-    model: a trained GameModel; ref: the race-line reference; ego, opponents: Frenet states now (opponents
+    model: a trained GameModel, or its PotentialWeights (the same theta*; the torch backend then reads the
+    model file); ref: the race-line reference; ego, opponents: Frenet states now (opponents
     may be empty); theta_prev: the previous solution (Theta of the ego, or the (3, 4) SolveResult.thetas of a
     joint ascent), None starts at the middle of the ranges; opponent_thetas: the opponents' assumed thetas
     for the seats in seat order (default middle; ignored when theta_prev is a (3, 4) array).
     Returns SolveResult(theta, phi [m], iterations, irp, thetas).
     """
-    if not isinstance(model, GameModel):
-        raise ValueError(f"model must be a GameModel, got {type(model).__name__}")
+    check_model(model)
     config = config if config is not None else load_ascent_config()
     seats = seat_agents(ref, ego, opponents, config.far_gap_m)
     thetas = _start_thetas(theta_prev, opponent_thetas)
@@ -304,7 +324,7 @@ def solve(
     if config.backend in ("numpy", "compiled"):
         u, g, steps = numpy_potential(model).ascent(z0, u0, agents, config)
     else:
-        u, g, steps = _torch_ascent(model, z0, u0, agents, config)
+        u, g, steps = _torch_ascent(model.game_model() if isinstance(model, PotentialWeights) else model, z0, u0, agents, config)
     thetas_out = np.clip(THETA_LOW + u * THETA_RANGE, THETA_LOW, THETA_HIGH)
     theta = Theta.from_array(thetas_out[0], clip=True)
     phi = N_AGENTS * model.normaliser.target_offset_m + model.normaliser.target_scale_m * g

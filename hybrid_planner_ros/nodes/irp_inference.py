@@ -8,7 +8,9 @@ What the guidance is, opponent selection, staleness, warm start and the race-lin
 ``game.guidance.GuidanceEngine``, the code the simulator's GameIRP runs; this node only converts messages.
 Every setting is a parameter from config/irp_inference.yaml (``guidance.*``, ``ascent.*``, ``irp.*``);
 ``ros2 param set`` takes effect from the next tick or is refused with the reason. A missing or broken
-model stops the node at start, unless ``raceline_only`` is set.
+model stops the node at start, unless ``raceline_only`` is set. The node reads the model's potential as
+numpy arrays (``game.potential.load_potential``: a cached snapshot keyed by the file's SHA-256), so that it
+imports torch only the first time it meets a model file.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from std_msgs.msg import Header
 from hybrid_planner_ros.game.guidance import GuidanceConfig, GuidanceEngine
 from hybrid_planner_ros.game.inference import AscentConfig
 from hybrid_planner_ros.game.irp import AgentState, IRPConfig
-from hybrid_planner_ros.game.model import GameModel
+from hybrid_planner_ros.game.potential import PotentialWeights, load_potential
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node, subscribe_odometry
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
@@ -77,7 +79,7 @@ class IRPInference(ManagedNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("irp_inference", **kwargs)
         self.settings = NodeSettings(self, "irp_inference", IRPNodeSettings, {"guidance": GuidanceConfig, "ascent": AscentConfig, "irp": IRPConfig})
-        self.model: GameModel | None = None
+        self.model: PotentialWeights | None = None
         self.health = Health(self, inputs=("ego", "opponents"))
         self.health.fact("model", "not loaded (unconfigured)")
         self.start(self.settings.node.autostart)
@@ -99,7 +101,7 @@ class IRPInference(ManagedNode):
         if not own.raceline_only:
             path = own.model_file or str(default_model_path())
             try:
-                self.model = GameModel.load(path)
+                self.model = load_potential(path)
             except (FileNotFoundError, ValueError) as err:
                 raise NodeStartupError(f"{err} (set raceline_only:=true to run without a model)") from None
         self.health.fact("model", "none (raceline_only)" if self.model is None else (own.model_file or str(default_model_path())))
