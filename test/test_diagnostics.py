@@ -116,3 +116,45 @@ def test_track_server_recorder_and_simulator_report_too(ros, tmp_path):
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
+
+
+def test_an_endpoint_that_cannot_talk_to_a_node_is_a_warning_without_rclpys_event_handlers(ros):
+    """nodes/endpoints.py: the graph's nodes have no default QoS event handlers in their wait sets, and the
+    health check finds what those handlers would have logged: another node's publisher with incompatible QoS
+    or another type on an input, and a subscriber that the node's publishers cannot reach."""
+    from hybrid_planner_msgs.msg import VehicleStateArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    prediction = OpponentPredictionNode(parameter_overrides=[Parameter("use_sim_time", value=True)])
+    listener = Node("listener")
+    executor = SingleThreadedExecutor()
+    for node in (prediction, listener):
+        executor.add_node(node)
+    inbox = []
+    listener.create_subscription(DiagnosticArray, "/diagnostics", inbox.append, 50)
+    team = rclpy.Context()  # a participant of its own: one process refuses a second type on a topic
+    rclpy.init(context=team)
+    other = Node("team_stack", context=team)
+    try:
+        assert not list(prediction.waitables)  # no event handler on any publisher or subscription
+        status = next_status(executor, inbox, "/opponent_prediction")
+        assert "publisher" not in status.message and "subscription" not in status.message
+        other.create_publisher(VehicleStateArray, "opponents", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        other.create_publisher(String, "track", 1)
+        other.create_subscription(String, "predictions", lambda _: None, 1)
+        deadline = time.monotonic() + 10.0
+        found = ""
+        while time.monotonic() < deadline and found.count("/team_stack") < 3:
+            found = next_status(executor, inbox, "/opponent_prediction").message
+        assert "publisher /team_stack on /opponents: incompatible QoS (Best effort publisher and reliable subscription)" in found
+        assert "publisher /team_stack on /track: type std_msgs/msg/String, this node's is hybrid_planner_msgs/msg/Track" in found
+        assert "subscription /team_stack on /predictions: type std_msgs/msg/String" in found
+        assert next_status(executor, inbox, "/opponent_prediction").level >= DiagnosticStatus.WARN
+        assert len(prediction.health.endpoints.reported) == 3  # each logged once, however many periods it lasts
+    finally:
+        other.destroy_node()
+        rclpy.try_shutdown(context=team)
+        for node in (prediction, listener):
+            executor.remove_node(node)
+            node.destroy_node()

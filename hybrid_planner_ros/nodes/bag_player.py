@@ -13,7 +13,6 @@ from __future__ import annotations
 import sys
 import time
 
-from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from builtin_interfaces.msg import Time
@@ -22,6 +21,7 @@ from rosgraph_msgs.msg import Clock
 from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.bag.reading import BagError, UndecodableMessage, decode, open_reader, read_messages
+from hybrid_planner_ros.nodes.endpoints import QuietNode
 from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.conversions import base_link_transform, quaternion_to_yaw, s_to_stamp
@@ -32,7 +32,7 @@ STATE_TYPES = ("hybrid_planner_msgs/msg/VehicleState", "hybrid_planner_msgs/msg/
 THROTTLE_S = 2.0  # at most one line per this per kind of problem [s]
 
 
-class BagPlayer(Node):
+class BagPlayer(QuietNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("bag_player", **kwargs)
         self.bag = declare(self, "bag_player", "bag", "bag folder to play (required)")

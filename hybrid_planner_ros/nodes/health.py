@@ -4,8 +4,9 @@ One DiagnosticStatus per node, named after the node: for every input the age of 
 its rate over the last period (wall clock: sim time may stand still while the simulator waits), the
 node's counters (plans, fallbacks, ...), its latency (median and max over the last period, when it has
 one), fixed facts (model loaded, track), and the last error with its age. Level: ERROR when the last error
-is younger than ``error_hold_s``; WARN when an input is older than ``stale_after_s`` (or never came) or a
-warn counter grew in the last period; OK otherwise.
+is younger than ``error_hold_s``; WARN when an input is older than ``stale_after_s`` (or never came), a
+warn counter grew in the last period, or another node's endpoint cannot talk to one of this node's (QoS or
+type, nodes/endpoints.py: the check that replaces rclpy's default event handlers); OK otherwise.
 
 The timer runs on the steady clock, so /diagnostics comes on time whether or not /clock runs.
 """
@@ -20,6 +21,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Header
+
+from hybrid_planner_ros.nodes.endpoints import EndpointCheck
 
 DIAGNOSTICS_TOPIC = "/diagnostics"  # absolute, as diagnostic aggregators expect
 PERIOD_S = 1.0
@@ -42,6 +45,7 @@ class Health:
         self.latencies_ms: list[float] = []
         self.facts: dict[str, str] = {}
         self.last_error: tuple[str, float] | None = None
+        self.endpoints = EndpointCheck(node)
         self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         node.create_timer(period_s, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -84,6 +88,9 @@ class Health:
             values.append(KeyValue(key="latency median [ms]", value=f"{float(np.median(self.latencies_ms)):.3f}"))
             values.append(KeyValue(key="latency max [ms]", value=f"{max(self.latencies_ms):.3f}"))
         values += [KeyValue(key=k, value=v) for k, v in self.facts.items()]
+        for fault in self.endpoints.faults():
+            level = max(level, DiagnosticStatus.WARN)
+            problems.append(fault)
         if self.last_error is not None:
             text, when = self.last_error
             values += [KeyValue(key="last error", value=text), KeyValue(key="last error age [s]", value=f"{now - when:.1f}")]

@@ -13,6 +13,7 @@ The standard states and transitions (``ros2 lifecycle set /sampling_planner conf
 ``autostart`` (config/<node>.yaml, true by default) configures and activates the node when it is made, so
 ``ros2 run`` and every earlier command behave as before; a configure that fails then stops the node with
 its one-line error (NodeStartupError), as a bad parameter does. /diagnostics runs in every state.
+Endpoints come without rclpy's default event handlers (nodes/endpoints.py).
 """
 
 from __future__ import annotations
@@ -20,9 +21,10 @@ from __future__ import annotations
 from rclpy.lifecycle import LifecycleNode, LifecyclePublisher, LifecycleState, TransitionCallbackReturn
 
 from hybrid_planner_ros.nodes.common import NodeStartupError
+from hybrid_planner_ros.nodes.endpoints import QuietEndpoints
 
 
-class ManagedNode(LifecycleNode):
+class ManagedNode(QuietEndpoints, LifecycleNode):
     """Base of the managed nodes (module doc): subclasses implement ``configure`` and ``reset_state`` and
     call ``start`` at the end of their constructor."""
 

@@ -23,9 +23,9 @@ from functools import partial
 
 from geometry_msgs.msg import Point, Pose, PoseArray
 from hybrid_planner_msgs.msg import VehicleState, VehicleStateArray
-from rclpy.node import Node
 from std_msgs.msg import Header
 
+from hybrid_planner_ros.nodes.endpoints import QuietNode
 from hybrid_planner_ros.nodes.common import LATEST_QOS, NodeStartupError, declare, frame_tree, run_node, WrongFrameLog, subscribe_odometry
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.conversions import quaternion_to_yaw, s_to_stamp, stamp_to_s, yaw_to_quaternion
@@ -39,7 +39,7 @@ def odometry_id(topic: str) -> str:
     return parts[-2] if len(parts) >= 2 else (parts[0] if parts else topic)
 
 
-class OpponentAdapterNode(Node):
+class OpponentAdapterNode(QuietNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("opponent_adapter", **kwargs)
         self.input = declare(self, "opponent_adapter", "input", "'pose_array' (PoseArray on tracks) or 'odometry' (one Odometry topic per car)")

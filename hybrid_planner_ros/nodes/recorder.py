@@ -15,11 +15,11 @@ import time
 from functools import partial
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 
 from hybrid_planner_ros.bag.writer import SplitBagWriter, TopicSpec, make_qos
+from hybrid_planner_ros.nodes.endpoints import QuietNode
 from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
 from hybrid_planner_ros.nodes.health import Health
 
@@ -33,7 +33,7 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-class Recorder(Node):
+class Recorder(QuietNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("recorder", **kwargs)
         topics = declare(self, "recorder", "topics", "topics to record; [''] or [] = every topic on the graph")

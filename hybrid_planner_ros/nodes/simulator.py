@@ -31,12 +31,12 @@ from lifecycle_msgs.msg import Transition as LifecycleTransition
 from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header, String
 from tf2_msgs.msg import TFMessage
 
+from hybrid_planner_ros.nodes.endpoints import QuietNode
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.conversions import (
@@ -114,7 +114,7 @@ class SimulatorNodeSettings:
     )
 
 
-class SimulatorNode(Node):
+class SimulatorNode(QuietNode):
     """``executor``: the executor ``run`` spins while it waits (e.g. one shared with the other nodes in a
     test); None = an executor of its own."""
 

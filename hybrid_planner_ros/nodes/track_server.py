@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 from hybrid_planner_msgs.msg import Track
 from nav_msgs.msg import Path
-from rclpy.node import Node
 from visualization_msgs.msg import MarkerArray
 
+from hybrid_planner_ros.nodes.endpoints import QuietNode
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.conversions import bounds_to_markers, reference_to_path, reference_to_track_msg
@@ -37,7 +37,7 @@ class TrackServerSettings:
     ds_m: float = setting("sample spacing of the published reference", "m", 0.05, 50.0, read_only=True)
 
 
-class TrackServer(Node):
+class TrackServer(QuietNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("track_server", **kwargs)
         self.settings = NodeSettings(self, "track_server", TrackServerSettings, {})

@@ -21,9 +21,9 @@ from collections import OrderedDict
 from ackermann_msgs.msg import AckermannDriveStamped
 from hybrid_planner_msgs.msg import Trajectory
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from std_msgs.msg import Header
 
+from hybrid_planner_ros.nodes.endpoints import QuietNode
 from hybrid_planner_ros.nodes.common import LATEST_QOS, WAIT_CHECK_S, NodeStartupError, declare, run_node, subscribe_odometry
 from hybrid_planner_ros.nodes.conversions import s_to_stamp, stamp_to_s, trajectory_msg_to_plan
 from hybrid_planner_ros.nodes.health import Health
@@ -37,7 +37,7 @@ THROTTLE_S = 2.0
 KEPT_POSES = 64  # poses kept by stamp: a trajectory is followed from the pose it was planned from
 
 
-class TrackingControllerNode(Node):
+class TrackingControllerNode(QuietNode):
     def __init__(self, **kwargs) -> None:
         super().__init__("tracking_controller", **kwargs)
         self.agent_id = declare(
