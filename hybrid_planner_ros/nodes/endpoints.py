@@ -53,20 +53,20 @@ class EndpointCheck:
         Both sides' QoS are read from the graph, where an unset deadline or lease reads as infinite."""
         node = self.node
         found: list[tuple[tuple[str, str, bytes], str]] = []
-        sub_topics: dict[str, Any] = {sub.topic_name: sub.msg_type for sub in list(node.subscriptions)}
-        pub_topics: dict[str, Any] = {pub.topic_name: pub.msg_type for pub in list(node.publishers)}
-        for topic, msg_type in sub_topics.items():
-            ours, theirs = self._split(node.get_subscriptions_info_by_topic(topic), node.get_publishers_info_by_topic(topic))
-            for peer in theirs:
-                problem = self._problem(msg_type, peer.topic_type, [qos_check_compatible(peer.qos_profile, own.qos_profile) for own in ours])
-                if problem:
-                    found.append(((topic, "publisher", bytes(peer.endpoint_gid)), f"publisher {_who(peer)} on {topic}: {problem}"))
-        for topic, msg_type in pub_topics.items():
-            ours, theirs = self._split(node.get_publishers_info_by_topic(topic), node.get_subscriptions_info_by_topic(topic))
-            for peer in theirs:
-                problem = self._problem(msg_type, peer.topic_type, [qos_check_compatible(own.qos_profile, peer.qos_profile) for own in ours])
-                if problem:
-                    found.append(((topic, "subscription", bytes(peer.endpoint_gid)), f"subscription {_who(peer)} on {topic}: {problem}"))
+        subscriptions, publishers = node.get_subscriptions_info_by_topic, node.get_publishers_info_by_topic
+        # (our endpoints, our side's graph query, the peers' query, the peers' kind, whether ours is the subscriber)
+        sides = (
+            (list(node.subscriptions), subscriptions, publishers, "publisher", True),
+            (list(node.publishers), publishers, subscriptions, "subscription", False),
+        )
+        for endpoints, own_query, peer_query, kind, we_subscribe in sides:
+            for topic, msg_type in {e.topic_name: e.msg_type for e in endpoints}.items():
+                ours, theirs = self._split(own_query(topic), peer_query(topic))
+                for peer in theirs:
+                    pairs = [(peer.qos_profile, own.qos_profile) if we_subscribe else (own.qos_profile, peer.qos_profile) for own in ours]
+                    problem = self._problem(msg_type, peer.topic_type, [qos_check_compatible(pub, sub) for pub, sub in pairs])
+                    if problem:
+                        found.append(((topic, kind, bytes(peer.endpoint_gid)), f"{kind} {_who(peer)} on {topic}: {problem}"))
         for key, text in found:
             if key not in self.reported:
                 self.reported.add(key)
