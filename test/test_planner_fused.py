@@ -117,6 +117,26 @@ def test_the_compiled_proximity_factors_are_the_numpy_ones():
         assert np.array_equal(expected[1], got[1])
 
 
+def test_the_compiled_opponent_tracks_are_the_numpy_ones_bit_for_bit():
+    """fused.opponents_at (the contact check's opponents) against cost.opponents_at on random predictions
+    (uneven stamps per opponent, s jumping over the lap line, times before and after the stamps)."""
+    from hybrid_planner_ros.planning.cost import opponents_at
+    from hybrid_planner_ros.planning.fused import opponents_at as compiled_opponents_at
+
+    length = cached_reference("Monza").length_m
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        stamps = np.unique(rng.uniform(-0.5, 3.5, int(rng.integers(2, 40))))
+        if stamps.size < 2:
+            continue
+        times = np.vstack([stamps, stamps + rng.uniform(0.0, 0.2), stamps * 1.01])
+        predictions = Predictions(times, rng.uniform(0.0, length, times.shape), rng.uniform(-5.0, 5.0, times.shape))
+        t = np.sort(rng.uniform(-1.0, 4.0, int(rng.integers(1, 40))))
+        expected = opponents_at(predictions, t, length)
+        got = compiled_opponents_at(t, *(np.array(a, order="C") for a in (predictions.t_s, predictions.s_m, predictions.d_m)), length)
+        assert np.array_equal(expected[0], got[0]) and np.array_equal(expected[1], got[1])
+
+
 @pytest.mark.parametrize("track", ["YasMarina", "Monza"])
 def test_the_compiled_contact_check_is_the_numpy_one(track):
     """planner.predicted_contact on a fused pool (fused.contact_pool, from the LateralSource) and on the same
@@ -150,7 +170,14 @@ def test_the_first_cycle_after_the_warm_up_compiles_nothing_more():
     ref, vehicle, config = cached_reference("YasMarina"), cached_vehicle(), load_planner_config()
     planner = SamplingPlanner.create(ref, vehicle, config)
     assert config.collision_horizon_s > 0.0  # the shipped contact check runs in the cycle
-    kernels = (fused.evaluate_pool, fused.proximity_factors, fused.contact_pool, candidates._lateral_profiles, candidates._lookup_grid)
+    kernels = (
+        fused.evaluate_pool,
+        fused.proximity_factors,
+        fused.opponents_at,
+        fused.contact_pool,
+        candidates._lateral_profiles,
+        candidates._lookup_grid,
+    )
     before = [len(k.signatures) for k in kernels]
     t = np.arange(1, 31) * 0.1
     predictions = Predictions(t, np.array([[1020.0], [1050.0]]) + 30.0 * t, np.array([[2.0], [-2.0]]) * np.ones_like(t))

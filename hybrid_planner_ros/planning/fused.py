@@ -258,11 +258,42 @@ def _interp_into(x, xp, fp, out):
         out[i] = slope * (value - xp[j]) + fp[j]
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _opponent_track_into(times, pred_s, pred_d, t_s, length_m, s_unwrapped, s_at, d_at):
+    """cost.opponents_at for one opponent, the same bits: its s unwrapped from the first stamp (gaps wrapped
+    to [-L/2, L/2), summed first, then added to s0, in numpy's order) and its d at t_s, s extrapolated past
+    the last stamp at the last segment's speed and d held."""
+    n_pred = pred_s.size
+    half = 0.5 * length_m
+    s_unwrapped[0] = pred_s[0]
+    travelled = 0.0
+    for k in range(1, n_pred):
+        travelled += np.mod(pred_s[k] - pred_s[k - 1] + half, length_m) - half
+        s_unwrapped[k] = pred_s[0] + travelled
+    _interp_into(t_s, times, s_unwrapped, s_at)
+    _interp_into(t_s, times, pred_d, d_at)
+    rate = (s_unwrapped[n_pred - 1] - s_unwrapped[n_pred - 2]) / (times[n_pred - 1] - times[n_pred - 2])
+    for t in range(t_s.size):
+        if t_s[t] > times[n_pred - 1]:
+            s_at[t] += (t_s[t] - times[n_pred - 1]) * rate
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def opponents_at(t_s, pred_t, pred_s, pred_d, length_m):
+    """cost.opponents_at compiled, the same bits: s (unwrapped) and d (n_opp, n_t) at t_s."""
+    n_opp, n_pred = pred_s.shape
+    s_out = np.empty((n_opp, t_s.size))
+    d_out = np.empty((n_opp, t_s.size))
+    s_unwrapped = np.empty(n_pred)
+    for o in range(n_opp):
+        _opponent_track_into(pred_t[o], pred_s[o], pred_d[o], t_s, length_m, s_unwrapped, s_out[o], d_out[o])
+    return s_out, d_out
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def proximity_factors(s_m, t_s, pred_t, pred_s, pred_d, length_m, w_proximity, a_ds):
-    """cost.proximity_along in one compiled pass: the opponents' s (unwrapped from their first stamp, gaps
-    wrapped to [-L/2, L/2)) and d at t_s, s extrapolated past the last stamp at the last segment's speed and d
-    held; returns w_pr exp(-a ds^2) (n_opp, n_lon, n_t) with ds the wrapped gap to each candidate's s, and
+    """cost.proximity_along in one compiled pass: the opponents' s and d at t_s (``_opponent_track_into``);
+    returns w_pr exp(-a ds^2) (n_opp, n_lon, n_t) with ds the wrapped gap to each candidate's s, and
     d_opp (n_opp, n_t)."""
     n_opp, n_pred = pred_s.shape
     n_lon, n_t = s_m.shape
@@ -272,18 +303,7 @@ def proximity_factors(s_m, t_s, pred_t, pred_s, pred_d, length_m, w_proximity, a
     s_unwrapped = np.empty(n_pred)
     s_at = np.empty(n_t)
     for o in range(n_opp):
-        s_unwrapped[0] = pred_s[o, 0]
-        travelled = 0.0  # summed first, then added to s0, in numpy's order (cost.opponents_at)
-        for k in range(1, n_pred):
-            travelled += np.mod(pred_s[o, k] - pred_s[o, k - 1] + half, length_m) - half
-            s_unwrapped[k] = pred_s[o, 0] + travelled
-        times = pred_t[o]
-        _interp_into(t_s, times, s_unwrapped, s_at)
-        _interp_into(t_s, times, pred_d[o], d_opp[o])
-        rate = (s_unwrapped[n_pred - 1] - s_unwrapped[n_pred - 2]) / (times[n_pred - 1] - times[n_pred - 2])
-        for t in range(n_t):
-            if t_s[t] > times[n_pred - 1]:
-                s_at[t] += (t_s[t] - times[n_pred - 1]) * rate
+        _opponent_track_into(pred_t[o], pred_s[o], pred_d[o], t_s, length_m, s_unwrapped, s_at, d_opp[o])
         for j in range(n_lon):
             for t in range(n_t):
                 gap = np.mod(s_m[j, t] - s_at[t] + half, length_m) - half
@@ -326,14 +346,21 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def contact_pool(coefficients, basis5, blend, shift, n_sets, n_check, along, d_opp, across_m):
+def contact_pool(coefficients, basis5, blend, shift, n_sets, n_check, s_m, s_opp, d_opp, length_m, along_m, across_m):
     """The planner's predicted_contact on a pool's LateralSource: (n_sets * n_lat * n_lon,) True where, at a
-    step t < n_check, a candidate's d is within ``across_m`` of opponent hypothesis h's d_opp[h, t] while
-    along[h, j, t] (its s within a car length of the candidate's, longitudinal profile j). d is the lateral
-    profiles' own expression (quintic_at, track_relative_at), so the answer is the numpy one bit for bit; a
-    longitudinal profile that no opponent comes near skips its lateral profiles, and a hit ends the search."""
+    step t < n_check, a candidate's d is within ``across_m`` of opponent hypothesis h's d_opp[h, t] while its s
+    (longitudinal profile j, s_m[j, t]) is within ``along_m`` of s_opp[h, t] (the gap wrapped as wrap_gap does).
+    d is the lateral profiles' own expression (quintic_at, track_relative_at), so the answer is the numpy one
+    bit for bit; a longitudinal profile that no opponent comes near skips its lateral profiles, and a hit ends
+    the search."""
     n_lat, n_lon, _ = coefficients.shape
     n_h = d_opp.shape[0]
+    half = 0.5 * length_m
+    along = np.empty((n_h, n_lon, n_check), dtype=np.bool_)
+    for h in range(n_h):
+        for j in range(n_lon):
+            for t in range(n_check):
+                along[h, j, t] = abs(np.mod(s_m[j, t] - s_opp[h, t] + half, length_m) - half) < along_m
     out = np.zeros(n_sets * n_lat * n_lon, dtype=np.bool_)
     b0, b1, b2 = basis5[0], basis5[1], basis5[2]
     for j in range(n_lon):
@@ -376,7 +403,8 @@ def warm_up() -> None:
     evaluate_pool(lon, lon, lon, lon, lon, lon, lon, lon, coefficients, basis, blend, lon, lon, lon, 2, np.zeros((1, 1, 2)), np.zeros((1, 2)), prm)
     stamps = np.array([[0.0, 1.0]])
     proximity_factors(lon, np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0, 1.0, 1.0)
-    contact_pool(coefficients, basis, blend, lon, 2, 2, np.ones((1, 1, 2), dtype=np.bool_), lon, 1.0)
+    opponents_at(np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0)
+    contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, 1.0, 1.0)
 
 
 def fused_evaluation(

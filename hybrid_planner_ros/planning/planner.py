@@ -235,7 +235,13 @@ def predicted_contact(
     LateralSource, with the same answer; this numpy code is the reference."""
     steps = cands.t_s <= config.collision_horizon_s + 1e-9
     t = cands.t_s[steps]
-    s_pred, d_pred = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
+    source = cands.lateral
+    compiled = cands.profiles is None and source is not None
+    if compiled:  # the same bits as opponents_at; writable C copies, the types the warm-up compiled for
+        pred_t, pred_s, pred_d = (np.array(a, order="C") for a in (predictions.t_s, predictions.s_m, predictions.d_m))
+        s_pred, d_pred = fused_kernel.opponents_at(np.array(t, order="C"), pred_t, pred_s, pred_d, float(lap_length_m))
+    else:
+        s_pred, d_pred = opponents_at(predictions, t, lap_length_m)  # (n_opp, n_t)
     s_alternatives, d_alternatives = [s_pred], [d_pred]  # each opponent once per hypothesis
     if alternatives and config.collision_hold_offset_m > 0.0 and reference is not None and t.size:
         s_alternatives.append(s_pred)
@@ -249,13 +255,23 @@ def predicted_contact(
         s_alternatives.append(braking_alternative(t, s_pred, config.collision_brake_decel_mps2))
         d_alternatives.append(d_pred)
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
-    along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < vehicle.length_m + config.collision_margin_m
-    across_m = vehicle.width_m + config.collision_margin_m
-    source = cands.lateral
-    if cands.profiles is None and source is not None:
+    along_m, across_m = vehicle.length_m + config.collision_margin_m, vehicle.width_m + config.collision_margin_m
+    if compiled and source is not None:
         return fused_kernel.contact_pool(
-            source.coefficients, source.basis5, source.blend, source.shift, source.n_sets, t.size, along, d_opp, across_m
+            source.coefficients,
+            source.basis5,
+            source.blend,
+            source.shift,
+            source.n_sets,
+            t.size,
+            np.ascontiguousarray(cands.s_m),
+            s_opp,
+            d_opp,
+            float(lap_length_m),
+            along_m,
+            across_m,
         )
+    along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < along_m
     n_sets, n_lat, n_lon = cands.grid_shape
     d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
     across = np.abs(d[None] - d_opp[:, None, None, :]) < across_m
