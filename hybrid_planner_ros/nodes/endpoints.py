@@ -3,7 +3,7 @@
 rclpy gives every publisher and subscription two event handlers by default (incompatible QoS, incompatible
 type), each a Python Waitable that its executor adds to the wait set, and asks whether it is ready, on every
 wait. They were half of the sampling planner's wait-set entries (22 of 43) and cost a node about a third of its
-executor CPU per message (docs/benchmarks.md, "graph"). ``QuietEndpoints`` creates endpoints without them
+CPU per message taken (scripts/executor_probes.py; docs/benchmarks.md, "graph"). ``QuietEndpoints`` creates endpoints without them
 (a caller's own ``event_callbacks`` are kept), and ``EndpointCheck`` finds the same faults from the ROS graph
 on the node's 1 Hz health timer: a publisher whose QoS or type cannot reach one of the node's subscriptions,
 or a subscriber that the node's publishers cannot reach. Each is logged once, as rclpy's default would, and
