@@ -48,7 +48,7 @@ class PotentialWeights:
     biases: tuple[Float32Array, ...]
     model_file: Path | None = None
     sha256: str = ""
-    _game_model: list = field(default_factory=list, repr=False)  # the torch model, loaded on demand (torch backend)
+    _game_model: list = field(default_factory=list, init=False, repr=False)  # the torch model it came from, or read on demand (torch backend)
 
     def __post_init__(self) -> None:
         if len(self.weights) != len(self.biases) or not self.weights:
