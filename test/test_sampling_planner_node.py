@@ -263,3 +263,22 @@ def test_odometry_in_odom_is_planned_through_the_transform_on_tf(ros, yas):
         np.testing.assert_allclose([(q.x, q.y, q.v) for q in got.points], [(q.x, q.y, q.v) for q in expected.points], atol=1e-6)
     finally:
         h.close()
+
+
+def test_a_held_state_is_planned_once_its_wait_runs_out_by_a_timer_at_the_limit(ros, yas):
+    """Lockstep with wait_for_predictions_s: a state whose predictions never come is planned when the wait
+    runs out. The timer that ends it fires at the limit, not every few ms (each firing rebuilds rclpy's wait
+    set), and follows a live change of the limit."""
+    h = Harness({"wait_for_predictions_s": 0.3})
+    try:
+        h.send_track(yas)
+        for k, limit in enumerate((0.3, 0.6)):
+            if k:
+                h.planner.set_parameters([Parameter("wait_for_predictions_s", value=limit)])
+            started = time.monotonic()
+            assert h.plan(odometry(yas, 500.0 + 10 * k, 0.0, 50.0, 1.0 + k)) is not None
+            waited = time.monotonic() - started
+            assert limit - 0.01 <= waited < limit + 0.25, waited
+            assert h.planner.wait_timer.timer_period_ns == int(limit * 1e9)
+    finally:
+        h.close()

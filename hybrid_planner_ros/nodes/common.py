@@ -17,6 +17,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.timer import Timer
 from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.errors import ConfigError
@@ -26,8 +27,22 @@ from hybrid_planner_ros.settings import ParamSpec, build, node_defaults, specs
 
 NodeT = TypeVar("NodeT", bound=Node)  # run_node: the factory's node is the one its body gets
 
-# How often a node that holds a state for its inputs re-checks whether the wait ran out (only while it holds one).
+# The period a wait timer is made with; restart_wait sets it to the wait's limit (never shorter than this).
 WAIT_CHECK_S = 0.005
+# A wait counts as run out this close to its limit, so that the timer firing at the limit always ends it.
+WAIT_SLACK_S = 1e-3
+
+
+def restart_wait(timer: Timer, limit_s: float) -> None:
+    """Start the timer that ends a held state's wait once ``limit_s`` has passed. The inputs' own callbacks end
+    the wait when they come, so the timer fires once, at the limit, instead of polling every few ms: each
+    firing is a wake-up and a rebuild of rclpy's wait set (docs/benchmarks.md, "graph")."""
+    period_ns = int(round(max(limit_s, WAIT_CHECK_S) * 1e9))
+    if timer.timer_period_ns != period_ns:
+        timer.timer_period_ns = period_ns  # the limit is a live parameter
+    timer.reset()
+
+
 # Track topics: reliable and latched, so a subscriber that starts late still gets them.
 LATCHED_QOS = QoSProfile(
     depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL

@@ -28,7 +28,17 @@ from hybrid_planner_ros.game.guidance import GuidanceConfig, GuidanceEngine
 from hybrid_planner_ros.game.inference import AscentConfig
 from hybrid_planner_ros.game.irp import AgentState, IRPConfig
 from hybrid_planner_ros.game.potential import PotentialWeights, load_potential
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node, subscribe_odometry
+from hybrid_planner_ros.nodes.common import (
+    LATCHED_QOS,
+    LATEST_QOS,
+    WAIT_CHECK_S,
+    WAIT_SLACK_S,
+    NodeSettings,
+    NodeStartupError,
+    restart_wait,
+    run_node,
+    subscribe_odometry,
+)
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import (
@@ -159,7 +169,7 @@ class IRPInference(ManagedNode):
             self.pending, self.pending_since = pose, time.monotonic()
             self.compute_when_ready()
             if self.pending is not None:
-                self.wait_timer.reset()
+                restart_wait(self.wait_timer, self.settings.node.wait_for_opponents_s)
 
     def compute_when_ready(self) -> None:
         """Lockstep: compute the pending tick once the opponents of its instant are in (or the wait ran out),
@@ -169,7 +179,7 @@ class IRPInference(ManagedNode):
             return
         fresh = self.opponents is not None and stamp_to_s(self.opponents.header.stamp) >= pose["t_s"] - 1e-9
         waited = time.monotonic() - self.pending_since
-        if not fresh and waited < self.settings.node.wait_for_opponents_s:
+        if not fresh and waited < self.settings.node.wait_for_opponents_s - WAIT_SLACK_S:
             return
         if not fresh and self.settings.node.wait_for_opponents_s > 0.0:
             self.get_logger().warn(

@@ -25,7 +25,17 @@ from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
 
 from hybrid_planner_ros.nodes.cdr import PathPoints
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node, subscribe_odometry
+from hybrid_planner_ros.nodes.common import (
+    LATCHED_QOS,
+    LATEST_QOS,
+    WAIT_CHECK_S,
+    WAIT_SLACK_S,
+    NodeSettings,
+    NodeStartupError,
+    restart_wait,
+    run_node,
+    subscribe_odometry,
+)
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import (
@@ -201,7 +211,8 @@ class SamplingPlannerNode(ManagedNode):
         if self.lockstep:
             self.plan_when_ready()
             if self.pending_pose is not None:
-                self.wait_timer.reset()
+                own = self.settings.node
+                restart_wait(self.wait_timer, max(own.wait_for_predictions_s, own.wait_for_irp_s))
 
     def missing_inputs(self, t_s: float) -> list[str]:
         """Inputs a held lockstep state still waits for (none when waiting is off)."""
@@ -226,7 +237,7 @@ class SamplingPlannerNode(ManagedNode):
         if missing:
             waited = time.monotonic() - self.held_since
             own = self.settings.node
-            if waited < max(own.wait_for_predictions_s, own.wait_for_irp_s):
+            if waited < max(own.wait_for_predictions_s, own.wait_for_irp_s) - WAIT_SLACK_S:
                 return
             self.get_logger().warn(f"planning without up-to-date {' and '.join(missing)} after {waited:.2f} s", throttle_duration_sec=THROTTLE_S)
         self.pending_pose = None
