@@ -147,6 +147,7 @@ class IRPInference(ManagedNode):
             return
         self.health.fact("track", f"{ref.name} ({ref.length_m:.1f} m)")
         self.engine = None
+        self.health.publish()  # now, not at the next period: a simulator that brings the graph up waits for it
 
     def on_opponents(self, msg: VehicleStateArray) -> None:
         self.health.received("opponents")

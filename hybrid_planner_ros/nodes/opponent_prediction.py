@@ -53,9 +53,12 @@ class OpponentPredictionNode(ManagedNode):
 
     def on_track(self, msg: Track) -> None:
         try:
-            self.reference = track_msg_to_reference(msg)
+            ref = self.reference = track_msg_to_reference(msg)
         except ValueError as err:
             self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
+            return
+        self.health.fact("track", f"{ref.name} ({ref.length_m:.1f} m)")
+        self.health.publish()  # now, not at the next period: a simulator that brings the graph up waits for it
 
     def on_opponents(self, msg: VehicleStateArray) -> None:
         self.health.received("opponents")

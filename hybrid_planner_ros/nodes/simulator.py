@@ -17,6 +17,7 @@ core run of the same scenario (see docs/simulator.md for the one caveat).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from ackermann_msgs.msg import AckermannDriveStamped
+from diagnostic_msgs.msg import DiagnosticArray
 from hybrid_planner_msgs.msg import Trajectory, VehicleState, VehicleStateArray
 from lifecycle_msgs.msg import Transition as LifecycleTransition
 from lifecycle_msgs.srv import ChangeState
@@ -38,7 +40,7 @@ from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.nodes.endpoints import QuietNode
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
-from hybrid_planner_ros.nodes.health import Health
+from hybrid_planner_ros.nodes.health import DIAGNOSTICS_TOPIC, Health
 from hybrid_planner_ros.nodes.conversions import (
     base_link_transform,
     odometry_msg,
@@ -249,8 +251,15 @@ class SimulatorNode(QuietNode):
         """Until the ego planner subscribes to the ego state and publishes trajectories, every topic of
         ``wait_for_topics`` has a publisher and every subscription to our topics has matched, then ``settle_s``."""
         deadline = time.monotonic() + self.startup_timeout_s
-        for name in self.manage_nodes:
-            self.bring_up(name, deadline)
+        with self.tracks_reported() as waiting:  # listening from before the bring-up: a node reports its track once it has built it
+            for name in self.manage_nodes:
+                self.bring_up(name, deadline)
+            while waiting:
+                if time.monotonic() > deadline:
+                    raise NodeStartupError(
+                        f"{', '.join(sorted(waiting))} did not report a track after {self.startup_timeout_s:.0f} s; is track_server running?"
+                    )
+                self.spin(0.05)
         topic_state, topic_traj = f"{self.ego_id}/state", f"{self.ego_id}/trajectory"
         while not (self.count_subscribers(topic_state) > 0 and self.count_publishers(topic_traj) > 0):
             if time.monotonic() > deadline:
@@ -323,6 +332,26 @@ class SimulatorNode(QuietNode):
             self.lifecycle_transitions[name] = done
         finally:
             self.destroy_client(client)
+
+    @contextlib.contextmanager
+    def tracks_reported(self):
+        """The managed nodes that have not yet reported on /diagnostics that they built their track (a set that
+        empties as they do). A node turns the latched track into its reference (the planner its tables too) in
+        its own callback, seconds on a loaded start; a first state that comes before that is not predicted or
+        planned, and the race differs from the same race run again."""
+        namespace = self.get_namespace().rstrip("/")
+        waiting = {f"{namespace}/{name}" for name in self.manage_nodes}
+
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            for status in msg.status:
+                if any(kv.key == "track" for kv in status.values):
+                    waiting.discard(status.name)
+
+        subscription = self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diagnostics, 50)
+        try:
+            yield waiting
+        finally:
+            self.destroy_subscription(subscription)
 
     def unsubscribed_topics(self) -> list[str]:
         """wait_for_subscriber_topics that the node wait_for_subscriber does not subscribe to yet."""
