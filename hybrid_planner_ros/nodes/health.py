@@ -62,6 +62,12 @@ class Health:
     def fact(self, key: str, value: object) -> None:
         self.facts[key] = str(value)
 
+    def track_built(self, name: str, length_m: float) -> None:
+        """The ``track`` fact, published now rather than at the next period: a simulator that brings the graph
+        up waits for it (SimulatorNode.tracks_reported)."""
+        self.fact("track", f"{name} ({length_m:.1f} m)")
+        self.publish()
+
     def noted(self, text: str) -> str:
         """Keep ``text`` as the last error and give it back, for the caller's own log line
         (``get_logger().error(health.noted(...))``: rclpy throttles per calling line, so the call stays there)."""

@@ -145,9 +145,8 @@ class IRPInference(ManagedNode):
         except ValueError as err:
             self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
             return
-        self.health.fact("track", f"{ref.name} ({ref.length_m:.1f} m)")
+        self.health.track_built(ref.name, ref.length_m)
         self.engine = None
-        self.health.publish()  # now, not at the next period: a simulator that brings the graph up waits for it
 
     def on_opponents(self, msg: VehicleStateArray) -> None:
         self.health.received("opponents")

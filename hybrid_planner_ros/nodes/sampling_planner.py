@@ -163,10 +163,9 @@ class SamplingPlannerNode(ManagedNode):
         except ValueError as err:
             self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
             return
-        self.health.fact("track", f"{ref.name} ({ref.length_m:.1f} m)")
         self.planner, self.irp = None, None
         self.current_planner()  # its tables take seconds on a long track: build them now, not in the first cycle
-        self.health.publish()  # now, not at the next period: a simulator that brings the graph up waits for it
+        self.health.track_built(ref.name, ref.length_m)  # after the tables: it says the planner is ready
         w = self.settings["planner"].w_strat
         schedule = " with the schedule" if self.settings["schedule"].enabled else ""
         self.get_logger().info(f"planning on track '{ref.name}' ({ref.length_m:.1f} m), {self.settings.node.mode} planner, w_strat = {w:g}{schedule}")
