@@ -464,8 +464,8 @@ def test_the_rejoin_hypothesis_can_be_kept_to_cars_far_below_the_race_lines_spee
 
 def test_with_the_prediction_fallback_a_pool_blocked_by_a_hypothesis_keeps_clear_of_the_prediction(ref, vehicle):
     """collision_prediction_fallback: a car 4 m off the line alongside, rejoining with tau = 0.2 s, leaves no
-    candidate clear of both hypotheses. Without the fallback the check then drops out (every feasible
-    candidate is allowed); with it the allowed ones are those clear of the prediction, and the choice is one."""
+    candidate clear of both hypotheses. Without the fallback the check then finds none clear (and the plan takes
+    any feasible candidate); with it the allowed ones are those clear of the prediction, and the choice is one."""
     from hybrid_planner_ros.planning.feasibility import check_feasibility
     from hybrid_planner_ros.planning.planner import predicted_contact
 
@@ -480,7 +480,7 @@ def test_with_the_prediction_fallback_a_pool_blocked_by_a_hypothesis_keeps_clear
     both = predicted_contact(cands, predictions, ref.length_m, vehicle, rejoining, ref)
     alone = predicted_contact(cands, predictions, ref.length_m, vehicle, rejoining, ref, alternatives=False)
     assert feasible.any() and both.all() and alone.any() and not alone[feasible].all()  # the hypothesis blocks every candidate
-    np.testing.assert_array_equal(planner._clear_of_contact(cands, predictions, feasible), feasible)
+    assert not planner._clear_of_contact(cands, predictions, feasible).any()
     np.testing.assert_array_equal(careful._clear_of_contact(cands, predictions, feasible), feasible & ~alone)
     kept = careful.plan(state, predictions)
     assert feasible[kept.index] and not alone[kept.index] and not kept.fallback
@@ -490,3 +490,79 @@ def test_with_the_prediction_fallback_a_pool_blocked_by_a_hypothesis_keeps_clear
         SamplingPlanner.create(ref, vehicle, plain).plan(state, predictions).index
         == SamplingPlanner.create(ref, vehicle, dataclasses.replace(plain, collision_prediction_fallback=False)).plan(state, predictions).index
     )
+
+
+def _slow_car_ahead(v_ego: float, v_opp: float, gap_m: float) -> tuple[FrenetState, Predictions]:
+    """The ego on the race line at v_ego, a car gap_m ahead on the line at v_opp (both on the straight):
+    too close to brake for and too close for a lateral move that takes the whole horizon."""
+    t = np.arange(1, 31) * 0.1
+    return FrenetState(STRAIGHT_S_M, v_ego, 0.0, 0.0, 0.0, 0.0), Predictions(t, (STRAIGHT_S_M + gap_m + v_opp * t)[None, :], np.zeros((1, t.size)))
+
+
+def test_the_evasive_pool_reaches_its_offsets_at_t_e_and_holds_them(ref, vehicle):
+    from hybrid_planner_ros.planning.candidates import generate_candidates
+
+    config = dataclasses.replace(load_planner_config(), evasive_lateral_s=1.2, evaluation="numpy")
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    state = FrenetState(STRAIGHT_S_M, 50.0, 0.0, 0.5, 1.0, -2.0)
+    main = generate_candidates(planner.tables, vehicle, config, state)
+    pool = generate_candidates(planner.tables, vehicle, config, state, evasive=True)
+    assert pool.grid_shape == (1, config.n_end_offsets, config.n_end_speeds)
+    np.testing.assert_array_equal(pool.s_m, main.s_m)  # the same longitudinal profiles and end offsets
+    np.testing.assert_array_equal(pool.end_offsets_m, main.end_offsets_m)
+    after = pool.t_s > 1.2 + 1e-9
+    d = pool.d_m[0]
+    np.testing.assert_allclose(d[..., after], np.broadcast_to(pool.end_offsets_m[..., None], d[..., after].shape), atol=1e-9)
+    np.testing.assert_allclose(pool.d_dot_mps[0][..., after], 0.0, atol=1e-9)
+    np.testing.assert_allclose(pool.d_ddot_mps2[0][..., after], 0.0, atol=1e-9)
+    # before T_e it is the quintic of the start state: d(dt) close to d0 + d_dot0 dt + d_ddot0 dt^2 / 2
+    np.testing.assert_allclose(d[..., 0], 0.5 + 0.1 - 0.01, atol=0.05)
+    assert np.abs(d[..., 5] - pool.end_offsets_m).max() > 1.0  # still moving at 0.6 s
+    off = dataclasses.replace(config, evasive_lateral_s=0.0)
+    with pytest.raises(ValueError, match="evasive_lateral_s"):
+        generate_candidates(SamplingPlanner.create(ref, vehicle, off).tables, vehicle, off, state, evasive=True)
+
+
+@pytest.mark.parametrize("evaluation", ["fused", "numpy"])
+@pytest.mark.parametrize("case", [(50.0, 20.0, 25.0), (60.0, 30.0, 35.0)])
+def test_with_no_candidate_clear_the_evasive_pool_swerves_around_a_slow_car(ref, vehicle, evaluation, case):
+    from hybrid_planner_ros.planning.planner import predicted_contact
+
+    state, predictions = _slow_car_ahead(*case)
+    config = dataclasses.replace(load_planner_config(), evaluation=evaluation, evasive_lateral_s=0.0)
+    evasive_config = dataclasses.replace(config, evasive_lateral_s=1.2)
+    planner, evasive_planner = SamplingPlanner.create(ref, vehicle, config), SamplingPlanner.create(ref, vehicle, evasive_config)
+    cands = planner.candidates(state)
+    contact = predicted_contact(cands, predictions, ref.length_m, vehicle, config, ref)
+    assert (contact | ~check_feasibility(cands, vehicle, config).feasible).all()  # no feasible candidate of the main pool keeps clear
+    plain, swerved = planner.plan(state, predictions), evasive_planner.plan(state, predictions)
+    assert not plain.evasive and swerved.evasive and not swerved.fallback
+    assert swerved.index >= cands.n_candidates
+    # the swerve keeps the check's distance (a car width plus the margin) from the slow car wherever it is
+    # alongside within the check's horizon; the main pool's choice does not
+    across_m = CAR_WIDTH_M + config.collision_margin_m
+    alongside = (np.abs(swerved.s_m - predictions.s_m[0]) < CAR_LENGTH_M) & (swerved.t_s <= config.collision_horizon_s)
+    assert alongside.any() and np.abs(swerved.d_m[alongside]).min() > across_m
+    assert np.abs(plain.d_m[np.abs(plain.s_m - predictions.s_m[0]) < CAR_LENGTH_M]).min() < across_m
+    # the trajectory starts from the state and drives within the limits the checks hold
+    assert abs(swerved.d_m[0]) < 0.5 and np.all(np.abs(swerved.ay_mps2) < 25.0)
+
+
+def test_the_evasive_pool_changes_nothing_while_a_candidate_keeps_clear(ref, vehicle):
+    """Off the blocked case the plan is the same bits with and without the evasive pool: a far car, none, and one
+    the main pool already passes."""
+    config = load_planner_config()
+    plain = SamplingPlanner.create(ref, vehicle, dataclasses.replace(config, evasive_lateral_s=0.0))
+    evasive = SamplingPlanner.create(ref, vehicle, dataclasses.replace(config, evasive_lateral_s=1.2))
+    far_state, far = _slow_car_ahead(50.0, 45.0, 200.0)
+    near_state, near = _slow_car_ahead(40.0, 38.0, 30.0)
+    for state, predictions in ((far_state, far), (far_state, None), (near_state, near)):
+        a, b = plain.plan(state, predictions), evasive.plan(state, predictions)
+        assert a.index == b.index and not b.evasive
+        np.testing.assert_array_equal(a.d_m, b.d_m)
+        np.testing.assert_array_equal(a.s_m, b.s_m)
+
+
+def test_an_evasive_time_not_below_the_horizon_is_refused():
+    with pytest.raises(ConfigError, match="evasive_lateral_s"):
+        dataclasses.replace(load_planner_config(), evasive_lateral_s=3.0)

@@ -275,7 +275,12 @@ def metrics_from_entry(entry: dict) -> EpisodeMetrics:
 
 # Planner settings added after the studies' caches were made, each with the value that runs as the code before
 # it did: at that value a setting is left out of the key, so that those caches stay valid.
-KEY_NEUTRAL_PLANNER_SETTINGS = {"collision_prediction_fallback": False, "collision_rejoin_speed_ratio": 0.0, "collision_brake_decel_mps2": 0.0}
+KEY_NEUTRAL_PLANNER_SETTINGS = {
+    "collision_prediction_fallback": False,
+    "collision_rejoin_speed_ratio": 0.0,
+    "collision_brake_decel_mps2": 0.0,
+    "evasive_lateral_s": 0.0,
+}
 
 
 def keyed_planner_settings(config) -> dict:

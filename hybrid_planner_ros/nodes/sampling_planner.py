@@ -290,6 +290,8 @@ class SamplingPlannerNode(ManagedNode):
         if result.fallback:
             self.health.count("fallbacks")
             self.get_logger().warn("no feasible candidate: took the least-violating one", throttle_duration_sec=THROTTLE_S)
+        if result.evasive:
+            self.health.count("evasive")  # a count on /diagnostics, not a warning: the check did its job
         self.publish(result, pose["t_s"], started)
 
     def note_unusual_motion(self, pose: dict, state: FrenetState) -> None:

@@ -50,7 +50,8 @@ class PlannerTables:
     t_s (n_t,) sample times dt..T [s]; basis4 (3, 5, n_t) and basis5 (3, 6, n_t) power bases (value and two
     derivatives); blend (3, n_t) phi, phi', phi''; table (n + 1, 8) per-sample reference columns COLUMNS
     (the first row repeated at the end) and its forward differences table_step; half_width_m the bound
-    shrink h = width / 2 + margin.
+    shrink h = width / 2 + margin. basis5_evasive (3, 6, n_t): the quintic's power basis at min(t, T_e),
+    T_e = config.evasive_lateral_s, for the evasive pool (``generate_candidates``); None when that is off.
     """
 
     t_s: FloatArray
@@ -63,6 +64,7 @@ class PlannerTables:
     ds_m: float
     n_samples: int
     half_width_m: float
+    basis5_evasive: FloatArray | None = None
 
     @classmethod
     def build(cls, ref: Reference, vehicle: VehicleParams, config: PlannerConfig) -> "PlannerTables":
@@ -107,6 +109,8 @@ class PlannerTables:
             ds_m=float(ds),
             n_samples=ref.n,
             half_width_m=0.5 * vehicle.width_m + config.bound_margin_m,
+            # Past T_e the basis stays at T_e: the quintic holds d(T_e) with d' = d'' = 0, its end conditions.
+            basis5_evasive=power_basis(np.minimum(t, config.evasive_lateral_s), 5) if config.evasive_lateral_s > 0.0 else None,
         )
 
     def lookup(self, s_m: FloatArray) -> FloatArray:
@@ -347,9 +351,18 @@ def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float
 
 
 def generate_candidates(
-    tables: PlannerTables, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState, p_vel: float = 1.0, kinematics: bool = True
+    tables: PlannerTables,
+    vehicle: VehicleParams,
+    config: PlannerConfig,
+    state: FrenetState,
+    p_vel: float = 1.0,
+    kinematics: bool = True,
+    evasive: bool = False,
 ) -> Candidates:
     """All candidates from ``state``: quartic s(t) x quintic d(t) (x 2 sets), with their path kinematics.
+
+    ``evasive``: the evasive pool instead, one race-line-relative set whose quintics reach their end offsets
+    at T_e = config.evasive_lateral_s and hold them to T (the same end speeds and end offsets).
 
     Inputs: precomputed tables, vehicle (v_max), config (sampling), the ego Frenet state and p_vel (scales
     the race line's speed used as one end speed). Output: Candidates with n_candidates = n_sets x
@@ -366,13 +379,18 @@ def generate_candidates(
     kappa_ref = ref_at[..., _COL["kappa"]]
     w_left, w_right = ref_at[..., _COL["w_left"]], ref_at[..., _COL["w_right"]]
     offsets = end_offsets(w_left[:, -1], w_right[:, -1], tables.half_width_m, config.n_end_offsets)
-    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, T)
+    basis5, n_sets = tables.basis5, config.n_sets
+    if evasive:
+        if tables.basis5_evasive is None:
+            raise ValueError("the evasive pool needs config.evasive_lateral_s > 0")
+        basis5, n_sets = tables.basis5_evasive, 1
+    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, config.evasive_lateral_s if evasive else T)
     # Set 1's shift from the track centre: c(s(t)) - c(s_end) and its first two time derivatives.
     centre, dcentre, ddcentre = ref_at[..., _COL["centre"]], ref_at[..., _COL["dcentre"]], ref_at[..., _COL["ddcentre"]]
     shift = centre - centre[:, -1:]
     shift_dot = dcentre * s_dot
     shift_ddot = ddcentre * s_dot * s_dot + dcentre * s_ddot
-    lateral = LateralSource(lat_c, tables.basis5, tables.blend, shift, shift_dot, shift_ddot, config.n_sets)
+    lateral = LateralSource(lat_c, basis5, tables.blend, shift, shift_dot, shift_ddot, n_sets)
     dkappa = ref_at[..., _COL["dkappa"]]
     kin, profiles = None, None
     if kinematics:  # every candidate's arrays (the numpy path, inspection); the fused path reads ``lateral``

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
 
+from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.settings import build, check_fields, load_section, setting, values_of
 
 PLANNER_NODE = "sampling_planner"
@@ -99,6 +100,13 @@ class PlannerConfig:
         0.0,
         10.0,
     )
+    evasive_lateral_s: float = setting(
+        "with collision_horizon_s: when no feasible candidate keeps clear, also try a pool whose lateral moves end after this time "
+        "(then hold their offset) instead of at the horizon, and take the cheapest of it that keeps clear; 0 = off",
+        "s",
+        0.0,
+        10.0,
+    )
     # -- cost -----------------------------------------------------------------------------------------
     w_velocity: float = setting("w_v on int ((v - p_vel v_ref) / v_ref)^2 dt", "1/s", 0.0, 1e9)
     w_curvature: float = setting("w_k on int (kappa - kappa_ref)^2 dt", "m^2/s", 0.0, 1e9)
@@ -112,6 +120,8 @@ class PlannerConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, "planner")
+        if self.evasive_lateral_s >= self.horizon_s:
+            raise ConfigError(f"planner config: evasive_lateral_s ({self.evasive_lateral_s} s) must be below horizon_s ({self.horizon_s} s)")
 
     @property
     def dt_s(self) -> float:

@@ -5,6 +5,10 @@ With ``collision_horizon_s`` > 0 the choice is among the feasible candidates tha
 predicted opponent over that first part of the horizon (``predicted_contact``), when there are any. With the
 extra hypotheses (a car holding its place on the track, a car turning back to the line) and
 ``collision_prediction_fallback``, a pool with none clear of all of them keeps those clear of the prediction.
+With ``evasive_lateral_s`` > 0, a pool with none clear is followed by the evasive pool (the same end speeds
+and offsets, its lateral moves ending at that time instead of the horizon): the cheapest of it that keeps
+clear is taken, else the main pool's choice as before. A move that takes the whole horizon is too slow to
+get round a car met within a second or two; a car that keeps clear never plans from that pool.
 If no candidate is feasible, tau* is flagged ``fallback``: among the candidates that pass the curvature and
 acceleration checks, the cheapest whose bounds violation is within ``fallback_bounds_relief_m`` of the
 least of them; if none passes those two checks (or the relief is 0), the candidate with the least total
@@ -20,7 +24,7 @@ the same calls with a small cache of planners keyed by (reference, vehicle, conf
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -90,17 +94,19 @@ class SamplingPlanner:
         """
         w_strat = self.config.w_strat if w_strat is None else float(w_strat)
         _check_inputs(state, predictions, irp, float(p_vel), w_strat)
-        fused = self.config.evaluation == "fused"
-        cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel, kinematics=not fused)
-        if fused:
-            feas, costs = fused_evaluation(cands, self.vehicle, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
-        else:
-            feas = check_feasibility(cands, self.vehicle, self.config)
-            costs = candidate_costs(cands, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
+        cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel, kinematics=self.config.evaluation != "fused")
+        feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat)
+        checks_contact = self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents
         if feas.counts.feasible:
             allowed = feas.feasible
-            if self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents:
-                allowed = self._clear_of_contact(cands, predictions, allowed)
+            if checks_contact:
+                assert predictions is not None
+                clear = self._clear_of_contact(cands, predictions, allowed)
+                if not clear.any() and self.config.evasive_lateral_s > 0.0:
+                    evasive = self._evasive_choice(state, predictions, irp, p_vel, w_strat, offset=cands.n_candidates)
+                    if evasive is not None:
+                        return evasive
+                allowed = clear if clear.any() else allowed
             index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
         else:
@@ -108,16 +114,38 @@ class SamplingPlanner:
             fallback = True
         return self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, fallback, False)
 
+    def _evaluate(self, cands: Candidates, predictions: Predictions | None, irp: IRP | None, p_vel: float, w_strat: float):
+        if self.config.evaluation == "fused":
+            return fused_evaluation(cands, self.vehicle, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
+        return check_feasibility(cands, self.vehicle, self.config), candidate_costs(
+            cands, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat
+        )
+
+    def _evasive_choice(
+        self, state: FrenetState, predictions: Predictions, irp: IRP | None, p_vel: float, w_strat: float, offset: int
+    ) -> PlanResult | None:
+        """The cheapest feasible candidate of the evasive pool (``generate_candidates(evasive=True)``) that the
+        contact check allows, when no candidate of the main pool keeps clear; None when none of it does either.
+        Its index is counted on from the main pool's ``offset`` candidates."""
+        cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel, kinematics=self.config.evaluation != "fused", evasive=True)
+        feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat)
+        clear = self._clear_of_contact(cands, predictions, feas.feasible)
+        if not clear.any():
+            return None
+        index = int(np.argmin(np.where(clear, costs.total, np.inf)))
+        result = self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, False, False)
+        return replace(result, index=offset + index, evasive=True)
+
     def _clear_of_contact(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> np.ndarray:
         """The feasible candidates that the contact check allows (module doc): those clear of every hypothesis;
-        with ``collision_prediction_fallback``, if there are none, those clear of the prediction alone; else, or
-        if there are none of those either, every feasible candidate."""
+        with ``collision_prediction_fallback``, if there are none, those clear of the prediction alone. None of
+        them (all False) means the check found none clear: the caller then takes every feasible candidate."""
         config, length = self.config, self.tables.length_m
         clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference)
         has_alternatives = config.collision_hold_offset_m > 0.0 or config.collision_rejoin_time_s > 0.0 or config.collision_brake_decel_mps2 > 0.0
         if not clear.any() and config.collision_prediction_fallback and has_alternatives:
             clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference, alternatives=False)
-        return clear if clear.any() else feasible
+        return clear
 
     def _fallback_index(self, feas, total_cost) -> int:
         """The fallback choice of the module doc."""

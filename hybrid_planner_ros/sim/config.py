@@ -30,6 +30,7 @@ DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
     ("collision_hold_offset_m", 0.0),
     ("collision_rejoin_time_s", 0.0),
     ("collision_brake_decel_mps2", 0.0),
+    ("evasive_lateral_s", 0.0),
 )
 
 
