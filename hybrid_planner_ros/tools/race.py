@@ -238,7 +238,8 @@ def _interrupt(signum, frame) -> None:
 
 
 def guidance_text(args: argparse.Namespace) -> str:
-    """'w_strat = 10 with the schedule, contact check over 1.5 s', 'w_strat = 0' (baseline), ... from the options and config/."""
+    """'w_strat = 10 with the schedule, contact check over 1.5 s with the evasive pool at 1.2 s', 'w_strat = 0' (baseline), ...
+    from the options and config/."""
     if args.planner == "baseline":
         return "w_strat = 0"
     from hybrid_planner_ros.planning.config import load_planner_config
@@ -250,6 +251,8 @@ def guidance_text(args: argparse.Namespace) -> str:
     irp = ", race-line IRP" if args.raceline_irp else ""
     # the ego's contact check is part of the shipped hybrid; the title says so, the baseline has none
     check = f", contact check over {planner.collision_horizon_s:g} s" if planner.collision_horizon_s > 0.0 else ""
+    if check and planner.evasive_lateral_s > 0.0:
+        check += f" with the evasive pool at {planner.evasive_lateral_s:g} s"
     return f"w_strat = {w:g}{' with the schedule' if scheduled else ''}{irp}{check}"
 
 
