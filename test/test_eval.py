@@ -231,7 +231,11 @@ def test_the_baseline_row_drives_the_opponents_planner_and_the_key_holds_what_ea
     assert base_key != own_key
     # a setting added after the studies' caches is left out of the key at its neutral value, and only then
     assert not own.collision_prediction_fallback and "collision_prediction_fallback" not in own_settings["ego_planner_config"]
-    assert set(asdict(own)) - set(own_settings["ego_planner_config"]) == set(KEY_NEUTRAL_PLANNER_SETTINGS)
+    neutral_in_own = {k for k, v in KEY_NEUTRAL_PLANNER_SETTINGS.items() if getattr(own, k) == v}
+    assert set(asdict(own)) - set(own_settings["ego_planner_config"]) == neutral_in_own
+    # the shipped ego's evasive pool is in its key; the opponents', at 0, is not (their cached rows keep their keys)
+    assert own_settings["ego_planner_config"]["evasive_lateral_s"] == own.evasive_lateral_s > 0.0
+    assert opponents.evasive_lateral_s == 0.0 and "evasive_lateral_s" not in base_settings["planner_config"]
     fallback_file = tmp_path / "fallback.yaml"
     fallback_file.write_text("sampling_planner:\n  ros__parameters:\n    planner:\n      collision_prediction_fallback: true\n")
     fallback_key, fallback_settings = cache_key(

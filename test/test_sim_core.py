@@ -330,7 +330,13 @@ def test_the_simulators_own_cars_drive_the_published_planner_without_the_egos_co
     assert shipped == SimConfig()  # config/sim.yaml writes the dataclass defaults
     opponents = opponent_planner_config(ego, shipped)
     assert opponents.collision_horizon_s == opponents.collision_hold_offset_m == opponents.collision_rejoin_time_s == 0.0
-    assert replace(opponents, collision_horizon_s=ego.collision_horizon_s, collision_hold_offset_m=ego.collision_hold_offset_m) == ego
+    assert opponents.evasive_lateral_s == 0.0 < ego.evasive_lateral_s
+    ego_only = {
+        "collision_horizon_s": ego.collision_horizon_s,
+        "collision_hold_offset_m": ego.collision_hold_offset_m,
+        "evasive_lateral_s": ego.evasive_lateral_s,
+    }
+    assert replace(opponents, **ego_only) == ego
     # a key of the file is laid over the defaults; the order of the pairs does not matter
     body = {"opponent_planner_w_proximity": 100.0}
     own = SimConfig.from_mapping(body)
