@@ -500,13 +500,13 @@ def _slow_car_ahead(v_ego: float, v_opp: float, gap_m: float) -> tuple[FrenetSta
 
 
 def test_the_evasive_pool_reaches_its_offsets_at_t_e_and_holds_them(ref, vehicle):
-    from hybrid_planner_ros.planning.candidates import generate_candidates
+    from hybrid_planner_ros.planning.candidates import evasive_candidates, generate_candidates
 
     config = dataclasses.replace(load_planner_config(), evasive_lateral_s=1.2, evaluation="numpy")
     planner = SamplingPlanner.create(ref, vehicle, config)
     state = FrenetState(STRAIGHT_S_M, 50.0, 0.0, 0.5, 1.0, -2.0)
     main = generate_candidates(planner.tables, vehicle, config, state)
-    pool = generate_candidates(planner.tables, vehicle, config, state, evasive=True)
+    pool = evasive_candidates(planner.tables, config, state, main)
     assert pool.grid_shape == (1, config.n_end_offsets, config.n_end_speeds)
     np.testing.assert_array_equal(pool.s_m, main.s_m)  # the same longitudinal profiles and end offsets
     np.testing.assert_array_equal(pool.end_offsets_m, main.end_offsets_m)
@@ -520,7 +520,7 @@ def test_the_evasive_pool_reaches_its_offsets_at_t_e_and_holds_them(ref, vehicle
     assert np.abs(d[..., 5] - pool.end_offsets_m).max() > 1.0  # still moving at 0.6 s
     off = dataclasses.replace(config, evasive_lateral_s=0.0)
     with pytest.raises(ValueError, match="evasive_lateral_s"):
-        generate_candidates(SamplingPlanner.create(ref, vehicle, off).tables, vehicle, off, state, evasive=True)
+        evasive_candidates(SamplingPlanner.create(ref, vehicle, off).tables, off, state, main)
 
 
 @pytest.mark.parametrize("evaluation", ["fused", "numpy"])

@@ -28,8 +28,17 @@ from hybrid_planner_ros.game.guidance import GuidanceConfig, GuidanceEngine
 from hybrid_planner_ros.game.inference import AscentConfig
 from hybrid_planner_ros.game.irp import AgentState, IRPConfig
 from hybrid_planner_ros.game.potential import PotentialWeights, load_potential
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node, subscribe_odometry
-from hybrid_planner_ros.nodes.common import WAIT_SLACK_S, restart_wait  # lockstep waits
+from hybrid_planner_ros.nodes.common import (
+    LATCHED_QOS,
+    LATEST_QOS,
+    WAIT_CHECK_S,
+    WAIT_SLACK_S,
+    NodeSettings,
+    NodeStartupError,
+    restart_wait,
+    run_node,
+    subscribe_odometry,
+)
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import (

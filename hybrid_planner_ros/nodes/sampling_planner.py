@@ -25,8 +25,17 @@ from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
 
 from hybrid_planner_ros.nodes.cdr import PathPoints
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, WAIT_CHECK_S, NodeSettings, NodeStartupError, run_node, subscribe_odometry
-from hybrid_planner_ros.nodes.common import WAIT_SLACK_S, restart_wait  # lockstep waits
+from hybrid_planner_ros.nodes.common import (
+    LATCHED_QOS,
+    LATEST_QOS,
+    WAIT_CHECK_S,
+    WAIT_SLACK_S,
+    NodeSettings,
+    NodeStartupError,
+    restart_wait,
+    run_node,
+    subscribe_odometry,
+)
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import (

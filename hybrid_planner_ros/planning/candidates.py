@@ -22,7 +22,7 @@ Sampling (from the current Frenet state x0 = (s, s_dot, s_ddot, d, d_dot, d_ddot
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numba import njit
@@ -351,18 +351,9 @@ def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float
 
 
 def generate_candidates(
-    tables: PlannerTables,
-    vehicle: VehicleParams,
-    config: PlannerConfig,
-    state: FrenetState,
-    p_vel: float = 1.0,
-    kinematics: bool = True,
-    evasive: bool = False,
+    tables: PlannerTables, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState, p_vel: float = 1.0, kinematics: bool = True
 ) -> Candidates:
     """All candidates from ``state``: quartic s(t) x quintic d(t) (x 2 sets), with their path kinematics.
-
-    ``evasive``: the evasive pool instead, one race-line-relative set whose quintics reach their end offsets
-    at T_e = config.evasive_lateral_s and hold them to T (the same end speeds and end offsets).
 
     Inputs: precomputed tables, vehicle (v_max), config (sampling), the ego Frenet state and p_vel (scales
     the race line's speed used as one end speed). Output: Candidates with n_candidates = n_sets x
@@ -379,18 +370,13 @@ def generate_candidates(
     kappa_ref = ref_at[..., _COL["kappa"]]
     w_left, w_right = ref_at[..., _COL["w_left"]], ref_at[..., _COL["w_right"]]
     offsets = end_offsets(w_left[:, -1], w_right[:, -1], tables.half_width_m, config.n_end_offsets)
-    basis5, n_sets = tables.basis5, config.n_sets
-    if evasive:
-        if tables.basis5_evasive is None:
-            raise ValueError("the evasive pool needs config.evasive_lateral_s > 0")
-        basis5, n_sets = tables.basis5_evasive, 1
-    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, config.evasive_lateral_s if evasive else T)
+    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, T)
     # Set 1's shift from the track centre: c(s(t)) - c(s_end) and its first two time derivatives.
     centre, dcentre, ddcentre = ref_at[..., _COL["centre"]], ref_at[..., _COL["dcentre"]], ref_at[..., _COL["ddcentre"]]
     shift = centre - centre[:, -1:]
     shift_dot = dcentre * s_dot
     shift_ddot = ddcentre * s_dot * s_dot + dcentre * s_ddot
-    lateral = LateralSource(lat_c, basis5, tables.blend, shift, shift_dot, shift_ddot, n_sets)
+    lateral = LateralSource(lat_c, tables.basis5, tables.blend, shift, shift_dot, shift_ddot, config.n_sets)
     dkappa = ref_at[..., _COL["dkappa"]]
     kin, profiles = None, None
     if kinematics:  # every candidate's arrays (the numpy path, inspection); the fused path reads ``lateral``
@@ -415,6 +401,22 @@ def generate_candidates(
         min_s_dot_mps=config.min_s_dot_mps,
         profiles=profiles,
     )
+
+
+def evasive_candidates(tables: PlannerTables, config: PlannerConfig, state: FrenetState, main: Candidates) -> Candidates:
+    """The evasive pool of ``main`` (a pool ``generate_candidates`` made from ``state``): its longitudinal profiles
+    and end offsets, in one race-line-relative set whose quintics reach those offsets at T_e =
+    config.evasive_lateral_s and hold them to T. Kinematics are computed when ``main`` has them."""
+    if tables.basis5_evasive is None or main.lateral is None:
+        raise ValueError("the evasive pool needs config.evasive_lateral_s > 0 and a pool from generate_candidates")
+    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, main.end_offsets_m, config.evasive_lateral_s)
+    lateral = replace(main.lateral, coefficients=lat_c, basis5=tables.basis5_evasive, n_sets=1)
+    kin, profiles = None, None
+    if main.kin is not None:
+        assert main.dkappa_ref_1pm2 is not None
+        profiles = lateral.profiles()
+        kin = frenet_kinematics(main.s_dot_mps, main.s_ddot_mps2, *profiles, main.kappa_ref_1pm, main.dkappa_ref_1pm2, config.min_s_dot_mps)
+    return replace(main, lateral=lateral, kin=kin, profiles=profiles)
 
 
 def braking_candidate(tables: PlannerTables, config: PlannerConfig, state: FrenetState) -> Candidates:

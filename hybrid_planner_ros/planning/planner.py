@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from hybrid_planner_ros.planning import candidates as candidate_kernels
-from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, generate_candidates
+from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, evasive_candidates, generate_candidates
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.planning.cost import candidate_costs, opponents_at
@@ -96,17 +96,17 @@ class SamplingPlanner:
         _check_inputs(state, predictions, irp, float(p_vel), w_strat)
         cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel, kinematics=self.config.evaluation != "fused")
         feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat)
-        checks_contact = self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents
         if feas.counts.feasible:
             allowed = feas.feasible
-            if checks_contact:
-                assert predictions is not None
+            if self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents:
                 clear = self._clear_of_contact(cands, predictions, allowed)
-                if not clear.any() and self.config.evasive_lateral_s > 0.0:
-                    evasive = self._evasive_choice(state, predictions, irp, p_vel, w_strat, offset=cands.n_candidates)
-                    if evasive is not None:
-                        return evasive
-                allowed = clear if clear.any() else allowed
+                if clear.any():
+                    allowed = clear
+                elif (
+                    self.config.evasive_lateral_s > 0.0
+                    and (evasive := self._evasive_choice(state, cands, predictions, irp, p_vel, w_strat)) is not None
+                ):
+                    return evasive
             index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
         else:
@@ -122,19 +122,19 @@ class SamplingPlanner:
         )
 
     def _evasive_choice(
-        self, state: FrenetState, predictions: Predictions, irp: IRP | None, p_vel: float, w_strat: float, offset: int
+        self, state: FrenetState, main: Candidates, predictions: Predictions, irp: IRP | None, p_vel: float, w_strat: float
     ) -> PlanResult | None:
-        """The cheapest feasible candidate of the evasive pool (``generate_candidates(evasive=True)``) that the
+        """The cheapest feasible candidate of the evasive pool (``evasive_candidates`` of the main pool) that the
         contact check allows, when no candidate of the main pool keeps clear; None when none of it does either.
-        Its index is counted on from the main pool's ``offset`` candidates."""
-        cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel, kinematics=self.config.evaluation != "fused", evasive=True)
+        Its index is counted on from the main pool's candidates."""
+        cands = evasive_candidates(self.tables, self.config, state, main)
         feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat)
         clear = self._clear_of_contact(cands, predictions, feas.feasible)
         if not clear.any():
             return None
         index = int(np.argmin(np.where(clear, costs.total, np.inf)))
         result = self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, False, False)
-        return replace(result, index=offset + index, evasive=True)
+        return replace(result, index=main.n_candidates + index, evasive=True)
 
     def _clear_of_contact(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> np.ndarray:
         """The feasible candidates that the contact check allows (module doc): those clear of every hypothesis;
