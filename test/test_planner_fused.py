@@ -66,6 +66,43 @@ def test_fused_evaluation_equals_the_numpy_reference(track, gg_shape):
             np.testing.assert_allclose(getattr(cost, name), getattr(cost_ref, name), rtol=1e-9, atol=1e-12)
 
 
+def test_the_feasible_only_evaluation_gives_the_feasible_candidates_the_same_bits_and_the_rest_inf():
+    """all_costs False (what the planner asks first): the same checks, the feasible candidates' costs bit for bit
+    those of the full evaluation, every other cost inf; on states with none feasible too."""
+    ref, vehicle, config = cached_reference("Monza"), cached_vehicle(), load_planner_config()
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    rng = np.random.default_rng(3)
+    none_feasible = 0
+    for _ in range(30):
+        state, predictions, irp, p_vel, w_strat = random_case(ref, rng)
+        lean = generate_candidates(planner.tables, vehicle, config, state, p_vel, kinematics=False)
+        feas, cost = fused_evaluation(lean, vehicle, config, ref.length_m, predictions, irp, p_vel, w_strat)
+        feas_only, cost_only = fused_evaluation(lean, vehicle, config, ref.length_m, predictions, irp, p_vel, w_strat, all_costs=False)
+        assert feas_only.counts == feas.counts
+        np.testing.assert_array_equal(feas_only.feasible, feas.feasible)
+        for name in ("curvature_violation", "bounds_violation_m", "acceleration_violation"):
+            np.testing.assert_array_equal(getattr(feas_only, name), getattr(feas, name))
+        ok = feas.feasible
+        for name in ("total", "performance", "strategy"):
+            np.testing.assert_array_equal(getattr(cost_only, name)[ok], getattr(cost, name)[ok])
+        assert np.all(np.isinf(cost_only.total[~ok])) and np.all(np.isinf(cost_only.performance[~ok]))
+        assert np.all(np.isinf(cost_only.strategy[~ok]) if irp is not None else cost_only.strategy == 0.0)  # no IRP: J_strat = 0
+        none_feasible += not ok.any()
+    assert none_feasible == 0 or none_feasible < 30
+
+
+def test_a_pool_with_none_feasible_falls_back_on_every_candidates_cost():
+    """With no candidate feasible the planner evaluates again with every cost: its fallback choice is the numpy
+    reference's (which always has every cost)."""
+    ref, vehicle, config = cached_reference("YasMarina"), cached_vehicle(), load_planner_config()
+    fused, reference = SamplingPlanner.create(ref, vehicle, config), SamplingPlanner.create(ref, vehicle, config.replace(evaluation="numpy"))
+    width = float(ref.interp(ref.w_left_m, np.array(100.0)))
+    state = FrenetState(100.0, 60.0, 0.0, width + 3.0, 4.0, 0.0)  # far outside the left edge, still moving out
+    a, b = fused.plan(state), reference.plan(state)
+    assert a.fallback and b.fallback and a.counts.feasible == 0
+    assert a.index == b.index and np.isfinite(a.cost) and a.cost == pytest.approx(b.cost, rel=1e-9)
+
+
 @pytest.mark.parametrize("track", ["YasMarina", "Monza"])
 def test_fused_and_numpy_planners_choose_the_same_trajectory(track):
     ref, vehicle = cached_reference(track), cached_vehicle()

@@ -29,7 +29,7 @@ from numba import njit
 from hybrid_planner_ros.planning.candidates import Candidates, quintic_at, track_relative_at
 from hybrid_planner_ros.planning.config import GGShape, PlannerConfig
 from hybrid_planner_ros.planning.cost import Costs
-from hybrid_planner_ros.planning.feasibility import MIN_LIMIT_MPS2, Feasibility, from_violations
+from hybrid_planner_ros.planning.feasibility import BOUNDS_TOLERANCE_M, MIN_LIMIT_MPS2, Feasibility, from_violations
 from hybrid_planner_ros.planning.kinematics import MIN_G, MIN_V_MPS
 from hybrid_planner_ros.planning.types import IRP, Predictions
 from hybrid_planner_ros.vehicle import VehicleParams
@@ -58,6 +58,8 @@ PARAMETERS = (
     "strat_scale",
     "has_irp",
     "mass",
+    "bounds_tolerance",
+    "all_costs",
 )
 
 
@@ -142,6 +144,7 @@ def evaluate_pool(
     drag_per_mass, ax_max, power, margin, min_limit, mass = prm[3], prm[4], prm[5], prm[6], prm[7], prm[21]
     brake_lim, inv_ay_lim, ellipse, v_max, speed_tol = prm[8], prm[9], prm[10] > 0.5, prm[11], prm[12]
     w_v, w_k, w_rl, p_vel, b_dd, dt, strat_scale, has_irp = prm[13], prm[14], prm[15], prm[16], prm[17], prm[18], prm[19], prm[20] > 0.5
+    bounds_tolerance, all_costs = prm[22], prm[23] > 0.5
     backwards = np.empty(n_lon)
     for j in range(n_lon):
         worst = 0.0
@@ -151,6 +154,8 @@ def evaluate_pool(
     # Per-step values go to small buffers in a loop without reductions or calls, which the compiler can
     # vectorise; the reductions (max, time sums in order) follow in a second loop.
     kappa_b = np.empty(n_t)
+    abs_kappa_b = np.empty(n_t)
+    v_b = np.empty(n_t)
     bound_b = np.empty(n_t)
     usage_b = np.empty(n_t)
     excess_b = np.empty(n_t)
@@ -199,7 +204,9 @@ def evaluate_pool(
                 ax = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
                 ay = v * v * kappa
                 # -- checks (feasibility.py) --
-                kappa_b[t] = abs(kappa)
+                kappa_b[t] = kappa
+                abs_kappa_b[t] = abs(kappa)
+                v_b[t] = v
                 bound_b[t] = max(dd0 - upper[j, t], lower[j, t] - dd0)
                 a_t = ax + drag_per_mass * v * v
                 drive = max(min(ax_max, power / (mass * v)) - margin, min_limit)
@@ -207,31 +214,40 @@ def evaluate_pool(
                 ry = ay * inv_ay_lim
                 usage_b[t] = rx * rx + ry * ry if ellipse else abs(rx) + abs(ry)
                 excess_b[t] = max((v - (v_max + speed_tol)) / v_max, 0.0)
-                # -- cost (cost.py) --
-                rel = v * inv_v_ref[j, t] - p_vel
-                dk = kappa - kr
+            max_abs_kappa = -np.inf
+            max_bounds = -np.inf
+            max_usage = -np.inf
+            max_excess = 0.0
+            for t in range(n_t):
+                max_abs_kappa = max(max_abs_kappa, abs_kappa_b[t])
+                max_bounds = max(max_bounds, bound_b[t])
+                max_usage = max(max_usage, usage_b[t])
+                max_excess = max(max_excess, excess_b[t])
+            curvature[k] = (max_abs_kappa - kappa_max) / kappa_max
+            bounds[k] = max_bounds
+            acceleration[k] = max(max_usage - 1.0, max(max_excess, backwards[j]))
+            if not all_costs and not (curvature[k] <= 0.0 and bounds[k] <= bounds_tolerance and acceleration[k] <= 0.0):
+                # A candidate that fails a check is never chosen while another passes (the planner asks again
+                # with all_costs when none passes): its cost, more than half the pass, is not computed.
+                performance[k] = np.inf
+                strategy[k] = np.inf
+                continue
+            # -- cost (cost.py) --
+            for t in range(n_t):
+                rel = v_b[t] * inv_v_ref[j, t] - p_vel
+                dk = kappa_b[t] - kappa_ref[j, t]
+                dd0 = d_b[t]
                 value_b[t] = w_v * (rel * rel) + w_k * (dk * dk) + w_rl * (dd0 * dd0)
             for o in range(n_opp):
                 for t in range(n_t):
                     gap = d_b[t] - d_opp[o, t]
                     value_b[t] = value_b[t] + along[o, j, t] * exp_nonpositive(-b_dd * (gap * gap))
-            max_abs_kappa = -np.inf
-            max_bounds = -np.inf
-            max_usage = -np.inf
-            max_excess = 0.0
             integral = 0.0
             deviation = 0.0
             for t in range(n_t):
-                max_abs_kappa = max(max_abs_kappa, kappa_b[t])
-                max_bounds = max(max_bounds, bound_b[t])
-                max_usage = max(max_usage, usage_b[t])
-                max_excess = max(max_excess, excess_b[t])
                 integral += value_b[t]
                 if has_irp:
                     deviation += abs(d_b[t] - irp_offset[j, t])
-            curvature[k] = (max_abs_kappa - kappa_max) / kappa_max
-            bounds[k] = max_bounds
-            acceleration[k] = max(max_usage - 1.0, max(max_excess, backwards[j]))
             performance[k] = integral * dt
             strategy[k] = deviation * strat_scale
     return curvature, bounds, acceleration, performance, strategy
@@ -311,7 +327,7 @@ def proximity_factors(s_m, t_s, pred_t, pred_s, pred_d, length_m, w_proximity, a
     return along, d_opp
 
 
-_P_VEL, _DT, _STRAT_SCALE, _HAS_IRP = (PARAMETERS.index(name) for name in ("p_vel", "dt", "strat_scale", "has_irp"))
+_P_VEL, _DT, _STRAT_SCALE, _HAS_IRP, _ALL_COSTS = (PARAMETERS.index(name) for name in ("p_vel", "dt", "strat_scale", "has_irp", "all_costs"))
 
 
 @lru_cache(maxsize=8)
@@ -341,6 +357,8 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
         "strat_scale": 0.0,
         "has_irp": 0.0,
         "mass": vehicle.mass_kg,
+        "bounds_tolerance": BOUNDS_TOLERANCE_M,
+        "all_costs": 1.0,
     }
     return np.array([values[name] for name in PARAMETERS])
 
@@ -416,8 +434,11 @@ def fused_evaluation(
     irp: IRP | None = None,
     p_vel: float = 1.0,
     w_strat: float = 0.0,
+    all_costs: bool = True,
 ) -> tuple[Feasibility, Costs]:
-    """check_feasibility and candidate_costs of a pool generated without kinematics, in one pass."""
+    """check_feasibility and candidate_costs of a pool generated without kinematics, in one pass. With
+    ``all_costs`` False the costs of the candidates that fail a check are inf (not computed; J_strat stays 0
+    without an IRP), for a caller that chooses among the feasible ones only."""
     n_sets, n_lat, n_lon = cands.grid_shape
     n_t = cands.t_s.size
     dt = float(cands.t_s[1] - cands.t_s[0]) if n_t > 1 else config.dt_s
@@ -443,6 +464,7 @@ def fused_evaluation(
     prm = _static_parameters(vehicle, config).copy()
     prm[_P_VEL], prm[_DT], prm[_HAS_IRP] = float(p_vel), dt, float(irp is not None)
     prm[_STRAT_SCALE] = max(cands.s_dot0_mps, config.min_s_dot_mps) * dt
+    prm[_ALL_COSTS] = float(all_costs)
     # Unpacked by name (not *list) so that the type checker sees evaluate_pool's 18 arguments.
     s_dot, s_ddot, kappa_ref, dkappa_ref, w_left, w_right, inv_v_ref, offset = (
         np.ascontiguousarray(a)

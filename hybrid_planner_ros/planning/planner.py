@@ -95,7 +95,7 @@ class SamplingPlanner:
         w_strat = self.config.w_strat if w_strat is None else float(w_strat)
         _check_inputs(state, predictions, irp, float(p_vel), w_strat)
         cands = generate_candidates(self.tables, self.vehicle, self.config, state, p_vel, kinematics=self.config.evaluation != "fused")
-        feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat)
+        feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat, all_costs=False)
         if feas.counts.feasible:
             allowed = feas.feasible
             if self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents:
@@ -110,13 +110,17 @@ class SamplingPlanner:
             index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
         else:
+            if not np.isfinite(costs.total).all():  # the fallback weighs every candidate's cost
+                feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat)
             index = self._fallback_index(feas, costs.total)
             fallback = True
         return self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, fallback, False)
 
-    def _evaluate(self, cands: Candidates, predictions: Predictions | None, irp: IRP | None, p_vel: float, w_strat: float):
+    def _evaluate(self, cands: Candidates, predictions: Predictions | None, irp: IRP | None, p_vel: float, w_strat: float, all_costs: bool = True):
+        """Checks and costs of a pool; with ``all_costs`` False the fused path leaves the costs of candidates that
+        fail a check at inf (the choice among feasible ones needs no more)."""
         if self.config.evaluation == "fused":
-            return fused_evaluation(cands, self.vehicle, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat)
+            return fused_evaluation(cands, self.vehicle, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat, all_costs)
         return check_feasibility(cands, self.vehicle, self.config), candidate_costs(
             cands, self.config, self.tables.length_m, predictions, irp, p_vel, w_strat
         )
@@ -128,7 +132,7 @@ class SamplingPlanner:
         contact check allows, when no candidate of the main pool keeps clear; None when none of it does either.
         Its index is counted on from the main pool's candidates."""
         cands = evasive_candidates(self.tables, self.config, state, main)
-        feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat)
+        feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat, all_costs=False)
         clear = self._clear_of_contact(cands, predictions, feas.feasible)
         if not clear.any():
             return None
