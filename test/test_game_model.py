@@ -78,6 +78,20 @@ def test_layout_and_features(yas):
     np.testing.assert_allclose(x[0, layout.theta_columns(2)], THETA_HIGH)
 
 
+def test_the_game_steps_features_are_the_joint_features_bit_for_bit(yas):
+    """state_features (the game step's path, no checks) against joint_features on random states, gaps over the line."""
+    from hybrid_planner_ros.game.features import state_features
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        s = rng.uniform(-50.0, yas.length_m + 50.0, 3)
+        d, v, psi = rng.uniform(-5.0, 5.0, 3), rng.uniform(0.0, 90.0, 3), rng.uniform(-0.3, 0.3, 3)
+        thetas = THETA_LOW + rng.uniform(0.0, 1.0, (3, 4)) * (THETA_HIGH - THETA_LOW)
+        lookahead = float(rng.uniform(10.0, 100.0))
+        expected = joint_features(yas, s, d, v, psi, thetas, FeatureLayout(lookahead_m=lookahead))[0]
+        assert np.array_equal(state_features(yas, s, d, v, psi, thetas, lookahead), expected)
+
+
 def test_make_rows_validates(yas):
     ok = dict(
         agents_s=[0.0, 1.0, 2.0],

@@ -255,6 +255,21 @@ def features_from_rows(rows: Mapping[str, NDArray], length_m: float) -> FloatArr
     return np.concatenate(parts + [theta], axis=1)
 
 
+_PAIR_FIRST = np.array([i for i, _ in PAIRS])
+_PAIR_SECOND = np.array([j for _, j in PAIRS])
+
+
+def state_features(
+    ref: Reference, s_m: FloatArray, d_m: FloatArray, v_mps: FloatArray, heading_err_rad: FloatArray, thetas: FloatArray, lookahead_m: float
+) -> FloatArray:
+    """The joint features (30,) of one state whose inputs are already checked (the game step's seats: (3,) each,
+    thetas (3, 4) inside the ranges): the arithmetic of ``joint_features``, the same bits, without its checks
+    and per-key arrays (a tenth of the game step)."""
+    kappa = ref.interp(ref.kappa_1pm, np.concatenate([s_m, s_m + lookahead_m]))
+    gaps = wrap_gap(s_m[_PAIR_SECOND] - s_m[_PAIR_FIRST], ref.length_m)
+    return np.concatenate([gaps, d_m, v_mps, heading_err_rad, kappa, thetas.ravel()])
+
+
 def joint_features(
     ref: Reference,
     agents_s: FloatArray,

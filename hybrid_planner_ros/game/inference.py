@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.game.compiled import compiled_ascent
-from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, joint_features
+from hybrid_planner_ros.game.features import N_AGENTS, N_THETA, state_features
 from hybrid_planner_ros.game.irp import (
     THETA_HIGH,
     THETA_LOW,
@@ -115,6 +115,15 @@ class NumpyPotential:
         self.dz_du = np.tile(THETA_RANGE, N_AGENTS) / self.std[self.theta_cols]
         self.w1_u = (self.weights[0][:, self.theta_cols] * self.dz_du[None, :]).astype(np.float32)
         self.transposed = [np.ascontiguousarray(w.T) for w in self.weights[1:3]]  # the compiled forward walks rows
+        self._columns: dict[tuple[int, ...], tuple[NDArray[np.int64], NDArray[np.float32]]] = {}
+
+    def _ascent_columns(self, agents: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.float32]]:
+        """The u columns of ``agents`` and W1u's columns for them (contiguous), made once per set of agents."""
+        key = tuple(int(a) for a in agents)
+        if key not in self._columns:
+            cols = (agents[:, None] * N_THETA + np.arange(N_THETA)[None, :]).ravel()
+            self._columns[key] = cols, np.ascontiguousarray(self.w1_u[:, cols])
+        return self._columns[key]
 
     def forward_gradient(self, z: FloatArray) -> tuple[float, FloatArray]:
         """g(z) and dg/dz (width,) for one normalised feature vector z (width,), float64 results."""
@@ -133,8 +142,7 @@ class NumpyPotential:
     def ascent(self, z0: FloatArray, u0: FloatArray, agents: NDArray[np.int64], config: AscentConfig) -> tuple[FloatArray, float, int]:
         """Projected ascent on the u of ``agents`` from u0 (3, 4); z0: the normalised features at u0.
         Returns (u (3, 4), g at u, steps)."""
-        cols = (agents[:, None] * N_THETA + np.arange(N_THETA)[None, :]).ravel()
-        w1u = np.ascontiguousarray(self.w1_u[:, cols])
+        cols, w1u = self._ascent_columns(agents)
         w1, b1 = self.weights[0], self.biases[0]
         (w2, w3), (b2, b3) = self.weights[1:3], self.biases[1:3]
         w_out, b_out = self.w_out, self.b_out
@@ -277,8 +285,11 @@ def seat_agents(ref: Reference, ego: AgentState, opponents: Sequence[AgentState]
     return seats
 
 
+_MIDDLE = Theta.middle().as_array()
+
+
 def _start_thetas(theta_prev: Theta | FloatArray | None, opponent_thetas: Sequence[Theta] | None) -> FloatArray:
-    thetas = np.tile(Theta.middle().as_array(), (N_AGENTS, 1))
+    thetas = np.tile(_MIDDLE, (N_AGENTS, 1))
     if opponent_thetas is not None:
         if len(opponent_thetas) > N_AGENTS - 1:
             raise ValueError(f"opponent_thetas: at most {N_AGENTS - 1}, got {len(opponent_thetas)}")
@@ -316,8 +327,8 @@ def solve(
     config = config if config is not None else load_ascent_config()
     seats = seat_agents(ref, ego, opponents, config.far_gap_m)
     thetas = _start_thetas(theta_prev, opponent_thetas)
-    rows = np.array([[a.s_m, a.d_m, a.v_mps, a.heading_err_rad] for a in seats])
-    x0 = joint_features(ref, rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3], thetas, model.layout)[0]
+    rows = np.array([[a.s_m, a.d_m, a.v_mps, a.heading_err_rad] for a in seats]).T
+    x0 = state_features(ref, rows[0], rows[1], rows[2], rows[3], thetas, model.layout.lookahead_m)
     z0 = model.normaliser.normalise(x0)
     u0 = (thetas - THETA_LOW) / THETA_RANGE
     agents = np.arange(N_AGENTS) if config.joint else np.array([0])
