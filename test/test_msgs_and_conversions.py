@@ -269,3 +269,33 @@ def test_an_unwrapped_exact_state_is_wrapped_onto_the_lap(yas):
 
     msg = VehicleState(id="x", v=40.0, s=yas.length_m + 12.5, d=0.5, s_dot=40.0, frenet_valid=True)
     assert frenet_from_pose(pose_from_vehicle_state(msg), yas).s_m == pytest.approx(12.5)
+
+
+@pytest.mark.parametrize("frame", ["", "m", "map", "mapp", "odom1", "world_frame_x"])
+@pytest.mark.parametrize("ids", [(), ("ego",), ("e", "opp1"), ("car_a", "b", "abcdefgh")])
+def test_the_simulators_state_and_tf_bytes_are_rclpys_messages(frame, ids):
+    """Every alignment case of the frame and the ids: the bytes the simulator publishes raw deserialise in rclpy
+    to the messages that vehicle_state_msg and base_link_transform build, at rclpy's length."""
+    from tf2_msgs.msg import TFMessage
+
+    from hybrid_planner_ros.nodes.cdr import CarState, transforms_cdr, vehicle_state_array_cdr, vehicle_state_cdr
+    from hybrid_planner_ros.nodes.conversions import base_link_transform, vehicle_state_msg
+    from hybrid_planner_ros.planning.types import FrenetState
+    from std_msgs.msg import Header
+
+    rng = np.random.default_rng(len(frame) + 5 * len(ids))
+    stamp = Time(sec=12, nanosec=345_000_000)
+    values = rng.normal(size=(len(ids), 11)) * 50.0
+    values[:, 7] = np.abs(values[:, 7])  # s_dot >= 0, as FrenetState holds it
+    cars = [CarState(agent, *(float(v) for v in row)) for agent, row in zip(ids, values)]
+    frenet = [FrenetState(c.s_m, c.s_dot_mps, c.s_ddot_mps2, c.d_m, c.d_dot_mps, c.d_ddot_mps2) for c in cars]
+    messages = [vehicle_state_msg(c.agent_id, frame, stamp, c.x_m, c.y_m, c.yaw_rad, c.v_mps, c.a_mps2, f) for c, f in zip(cars, frenet)]
+    for car, msg in zip(cars, messages):
+        ours = vehicle_state_cdr(car, frame, 12, 345_000_000)
+        assert len(ours) == len(serialize_message(msg)) and deserialize_message(ours, VehicleState) == msg
+    array = VehicleStateArray(header=Header(frame_id=frame, stamp=stamp), states=messages)
+    ours = vehicle_state_array_cdr(cars, frame, 12, 345_000_000)
+    assert len(ours) == len(serialize_message(array)) and deserialize_message(ours, VehicleStateArray) == array
+    tf = TFMessage(transforms=[base_link_transform(c.agent_id, frame, stamp, c.x_m, c.y_m, c.yaw_rad) for c in cars])
+    ours = transforms_cdr([(f"{c.agent_id}/base_link", c.x_m, c.y_m, c.yaw_rad) for c in cars], frame, 12, 345_000_000)
+    assert len(ours) == len(serialize_message(tf)) and deserialize_message(ours, TFMessage) == tf

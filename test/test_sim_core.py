@@ -413,6 +413,33 @@ def test_short_t1_episode_with_baseline_planners(ref, vehicle):
     assert res.log.x_m.shape == (41, 2)
 
 
+@pytest.mark.parametrize("tracking", [TrackingMode.KINEMATIC, TrackingMode.IDEAL])
+def test_planning_the_others_ahead_drives_the_same_race(ref, vehicle, tracking):
+    """plan_ahead (the simulator node plans the other cars while the graph plans the ego): the same trajectories
+    and states as step alone, step by step, with the skipped ego planned in the step; with ideal tracking the
+    forced replans after a contact or an off-track are planned ahead too."""
+
+    def race(ahead: bool):
+        scenario = t1_defence(ref)
+        scenario = Scenario(scenario.name, scenario.track_name, scenario.agent_ids, scenario.initial_states, 3.0, scenario.p_vel)
+        calls: list[int] = []
+        policies = BaselinePolicyFactory()(scenario)
+        counted = [lambda i, obs, p=p: (calls.append(i), p(i, obs))[1] for p in policies]
+        sim = Simulator(ref, vehicle, scenario, counted, SimConfig(record_log=True, tracking=tracking))
+        for _ in range(60):
+            if ahead:
+                sim.plan_ahead(skip=(0,))
+            sim.step()
+        return sim, calls
+
+    plain, plain_calls = race(False)
+    ahead, ahead_calls = race(True)
+    assert sorted(plain_calls) == sorted(ahead_calls) and plain_calls.count(1) == 30  # each plan once, at 10 Hz
+    for name in ("x_m", "y_m", "yaw_rad", "v_mps"):
+        np.testing.assert_array_equal(getattr(ahead.states, name), getattr(plain.states, name))
+    assert ahead.metrics() == plain.metrics()
+
+
 def test_the_opponents_can_predict_with_their_own_model(monza, vehicle):
     """SimConfig.opponents_prediction: the opponents plan against their own prediction; the ego's is unchanged."""
     from dataclasses import replace

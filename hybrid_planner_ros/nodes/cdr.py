@@ -1,5 +1,5 @@
 """nav_msgs/Path and hybrid_planner_msgs/Trajectory as CDR bytes, written and read with numpy instead of one
-Python object per pose or point.
+Python object per pose or point; the simulator's VehicleState(Array) and TFMessage written with struct.
 
 A Path of n poses is 4 n + 3 message objects in rclpy (PoseStamped, Header, Pose, Point, Quaternion per
 pose), and building or taking one took milliseconds per IRP in the graph (docs/benchmarks.md, "graph"). The
@@ -21,6 +21,7 @@ planning_time_ms aligned to 8.
 from __future__ import annotations
 
 import math
+import struct
 from typing import NamedTuple
 
 import numpy as np
@@ -200,3 +201,93 @@ def trajectory_from_cdr(data: bytes) -> TrajectoryFields:
         raise ValueError(f"not a hybrid_planner_msgs/Trajectory in CDR: {err}") from None
     frame_id, agent_id = strings
     return TrajectoryFields(sec, nanosec, frame_id, agent_id, points, float(cost), float(strategy), counts, fallback, float(planning_ms))  # type: ignore[arg-type]
+
+
+# -- hybrid_planner_msgs/VehicleState(Array), tf2_msgs/TFMessage: the simulator's messages of every step ---------
+class _Writer:
+    """An XCDR1 little-endian body written field by field, each aligned to its size from the body's start."""
+
+    def __init__(self) -> None:
+        self.out = bytearray()
+
+    def _align(self, size: int) -> None:
+        self.out += b"\x00" * _pad(len(self.out), size)
+
+    def header(self, sec: int, nanosec: int, frame: bytes) -> None:
+        self._align(4)
+        self.out += struct.pack("<iI", sec, nanosec)
+        self.string(frame)
+
+    def string(self, text: bytes) -> None:
+        self._align(4)
+        self.out += struct.pack("<I", len(text) + 1) + text + b"\x00"
+
+    def count(self, n: int) -> None:
+        self._align(4)
+        self.out += struct.pack("<I", n)
+
+    def doubles(self, *values: float) -> None:
+        self._align(8)
+        self.out += struct.pack(f"<{len(values)}d", *values)
+
+    def boolean(self, value: bool) -> None:
+        self.out.append(1 if value else 0)
+
+    def message(self) -> bytes:
+        return ENCAPSULATION + bytes(self.out)
+
+
+class CarState(NamedTuple):
+    """What a VehicleState carries of one car (frenet_valid True, yaw_rate 0, as conversions.vehicle_state_msg
+    writes it): id, map pose x, y [m], yaw [rad], v [m/s], a [m/s^2] and the Frenet state."""
+
+    agent_id: str
+    x_m: float
+    y_m: float
+    yaw_rad: float
+    v_mps: float
+    a_mps2: float
+    s_m: float
+    d_m: float
+    s_dot_mps: float
+    s_ddot_mps2: float
+    d_dot_mps: float
+    d_ddot_mps2: float
+
+
+def _write_state(writer: _Writer, car: CarState, frame: bytes, sec: int, nanosec: int) -> None:
+    writer.header(sec, nanosec, frame)
+    writer.string(car.agent_id.encode())
+    # Pose: position, then the orientation about z with math's sin and cos (conversions.yaw_to_quaternion).
+    writer.doubles(car.x_m, car.y_m, 0.0, 0.0, 0.0, math.sin(0.5 * car.yaw_rad), math.cos(0.5 * car.yaw_rad))
+    writer.doubles(car.v_mps, car.a_mps2, 0.0, car.s_m, car.d_m, car.s_dot_mps, car.s_ddot_mps2, car.d_dot_mps, car.d_ddot_mps2)
+    writer.boolean(True)
+
+
+def vehicle_state_cdr(car: CarState, frame_id: str, sec: int, nanosec: int) -> bytes:
+    """The CDR bytes of the VehicleState of ``car`` stamped (sec, nanosec) in ``frame_id``."""
+    writer = _Writer()
+    _write_state(writer, car, frame_id.encode(), sec, nanosec)
+    return writer.message()
+
+
+def vehicle_state_array_cdr(cars: list[CarState], frame_id: str, sec: int, nanosec: int) -> bytes:
+    """The CDR bytes of a VehicleStateArray of ``cars``, the array's header and every state's the same."""
+    writer, frame = _Writer(), frame_id.encode()
+    writer.header(sec, nanosec, frame)
+    writer.count(len(cars))
+    for car in cars:
+        _write_state(writer, car, frame, sec, nanosec)
+    return writer.message()
+
+
+def transforms_cdr(poses: list[tuple[str, float, float, float]], frame_id: str, sec: int, nanosec: int) -> bytes:
+    """The CDR bytes of a tf2_msgs/TFMessage with one transform frame_id -> child per (child, x, y, yaw), z = 0
+    (conversions.base_link_transform's)."""
+    writer, frame = _Writer(), frame_id.encode()
+    writer.count(len(poses))
+    for child, x, y, yaw in poses:
+        writer.header(sec, nanosec, frame)
+        writer.string(child.encode())
+        writer.doubles(x, y, 0.0, 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+    return writer.message()

@@ -21,6 +21,7 @@ from hybrid_planner_ros.frames import FrameTree
 from hybrid_planner_ros.game.irp import AgentState
 from hybrid_planner_ros.nodes.cdr import (
     TRAJECTORY_COUNT_FIELDS,
+    CarState,
     TRAJECTORY_POINT_FIELDS,
     PathPoints,
     TrajectoryFields,
@@ -517,6 +518,12 @@ def vehicle_state_msg(
         d_ddot=frenet.d_ddot_mps2,
         frenet_valid=True,
     )
+
+
+def car_state(agent_id: str, x: float, y: float, yaw: float, v: float, a: float, frenet: FrenetState) -> CarState:
+    """vehicle_state_msg's values, for the CDR writers (cdr.vehicle_state_cdr, cdr.vehicle_state_array_cdr)."""
+    pose = (float(x), float(y), float(yaw), float(v), float(a))
+    return CarState(agent_id, *pose, frenet.s_m, frenet.d_m, frenet.s_dot_mps, frenet.s_ddot_mps2, frenet.d_dot_mps, frenet.d_ddot_mps2)
 
 
 def odometry_msg(agent_id: str, frame_id: str, stamp: Time, x: float, y: float, yaw: float, v: float) -> Odometry:

@@ -1,7 +1,8 @@
 """simulator: owns time. Runs one episode of the core Simulator in lockstep with the planner nodes.
 
 Each step of dt (sim time t): publish /clock t; publish every agent's <id>/odom and <id>/state and the
-opponents array (every agent but the ego); at a replanning step wait for the ego's Trajectory stamped t
+opponents array (every agent but the ego); plan the other cars for the step (``Simulator.plan_ahead``, while
+the graph plans the ego); at a replanning step wait for the ego's Trajectory stamped t
 (on <ego>/trajectory; after ``trajectory_timeout_s`` of wall time the last one is reused and a warning
 logged); then step the core Simulator. The other cars drive the baseline planner inside the simulator
 (w_strat = 0), exactly as in a core run. At the end the episode's metrics go to ``race_summary``
@@ -35,20 +36,20 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Header, String
+from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.nodes.endpoints import QuietNode
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.health import DIAGNOSTICS_TOPIC, Health
+from hybrid_planner_ros.nodes.cdr import transforms_cdr, vehicle_state_array_cdr, vehicle_state_cdr
 from hybrid_planner_ros.nodes.conversions import (
-    base_link_transform,
+    car_state,
     odometry_msg,
     s_to_stamp,
     stamp_to_s,
     header_stamp_s,
     trajectory_bytes_to_plan,
-    vehicle_state_msg,
 )
 from hybrid_planner_ros.sim.config import CollisionMode, TrackingMode, load_sim_config
 from hybrid_planner_ros.sim.episodes import ExternalPolicy, build_scenario, scenario_policies
@@ -202,22 +203,21 @@ class SimulatorNode(QuietNode):
 
     def publish_states(self, t_s: float) -> None:
         stamp = s_to_stamp(t_s)
+        sec, nanosec, frame = stamp.sec, stamp.nanosec, self.frame_id
         obs = self.sim.observation(predict=False)  # the prediction node predicts; the core's is for its own opponents
-        states = [
-            vehicle_state_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i))
+        cars = [
+            car_state(agent, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i], obs.a_mps2[i], obs.frenet_state(i))
             for i, agent in enumerate(self.scenario.agent_ids)
-        ]  # built once, for the opponents' array and each car's own topic
-        others = [state for i, state in enumerate(states) if i != self.config.ego_index]
-        opponents = VehicleStateArray(header=Header(frame_id=self.frame_id, stamp=stamp), states=others)
+        ]
+        # As CDR bytes (nodes/cdr.py): building the message objects was most of a step's publishing.
+        others = [car for i, car in enumerate(cars) if i != self.config.ego_index]
         # The opponents first: prediction and IRP nodes react to them before the ego state triggers the plan.
-        self.opponents_pub.publish(opponents)
-        cars = enumerate(self.scenario.agent_ids)
-        transforms = [base_link_transform(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i]) for i, agent in cars]
-        self.tf_pub.publish(TFMessage(transforms=transforms))
-        for i, agent in enumerate(self.scenario.agent_ids):
-            if self.odom_pubs[agent].get_subscription_count():  # built only for a listener
-                self.odom_pubs[agent].publish(odometry_msg(agent, self.frame_id, stamp, obs.x_m[i], obs.y_m[i], obs.yaw_rad[i], obs.v_mps[i]))
-            self.state_pubs[agent].publish(states[i])
+        self.opponents_pub.publish(vehicle_state_array_cdr(others, frame, sec, nanosec))
+        self.tf_pub.publish(transforms_cdr([(f"{car.agent_id}/base_link", car.x_m, car.y_m, car.yaw_rad) for car in cars], frame, sec, nanosec))
+        for car in cars:
+            if self.odom_pubs[car.agent_id].get_subscription_count():  # built only for a listener
+                self.odom_pubs[car.agent_id].publish(odometry_msg(car.agent_id, frame, stamp, car.x_m, car.y_m, car.yaw_rad, car.v_mps))
+            self.state_pubs[car.agent_id].publish(vehicle_state_cdr(car, frame, sec, nanosec))
 
     def wait_for_trajectory(self, t_s: float, use: bool) -> None:
         """Wait for the ego's trajectory stamped t; ``use`` hands it to the simulator (a replanning step)."""
@@ -373,15 +373,18 @@ class SimulatorNode(QuietNode):
         replan_every = self.config.replan_steps
         wall_start = time.monotonic()
         first_step_unix_s = time.time()  # for start-up figures (hybrid-bench graph); never feeds the episode
-        # Where a step's wall time goes (hybrid-bench graph): publishing, waiting for the ego's answer (every
-        # hop and node behind it), and the core step (the opponents' planning at replanning steps).
-        phases: dict[str, list[float]] = {"publish": [], "wait_for_trajectory": [], "core_step": []}
+        # Where a step's wall time goes (hybrid-bench graph): publishing, planning the other cars (while the
+        # graph plans the ego, on the other core), waiting for the ego's answer (what is left of every hop and
+        # node behind it), and the core step.
+        phases: dict[str, list[float]] = {"publish": [], "plan_others": [], "wait_for_trajectory": [], "core_step": []}
         while self.sim.step_count < n_steps and rclpy.ok():
             t_s = self.sim.time_s
             started = time.perf_counter()
             self.clock_pub.publish(Clock(clock=s_to_stamp(t_s)))
             self.publish_states(t_s)
             published = time.perf_counter()
+            self.sim.plan_ahead(skip=(self.config.ego_index,))
+            planned = time.perf_counter()
             replan = self.sim.step_count % replan_every == 0
             if replan or self.wait_every_step:
                 self.wait_for_trajectory(t_s, use=replan)
@@ -393,7 +396,7 @@ class SimulatorNode(QuietNode):
             else:
                 self.sim.step(ego_command=command)
             self.health.count("steps")
-            for name, seconds in zip(phases, (published - started, answered - published, time.perf_counter() - answered)):
+            for name, seconds in zip(phases, (published - started, planned - published, answered - planned, time.perf_counter() - answered)):
                 phases[name].append(seconds)
         self.clock_pub.publish(Clock(clock=s_to_stamp(self.sim.time_s)))
         self.publish_states(self.sim.time_s)

@@ -147,6 +147,7 @@ class Simulator:
         self._batch: TrajectoryBatch | None = None
         self._plan_time_s = np.zeros(n)
         self._force_replan = np.zeros(n, dtype=bool)
+        self._ahead: tuple[int, Observation, dict[int, PlanResult | Trajectory]] | None = None  # plan_ahead's (step, observation, results)
         self._pairs = pair_indices(n)
         self._contact = np.zeros(self._pairs[0].size, dtype=bool)
         self._offtrack = np.zeros(n, dtype=bool)
@@ -211,11 +212,31 @@ class Simulator:
             self.config.ego_index,
         )
 
-    def _replan(self, due: NDArray[np.bool_]) -> None:
+    def _due(self) -> NDArray[np.bool_]:
+        """The agents that the coming step replans: the forced ones and, at a replanning step, all."""
+        due = self._force_replan.copy()
+        if self.step_count % self.config.replan_steps == 0:
+            due[:] = True
+        return due
+
+    def plan_ahead(self, skip: tuple[int, ...] = ()) -> None:
+        """Call now the policies that the coming ``step`` would call (every due agent's but those in ``skip``) on
+        the observation it would build; that step then takes these results, the same trajectories. For a caller
+        with something to wait for meanwhile: the simulator node plans the other cars while the graph plans the
+        ego (the policy in ``skip``, whose plan comes later)."""
+        due = self._due()
+        if not due.any():
+            self._ahead = None
+            return
         obs = self.observation()
+        self._ahead = (self.step_count, obs, {int(i): self.policies[i](int(i), obs) for i in np.flatnonzero(due) if int(i) not in skip})
+
+    def _replan(self, due: NDArray[np.bool_]) -> None:
+        ahead, self._ahead = self._ahead, None
+        obs, planned_ahead = (ahead[1], ahead[2]) if ahead is not None and ahead[0] == self.step_count else (self.observation(), {})
         st = self.states
         for i in np.flatnonzero(due):
-            result = self.policies[i](int(i), obs)
+            result = planned_ahead[int(i)] if int(i) in planned_ahead else self.policies[i](int(i), obs)
             if isinstance(result, PlanResult):
                 self.fallbacks[i] += int(result.fallback)
                 trajectory = Trajectory.from_plan(
@@ -253,9 +274,7 @@ class Simulator:
         cfg, ref, dt = self.config, self.ref, self.config.dt_s
         if ego_command is not None and cfg.tracking is not TrackingMode.KINEMATIC:
             raise ValueError("an ego command needs tracking 'kinematic' (with 'ideal' the cars are placed on their plans)")
-        due = self._force_replan.copy()
-        if self.step_count % cfg.replan_steps == 0:
-            due[:] = True
+        due = self._due()
         if due.any():
             self._replan(due)
         batch = self._batch

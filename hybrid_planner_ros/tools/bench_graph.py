@@ -4,8 +4,8 @@ Runs `hybrid-race --duration D --no-record` (the shipped default: hybrid with th
 of its own and reports the start-up time (from launching hybrid-race to the simulator's first step, which
 needs every node up, the track served and the model loaded), the episode's sim seconds per wall second
 after that, the trajectory timeouts (which must be 0) and where a step's wall time goes (the simulator's
-``step_wall_ms``: publishing the states, waiting for the ego's trajectory, i.e. every hop and node behind
-it, and the core step with the opponents' planning). For each node's CPU by function, run a race with
+``step_wall_ms``: publishing the states, planning the other cars while the graph plans the ego, waiting for
+what is left of the ego's trajectory, i.e. every hop and node behind it, and the core step). For each node's CPU by function, run a race with
 HYBRID_PROFILE_DIR set (docs/benchmarks.md, "graph").
 """
 
