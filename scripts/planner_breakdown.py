@@ -41,8 +41,11 @@ def generate():
 candidates = generate()
 
 
-def evaluate():
-    return fused_evaluation(candidates, planner.vehicle, planner.config, planner.tables.length_m, scenario.predictions, scenario.irp, 1.0, 100.0)
+def evaluate():  # as the planner asks first: the costs of the candidates that pass the checks only
+    config = planner.config
+    return fused_evaluation(
+        candidates, planner.vehicle, config, planner.tables.length_m, scenario.predictions, scenario.irp, 1.0, 100.0, all_costs=False
+    )
 
 
 total, gen, ev = median_ms(scenario.cycle), median_ms(generate), median_ms(evaluate)
