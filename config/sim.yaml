@@ -26,4 +26,3 @@ simulator:
   opponent_planner_collision_rejoin_time_s: 0.0
   opponent_planner_collision_brake_decel_mps2: 0.0
   opponent_planner_evasive_lateral_s: 0.0
-  opponent_planner_evasive_brake_decel_mps2: 0.0

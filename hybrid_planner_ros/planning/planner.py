@@ -25,19 +25,11 @@ the same calls with a small cache of planners keyed by (reference, vehicle, conf
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Callable
 
 import numpy as np
 
 from hybrid_planner_ros.planning import candidates as candidate_kernels
-from hybrid_planner_ros.planning.candidates import (
-    Candidates,
-    PlannerTables,
-    braking_candidate,
-    braking_candidates,
-    evasive_candidates,
-    generate_candidates,
-)
+from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, evasive_candidates, generate_candidates
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.planning.cost import candidate_costs, opponents_at
@@ -110,9 +102,10 @@ class SamplingPlanner:
                 clear = self._clear_of_contact(cands, predictions, allowed)
                 if clear.any():
                     allowed = clear
-                elif (self.config.evasive_lateral_s > 0.0 or self.config.evasive_brake_decel_mps2 > 0.0) and (
-                    evasive := self._evasive_choice(state, cands, predictions, irp, p_vel, w_strat)
-                ) is not None:
+                elif (
+                    self.config.evasive_lateral_s > 0.0
+                    and (evasive := self._evasive_choice(state, cands, predictions, irp, p_vel, w_strat)) is not None
+                ):
                     return evasive
             index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
@@ -135,29 +128,17 @@ class SamplingPlanner:
     def _evasive_choice(
         self, state: FrenetState, main: Candidates, predictions: Predictions, irp: IRP | None, p_vel: float, w_strat: float
     ) -> PlanResult | None:
-        """The cheapest feasible candidate that the contact check allows, when no candidate of the main pool keeps
-        clear: of the evasive pool (``evasive_candidates``), else of the braking pool (``braking_candidates``);
-        None when neither has one. Its index is counted on from the main pool's candidates, then the evasive
-        pool's."""
-        config = self.config
-        pools: list[Callable[[], Candidates | None]] = []
-        if config.evasive_lateral_s > 0.0:
-            pools.append(lambda: evasive_candidates(self.tables, config, state, main))
-        if config.evasive_brake_decel_mps2 > 0.0:
-            pools.append(lambda: braking_candidates(self.tables, config, state, main))
-        offset = main.n_candidates
-        for make in pools:
-            cands = make()
-            if cands is None:
-                continue
-            feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat, all_costs=False)
-            clear = self._clear_of_contact(cands, predictions, feas.feasible)
-            if clear.any():
-                index = int(np.argmin(np.where(clear, costs.total, np.inf)))
-                result = self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, False, False)
-                return replace(result, index=offset + index, evasive=True)
-            offset += cands.n_candidates
-        return None
+        """The cheapest feasible candidate of the evasive pool (``evasive_candidates`` of the main pool) that the
+        contact check allows, when no candidate of the main pool keeps clear; None when none of it does either.
+        Its index is counted on from the main pool's candidates."""
+        cands = evasive_candidates(self.tables, self.config, state, main)
+        feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat, all_costs=False)
+        clear = self._clear_of_contact(cands, predictions, feas.feasible)
+        if not clear.any():
+            return None
+        index = int(np.argmin(np.where(clear, costs.total, np.inf)))
+        result = self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, False, False)
+        return replace(result, index=main.n_candidates + index, evasive=True)
 
     def _clear_of_contact(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> np.ndarray:
         """The feasible candidates that the contact check allows (module doc): those clear of every hypothesis;

@@ -31,7 +31,6 @@ DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
     ("collision_rejoin_time_s", 0.0),
     ("collision_brake_decel_mps2", 0.0),
     ("evasive_lateral_s", 0.0),
-    ("evasive_brake_decel_mps2", 0.0),
 )
 
 
