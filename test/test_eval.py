@@ -154,6 +154,32 @@ def test_a_logged_guided_episode_holds_the_guidance_of_every_ego_plan(tiny_set):
     assert "ego_guidance" not in (run_episode_job((0, tiny_set[0], 5, EvalSpec("w0"), EvalContext(record_log=True)))["log"])
 
 
+def test_the_evaluation_counts_the_egos_evasive_plans_and_a_row_sums_them_where_recorded(tiny_set):
+    """TimedPlanner counts the plans taken from the evasive pool (a car met too soon: one; a free road: none),
+    each entry holds its count, and a row sums them, or says None for a cache from before the count."""
+    from hybrid_planner_ros.eval.recording import TimedPlanner
+    from hybrid_planner_ros.eval.runner import run_episode_job
+    from hybrid_planner_ros.eval.studies import set_summary
+    from hybrid_planner_ros.planning import FrenetState, Predictions, SamplingPlanner, load_planner_config
+    from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
+
+    ref = cached_reference("YasMarina")
+    timed = TimedPlanner(SamplingPlanner.create(ref, cached_vehicle(), load_planner_config()))
+    assert timed.config.evasive_lateral_s > 0.0  # the shipped ego's
+    s0 = 1700.0
+    t = np.arange(1, 31) * 0.1
+    slow = Predictions(t, (s0 + 25.0 + 20.0 * t)[None, :], np.zeros((1, t.size)))
+    state = FrenetState(s0, 50.0, 0.0, 0.0, 0.0, 0.0)
+    assert timed.plan(state, slow).evasive and not timed.plan(state, None).evasive and timed.evasive_plans == 1
+    spec = EvalSpec("w0")
+    entries = [run_episode_job((i, tiny_set[i], 5, spec, EvalContext())) for i in range(2)]
+    assert all(e["evasive_plans"] >= 0 for e in entries)
+    row = set_summary({"episodes": entries}, spec, 100, 0)
+    assert row["evasive_plans_ego"] == sum(e["evasive_plans"] for e in entries)
+    old = [{k: v for k, v in e.items() if k != "evasive_plans"} for e in entries]
+    assert set_summary({"episodes": old}, spec, 100, 0)["evasive_plans_ego"] is None
+
+
 def test_guided_config_is_deterministic_and_records_timing(tiny_set, tmp_path):
     spec = EvalSpec("sched", 10.0, guidance="fixed", schedule=load_schedule())
     runs = [run_config("t", spec, tiny_set, EvalContext(), seed=0, workers=1, cache_dir=tmp_path / str(k), progress=False) for k in range(2)]

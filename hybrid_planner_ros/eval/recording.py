@@ -32,12 +32,14 @@ class TimedPlanner:
         self._planner = planner
         self.plan_times_s: list[float] = []
         self.w_strat: list[float] = []
+        self.evasive_plans = 0  # plans taken from the evasive pool (PlanResult.evasive)
 
     def plan(self, *args, **kwargs):
         start = time.perf_counter()
         result = self._planner.plan(*args, **kwargs)
         self.plan_times_s.append(time.perf_counter() - start)
         self.w_strat.append(float(kwargs.get("w_strat", 0.0)))
+        self.evasive_plans += int(result.evasive)
         return result
 
     @property

@@ -228,6 +228,7 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
         "seed": int(seed),
         "metrics": _finite(asdict(result.metrics)),
         "plan_ms": _ms(timed.plan_times_s),
+        "evasive_plans": timed.evasive_plans,
         "contacts": _contacts(result.contacts, provider, timed, config.dt_s),
     }
     if provider is not None:

@@ -247,6 +247,9 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int, basel
         "dP_by_start_position": s["dP_by_start_position"],
         "ego_offtrack_events": s["ego_offtrack_events"],
         "planner_fallbacks_ego": int(sum(m.planner_fallbacks[0] for m in metrics)),
+        # recorded since 2026-12-18 (fourteenth session); None for a cache from before
+        "evasive_plans_ego": int(sum(e["evasive_plans"] for e in entries)) if all("evasive_plans" in e for e in entries) else None,
+        "episodes_with_evasive_plans": int(sum(e["evasive_plans"] > 0 for e in entries)) if all("evasive_plans" in e for e in entries) else None,
         "mean_ego_progress_m": round(float(np.mean([m.progress_m[0] for m in metrics])), 2),
         "overtakes": int(sum(max(m.delta_position, 0) for m in metrics)),
         "positions_lost": int(sum(max(-m.delta_position, 0) for m in metrics)),
