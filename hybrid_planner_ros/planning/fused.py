@@ -128,7 +128,8 @@ def evaluate_pool(
     (module doc). The lateral profiles are computed here from the quintics' coefficients lat_c (n_lat, n_lon,
     6), the basis and set 1's shift (candidates.LateralSource), with the expressions of candidates.py.
     along (n_opp, n_lon, n_t): w_pr exp(-a ds_i^2); d_opp (n_opp, n_t): the opponents' offsets, for the
-    lateral factor exp(-b dd_i^2)."""
+    lateral factor exp(-b dd_i^2). With the parameter all_costs 0, J_perf and J_strat are inf for a candidate
+    that fails a check (feasibility.from_violations' rule) and are not computed."""
     n_lat_one, n_lon, _ = lat_c.shape
     n_t = basis5.shape[2]
     n_lat = n_sets * n_lat_one
