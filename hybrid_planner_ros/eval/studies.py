@@ -232,6 +232,7 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int, basel
     metrics = [metrics_from_entry(e) for e in entries]
     s = summarize(metrics)
     collided, dp = _collided_and_dp(metrics)
+    evasive = [e["evasive_plans"] for e in entries] if all("evasive_plans" in e for e in entries) else None
     row = {
         "config": spec.name,
         "label": spec.label,
@@ -248,8 +249,8 @@ def set_summary(document: dict, spec: EvalSpec, resamples: int, seed: int, basel
         "ego_offtrack_events": s["ego_offtrack_events"],
         "planner_fallbacks_ego": int(sum(m.planner_fallbacks[0] for m in metrics)),
         # recorded since 2026-12-18 (fourteenth session); None for a cache from before
-        "evasive_plans_ego": int(sum(e["evasive_plans"] for e in entries)) if all("evasive_plans" in e for e in entries) else None,
-        "episodes_with_evasive_plans": int(sum(e["evasive_plans"] > 0 for e in entries)) if all("evasive_plans" in e for e in entries) else None,
+        "evasive_plans_ego": None if evasive is None else int(sum(evasive)),
+        "episodes_with_evasive_plans": None if evasive is None else int(sum(n > 0 for n in evasive)),
         "mean_ego_progress_m": round(float(np.mean([m.progress_m[0] for m in metrics])), 2),
         "overtakes": int(sum(max(m.delta_position, 0) for m in metrics)),
         "positions_lost": int(sum(max(-m.delta_position, 0) for m in metrics)),

@@ -13,6 +13,7 @@ from typing import Any, Callable, TypeVar
 import rclpy
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -31,6 +32,14 @@ NodeT = TypeVar("NodeT", bound=Node)  # run_node: the factory's node is the one 
 WAIT_CHECK_S = 0.005
 # A wait counts as run out this close to its limit, so that the timer firing at the limit always ends it.
 WAIT_SLACK_S = 1e-3
+
+
+def wait_timer(node: Node, callback: Callable[[], None]) -> Timer:
+    """The timer that ends a held input's wait, created stopped (start it with ``restart_wait``). On the wall
+    clock: in a lockstep race the sim clock stands still while the simulator waits for the node."""
+    timer = node.create_timer(WAIT_CHECK_S, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    timer.cancel()
+    return timer
 
 
 def restart_wait(timer: Timer, limit_s: float) -> None:

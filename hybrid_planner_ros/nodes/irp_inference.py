@@ -21,7 +21,6 @@ from dataclasses import dataclass, replace
 
 from hybrid_planner_msgs.msg import StrategyParams, Track, VehicleState, VehicleStateArray
 from nav_msgs.msg import Path
-from rclpy.clock import Clock, ClockType
 from std_msgs.msg import Header
 
 from hybrid_planner_ros.game.guidance import GuidanceConfig, GuidanceEngine
@@ -31,13 +30,13 @@ from hybrid_planner_ros.game.potential import PotentialWeights, load_potential
 from hybrid_planner_ros.nodes.common import (
     LATCHED_QOS,
     LATEST_QOS,
-    WAIT_CHECK_S,
     WAIT_SLACK_S,
     NodeSettings,
     NodeStartupError,
     restart_wait,
     run_node,
     subscribe_odometry,
+    wait_timer,
 )
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
@@ -128,8 +127,7 @@ class IRPInference(ManagedNode):
         else:
             # Event-driven (the ego and opponents callbacks try); this timer only ends a wait that ran out. It
             # runs only while a tick is pending, on the wall clock: the sim clock stands still meanwhile.
-            self.wait_timer = self.create_timer(WAIT_CHECK_S, self.compute_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
-            self.wait_timer.cancel()
+            self.wait_timer = wait_timer(self, self.compute_when_ready)
         mode = "race line only" if own.raceline_only else f"model {own.model_file or default_model_path()}"
         self.get_logger().info(f"IRP at {own.rate_hz:g} Hz, {mode}")
 

@@ -22,19 +22,18 @@ from dataclasses import dataclass
 
 from hybrid_planner_msgs.msg import PredictionArray, StrategyParams, Track, Trajectory, VehicleState, VehicleStateArray
 from nav_msgs.msg import Path
-from rclpy.clock import Clock, ClockType
 
 from hybrid_planner_ros.nodes.cdr import PathPoints
 from hybrid_planner_ros.nodes.common import (
     LATCHED_QOS,
     LATEST_QOS,
-    WAIT_CHECK_S,
     WAIT_SLACK_S,
     NodeSettings,
     NodeStartupError,
     restart_wait,
     run_node,
     subscribe_odometry,
+    wait_timer,
 )
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
@@ -141,8 +140,7 @@ class SamplingPlannerNode(ManagedNode):
             # Planning is event-driven (each input's callback tries); this timer only ends a wait that ran out.
             # It runs only while a state is held, on the wall clock: the sim clock stands still while the
             # simulator waits for us.
-            self.wait_timer = self.create_timer(WAIT_CHECK_S, self.plan_when_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
-            self.wait_timer.cancel()
+            self.wait_timer = wait_timer(self, self.plan_when_ready)
 
     @property
     def hybrid(self) -> bool:

@@ -20,11 +20,10 @@ from collections import OrderedDict
 
 from ackermann_msgs.msg import AckermannDriveStamped
 from hybrid_planner_msgs.msg import Trajectory
-from rclpy.clock import Clock, ClockType
 from std_msgs.msg import Header
 
 from hybrid_planner_ros.nodes.endpoints import QuietNode
-from hybrid_planner_ros.nodes.common import LATEST_QOS, WAIT_CHECK_S, NodeStartupError, declare, run_node, subscribe_odometry
+from hybrid_planner_ros.nodes.common import LATEST_QOS, NodeStartupError, declare, run_node, subscribe_odometry, wait_timer
 from hybrid_planner_ros.nodes.conversions import s_to_stamp, stamp_to_s, trajectory_msg_to_plan
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.sim.config import load_sim_config
@@ -67,8 +66,7 @@ class TrackingControllerNode(QuietNode):
         self.pub = self.create_publisher(AckermannDriveStamped, f"{self.agent_id}/drive", LATEST_QOS)
         self.create_subscription(Trajectory, f"{self.agent_id}/trajectory", self.on_trajectory, LATEST_QOS)
         subscribe_odometry(self, f"{self.agent_id}/odom", self.frame_id, self.on_pose, self.health.noted)
-        self.wait_timer = self.create_timer(WAIT_CHECK_S, self.on_wait_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.wait_timer.cancel()
+        self.wait_timer = wait_timer(self, self.on_wait_timer)
         self.get_logger().info(f"tracking {self.agent_id}/trajectory -> {self.agent_id}/drive (wait {self.wait_s:g} s)")
 
     def on_pose(self, pose: dict) -> None:
