@@ -1,6 +1,9 @@
 # ROS-free multi-agent simulator (hybrid_planner_ros.sim.SimConfig). Every key is optional; the values below
 # are the defaults. Units are in the key names. controller_* fill the controller's settings; the
-# opponent prediction is config/opponent_prediction.yaml's (prediction_* keys here would override it).
+# opponent prediction is config/opponent_prediction.yaml's (prediction_* keys here would override it);
+# opponents_prediction_* keys (none by default) give the simulated opponents a prediction of their own, e.g.
+# opponents_prediction_follow_gap_m: 8.0 for opponents that expect a car behind them not to drive through them
+# (docs/evaluation.md, "A car ahead that makes room"); the ego keeps the shared one.
 simulator:
   dt_s: 0.05                     # integration step [s]
   replan_period_s: 0.1           # each agent replans this often; a multiple of dt_s [s]
@@ -26,3 +29,4 @@ simulator:
   opponent_planner_collision_rejoin_time_s: 0.0
   opponent_planner_collision_brake_decel_mps2: 0.0
   opponent_planner_evasive_lateral_s: 0.0
+  opponent_planner_collision_heading_footprint: false

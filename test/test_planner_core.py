@@ -388,7 +388,7 @@ def test_the_contact_check_can_also_keep_clear_of_a_car_turning_back_to_the_race
     np.testing.assert_allclose(rejoin[1], 0.0)
     state = FrenetState(STRAIGHT_S_M, 20.0, 0.0, 0.0, 0.0, 0.0)
     predictions = Predictions(t, (STRAIGHT_S_M + 12.0 + 5.0 * t)[None, :], np.full((1, t.size), -4.0))
-    held = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5)
+    held = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5, collision_heading_footprint=False)  # the rejoin hypothesis alone
     rejoining = dataclasses.replace(held, collision_rejoin_time_s=1.0)
     cands = SamplingPlanner.create(ref, vehicle, held).candidates(state)
     only_prediction = predicted_contact(cands, predictions, ref.length_m, vehicle, held)
@@ -429,6 +429,44 @@ def test_the_contact_check_can_also_keep_clear_of_a_car_braking_harder_than_pred
     published = SamplingPlanner.create(ref, vehicle, held).plan(state, predictions)
     careful = SamplingPlanner.create(ref, vehicle, braking).plan(state, predictions)
     assert both[published.index] and not both[careful.index]
+
+
+def test_the_contact_check_can_turn_an_opponents_footprint_by_its_heading(ref, vehicle):
+    """collision_heading_footprint: a slow car 2.7 m off the line, alongside the ego and turning across towards it
+    at about 20 degrees (as in Monza's chicanes), is 2.7 m from the ego's centre line: clear of a race-line-aligned
+    rectangle (a car width plus the margin, 2.2 m), but its turned rectangle reaches about 0.95 + 1.8 m across. Turned
+    away from the ego at 20 degrees, its rear corner still swings out towards it: the ego holding the line
+    alongside is then in contact with it. Straight on (no lateral motion) the two footprints are the same."""
+    from hybrid_planner_ros.planning.planner import footprint_reach, predicted_contact
+
+    t = np.arange(0.1, 3.05, 0.1)
+    speed, heading = 7.0, np.radians(22.0)
+    s = STRAIGHT_S_M + 2.0 + speed * np.cos(heading) * t
+    d = -2.7 + speed * np.sin(heading) * (1.0 - np.exp(-t))  # turning across now, settling (the lateral model, tau 1 s)
+    away = -2.7 - speed * np.sin(heading) * t  # turning away at 20 degrees: its corner still swings out towards the ego
+    aligned = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5, collision_hold_offset_m=0.0, collision_heading_footprint=False)
+    turned = dataclasses.replace(aligned, collision_heading_footprint=True)
+    along, across = footprint_reach(s[None, :], d[None, :], t, vehicle, turned)
+    margin = turned.collision_margin_m
+    turned_now = np.arctan2(np.sin(heading) * np.exp(-0.1), np.cos(heading))  # the heading at the first step
+    reach_now = 0.5 * vehicle.width_m + 0.5 * vehicle.length_m * np.sin(turned_now) + 0.5 * vehicle.width_m * np.cos(turned_now) + margin
+    assert across[0, 0] == pytest.approx(reach_now, rel=0.03) and across[0, 0] > 2.9
+    assert across[0, -1] < vehicle.width_m + margin + 0.2  # nearly settled: nearly straight on again
+    flat = np.full_like(t, STRAIGHT_S_M)
+    np.testing.assert_allclose(
+        np.stack(footprint_reach(flat[None, :] + 10 * t, np.zeros((1, t.size)), t, vehicle, turned)),
+        np.stack(footprint_reach(flat[None, :], np.zeros((1, t.size)), t, vehicle, aligned)),
+    )
+
+    state = FrenetState(STRAIGHT_S_M, 14.0, 0.0, 0.0, 0.0, 0.0)
+    predictions = Predictions(t, s[None, :], away[None, :])
+    cands = SamplingPlanner.create(ref, vehicle, aligned).candidates(state)
+    before = predicted_contact(cands, predictions, ref.length_m, vehicle, aligned)
+    after = predicted_contact(cands, predictions, ref.length_m, vehicle, turned)
+    assert np.all(after[before])  # the turned rectangle holds the aligned one
+    early = cands.t_s <= 1.5
+    holding_the_line = np.abs(cands.d_m.reshape(cands.n_candidates, -1)[:, early]).max(axis=1) < 0.3
+    assert np.any(holding_the_line & after & ~before)
 
 
 def test_the_rejoin_hypothesis_can_be_kept_to_cars_far_below_the_race_lines_speed(ref, vehicle):

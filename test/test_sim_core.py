@@ -335,6 +335,7 @@ def test_the_simulators_own_cars_drive_the_published_planner_without_the_egos_co
         "collision_horizon_s": ego.collision_horizon_s,
         "collision_hold_offset_m": ego.collision_hold_offset_m,
         "evasive_lateral_s": ego.evasive_lateral_s,
+        "collision_heading_footprint": ego.collision_heading_footprint,
     }
     assert replace(opponents, **ego_only) == ego
     # a key of the file is laid over the defaults; the order of the pairs does not matter
@@ -458,6 +459,38 @@ def test_the_opponents_can_predict_with_their_own_model(monza, vehicle):
     opp_view, opp_view_before = own.predictions_of_others(1), same.predictions_of_others(1)
     np.testing.assert_array_equal(opp_view.s_m, opp_view_before.s_m)
     assert np.max(np.abs(opp_view.d_m - opp_view_before.d_m)) > 0.3  # the ego predicted to hold its place on the track
+
+
+def test_opponents_prediction_keys_give_the_opponents_their_own_prediction(monza, vehicle, tmp_path):
+    """config/sim.yaml's opponents_prediction_* keys: the opponents' own prediction, the shared one with these
+    keys laid over it; the ego's stays the shared one. With the follow gap, the car ahead no longer predicts
+    the car closing from behind in its lane to drive through it."""
+    from dataclasses import replace
+
+    from hybrid_planner_ros.prediction import load_prediction_config
+    from hybrid_planner_ros.sim.config import load_sim_config
+
+    assert load_sim_config().opponents_prediction is None  # shipped: every car predicts alike
+    file = tmp_path / "sim.yaml"
+    file.write_text("simulator:\n  prediction_horizon_s: 3.0\n  opponents_prediction_follow_gap_m: 8.0\n")
+    config = load_sim_config(file)
+    assert config.prediction == load_prediction_config()
+    assert config.opponents_prediction == replace(load_prediction_config(), follow_gap_m=8.0)
+    file.write_text("simulator:\n  opponents_prediction_follow_gap_m: -1.0\n")
+    with pytest.raises(ConfigError, match="sim.yaml"):
+        load_sim_config(file)
+    with pytest.raises(ConfigError, match="unknown simulator keys"):
+        SimConfig.from_mapping({"opponents_prediction_no_such_key": 1.0})
+    # The ego 20 m behind the opponent on Monza's main straight, closing at 20 m/s, both on the race line.
+    scenario = Scenario(
+        "closing", monza.name, ("ego", "opp1"), (FrenetState(100.0, 60.0, 0, 0, 0, 0), FrenetState(120.0, 40.0, 0, 0, 0, 0)), 1.0, (1.0, 1.0)
+    )
+    observation = Simulator(monza, vehicle, scenario, [ConstantSpeedPolicy(monza)] * 2, config).observation()
+    opponent_own = observation.predictions_of_others(0).s_m[0]  # the opponent as the ego predicts it
+    ego_as_opponent_sees = observation.predictions_of_others(1).s_m[0]
+    ego_as_ego_predicts = observation.prediction.s_m[0]
+    assert np.all(ego_as_opponent_sees <= opponent_own - 8.0 + 1e-9)  # stays behind, 8 m or more
+    assert ego_as_ego_predicts[-1] > opponent_own[-1]  # the shared prediction drives it through
 
 
 def test_an_outside_command_drives_the_ego_and_track_one_is_the_simulators_law(ref, vehicle):

@@ -281,6 +281,7 @@ KEY_NEUTRAL_PLANNER_SETTINGS = {
     "collision_rejoin_speed_ratio": 0.0,
     "collision_brake_decel_mps2": 0.0,
     "evasive_lateral_s": 0.0,
+    "collision_heading_footprint": False,
 }
 
 

@@ -94,6 +94,10 @@ class PlannerConfig:
         "with collision_hold_offset_m or collision_rejoin_time_s: when no feasible candidate is clear of every hypothesis, "
         "choose among those clear of the prediction alone (false: among all feasible candidates, as with none clear of it)"
     )
+    collision_heading_footprint: bool = setting(
+        "with collision_horizon_s: each opponent's footprint is its rectangle turned by its heading relative to the race "
+        "line (from its predicted s, d), so a car that turns across reaches further across; false: aligned with the line"
+    )
     collision_margin_m: float = setting(
         "a candidate keeps clear when its centre is at least a car length (along s) or a car width (across) plus this from the opponent's",
         "m",

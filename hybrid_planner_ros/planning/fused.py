@@ -367,8 +367,8 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
 @njit(cache=True, nogil=True, error_model="numpy")
 def contact_pool(coefficients, basis5, blend, shift, n_sets, n_check, s_m, s_opp, d_opp, length_m, along_m, across_m):
     """The planner's predicted_contact on a pool's LateralSource: (n_sets * n_lat * n_lon,) True where, at a
-    step t < n_check, a candidate's d is within ``across_m`` of opponent hypothesis h's d_opp[h, t] while its s
-    (longitudinal profile j, s_m[j, t]) is within ``along_m`` of s_opp[h, t] (the gap wrapped as wrap_gap does).
+    step t < n_check, a candidate's d is within ``across_m[h, t]`` of opponent hypothesis h's d_opp[h, t] while its
+    s (longitudinal profile j, s_m[j, t]) is within ``along_m[h, t]`` of s_opp[h, t] (the gap wrapped as wrap_gap does).
     d is the lateral profiles' own expression (quintic_at, track_relative_at), so the answer is the numpy one
     bit for bit; a longitudinal profile that no opponent comes near skips its lateral profiles, and a hit ends
     the search."""
@@ -379,7 +379,7 @@ def contact_pool(coefficients, basis5, blend, shift, n_sets, n_check, s_m, s_opp
     for h in range(n_h):
         for j in range(n_lon):
             for t in range(n_check):
-                along[h, j, t] = abs(np.mod(s_m[j, t] - s_opp[h, t] + half, length_m) - half) < along_m
+                along[h, j, t] = abs(np.mod(s_m[j, t] - s_opp[h, t] + half, length_m) - half) < along_m[h, t]
     out = np.zeros(n_sets * n_lat * n_lon, dtype=np.bool_)
     b0, b1, b2 = basis5[0], basis5[1], basis5[2]
     for j in range(n_lon):
@@ -405,7 +405,7 @@ def contact_pool(coefficients, basis5, blend, shift, n_sets, n_check, s_m, s_opp
                     if k == 1:
                         value = track_relative_at(value, rate, accel, blend[0, t], blend[1, t], blend[2, t], shift[j, t], 0.0, 0.0)[0]
                     for h in range(n_h):
-                        if along[h, j, t] and abs(value - d_opp[h, t]) < across_m:
+                        if along[h, j, t] and abs(value - d_opp[h, t]) < across_m[h, t]:
                             hit = True
                             break
                     if hit:
@@ -423,7 +423,7 @@ def warm_up() -> None:
     stamps = np.array([[0.0, 1.0]])
     proximity_factors(lon, np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0, 1.0, 1.0)
     opponents_at(np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0)
-    contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, 1.0, 1.0)
+    contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, lon, lon)
 
 
 def fused_evaluation(

@@ -254,7 +254,8 @@ def predicted_contact(
 ) -> np.ndarray:
     """(n_candidates,) True where a candidate comes within a car length along s and a car width across (each
     plus ``collision_margin_m``) of a predicted opponent at a step within ``collision_horizon_s``: the
-    rectangles of two cars aligned with the race line overlap. The proximity cost alone trades such a
+    rectangles of two cars aligned with the race line overlap (with ``collision_heading_footprint`` the
+    opponent's turned by its heading, ``footprint_reach``). The proximity cost alone trades such a
     trajectory against speed and, in the hybrid, J_strat. With ``collision_hold_offset_m`` > 0 (and the
     ``reference``) each opponent is also checked as if it held its place on the track (``track_hold_alternative``):
     where the race line sweeps across the track the two differ, and the ego cannot tell which one the car does.
@@ -287,7 +288,7 @@ def predicted_contact(
         s_alternatives.append(braking_alternative(t, s_pred, config.collision_brake_decel_mps2))
         d_alternatives.append(d_pred)
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
-    along_m, across_m = vehicle.length_m + config.collision_margin_m, vehicle.width_m + config.collision_margin_m
+    along_m, across_m = footprint_reach(s_opp, d_opp, t, vehicle, config)
     if compiled and source is not None:
         return fused_kernel.contact_pool(
             source.coefficients,
@@ -303,11 +304,31 @@ def predicted_contact(
             along_m,
             across_m,
         )
-    along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < along_m
+    along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < along_m[:, None, :]
     n_sets, n_lat, n_lon = cands.grid_shape
     d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
-    across = np.abs(d[None] - d_opp[:, None, None, :]) < across_m
+    across = np.abs(d[None] - d_opp[:, None, None, :]) < across_m[:, None, None, :]
     return (across & along[:, None]).any(axis=(0, 3)).ravel()
+
+
+def footprint_reach(
+    s_opp: np.ndarray, d_opp: np.ndarray, t_s: np.ndarray, vehicle: VehicleParams, config: PlannerConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """(along_m, across_m), each (n_h, n_t): how far apart along s and across the centres of the ego and
+    opponent hypothesis h must be at step t to keep clear. Aligned with the race line: a car length and a car
+    width, plus ``collision_margin_m``. With ``collision_heading_footprint`` the opponent's half of each is that of
+    its rectangle turned by its heading relative to the race line, psi = atan2(dd/dt, ds/dt) of the hypothesis
+    (L/2 |sin psi| + W/2 cos psi across): the cars that ran into the ego alongside in Monza's chicanes were
+    turning back across at 15-30 degrees, their corners 2.5-3 m from the ego's centre line (docs/evaluation.md)."""
+    length, width, margin = vehicle.length_m, vehicle.width_m, config.collision_margin_m
+    shape = s_opp.shape
+    if not config.collision_heading_footprint or shape[1] < 2:
+        return np.full(shape, length + margin), np.full(shape, width + margin)
+    heading = np.arctan2(np.gradient(d_opp, t_s, axis=1), np.gradient(s_opp, t_s, axis=1))
+    cos, sin = np.abs(np.cos(heading)), np.abs(np.sin(heading))
+    along = 0.5 * length + (0.5 * length * cos + 0.5 * width * sin) + margin
+    across = 0.5 * width + (0.5 * length * sin + 0.5 * width * cos) + margin
+    return along, across
 
 
 def rejoin_alternative(t_s: np.ndarray, d_m: np.ndarray, time_constant_s: float) -> np.ndarray:

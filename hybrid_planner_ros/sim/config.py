@@ -3,6 +3,8 @@
 The file holds a top-level ``simulator:`` mapping; every key is optional (the dataclass defaults apply) and
 unknown keys raise ConfigError naming the file. The opponent prediction is the opponent_prediction node's
 (config/opponent_prediction.yaml, one source for graph and core); ``prediction_*`` keys override it.
+``opponents_prediction_*`` keys give the simulated opponents a prediction of their own (that one with these
+keys laid over it), while the ego keeps the shared one; with none, every car predicts alike.
 ``opponent_planner_*`` keys are planner settings (config/sampling_planner.yaml's ``planner`` section) laid
 over it for every car the simulator plans itself: the opponents, every car of data generation and the
 studies' baseline row. They drive the published planner, so the ego's own options are off for them.
@@ -24,6 +26,7 @@ from hybrid_planner_ros.vehicle import ConfigError
 
 DEFAULT_SIM_FILE = "sim.yaml"
 OPPONENT_PLANNER_PREFIX = "opponent_planner_"
+OPPONENTS_PREDICTION_PREFIX = "opponents_prediction_"
 # The ego's contact check is ours, not the published planner's: the cars the simulator plans itself go without it.
 DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
     ("collision_horizon_s", 0.0),
@@ -31,6 +34,7 @@ DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
     ("collision_rejoin_time_s", 0.0),
     ("collision_brake_decel_mps2", 0.0),
     ("evasive_lateral_s", 0.0),
+    ("collision_heading_footprint", False),
 )
 
 
@@ -139,7 +143,8 @@ class SimConfig:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], source: str = "simulator config") -> "SimConfig":
         """Build from a flat mapping; ``controller_*`` and ``prediction_*`` keys go to the nested configs,
-        ``opponent_planner_*`` keys are laid over DEFAULT_OPPONENT_PLANNER."""
+        ``opponent_planner_*`` keys are laid over DEFAULT_OPPONENT_PLANNER, ``opponents_prediction_*`` keys over
+        the prediction for the opponents' own (module doc)."""
         top = {f.name for f in fields(cls)} - {"controller", "prediction", "opponents_prediction", "opponent_planner"}
         planner_names = {f.name for f in fields(PlannerConfig)}
         opponent_vals: dict[str, Any] = dict(DEFAULT_OPPONENT_PLANNER)
@@ -148,6 +153,7 @@ class SimConfig:
         top_vals: dict[str, Any] = {}
         ctrl_vals: dict[str, Any] = {}
         pred_vals: dict[str, Any] = {}
+        opponents_pred_vals: dict[str, Any] = {}
         unknown = []
         for key, value in values.items():
             if key in top:
@@ -156,6 +162,8 @@ class SimConfig:
                 ctrl_vals[key[len("controller_") :]] = float(value)
             elif key.startswith("prediction_") and key[len("prediction_") :] in pred_names:
                 pred_vals[key[len("prediction_") :]] = value
+            elif key.startswith(OPPONENTS_PREDICTION_PREFIX) and key[len(OPPONENTS_PREDICTION_PREFIX) :] in pred_names:
+                opponents_pred_vals[key[len(OPPONENTS_PREDICTION_PREFIX) :]] = value
             elif key.startswith(OPPONENT_PLANNER_PREFIX) and key[len(OPPONENT_PLANNER_PREFIX) :] in planner_names:
                 opponent_vals[key[len(OPPONENT_PLANNER_PREFIX) :]] = value
             else:
@@ -163,12 +171,15 @@ class SimConfig:
         if unknown:
             raise ConfigError(f"{source}: unknown simulator keys {sorted(unknown)}")
         try:
-            if "speed_model" in pred_vals:
-                pred_vals["speed_model"] = SpeedModel(str(pred_vals["speed_model"]))
+            for values in (pred_vals, opponents_pred_vals):
+                if "speed_model" in values:
+                    values["speed_model"] = SpeedModel(str(values["speed_model"]))
+            prediction = replace(load_prediction_config(), **pred_vals)
             return cls(
                 **top_vals,
                 controller=ControllerConfig(**ctrl_vals),
-                prediction=replace(load_prediction_config(), **pred_vals),
+                prediction=prediction,
+                opponents_prediction=replace(prediction, **opponents_pred_vals) if opponents_pred_vals else None,
                 opponent_planner=tuple(opponent_vals.items()),
             )
         except (ConfigError, ValueError, TypeError) as err:
