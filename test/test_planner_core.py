@@ -469,6 +469,19 @@ def test_the_contact_check_can_turn_an_opponents_footprint_by_its_heading(ref, v
     assert np.any(holding_the_line & after & ~before)
 
 
+def test_time_rates_are_numpys_gradient_bit_for_bit():
+    """planner.time_rates, which the heading footprint uses, against np.gradient on the check's own time grids
+    and on uneven ones, for stacked rows."""
+    from hybrid_planner_ros.planning.planner import time_rates
+
+    rng = np.random.default_rng(5)
+    grids = [np.arange(16) * 0.1, np.arange(1, 16) * 0.1, np.linspace(0.0, 1.5, 16), np.cumsum(rng.uniform(0.05, 0.2, 12)), np.array([0.1, 0.2])]
+    for t in grids:
+        values = rng.normal(size=(2, 3, t.size)) * 50.0
+        expected = np.gradient(values, t, axis=-1) if t.size > 2 else np.stack([np.gradient(v, t, axis=-1) for v in values])
+        assert np.array_equal(time_rates(values, t), expected)
+
+
 def test_the_rejoin_hypothesis_can_be_kept_to_cars_far_below_the_race_lines_speed(ref, vehicle):
     """collision_rejoin_speed_ratio: only an opponent slower than ratio v_ref(s) is checked as turning back; a
     car off the line at racing speed keeps its prediction alone, and a ratio of 0 checks every opponent."""
