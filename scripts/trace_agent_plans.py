@@ -14,6 +14,8 @@ It found that a car ahead brakes hard on a straight when it predicts the car beh
 import sys
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from safety_trials import parse, screening_setup  # noqa: E402
 
@@ -33,12 +35,15 @@ def traced(call, agent: int, from_s: float, until_s: float, length_m: float):
             print(
                 f"t {observation.time_s:5.2f}  s {state.s_m:7.1f}  v {state.s_dot_mps:5.1f}  a {state.s_ddot_mps2:6.1f}  d {state.d_m:5.2f}"
                 f" | feasible {result.counts.feasible}/{result.counts.total}  fallback {result.fallback}"
-                f"  v@1s {result.s_dot_mps[10]:5.1f}  v@T {result.s_dot_mps[-1]:5.1f}  d@T {result.d_m[-1]:5.2f}"
+                f"  v@1s {result.s_dot_mps[np.searchsorted(result.t_s, 1.0 - 1e-9)]:5.1f}  v@T {result.s_dot_mps[-1]:5.1f}  d@T {result.d_m[-1]:5.2f}"
             )
             others = observation.predictions_of_others(agent_index)
-            own_15, own_3 = (wrap_gap(result.s_m[k] - state.s_m, length_m) for k in (15, -1))
+            own_15, own_3 = (wrap_gap(result.s_m[k] - state.s_m, length_m) for k in (int(np.searchsorted(result.t_s, 1.5 - 1e-9)), -1))
+            columns = (int(np.searchsorted(others.t_s[0], 1.5 - 1e-9)), -1)  # t_s is (n_opp, n_pred), one clock
+            other_index = [k for k in range(observation.n_agents) if k != agent_index]  # the rows of ``others``
             for row in range(others.n_opponents):
-                now, at_15, at_3 = (wrap_gap(others.s_m[row, k] - state.s_m, length_m) for k in (0, 14, -1))
+                now = wrap_gap(observation.s_m[other_index[row]] - state.s_m, length_m)
+                at_15, at_3 = (wrap_gap(others.s_m[row, k] - state.s_m, length_m) for k in columns)
                 print(
                     f"      other {row}: gap {now:+6.1f} m, predicted {at_15:+6.1f} at 1.5 s and {at_3:+6.1f} at 3 s"
                     f" (own plan {own_15:+6.1f}, {own_3:+6.1f}); d {others.d_m[row, 0]:5.2f} -> {others.d_m[row, -1]:5.2f}"
