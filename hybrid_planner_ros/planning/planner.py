@@ -319,7 +319,7 @@ def footprint_reach(
     width, plus ``collision_margin_m``. With ``collision_heading_footprint`` the opponent's half of each is that of
     its rectangle turned by its heading relative to the race line, psi = atan2(dd/dt, ds/dt) of the hypothesis
     (L/2 |sin psi| + W/2 cos psi across): the cars that ran into the ego alongside in Monza's chicanes were
-    turning back across at 15-30 degrees, their corners 2.5-3 m from the ego's centre line (docs/evaluation.md)."""
+    turned 12-28 degrees to the line, their centres 2.3-3.1 m from the ego's centre line (docs/evaluation.md)."""
     length, width, margin = vehicle.length_m, vehicle.width_m, config.collision_margin_m
     shape = s_opp.shape
     if not config.collision_heading_footprint or shape[1] < 2:
