@@ -49,6 +49,7 @@ sampling_planner:
       collision_rejoin_speed_ratio: 0.0 # with collision_rejoin_time_s: only opponents slower than this share of v_ref(s) turn back; 0 = every one [-]
       collision_brake_decel_mps2: 0.0 # with collision_horizon_s: keep clear too of each opponent braking this much harder than predicted (never backwards); 0 = off [m/s^2]
       collision_prediction_fallback: false # with the hold, rejoin or brake hypotheses: none clear of all of them -> among those clear of the prediction alone; false: among all feasible
+      collision_ego_heading_footprint: false  # with collision_horizon_s: the ego's own rectangle turned by each candidate's heading (across the line); false: aligned
       collision_heading_footprint: true  # with collision_horizon_s: each opponent's rectangle turned by its heading relative to the race line (predicted s, d); false: aligned with the line
       collision_margin_m: 0.3      # clear: centres a car length along s or a car width across apart, plus this [m]
       evasive_lateral_s: 1.2       # with collision_horizon_s: none clear -> also try lateral moves ending after this time (then held); 0 = off [s]

@@ -30,3 +30,4 @@ simulator:
   opponent_planner_collision_brake_decel_mps2: 0.0
   opponent_planner_evasive_lateral_s: 0.0
   opponent_planner_collision_heading_footprint: false
+  opponent_planner_collision_ego_heading_footprint: false

@@ -90,6 +90,13 @@ class PredictionConfig:
         0.0,
         100.0,
     )
+    brake_hold_s: float = setting(
+        "a car measured braking (s_ddot < 0) is predicted no faster than if it kept that deceleration for this long "
+        "and then held its speed (it stops at 0); 0 = off",
+        "s",
+        0.0,
+        20.0,
+    )
     track_hold_offset_m: float = setting(
         "a car this far (or more) off the race line holds its place on the track, not its offset "
         "from the race line (the shift of the centre line is added; less off: that share of it); 0 = off",
@@ -206,9 +213,11 @@ def predict_opponents(
     s_dot_mps: FloatArray,
     config: PredictionConfig | None = None,
     d_dot_mps: FloatArray | None = None,
+    s_ddot_mps2: FloatArray | None = None,
 ) -> OpponentPrediction:
-    """Predict n_opp opponents from their current Frenet positions s, d [m] and speeds s_dot, d_dot [m/s],
-    shape (n_opp,); ``d_dot_mps`` None: no lateral speed.
+    """Predict n_opp opponents from their current Frenet positions s, d [m], speeds s_dot, d_dot [m/s] and
+    accelerations s_ddot [m/s^2], shape (n_opp,); ``d_dot_mps`` None: no lateral speed; ``s_ddot_mps2`` None:
+    not measured (only ``brake_hold_s`` reads it).
 
     Negative speeds are floored at 0 (cars do not reverse). Raises ValueError for mismatched shapes or
     non-finite input. See the module docstring for the equations.
@@ -220,6 +229,8 @@ def predict_opponents(
     lateral = np.zeros_like(d0) if d_dot_mps is None else _as_row("d_dot_mps", d_dot_mps)
     if not (s0.shape == d0.shape == v0.shape == lateral.shape):
         raise ValueError(f"s_m, d_m, s_dot_mps and d_dot_mps must have the same shape, got {s0.shape}, {d0.shape}, {v0.shape}, {lateral.shape}")
+    if s_ddot_mps2 is not None and _as_row("s_ddot_mps2", s_ddot_mps2).shape != s0.shape:
+        raise ValueError(f"s_ddot_mps2 must have the shape of s_m, {s0.shape}, got {np.shape(s_ddot_mps2)}")
     t = config.times_s()
     length = ref.length_m
     if config.speed_model is SpeedModel.CONSTANT:
@@ -247,6 +258,8 @@ def predict_opponents(
             _integrate_relaxing(s0, ratio, config.speed_ratio_time_constant_s, *steps)
         else:
             _integrate_raceline(s0, ratio, *steps)
+    if config.brake_hold_s > 0.0 and s_ddot_mps2 is not None:
+        s, s_dot = _keep_braking(s0, v0, _as_row("s_ddot_mps2", s_ddot_mps2), t, s, s_dot, config.brake_hold_s)
     if config.follow_gap_m > 0.0:
         s, s_dot = _follow(s0, d0, s, s_dot, length, config.follow_gap_m)
     s = np.mod(s, length)
@@ -259,6 +272,28 @@ def predict_opponents(
     along = s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d)
     v = along if d_dot is None else np.hypot(along, d_dot)
     return OpponentPrediction(t_s=t, s_m=s, d_m=d, s_dot_mps=s_dot, x_m=x, y_m=y, v_mps=v)
+
+
+def _keep_braking(
+    s0: FloatArray, v0: FloatArray, a0: FloatArray, t: FloatArray, s: FloatArray, s_dot: FloatArray, hold_s: float
+) -> tuple[FloatArray, FloatArray]:
+    """s, s_dot (unwrapped) no further on than a car that keeps its measured deceleration a0 < 0 for ``hold_s``
+    (or until it stands) and then holds its speed. The speed model keeps a braking car's ratio to v_ref, so a
+    car that brakes harder than the race line (a start, a car making room) is predicted faster than it is,
+    which is what the ego's rear-ends met; a car not braking, or predicted slower by the model, is unchanged."""
+    braking = a0 < 0.0
+    if not braking.any():
+        return s, s_dot
+    a = np.where(braking, a0, 0.0)[:, None]
+    v = v0[:, None]
+    # Braking lasts until hold_s or until the car stands, whichever comes first.
+    t_brake = np.minimum(hold_s, np.where(braking, v0 / np.maximum(-a0, 1e-9), np.inf))[:, None]
+    tb = np.minimum(t[None, :], t_brake)
+    v_end = v + a * t_brake
+    s_braking = s0[:, None] + v * tb + 0.5 * a * tb * tb + v_end * (t[None, :] - tb)
+    v_braking = np.maximum(v + a * tb, 0.0)
+    slower = braking[:, None] & (s_braking < s)
+    return np.where(slower, s_braking, s), np.where(slower, np.minimum(v_braking, s_dot), s_dot)
 
 
 # A car counts as in the lane of the car ahead when their offsets differ by less than this (about a car

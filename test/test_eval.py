@@ -534,3 +534,17 @@ def test_only_with_a_name_no_configuration_has_is_an_error_listing_the_known_one
     err = capsys.readouterr().err
     assert "--only: no configuration named w1" in err and "w0" in err and "hybrid" in err
     assert not (tmp_path / "cache").exists()  # nothing ran
+
+
+def test_the_braking_prediction_is_left_out_of_the_key_only_when_off(tiny_set):
+    """brake_hold_s came after the studies' caches: at 0 the key is the one before it, set it changes the key."""
+    from hybrid_planner_ros.eval.runner import KEY_NEUTRAL_PREDICTION_SETTINGS
+
+    ctx = EvalContext()
+    spec = EvalSpec("w0")
+    key, settings = cache_key(spec, ctx, tiny_set, 0)
+    assert ctx.sim_config.prediction.brake_hold_s == KEY_NEUTRAL_PREDICTION_SETTINGS["brake_hold_s"]
+    assert "brake_hold_s" not in settings["sim_config"]["prediction"]
+    braking = replace(ctx, sim_config=replace(ctx.sim_config, prediction=replace(ctx.sim_config.prediction, brake_hold_s=1.0)))
+    braking_key, braking_settings = cache_key(spec, braking, tiny_set, 0)
+    assert braking_settings["sim_config"]["prediction"]["brake_hold_s"] == 1.0 and braking_key != key

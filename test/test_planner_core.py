@@ -469,6 +469,33 @@ def test_the_contact_check_can_turn_an_opponents_footprint_by_its_heading(ref, v
     assert np.any(holding_the_line & after & ~before)
 
 
+def test_the_contact_check_can_turn_the_egos_footprint_by_each_candidates_heading(ref, vehicle):
+    """collision_ego_heading_footprint: a car alongside, 2.5 m off the line and so clear of an aligned rectangle
+    (2.2 m), is reached by an ego candidate that turns towards it, its corner swinging out, and not by one that
+    holds the line; the extra reach is L/2 |sin psi| + W/2 (cos psi - 1) at the candidate's heading."""
+    from hybrid_planner_ros.planning.planner import ego_heading_reach, predicted_contact
+
+    psi = np.radians([0.0, 10.0, -20.0])
+    extra = ego_heading_reach(30.0 * np.sin(psi), 30.0 * np.cos(psi), vehicle.length_m, vehicle.width_m)
+    np.testing.assert_allclose(extra, 0.5 * vehicle.length_m * np.abs(np.sin(psi)) + 0.5 * vehicle.width_m * (np.cos(psi) - 1.0), atol=1e-12)
+    assert ego_heading_reach(np.zeros(1), np.zeros(1), vehicle.length_m, vehicle.width_m)[0] == 0.0
+
+    t = np.arange(0.1, 3.05, 0.1)
+    aligned = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5, collision_hold_offset_m=0.0, collision_heading_footprint=False)
+    turned = dataclasses.replace(aligned, collision_ego_heading_footprint=True)
+    state = FrenetState(STRAIGHT_S_M, 20.0, 0.0, 0.0, 0.0, 0.0)
+    predictions = Predictions(t, (STRAIGHT_S_M + 20.0 * t)[None, :], np.full((1, t.size), -2.5))
+    cands = SamplingPlanner.create(ref, vehicle, aligned).candidates(state)
+    before = predicted_contact(cands, predictions, ref.length_m, vehicle, aligned)
+    after = predicted_contact(cands, predictions, ref.length_m, vehicle, turned)
+    assert np.all(after[before])  # the turned rectangle holds the aligned one
+    early = cands.t_s <= 1.5
+    d_early = cands.d_m.reshape(cands.n_candidates, -1)[:, early]
+    holding_the_line = np.abs(d_early).max(axis=1) < 0.05
+    assert np.any(holding_the_line) and not np.any((after & ~before)[holding_the_line])
+    assert np.any(after & ~before & (d_early.min(axis=1) < -0.05))  # a move towards the car, its corner first
+
+
 def test_time_rates_are_numpys_gradient_bit_for_bit():
     """planner.time_rates, which the heading footprint uses, against np.gradient on the check's own time grids
     and on uneven ones, for stacked rows."""

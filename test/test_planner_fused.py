@@ -174,16 +174,22 @@ def test_the_compiled_opponent_tracks_are_the_numpy_ones_bit_for_bit():
         assert np.array_equal(expected[0], got[0]) and np.array_equal(expected[1], got[1])
 
 
-@pytest.mark.parametrize("heading", [False, True])
+@pytest.mark.parametrize(("heading", "ego_heading"), [(False, False), (True, False), (True, True)])
 @pytest.mark.parametrize("track", ["YasMarina", "Monza"])
-def test_the_compiled_contact_check_is_the_numpy_one(track, heading):
+def test_the_compiled_contact_check_is_the_numpy_one(track, heading, ego_heading):
     """planner.predicted_contact on a fused pool (fused.contact_pool, from the LateralSource) and on the same
     pool with its profiles (the numpy reference), with the shipped hypotheses and the rejoin and brake ones too,
-    with the footprints aligned with the race line and turned by the opponents' headings."""
+    with the footprints aligned with the race line, turned by the opponents' headings, and the ego's turned too."""
     from hybrid_planner_ros.planning.planner import predicted_contact
 
     ref, vehicle = cached_reference(track), cached_vehicle()
-    config = replace(load_planner_config(), collision_rejoin_time_s=1.0, collision_brake_decel_mps2=3.0, collision_heading_footprint=heading)
+    config = replace(
+        load_planner_config(),
+        collision_rejoin_time_s=1.0,
+        collision_brake_decel_mps2=3.0,
+        collision_heading_footprint=heading,
+        collision_ego_heading_footprint=ego_heading,
+    )
     assert config.collision_horizon_s > 0.0 and config.collision_hold_offset_m > 0.0
     planner = SamplingPlanner.create(ref, vehicle, config)
     rng = np.random.default_rng(11)

@@ -225,3 +225,36 @@ def test_a_car_closing_on_one_ahead_in_its_lane_keeps_the_follow_gap(ref):
     np.testing.assert_allclose(pred.s_dot_mps[0, free.s_m[1] - free.s_m[0] < 8.0 - 1e-9], 20.0)
     np.testing.assert_allclose(pred.s_m[1], free.s_m[1])
     np.testing.assert_allclose(pred.s_m[2], free.s_m[2])  # a lane over: not held up
+
+
+def test_a_car_measured_braking_is_predicted_to_keep_braking_for_the_hold_time(ref):
+    """brake_hold_s: a car at 30 m/s braking at 10 m/s^2 (hold 1 s) is predicted at s0 + 30 t - 5 t^2 to 1 s, then
+    at 20 m/s; one braking at 20 m/s^2 from 10 m/s stands after 0.5 s; one accelerating, or without a measured
+    acceleration, or with the setting off, is the speed model's."""
+    config = replace(CONSTANT, brake_hold_s=1.0)
+    s0, d0, speeds, accel = [500.0, 900.0, 1300.0], [0.0, 0.0, 0.0], [30.0, 10.0, 30.0], [-10.0, -20.0, 3.0]
+    pred = predict_opponents(ref, s0, d0, speeds, config, None, accel)
+    t = pred.t_s
+    tb = np.minimum(t, 1.0)
+    np.testing.assert_allclose(pred.s_m[0], 500.0 + 30.0 * tb - 5.0 * tb**2 + 20.0 * (t - tb))
+    np.testing.assert_allclose(pred.s_dot_mps[0], np.maximum(30.0 - 10.0 * t, 20.0))
+    np.testing.assert_allclose(pred.s_m[1, t >= 0.5], 902.5)
+    np.testing.assert_allclose(pred.s_dot_mps[1, t >= 0.5], 0.0, atol=1e-12)
+    free = predict_opponents(ref, s0, d0, speeds, CONSTANT)
+    np.testing.assert_allclose(pred.s_m[2], free.s_m[2])
+    np.testing.assert_allclose(predict_opponents(ref, s0, d0, speeds, config).s_m, free.s_m)
+    np.testing.assert_allclose(predict_opponents(ref, s0, d0, speeds, CONSTANT, None, accel).s_m, free.s_m)
+    with pytest.raises(ValueError):
+        predict_opponents(ref, s0, d0, speeds, config, None, [-1.0, 0.0])
+
+
+def test_the_braking_prediction_never_predicts_a_car_further_on_than_the_speed_model(ref):
+    """The race-line model already brakes into a corner: where it predicts a car slower, it is kept."""
+    base = load_prediction_config()
+    s0 = np.linspace(0.0, ref.length_m, 40, endpoint=False)
+    speeds, accel = np.full(40, 45.0), np.full(40, -4.0)
+    free = predict_opponents(ref, s0, np.zeros(40), speeds, base)
+    pred = predict_opponents(ref, s0, np.zeros(40), speeds, replace(base, brake_hold_s=2.0), None, accel)
+    ahead = np.mod(pred.s_m - s0[:, None], ref.length_m)
+    assert np.all(ahead <= np.mod(free.s_m - s0[:, None], ref.length_m) + 1e-9)
+    assert np.any(ahead < np.mod(free.s_m - s0[:, None], ref.length_m) - 1.0)

@@ -282,7 +282,19 @@ KEY_NEUTRAL_PLANNER_SETTINGS = {
     "collision_brake_decel_mps2": 0.0,
     "evasive_lateral_s": 0.0,
     "collision_heading_footprint": False,
+    "collision_ego_heading_footprint": False,
 }
+
+
+# The same for the prediction's settings (the sim config's ``prediction`` and ``opponents_prediction``).
+KEY_NEUTRAL_PREDICTION_SETTINGS = {"brake_hold_s": 0.0}
+
+
+def keyed_prediction_settings(settings: dict | None) -> dict | None:
+    """A PredictionConfig's dict as the cache key holds it: less the neutral fields at their neutral value."""
+    if settings is None:
+        return None
+    return {k: v for k, v in settings.items() if not (k in KEY_NEUTRAL_PREDICTION_SETTINGS and v == KEY_NEUTRAL_PREDICTION_SETTINGS[k])}
 
 
 def keyed_planner_settings(config) -> dict:
@@ -303,6 +315,8 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
     opponents, ego = (keyed_planner_settings(c) for c in (opponents_planner_config(context), ego_planner_config(spec, context)))
     sim_settings = json.loads(json.dumps(asdict(replace(context.sim_config, record_log=context.record_log)), default=str))
     sim_settings.pop("opponent_planner")  # held by planner_config, the opponents' settings it makes
+    for name in ("prediction", "opponents_prediction"):
+        sim_settings[name] = keyed_prediction_settings(sim_settings[name])
     settings = {
         "cache_version": CACHE_VERSION,
         "spec": spec.as_dict(),

@@ -66,7 +66,7 @@ class OpponentPredictionNode(ManagedNode):
         if self.reference is None:
             self.get_logger().warn("no track received yet: not predicting", throttle_duration_sec=THROTTLE_S)
             return
-        ids, s, d, s_dot, d_dot = [], [], [], [], []
+        ids, s, d, s_dot, d_dot, s_ddot = [], [], [], [], [], []
         for state in msg.states:
             pose = pose_from_vehicle_state(state)
             try:
@@ -79,11 +79,14 @@ class OpponentPredictionNode(ManagedNode):
             d.append(frenet.d_m)
             s_dot.append(frenet.s_dot_mps)
             d_dot.append(frenet.d_dot_mps)
+            s_ddot.append(frenet.s_ddot_mps2)
         if not ids:
             self.pub.publish(PredictionArray(header=msg.header))
             return
         started = time.perf_counter()
-        prediction = predict_opponents(self.reference, np.array(s), np.array(d), np.array(s_dot), self.settings["prediction"], np.array(d_dot))
+        prediction = predict_opponents(
+            self.reference, np.array(s), np.array(d), np.array(s_dot), self.settings["prediction"], np.array(d_dot), np.array(s_ddot)
+        )
         self.pub.publish(prediction_to_msg(prediction, ids, self.settings.node.frame_id, msg.header.stamp))
         self.health.latency((time.perf_counter() - started) * 1e3)
         self.health.count("predictions")

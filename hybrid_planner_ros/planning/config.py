@@ -98,6 +98,10 @@ class PlannerConfig:
         "with collision_horizon_s: each opponent's footprint is its rectangle turned by its heading relative to the race "
         "line (from its predicted s, d), so a car that turns across reaches further across; false: aligned with the line"
     )
+    collision_ego_heading_footprint: bool = setting(
+        "with collision_horizon_s: the ego's own rectangle is turned by each candidate's heading relative to the race line "
+        "(atan2(d_dot, s_dot)) across the line, so a candidate that moves over reaches further across; false: aligned"
+    )
     collision_margin_m: float = setting(
         "a candidate keeps clear when its centre is at least a car length (along s) or a car width (across) plus this from the opponent's",
         "m",

@@ -365,13 +365,16 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def contact_pool(coefficients, basis5, blend, shift, n_sets, n_check, s_m, s_opp, d_opp, length_m, along_m, across_m):
+def contact_pool(
+    coefficients, basis5, blend, shift, n_sets, n_check, s_m, s_opp, d_opp, length_m, along_m, across_m, s_dot, shift_dot, ego_length_m, ego_width_m
+):
     """The planner's predicted_contact on a pool's LateralSource: (n_sets * n_lat * n_lon,) True where, at a
     step t < n_check, a candidate's d is within ``across_m[h, t]`` of opponent hypothesis h's d_opp[h, t] while its
     s (longitudinal profile j, s_m[j, t]) is within ``along_m[h, t]`` of s_opp[h, t] (the gap wrapped as wrap_gap does).
     d is the lateral profiles' own expression (quintic_at, track_relative_at), so the answer is the numpy one
     bit for bit; a longitudinal profile that no opponent comes near skips its lateral profiles, and a hit ends
-    the search."""
+    the search. ``ego_length_m`` > 0 widens each threshold by the ego's own reach across when turned by the
+    candidate's heading (planner.ego_heading_reach's arithmetic, from d's rate and s_dot[j, t]); 0 = aligned."""
     n_lat, n_lon, _ = coefficients.shape
     n_h = d_opp.shape[0]
     half = 0.5 * length_m
@@ -403,9 +406,17 @@ def contact_pool(coefficients, basis5, blend, shift, n_sets, n_check, s_m, s_opp
                 for t in range(n_check):
                     value, rate, accel = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
                     if k == 1:
-                        value = track_relative_at(value, rate, accel, blend[0, t], blend[1, t], blend[2, t], shift[j, t], 0.0, 0.0)[0]
+                        value, rate, accel = track_relative_at(
+                            value, rate, accel, blend[0, t], blend[1, t], blend[2, t], shift[j, t], shift_dot[j, t], 0.0
+                        )
+                    extra = 0.0
+                    if ego_length_m > 0.0:
+                        v = s_dot[j, t]
+                        norm = np.sqrt(rate * rate + v * v)
+                        if norm > 0.0:
+                            extra = (0.5 * ego_length_m * abs(rate) + 0.5 * ego_width_m * (v - norm)) / norm
                     for h in range(n_h):
-                        if along[h, j, t] and abs(value - d_opp[h, t]) < across_m[h, t]:
+                        if along[h, j, t] and abs(value - d_opp[h, t]) < across_m[h, t] + extra:
                             hit = True
                             break
                     if hit:
@@ -423,7 +434,7 @@ def warm_up() -> None:
     stamps = np.array([[0.0, 1.0]])
     proximity_factors(lon, np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0, 1.0, 1.0)
     opponents_at(np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0)
-    contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, lon, lon)
+    contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, lon, lon, lon, lon, 0.0, 1.0)
 
 
 def fused_evaluation(

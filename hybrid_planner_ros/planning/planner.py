@@ -289,6 +289,8 @@ def predicted_contact(
         d_alternatives.append(d_pred)
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
     along_m, across_m = footprint_reach(s_opp, d_opp, t, vehicle, config)
+    # The ego's own reach across beyond half its width, per candidate (collision_ego_heading_footprint); 0 = aligned.
+    ego_length = vehicle.length_m if config.collision_ego_heading_footprint else 0.0
     if compiled and source is not None:
         return fused_kernel.contact_pool(
             source.coefficients,
@@ -303,12 +305,30 @@ def predicted_contact(
             float(lap_length_m),
             along_m,
             across_m,
+            np.ascontiguousarray(cands.s_dot_mps),
+            source.shift_dot,
+            ego_length,
+            vehicle.width_m,
         )
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < along_m[:, None, :]
     n_sets, n_lat, n_lon = cands.grid_shape
     d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
-    across = np.abs(d[None] - d_opp[:, None, None, :]) < across_m[:, None, None, :]
+    reach = across_m[:, None, None, :]
+    if ego_length > 0.0:
+        d_dot = cands.d_dot_mps.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
+        reach = reach + ego_heading_reach(d_dot, cands.s_dot_mps[None, :, steps], ego_length, vehicle.width_m)[None]
+    across = np.abs(d[None] - d_opp[:, None, None, :]) < reach
     return (across & along[:, None]).any(axis=(0, 3)).ravel()
+
+
+def ego_heading_reach(d_dot: np.ndarray, s_dot: np.ndarray, length_m: float, width_m: float) -> np.ndarray:
+    """How much further than half its width the ego's rectangle reaches across the race line when turned by
+    psi = atan2(d_dot, s_dot): L/2 |sin psi| + W/2 (cos psi - 1), written with the rates (no trigonometry) as
+    ``fused.contact_pool`` computes it, the same bits. Along s the ego stays aligned (L/2 cos psi + W/2 |sin psi|
+    is within 0.1 m of L/2 below 25 degrees)."""
+    norm = np.sqrt(d_dot * d_dot + s_dot * s_dot)
+    safe = np.where(norm > 0.0, norm, 1.0)
+    return np.where(norm > 0.0, (0.5 * length_m * np.abs(d_dot) + 0.5 * width_m * (s_dot - norm)) / safe, 0.0)
 
 
 def footprint_reach(

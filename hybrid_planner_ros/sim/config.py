@@ -35,6 +35,7 @@ DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
     ("collision_brake_decel_mps2", 0.0),
     ("evasive_lateral_s", 0.0),
     ("collision_heading_footprint", False),
+    ("collision_ego_heading_footprint", False),
 )
 
 
