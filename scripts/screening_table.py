@@ -3,8 +3,8 @@ one line per run and row, with the paired difference to a baseline run on the sa
 
     .venv/bin/python scripts/screening_table.py TRACK SET BASELINE_RUN [RUN ...] [vs=REFERENCE_RUN]
 
-BASELINE_RUN names the run whose w0 row the schedule rows are compared with (e.g. default); a run with
-its own w0 row (settings for every car) is also compared with that row. The 95 % interval is a paired
+BASELINE_RUN names the run whose w0 row the schedule rows are compared with (e.g. default; a run without a w0
+row leaves that column empty); a run with its own w0 row (settings for every car) is also compared with that row. The 95 % interval is a paired
 bootstrap over the episodes (2000 resamples, seed 0), as in the studies. avg dP is split into the episodes
 without an ego collision ("clean") and those with one: in the evaluation a contact costs no speed, so a
 place gained through one counts as much as a clean pass.
@@ -23,7 +23,7 @@ import numpy as np
 
 
 def load(track: str, name: str, set_seed: int) -> dict:
-    suffix = "" if set_seed == 0 else f"-set{set_seed}"
+    suffix = "" if set_seed == 0 else f"-set{set_seed}"  # set 0: the study's set
     return json.loads((Path("runs/trials") / f"{track}-{name}{suffix}.json").read_text())["results"]
 
 
@@ -47,7 +47,7 @@ def main() -> None:
     arguments = [a for a in sys.argv[1:] if not a.startswith("vs=")]
     references = [a.removeprefix("vs=") for a in sys.argv[1:] if a.startswith("vs=")]
     track, set_seed, base_name, names = arguments[0], int(arguments[1]), arguments[2], arguments[2:]
-    base = load(track, base_name, set_seed)["w0"]
+    base = load(track, base_name, set_seed).get("w0")  # None: a run of the default's row only, no baseline column
     reference_name, _, reference_row = references[-1].partition(":") if references else ("", "", "")
     reference = load(track, reference_name, set_seed) if references else None
     if reference is not None and reference_row and reference_row not in reference:
@@ -74,7 +74,7 @@ def main() -> None:
             elif reference is not None:
                 against = "  |  |"
             print(
-                f"| {name} | {row} | {sum(r['collided'])} | {paired(r['collided'], base['collided'])} | {versus_own} | {fault} | "
+                f"| {name} | {row} | {sum(r['collided'])} | {'' if base is None else paired(r['collided'], base['collided'])} | {versus_own} | {fault} | "
                 f"{np.mean(r['dp']):+.3f} | {split} |{against}"
             )
 
