@@ -63,6 +63,7 @@ def main() -> None:
         own = results.get("w0")
         for row, r in results.items():
             versus_own = paired(r["collided"], own["collided"]) if own is not None and row != "w0" else ""
+            versus_base = "" if base is None else paired(r["collided"], base["collided"])
             track_fault = r.get("at_fault_episodes_track_frame")
             fault = f"{r['at_fault_episodes']} / {'-' if track_fault is None else track_fault}"
             collided, dp = np.asarray(r["collided"], dtype=bool), np.asarray(r["dp"], dtype=float)
@@ -73,10 +74,7 @@ def main() -> None:
                 against = f" {paired(r['collided'], reference[compared]['collided'])} | {paired_mean(r['dp'], reference[compared]['dp'])} |"
             elif reference is not None:
                 against = "  |  |"
-            print(
-                f"| {name} | {row} | {sum(r['collided'])} | {'' if base is None else paired(r['collided'], base['collided'])} | {versus_own} | {fault} | "
-                f"{np.mean(r['dp']):+.3f} | {split} |{against}"
-            )
+            print(f"| {name} | {row} | {sum(r['collided'])} | {versus_base} | {versus_own} | {fault} | {np.mean(r['dp']):+.3f} | {split} |{against}")
 
 
 if __name__ == "__main__":
