@@ -51,32 +51,45 @@ def compare(rows: dict[str, dict]) -> dict:
     return out
 
 
-def main() -> None:
+def main(load_row=load, compare_rows=compare, pool_rows=pooled, usage: str | None = __doc__) -> None:
+    """The command (module doc); scripts/trials_comparison.py runs it on screening runs with its own three."""
     if len(sys.argv) < 3:
-        sys.exit(__doc__)
-    groups: dict[str, dict[str, dict]] = {}
-    for argument in sys.argv[2:]:
+        sys.exit(usage)
+    groups, labels = parse_groups(sys.argv[2:], load_row)
+    result = {track: compare_rows(rows) for track, rows in groups.items()}
+    if len(groups) > 1:
+        result["pooled"] = compare_rows({label: pool_rows([rows[label] for rows in groups.values()]) for label in labels})
+    Path(sys.argv[1]).write_text(json.dumps(result, indent=2) + "\n")
+    print_table(result, labels)
+
+
+def parse_groups(arguments: list[str], load_row) -> tuple[dict[str, dict], list[str]]:
+    """({track: {label: load_row(path)}}, the labels) from TRACK:LABEL=PATH[,LABEL=PATH...] arguments; every
+    track must have the same labels."""
+    groups: dict[str, dict] = {}
+    for argument in arguments:
         track, _, spec = argument.partition(":")
-        groups[track] = {label: load(path) for label, _, path in (item.partition("=") for item in spec.split(","))}
+        groups[track] = {label: load_row(path) for label, _, path in (item.partition("=") for item in spec.split(","))}
     labels = [list(rows) for rows in groups.values()]
     if any(row != labels[0] for row in labels):
         sys.exit(f"every track needs the same labels, got {labels}")
-    result = {track: compare(rows) for track, rows in groups.items()}
-    if len(groups) > 1:
-        result["pooled"] = compare({label: pooled([rows[label] for rows in groups.values()]) for label in labels[0]})
-    Path(sys.argv[1]).write_text(json.dumps(result, indent=2) + "\n")
-    reference = labels[0][0]
+    return groups, labels[0]
+
+
+def print_table(result: dict, labels: list[str]) -> None:
+    """The markdown table of ``result`` (per track, then pooled): each label's figures, then each against the first."""
+    reference = labels[0]
     print(
         "| track | "
-        + " | ".join(f"{label}: collisions / avg dP" for label in labels[0])
+        + " | ".join(f"{label}: collisions / avg dP" for label in labels)
         + " | "
-        + " | ".join(f"{label} - {reference}" for label in labels[0][1:])
+        + " | ".join(f"{label} - {reference}" for label in labels[1:])
         + " |"
     )
-    print("|---" * (2 * len(labels[0])) + "|")
+    print("|---" * (2 * len(labels)) + "|")
     for track, figures_ in result.items():
-        cells = [f"{figures_[label]['collisions']} / {figures_[label]['avg_delta_p']:+.3f}" for label in labels[0]]
-        for label in labels[0][1:]:
+        cells = [f"{figures_[label]['collisions']} / {figures_[label]['avg_delta_p']:+.3f}" for label in labels]
+        for label in labels[1:]:
             d = figures_[f"{label}_vs_{reference}"]
             low, high = d["collisions_diff_ci95"]
             p_low, p_high = d["avg_delta_p_diff_ci95"]
