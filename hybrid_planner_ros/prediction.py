@@ -229,8 +229,9 @@ def predict_opponents(
     lateral = np.zeros_like(d0) if d_dot_mps is None else _as_row("d_dot_mps", d_dot_mps)
     if not (s0.shape == d0.shape == v0.shape == lateral.shape):
         raise ValueError(f"s_m, d_m, s_dot_mps and d_dot_mps must have the same shape, got {s0.shape}, {d0.shape}, {v0.shape}, {lateral.shape}")
-    if s_ddot_mps2 is not None and _as_row("s_ddot_mps2", s_ddot_mps2).shape != s0.shape:
-        raise ValueError(f"s_ddot_mps2 must have the shape of s_m, {s0.shape}, got {np.shape(s_ddot_mps2)}")
+    a0 = None if s_ddot_mps2 is None else _as_row("s_ddot_mps2", s_ddot_mps2)
+    if a0 is not None and a0.shape != s0.shape:
+        raise ValueError(f"s_ddot_mps2 must have the shape of s_m, {s0.shape}, got {a0.shape}")
     t = config.times_s()
     length = ref.length_m
     if config.speed_model is SpeedModel.CONSTANT:
@@ -258,8 +259,8 @@ def predict_opponents(
             _integrate_relaxing(s0, ratio, config.speed_ratio_time_constant_s, *steps)
         else:
             _integrate_raceline(s0, ratio, *steps)
-    if config.brake_hold_s > 0.0 and s_ddot_mps2 is not None:
-        s, s_dot = _keep_braking(s0, v0, _as_row("s_ddot_mps2", s_ddot_mps2), t, s, s_dot, config.brake_hold_s)
+    if config.brake_hold_s > 0.0 and a0 is not None:
+        s, s_dot = _keep_braking(s0, v0, a0, t, s, s_dot, config.brake_hold_s)
     if config.follow_gap_m > 0.0:
         s, s_dot = _follow(s0, d0, s, s_dot, length, config.follow_gap_m)
     s = np.mod(s, length)

@@ -290,16 +290,19 @@ KEY_NEUTRAL_PLANNER_SETTINGS = {
 KEY_NEUTRAL_PREDICTION_SETTINGS = {"brake_hold_s": 0.0}
 
 
+def _without_neutral(settings: dict, neutral: dict) -> dict:
+    """``settings`` less the fields of ``neutral`` that are at their neutral value."""
+    return {k: v for k, v in settings.items() if not (k in neutral and v == neutral[k])}
+
+
 def keyed_prediction_settings(settings: dict | None) -> dict | None:
     """A PredictionConfig's dict as the cache key holds it: less the neutral fields at their neutral value."""
-    if settings is None:
-        return None
-    return {k: v for k, v in settings.items() if not (k in KEY_NEUTRAL_PREDICTION_SETTINGS and v == KEY_NEUTRAL_PREDICTION_SETTINGS[k])}
+    return None if settings is None else _without_neutral(settings, KEY_NEUTRAL_PREDICTION_SETTINGS)
 
 
 def keyed_planner_settings(config) -> dict:
     """A PlannerConfig as the cache key holds it: its fields, less the neutral ones at their neutral value."""
-    return {k: v for k, v in asdict(config).items() if not (k in KEY_NEUTRAL_PLANNER_SETTINGS and v == KEY_NEUTRAL_PLANNER_SETTINGS[k])}
+    return _without_neutral(asdict(config), KEY_NEUTRAL_PLANNER_SETTINGS)
 
 
 def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario], seed: int) -> tuple[str, dict]:
