@@ -97,10 +97,6 @@ class PredictionConfig:
         0.0,
         20.0,
     )
-    brake_beyond_model: bool = setting(
-        "with brake_hold_s: only the deceleration beyond the speed model's own at the start counts (a car braking as "
-        "the race line does is left to the model); it is kept for brake_hold_s, then the model's speed less what it lost"
-    )
     track_hold_offset_m: float = setting(
         "a car this far (or more) off the race line holds its place on the track, not its offset "
         "from the race line (the shift of the centre line is added; less off: that share of it); 0 = off",
@@ -264,10 +260,7 @@ def predict_opponents(
         else:
             _integrate_raceline(s0, ratio, *steps)
     if config.brake_hold_s > 0.0 and a0 is not None:
-        if config.brake_beyond_model:
-            s, s_dot = _brake_beyond_model(s0, v0, a0, t, s, s_dot, config.brake_hold_s, 1 if config.include_start else 0)
-        else:
-            s, s_dot = _keep_braking(s0, v0, a0, t, s, s_dot, config.brake_hold_s)
+        s, s_dot = _keep_braking(s0, v0, a0, t, s, s_dot, config.brake_hold_s)
     if config.follow_gap_m > 0.0:
         s, s_dot = _follow(s0, d0, s, s_dot, length, config.follow_gap_m)
     s = np.mod(s, length)
@@ -302,24 +295,6 @@ def _keep_braking(
     v_braking = np.maximum(v + a * tb, 0.0)
     slower = braking[:, None] & (s_braking < s)
     return np.where(slower, s_braking, s), np.where(slower, np.minimum(v_braking, s_dot), s_dot)
-
-
-def _brake_beyond_model(
-    s0: FloatArray, v0: FloatArray, a0: FloatArray, t: FloatArray, s: FloatArray, s_dot: FloatArray, hold_s: float, first: int
-) -> tuple[FloatArray, FloatArray]:
-    """s, s_dot (unwrapped) of the speed model less what a car loses by braking harder than the model does: its
-    excess e = a0 - a_model < 0 (a_model over the first sample, column ``first``) is kept for ``hold_s``, then the
-    car runs at the model's speed less e hold_s. In a braking zone the race-line model already slows the car, and
-    keeping the whole measured deceleration for hold_s would predict it stopping at the apex it accelerates out of."""
-    excess = np.minimum(a0 - (s_dot[:, first] - v0) / t[first], 0.0)
-    if not (excess < 0.0).any():
-        return s, s_dot
-    e = excess[:, None]
-    tb = np.minimum(t[None, :], hold_s)
-    lost_m = 0.5 * e * tb * tb + e * tb * (t[None, :] - tb)
-    # a car stands rather than reverses: never behind where it is, never back from where it was predicted earlier
-    s_new = np.maximum.accumulate(np.maximum(s + lost_m, s0[:, None]), axis=1)
-    return s_new, np.maximum(s_dot + e * tb, 0.0)
 
 
 # A car counts as in the lane of the car ahead when their offsets differ by less than this (about a car

@@ -548,14 +548,3 @@ def test_the_braking_prediction_is_left_out_of_the_key_only_when_off(tiny_set):
     braking = replace(ctx, sim_config=replace(ctx.sim_config, prediction=replace(ctx.sim_config.prediction, brake_hold_s=1.0)))
     braking_key, braking_settings = cache_key(spec, braking, tiny_set, 0)
     assert braking_settings["sim_config"]["prediction"]["brake_hold_s"] == 1.0 and braking_key != key
-
-
-def test_braking_beyond_the_model_is_in_the_key_only_when_set(tiny_set):
-    """brake_beyond_model came after the studies' caches: false is left out of the key, true changes it."""
-    ctx = EvalContext()
-    spec = EvalSpec("w0")
-    key, settings = cache_key(spec, ctx, tiny_set, 0)
-    assert ctx.sim_config.prediction.brake_beyond_model is False and "brake_beyond_model" not in settings["sim_config"]["prediction"]
-    beyond = replace(ctx, sim_config=replace(ctx.sim_config, prediction=replace(ctx.sim_config.prediction, brake_beyond_model=True)))
-    beyond_key, beyond_settings = cache_key(spec, beyond, tiny_set, 0)
-    assert beyond_settings["sim_config"]["prediction"]["brake_beyond_model"] is True and beyond_key != key

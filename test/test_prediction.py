@@ -258,31 +258,3 @@ def test_the_braking_prediction_never_predicts_a_car_further_on_than_the_speed_m
     ahead = np.mod(pred.s_m - s0[:, None], ref.length_m)
     assert np.all(ahead <= np.mod(free.s_m - s0[:, None], ref.length_m) + 1e-9)
     assert np.any(ahead < np.mod(free.s_m - s0[:, None], ref.length_m) - 1.0)
-
-
-def test_braking_beyond_the_model_counts_only_the_deceleration_the_model_does_not_predict(ref):
-    """brake_beyond_model: with the constant-speed model (no deceleration of its own) it is the measured braking
-    held for the hold time, then the speed it left (hand values); a car braking exactly as the race-line model does
-    is the model's; one braking harder is predicted behind the model, by half the excess times t^2 to the hold."""
-    hold = replace(CONSTANT, brake_hold_s=1.0, brake_beyond_model=True)
-    s0, speeds, accel = [500.0, 1300.0], [30.0, 30.0], [-10.0, 3.0]
-    pred = predict_opponents(ref, s0, [0.0, 0.0], speeds, hold, None, accel)
-    t = pred.t_s
-    tb = np.minimum(t, 1.0)
-    np.testing.assert_allclose(pred.s_m[0], 500.0 + 30.0 * tb - 5.0 * tb**2 + 20.0 * (t - tb))
-    np.testing.assert_allclose(pred.s_dot_mps[0], np.maximum(30.0 - 10.0 * t, 20.0))
-    np.testing.assert_allclose(pred.s_m[1], 1300.0 + 30.0 * t)  # accelerating: the model's
-    line = replace(load_prediction_config(), speed_model=SpeedModel.RACELINE, brake_hold_s=2.0, brake_beyond_model=True)
-    model = replace(line, brake_hold_s=0.0)
-    s0 = np.linspace(0.0, ref.length_m, 40, endpoint=False)
-    speeds = np.full(40, 45.0)
-    free = predict_opponents(ref, s0, np.zeros(40), speeds, model)
-    a_model = (free.s_dot_mps[:, 0] - speeds) / free.t_s[0]
-    as_model = predict_opponents(ref, s0, np.zeros(40), speeds, line, None, a_model)
-    np.testing.assert_allclose(as_model.s_m, free.s_m, atol=1e-9)
-    harder = predict_opponents(ref, s0, np.zeros(40), speeds, line, None, a_model - 4.0)
-    lost = np.mod(harder.s_m - free.s_m + 0.5 * ref.length_m, ref.length_m) - 0.5 * ref.length_m
-    expected = -0.5 * 4.0 * np.minimum(free.t_s, 2.0) ** 2 - 4.0 * 2.0 * np.maximum(free.t_s - 2.0, 0.0)
-    stood = harder.s_dot_mps.min(axis=1) > 0.0  # rows where the car does not stand within the horizon
-    np.testing.assert_allclose(lost[stood], np.broadcast_to(expected, lost.shape)[stood], atol=1e-9)
-    assert stood.sum() >= 30 and np.all(np.diff(np.unwrap(harder.s_m, period=ref.length_m), axis=1) >= -1e-9)
