@@ -4,10 +4,11 @@ table (docs/evaluation.md).
 
     .venv/bin/python scripts/trials_comparison.py OUT_JSON TRACK:LABEL=PATH#ROW[,LABEL=PATH#ROW...] [TRACK:...]
 
-PATH#ROW names one row (w0, schedule, ...) of a trials file. Every group has the same labels; the first label is
-the reference the others are compared with. Intervals: 95 % paired bootstrap (eval.stats.bootstrap_ci, 2000
-resamples, seed 0), episodes resampled together, pooled over every track's episodes in one sample, as in the
-studies. Prints a markdown table and writes OUT_JSON.
+PATH#ROW names one row (w0, schedule, ...) of a trials file; a study's row file (a runs/eval cache document or
+its archived copy, docs/results/study_*/TRACK/study/rows/ROW.json.gz) is given as PATH alone, or with any #ROW.
+Every group has the same labels; the first label is the reference the others are compared with. Intervals: 95 %
+paired bootstrap (eval.stats.bootstrap_ci, 2000 resamples, seed 0), episodes resampled together, pooled over every
+track's episodes in one sample, as in the studies. Prints a markdown table and writes OUT_JSON.
 """
 
 import gzip
@@ -29,7 +30,14 @@ def load(spec: str) -> dict:
     if not file.is_file():
         sys.exit(f"{path}: no such trials file")
     raw = file.read_bytes()
-    results = json.loads(gzip.decompress(raw) if path.endswith(".gz") else raw)["results"]
+    document = json.loads(gzip.decompress(raw) if path.endswith(".gz") else raw)
+    if "episodes" in document:  # a study's row (runs/eval cache or its archived copy): the row is the file
+        episodes = sorted(document["episodes"], key=lambda e: e["index"])
+        return {
+            "collided": np.asarray([e["metrics"]["ego_collided"] for e in episodes], dtype=float),
+            "dp": np.asarray([e["metrics"]["delta_position"] for e in episodes], dtype=float),
+        }
+    results = document["results"]
     if row not in results:
         sys.exit(f"{path} has no row {row!r} (rows: {', '.join(results)})")
     return {"collided": np.asarray(results[row]["collided"], dtype=float), "dp": np.asarray(results[row]["dp"], dtype=float)}
