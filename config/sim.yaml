@@ -1,9 +1,11 @@
 # ROS-free multi-agent simulator (hybrid_planner_ros.sim.SimConfig). Every key is optional; the values below
 # are the defaults. Units are in the key names. controller_* fill the controller's settings; the
 # opponent prediction is config/opponent_prediction.yaml's (prediction_* keys here would override it);
-# opponents_prediction_* keys (none by default) give the simulated opponents a prediction of their own, e.g.
+# opponents_prediction_* keys give the simulated opponents a prediction of their own, e.g.
 # opponents_prediction_follow_gap_m: 8.0 for opponents that expect a car behind them not to drive through them
-# (docs/evaluation.md, "A car ahead that makes room"); the ego keeps the shared one.
+# (docs/evaluation.md, "A car ahead that makes room"); the ego keeps the shared one. The cars the simulator
+# plans with the published planner (the opponents, every car of data generation, the studies' baseline row)
+# predict without the ego's own parts (sim.config.DEFAULT_OPPONENTS_PREDICTION).
 simulator:
   dt_s: 0.05                     # integration step [s]
   replan_period_s: 0.1           # each agent replans this often; a multiple of dt_s [s]
@@ -17,6 +19,7 @@ simulator:
   rear_axle_to_centre_m: null    # distance rear axle -> car centre [m]; null: wheelbase / 2
   trajectory_points: 31          # trajectories of unequal length are resampled to this many points
   record_log: false              # keep per-step states in the episode result
+  opponents_prediction_brake_hold_s: 0.0  # the opponents do not keep a braking car braking (the ego's prediction does) [s]
   controller_lookahead_time_s: 0.3   # pure pursuit look-ahead L_d = clip(t * v, min, max) [s]
   controller_lookahead_min_m: 4.0    # [m]
   controller_lookahead_max_m: 30.0   # [m]

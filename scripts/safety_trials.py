@@ -13,9 +13,9 @@ model=PATH runs the hybrid rows with another game model file (default models/gam
 set=SEED draws the 1000-episode set (scenarios and episode seeds) from another seed than the study's 0, so
 that screening does not look at the episodes a later study decides on.
 
-GROUP is pred (config/opponent_prediction.yaml's prediction, for every car), opp (the prediction the
-simulated opponents plan against, SimConfig.opponents_prediction: the shipped prediction with these keys laid
-over it, while pred then applies to the ego alone), plan (sampling_planner's planner: the ego's, and the
+GROUP is pred (config/opponent_prediction.yaml's prediction, for every car, over each car's shipped one), opp
+(the prediction the simulated opponents plan against, SimConfig.opponents_prediction: their shipped prediction
+with these keys laid over it, while pred then applies to the ego alone), plan (sampling_planner's planner: the ego's, and the
 opponents' and the baseline row's under config/sim.yaml's opponent_planner_* keys), ego (the ego's planner
 alone, over plan; not the baseline row's), sched (its schedule)
 irp (irp_inference's IRP construction) or sim (the core simulator's SimConfig, e.g. sim.collision_mode=data_generation:
@@ -101,12 +101,12 @@ def screening_setup(track: str, n: int, name: str, over: dict, rows: list[str] |
         scenarios = randomized_scenarios(ref, vehicle, random_settings)[:n]
     seeds = episode_seeds(STUDY_EPISODES, set_seed)[:n]  # the set's seeds of these episodes
     sim = load_sim_config()
-    sim = replace(
-        sim,
-        prediction=replace(sim.prediction, **over["pred"]),
-        opponents_prediction=replace(sim.prediction, **over["opp"]) if over["opp"] else None,
-        **over["sim"],
-    )
+    theirs = sim.opponents_prediction or sim.prediction
+    if over["opp"]:  # the opponents' shipped prediction with these keys; pred is the ego's alone
+        opponents = replace(theirs, **over["opp"])
+    else:  # pred for every car, over each one's shipped prediction
+        opponents = replace(theirs, **over["pred"]) if sim.opponents_prediction is not None else None
+    sim = replace(sim, prediction=replace(sim.prediction, **over["pred"]), opponents_prediction=opponents, **over["sim"])
     planner_file = None
     if over["plan"]:
         planner_file = Path("runs/trials") / f"{track}-{name}-planner.yaml"

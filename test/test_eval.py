@@ -268,8 +268,8 @@ def test_the_baseline_row_drives_the_opponents_planner_and_the_key_holds_what_ea
         replace(baseline, baseline_planner=False), replace(ctx, ego_planner_config_path=str(fallback_file)), tiny_set, 0
     )
     assert fallback_settings["ego_planner_config"]["collision_prediction_fallback"] is True and fallback_key != own_key
-    # opponents that drive the ego's planner: the flag changes nothing, so neither does the key
-    same = replace(ctx, sim_config=replace(ctx.sim_config, opponent_planner=()))
+    # opponents that drive the ego's planner and predict as it does: the flag changes nothing, so neither does the key
+    same = replace(ctx, sim_config=replace(ctx.sim_config, opponent_planner=(), opponents_prediction=None))
     assert cache_key(baseline, same, tiny_set, 0) == cache_key(replace(baseline, baseline_planner=False), same, tiny_set, 0)
 
 
@@ -539,12 +539,30 @@ def test_only_with_a_name_no_configuration_has_is_an_error_listing_the_known_one
 def test_the_braking_prediction_is_left_out_of_the_key_only_when_off(tiny_set):
     """brake_hold_s came after the studies' caches: at 0 the key is the one before it, set it changes the key."""
     from hybrid_planner_ros.eval.runner import KEY_NEUTRAL_PREDICTION_SETTINGS
+    from hybrid_planner_ros.sim.config import as_published_planner
 
-    ctx = EvalContext()
+    shipped = EvalContext()
+    off = replace(shipped, sim_config=as_published_planner(shipped.sim_config))  # every car without it
     spec = EvalSpec("w0")
-    key, settings = cache_key(spec, ctx, tiny_set, 0)
-    assert ctx.sim_config.prediction.brake_hold_s == KEY_NEUTRAL_PREDICTION_SETTINGS["brake_hold_s"]
-    assert "brake_hold_s" not in settings["sim_config"]["prediction"]
-    braking = replace(ctx, sim_config=replace(ctx.sim_config, prediction=replace(ctx.sim_config.prediction, brake_hold_s=1.0)))
-    braking_key, braking_settings = cache_key(spec, braking, tiny_set, 0)
-    assert braking_settings["sim_config"]["prediction"]["brake_hold_s"] == 1.0 and braking_key != key
+    key, settings = cache_key(spec, off, tiny_set, 0)
+    assert off.sim_config.prediction.brake_hold_s == KEY_NEUTRAL_PREDICTION_SETTINGS["brake_hold_s"]
+    assert "brake_hold_s" not in settings["sim_config"]["prediction"] and settings["sim_config"]["opponents_prediction"] is None
+    braking_key, braking_settings = cache_key(spec, shipped, tiny_set, 0)
+    assert braking_settings["sim_config"]["prediction"]["brake_hold_s"] == 2.0 and braking_key != key
+    assert "brake_hold_s" not in braking_settings["sim_config"]["opponents_prediction"]
+
+
+def test_the_baseline_row_predicts_as_the_opponents_and_keeps_its_key(tiny_set):
+    """The studies' baseline row drives the published planner: it plans against the opponents' prediction,
+    without the ego's braking part, and so its key is the one of the baseline rows run before that part was
+    shipped (the archived rows stay valid)."""
+    from hybrid_planner_ros.eval.runner import episode_sim_config
+    from hybrid_planner_ros.sim.config import as_published_planner
+
+    shipped = EvalContext()
+    baseline, hybrid = EvalSpec("w0", baseline_planner=True), EvalSpec("w10", 10.0, "game")
+    assert episode_sim_config(baseline, shipped).prediction == shipped.sim_config.opponents_prediction
+    assert episode_sim_config(baseline, shipped).prediction.brake_hold_s == 0.0
+    assert episode_sim_config(hybrid, shipped) == shipped.sim_config and shipped.sim_config.prediction.brake_hold_s == 2.0
+    before = replace(shipped, sim_config=as_published_planner(shipped.sim_config))  # every car as before
+    assert cache_key(baseline, shipped, tiny_set, 0) == cache_key(baseline, before, tiny_set, 0)

@@ -65,6 +65,11 @@ def test_the_graphs_baseline_is_the_studies_baseline_the_published_planner_the_o
     given = {k: v for k, v in planner.parameters.items() if k.startswith("planner.")}
     assert given == {f"planner.{k}": v for k, v in load_sim_config().opponent_planner}
     assert given["planner.collision_horizon_s"] == 0.0
+    # ... and it plans against the opponents' prediction: without the ego's braking part
+    prediction = next(n for n in graph.race_graph({"planner": "baseline"}) if n.executable == "opponent_prediction")
+    assert prediction.parameters["prediction.brake_hold_s"] == 0.0
+    hybrid = next(n for n in graph.race_graph({}) if n.executable == "opponent_prediction")
+    assert not any(k.startswith("prediction.") for k in hybrid.parameters)  # config/opponent_prediction.yaml's
 
 
 def test_bad_options_are_refused_by_name():

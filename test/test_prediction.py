@@ -243,7 +243,7 @@ def test_a_car_measured_braking_is_predicted_to_keep_braking_for_the_hold_time(r
     free = predict_opponents(ref, s0, d0, speeds, CONSTANT)
     np.testing.assert_allclose(pred.s_m[2], free.s_m[2])
     np.testing.assert_allclose(predict_opponents(ref, s0, d0, speeds, config).s_m, free.s_m)
-    np.testing.assert_allclose(predict_opponents(ref, s0, d0, speeds, CONSTANT, None, accel).s_m, free.s_m)
+    np.testing.assert_allclose(predict_opponents(ref, s0, d0, speeds, replace(CONSTANT, brake_hold_s=0.0), None, accel).s_m, free.s_m)
     with pytest.raises(ValueError):
         predict_opponents(ref, s0, d0, speeds, config, None, [-1.0, 0.0])
 

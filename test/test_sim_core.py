@@ -470,12 +470,15 @@ def test_opponents_prediction_keys_give_the_opponents_their_own_prediction(monza
     from hybrid_planner_ros.prediction import load_prediction_config
     from hybrid_planner_ros.sim.config import load_sim_config
 
-    assert load_sim_config().opponents_prediction is None  # shipped: every car predicts alike
+    # shipped: the opponents predict as the ego does, less the ego's braking part
+    assert load_sim_config().opponents_prediction == replace(load_prediction_config(), brake_hold_s=0.0)
     file = tmp_path / "sim.yaml"
     file.write_text("simulator:\n  prediction_horizon_s: 3.0\n  opponents_prediction_follow_gap_m: 8.0\n")
     config = load_sim_config(file)
     assert config.prediction == load_prediction_config()
-    assert config.opponents_prediction == replace(load_prediction_config(), follow_gap_m=8.0)
+    assert config.opponents_prediction == replace(load_prediction_config(), follow_gap_m=8.0, brake_hold_s=0.0)
+    file.write_text("simulator:\n  prediction_brake_hold_s: 0.0\n")  # no part of the ego's own left: one prediction for all
+    assert load_sim_config(file).opponents_prediction is None
     file.write_text("simulator:\n  opponents_prediction_follow_gap_m: -1.0\n")
     with pytest.raises(ConfigError, match="sim.yaml"):
         load_sim_config(file)
@@ -534,3 +537,28 @@ def test_an_outside_command_drives_the_ego_and_track_one_is_the_simulators_law(r
     ideal = Simulator(ref, vehicle, scenario, BaselinePolicyFactory()(scenario), replace(SimConfig(), tracking=TrackingMode.IDEAL))
     with pytest.raises(ValueError, match="kinematic"):
         ideal.step(ego_command=(0.0, 0.0))
+
+
+def test_the_cars_of_the_published_planner_predict_a_braking_car_without_the_egos_braking_part(ref, vehicle):
+    """The shipped ego keeps a braking car braking in its prediction (brake_hold_s); the simulated opponents do
+    not, and as_published_planner (the studies' baseline row, data generation) gives every car theirs."""
+    from hybrid_planner_ros.sim.config import as_published_planner, load_sim_config
+
+    shipped = load_sim_config()
+    assert shipped.prediction.brake_hold_s > 0.0 and shipped.opponents_prediction is not None
+    assert shipped.opponents_prediction.brake_hold_s == 0.0
+    published = as_published_planner(shipped)
+    assert published.prediction == shipped.opponents_prediction and published.opponents_prediction is None
+    assert as_published_planner(published) == published
+    # Both cars at 50 m/s, braking at 8 m/s^2, 40 m apart.
+    scenario = Scenario(
+        "braking", ref.name, ("ego", "opp1"), (FrenetState(100.0, 50.0, -8.0, 0, 0, 0), FrenetState(140.0, 50.0, -8.0, 0, 0, 0)), 1.0, (1.0, 1.0)
+    )
+    ours = Simulator(ref, vehicle, scenario, [ConstantSpeedPolicy(ref)] * 2, shipped).observation()
+    theirs = Simulator(ref, vehicle, scenario, [ConstantSpeedPolicy(ref)] * 2, published).observation()
+    assert ours.s_ddot_mps2[1] < 0.0
+    # the shipped ego predicts the braking car ahead no further on than the published planner's cars do
+    ego_view, ego_view_published = ours.predictions_of_others(0).s_m[0], theirs.predictions_of_others(0).s_m[0]
+    assert np.all(ego_view <= ego_view_published + 1e-9) and ego_view[-1] < ego_view_published[-1] - 1.0
+    # the opponent's view of the ego is the same in both
+    np.testing.assert_array_equal(ours.predictions_of_others(1).s_m, theirs.predictions_of_others(1).s_m)

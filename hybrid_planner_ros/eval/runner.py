@@ -3,8 +3,8 @@
 An ``EvalSpec`` says how the ego drives (agents 1.. are always the baseline planner, w_strat = 0, the
 scenario's p_vel, with the opponents' planner settings: config/sampling_planner.yaml's ``planner`` with
 config/sim.yaml's ``opponent_planner_*`` laid over it, sim.config.opponent_planner_config). The ego drives
-its own planner settings, or with ``baseline_planner`` the opponents' (the published planner: the
-studies' baseline row):
+its own planner settings, or with ``baseline_planner`` the opponents' and their prediction (the published
+planner: the studies' baseline row):
 
 * guidance "none": the baseline planner (no IRP, the scenario's p_vel);
 * guidance "game": ``GameIRP`` (theta* by ascent on the learned potential, warm-started) gives the IRP and,
@@ -48,7 +48,7 @@ from hybrid_planner_ros.eval.contacts import guidance_at
 from hybrid_planner_ros.eval.recording import RecordingIRP, TimedPlanner
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.planning.schedule import WStratSchedule
-from hybrid_planner_ros.sim.config import SimConfig, opponent_planner_config
+from hybrid_planner_ros.sim.config import SimConfig, as_published_planner, opponent_planner_config
 from hybrid_planner_ros.sim.metrics import EpisodeMetrics
 from hybrid_planner_ros.sim.policies import IRPProvider, SamplingPolicy
 from hybrid_planner_ros.sim.runner import cached_planner, cached_reference, cached_vehicle, episode_seeds
@@ -73,7 +73,7 @@ class EvalSpec:
     schedule: WStratSchedule | None = None
     label: str = ""
     extra: bool = False
-    baseline_planner: bool = False  # the ego drives the opponents' planner settings, not its own (module doc)
+    baseline_planner: bool = False  # the ego drives the opponents' planner settings and prediction, not its own (module doc)
 
     def __post_init__(self) -> None:
         if self.guidance not in GUIDANCE:
@@ -87,7 +87,7 @@ class EvalSpec:
         d = asdict(self)
         d.pop("label")
         d.pop("extra")
-        d.pop("baseline_planner")  # its effect is the planner settings the cache key holds
+        d.pop("baseline_planner")  # its effect is the planner and prediction settings the cache key holds
         return d
 
 
@@ -126,6 +126,12 @@ def ego_planner_config(spec: EvalSpec, context: EvalContext) -> PlannerConfig:
     if spec.baseline_planner:
         return opponents_planner_config(context)
     return _planner_config(context.ego_planner_config_path or context.planner_config_path)
+
+
+def episode_sim_config(spec: EvalSpec, context: EvalContext) -> SimConfig:
+    """The simulator settings of the spec's episodes: the context's, or with ``spec.baseline_planner`` those
+    with the ego predicting as the opponents do (the published planner has none of the ego's own parts)."""
+    return as_published_planner(context.sim_config) if spec.baseline_planner else context.sim_config
 
 
 @lru_cache(maxsize=4)
@@ -220,7 +226,7 @@ def run_episode_job(job: tuple[int, Scenario, int, EvalSpec, EvalContext]) -> di
     provider = _provider(spec, context, scenario)
     ego = SamplingPolicy(timed, w_strat=spec.w_strat, p_vel=scenario.p_vel[0], irp_provider=provider, schedule=spec.schedule)
     policies = [ego] + [SamplingPolicy(planner, w_strat=0.0, p_vel=scenario.p_vel[k]) for k in range(1, scenario.n_agents)]
-    config = replace(context.sim_config, record_log=context.record_log, ego_index=0)
+    config = replace(episode_sim_config(spec, context), record_log=context.record_log, ego_index=0)
     result = Simulator(ref, vehicle, scenario, policies, config, seed).run()
     entry: dict = {
         "index": index,
@@ -316,7 +322,7 @@ def cache_key(spec: EvalSpec, context: EvalContext, scenarios: Sequence[Scenario
     if spec.guidance != "none":
         guidance["ascent_config"] = json.loads(json.dumps(asdict(_ascent_config(context.irp_config_path)), default=str))
     opponents, ego = (keyed_planner_settings(c) for c in (opponents_planner_config(context), ego_planner_config(spec, context)))
-    sim_settings = json.loads(json.dumps(asdict(replace(context.sim_config, record_log=context.record_log)), default=str))
+    sim_settings = json.loads(json.dumps(asdict(replace(episode_sim_config(spec, context), record_log=context.record_log)), default=str))
     sim_settings.pop("opponent_planner")  # held by planner_config, the opponents' settings it makes
     for name in ("prediction", "opponents_prediction"):
         sim_settings[name] = keyed_prediction_settings(sim_settings[name])

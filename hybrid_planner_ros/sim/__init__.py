@@ -7,6 +7,7 @@ from hybrid_planner_ros.sim.config import (
     SimConfig,
     StartAcceleration,
     TrackingMode,
+    as_published_planner,
     load_sim_config,
     opponent_planner_config,
 )
@@ -77,6 +78,7 @@ __all__ = [
     "initial_agent_states",
     "interp_rows",
     "load_scenario_settings",
+    "as_published_planner",
     "load_sim_config",
     "opponent_planner_config",
     "lookahead_points",

@@ -3,8 +3,10 @@
 The file holds a top-level ``simulator:`` mapping; every key is optional (the dataclass defaults apply) and
 unknown keys raise ConfigError naming the file. The opponent prediction is the opponent_prediction node's
 (config/opponent_prediction.yaml, one source for graph and core); ``prediction_*`` keys override it.
-``opponents_prediction_*`` keys give the simulated opponents a prediction of their own (that one with these
-keys laid over it), while the ego keeps the shared one; with none, every car predicts alike.
+``opponents_prediction_*`` keys give the simulated opponents a prediction of their own (the shared one with
+DEFAULT_OPPONENTS_PREDICTION and these keys laid over it), while the ego keeps the shared one; where the two come out
+equal, every car predicts alike (``opponents_prediction`` None). ``as_published_planner`` gives every car the
+opponents' prediction, for the cars the simulator plans itself.
 ``opponent_planner_*`` keys are planner settings (config/sampling_planner.yaml's ``planner`` section) laid
 over it for every car the simulator plans itself: the opponents, every car of data generation and the
 studies' baseline row. They drive the published planner, so the ego's own options are off for them.
@@ -37,6 +39,16 @@ DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
     ("collision_heading_footprint", False),
     ("collision_ego_heading_footprint", False),
 )
+# The prediction's parts that are the ego's own: the opponents (and the studies' baseline row) predict without them.
+DEFAULT_OPPONENTS_PREDICTION: tuple[tuple[str, Any], ...] = (("brake_hold_s", 0.0),)
+
+
+def default_opponents_prediction(prediction: PredictionConfig | None = None) -> PredictionConfig | None:
+    """``prediction`` (None: the shipped one) with DEFAULT_OPPONENTS_PREDICTION laid over it, or None where
+    that changes nothing."""
+    prediction = prediction if prediction is not None else load_prediction_config()
+    theirs = replace(prediction, **dict(DEFAULT_OPPONENTS_PREDICTION))
+    return None if theirs == prediction else theirs
 
 
 class TrackingMode(str, Enum):
@@ -95,7 +107,7 @@ class SimConfig:
     # The prediction the simulated opponents' planners plan against; None: the ego's (``prediction``). Opponents
     # are other teams' cars: how they predict the ego is not ours to choose, and a gain that needs them to
     # mispredict it is worth checking with another model of them.
-    opponents_prediction: PredictionConfig | None = None
+    opponents_prediction: PredictionConfig | None = field(default_factory=default_opponents_prediction)
     # (planner key, value) pairs laid over the ego's planner settings for every car the simulator plans
     # itself (module doc); sorted by key, so that equal settings compare and hash equal.
     opponent_planner: tuple[tuple[str, Any], ...] = DEFAULT_OPPONENT_PLANNER
@@ -107,6 +119,8 @@ class SimConfig:
         if unknown:
             raise ConfigError(f"simulator opponent_planner: unknown planner keys {unknown}")
         object.__setattr__(self, "opponent_planner", pairs)
+        if self.opponents_prediction == self.prediction:  # one prediction for all, as the observation takes it
+            object.__setattr__(self, "opponents_prediction", None)
         for name, enum in (("tracking", TrackingMode), ("collision_mode", CollisionMode), ("start_acceleration", StartAcceleration)):
             value = getattr(self, name)
             if not isinstance(value, enum):
@@ -154,7 +168,7 @@ class SimConfig:
         top_vals: dict[str, Any] = {}
         ctrl_vals: dict[str, Any] = {}
         pred_vals: dict[str, Any] = {}
-        opponents_pred_vals: dict[str, Any] = {}
+        opponents_pred_vals: dict[str, Any] = dict(DEFAULT_OPPONENTS_PREDICTION)
         unknown = []
         for key, value in values.items():
             if key in top:
@@ -180,11 +194,29 @@ class SimConfig:
                 **top_vals,
                 controller=ControllerConfig(**ctrl_vals),
                 prediction=prediction,
-                opponents_prediction=replace(prediction, **opponents_pred_vals) if opponents_pred_vals else None,
+                opponents_prediction=replace(prediction, **opponents_pred_vals),
                 opponent_planner=tuple(opponent_vals.items()),
             )
         except (ConfigError, ValueError, TypeError) as err:
             raise ConfigError(f"{source}: {err}") from None
+
+
+def as_published_planner(config: SimConfig) -> SimConfig:
+    """``config`` with every car predicting as the simulated opponents do: for the cars the simulator plans
+    itself with the published planner (every car of data generation, the studies' baseline row)."""
+    if config.opponents_prediction is None:
+        return config
+    return replace(config, prediction=config.opponents_prediction, opponents_prediction=None)
+
+
+def opponents_prediction_overrides(config: SimConfig) -> dict[str, Any]:
+    """The prediction settings in which the opponents' prediction differs from the shared one, by name (enums as
+    their values): what a node that predicts as the opponents do takes over config/opponent_prediction.yaml."""
+    theirs = config.opponents_prediction
+    if theirs is None:
+        return {}
+    changed = [f.name for f in fields(PredictionConfig) if getattr(theirs, f.name) != getattr(config.prediction, f.name)]
+    return {name: getattr(theirs, name).value if isinstance(getattr(theirs, name), Enum) else getattr(theirs, name) for name in changed}
 
 
 def load_sim_config(path: str | Path | None = None) -> SimConfig:

@@ -60,6 +60,7 @@ from hybrid_planner_ros.sim import (
     cached_reference,
     cached_vehicle,
     episode_seeds,
+    as_published_planner,
     load_sim_config,
     opponent_planner_config,
     randomized_scenarios,
@@ -185,8 +186,8 @@ def _episode_inputs(settings: DatagenSettings):
         scenarios = randomized_scenarios(
             ref, vehicle, RandomSettings(n_episodes=settings.episodes, n_opponents=N_AGENTS - 1, duration_s=settings.duration_s, seed=scenario_seed)
         )
-        sim = load_sim_config(settings.sim_config)
-        # Every car of the data is one the simulator plans itself: the opponents' planner settings.
+        sim = as_published_planner(load_sim_config(settings.sim_config))
+        # Every car of the data is one the simulator plans itself: the opponents' planner settings and prediction.
         planner_config = opponent_planner_config(load_planner_config(Path(settings.planner_config) if settings.planner_config else None), sim)
         planner = cached_planner(settings.track, planner_config)
         sim = replace(sim, collision_mode=CollisionMode.DATA_GENERATION, record_log=True)
@@ -293,7 +294,7 @@ def effective_configs(settings: DatagenSettings) -> dict:
     their paths), so that a changed default in config/ is caught on resume like a changed option."""
 
     planner = load_planner_config(Path(settings.planner_config) if settings.planner_config else None)
-    sim = load_sim_config(settings.sim_config)
+    sim = as_published_planner(load_sim_config(settings.sim_config))
     return json.loads(json.dumps({"planner": asdict(planner), "sim": asdict(sim)}, default=str))
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from hybrid_planner_ros.sim.config import load_sim_config
+from hybrid_planner_ros.sim.config import load_sim_config, opponents_prediction_overrides
 from hybrid_planner_ros.sim.episodes import scenario_ego_p_vel
 from hybrid_planner_ros.tools.launcher import NodeProcess
 
@@ -37,7 +37,7 @@ RACE_OPTIONS: tuple[Option, ...] = (
     Option(
         "planner",
         "hybrid",
-        "the ego's planner: 'hybrid' or 'baseline' (w_strat = 0 and the opponents' planner settings, as the studies' baseline)",
+        "the ego's planner: 'hybrid' or 'baseline' (w_strat = 0, the opponents' planner settings and prediction, as the studies' baseline)",
         ("hybrid", "baseline"),
     ),
     Option("w_strat", "", "weight of J_strat (with the schedule its peak); '' = planner.w_strat of config/sampling_planner.yaml"),
@@ -104,8 +104,10 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         planner["planner.w_strat"] = float(o["w_strat"])
     if o["schedule"]:
         planner["schedule.enabled"] = o["schedule"] == "on"
-    if not hybrid:  # the studies' baseline row: the published planner the simulated opponents drive
+    prediction: dict = dict(sim_time)
+    if not hybrid:  # the studies' baseline row: the published planner the simulated opponents drive, and their prediction
         planner.update({f"planner.{key}": value for key, value in load_sim_config().opponent_planner})
+        prediction.update({f"prediction.{key}": value for key, value in opponents_prediction_overrides(load_sim_config()).items()})
     # the scenario's ego speed scale (T1 runs the ego at 0.9 v_ref so the opponent closes in)
     planner["p_vel"] = float(o["ego_p_vel"]) if o["ego_p_vel"] else scenario_ego_p_vel(o["scenario"])
     # Solve theta* at the simulator's replanning instants (the IRP is still published at 20 Hz): the warm
@@ -146,7 +148,7 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     managed = {"autostart": False}
     simulator["manage_nodes"] = ",".join(MANAGED_NODES)
     nodes += [
-        NodeProcess("opponent_prediction", {**sim_time, **managed}),
+        NodeProcess("opponent_prediction", {**prediction, **managed}),
         NodeProcess("irp_inference", {**irp, **managed}),
         NodeProcess("sampling_planner", {**planner, **managed}, remaps={"trajectory": "ego/trajectory", "trajectory_path": "ego/trajectory_path"}),
         NodeProcess("simulator", simulator),
