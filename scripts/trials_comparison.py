@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid_planner_ros.eval.stats import bootstrap_ci
-from row_comparison import main  # scripts/, the directory this script runs from
+from row_comparison import load as load_study_row, main  # scripts/, the directory this script runs from
 
 RESAMPLES, SEED = 2000, 0
 
@@ -32,7 +32,7 @@ def load(spec: str) -> dict:
     raw = file.read_bytes()
     document = json.loads(gzip.decompress(raw) if path.endswith(".gz") else raw)
     if "episodes" in document:  # a study's row (runs/eval cache or its archived copy): the row is the file
-        episodes = sorted(document["episodes"], key=lambda e: e["index"])
+        episodes = sorted(load_study_row(path)["episodes"], key=lambda e: e["index"])  # checked complete
         return {
             "collided": np.asarray([e["metrics"]["ego_collided"] for e in episodes], dtype=float),
             "dp": np.asarray([e["metrics"]["delta_position"] for e in episodes], dtype=float),

@@ -43,12 +43,9 @@ DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
 DEFAULT_OPPONENTS_PREDICTION: tuple[tuple[str, Any], ...] = (("brake_hold_s", 0.0),)
 
 
-def default_opponents_prediction(prediction: PredictionConfig | None = None) -> PredictionConfig | None:
-    """``prediction`` (None: the shipped one) with DEFAULT_OPPONENTS_PREDICTION laid over it, or None where
-    that changes nothing."""
-    prediction = prediction if prediction is not None else load_prediction_config()
-    theirs = replace(prediction, **dict(DEFAULT_OPPONENTS_PREDICTION))
-    return None if theirs == prediction else theirs
+def _default_opponents_prediction() -> PredictionConfig:
+    """The shipped prediction with DEFAULT_OPPONENTS_PREDICTION laid over it (SimConfig drops it where equal)."""
+    return replace(load_prediction_config(), **dict(DEFAULT_OPPONENTS_PREDICTION))
 
 
 class TrackingMode(str, Enum):
@@ -107,7 +104,7 @@ class SimConfig:
     # The prediction the simulated opponents' planners plan against; None: the ego's (``prediction``). Opponents
     # are other teams' cars: how they predict the ego is not ours to choose, and a gain that needs them to
     # mispredict it is worth checking with another model of them.
-    opponents_prediction: PredictionConfig | None = field(default_factory=default_opponents_prediction)
+    opponents_prediction: PredictionConfig | None = field(default_factory=_default_opponents_prediction)
     # (planner key, value) pairs laid over the ego's planner settings for every car the simulator plans
     # itself (module doc); sorted by key, so that equal settings compare and hash equal.
     opponent_planner: tuple[tuple[str, Any], ...] = DEFAULT_OPPONENT_PLANNER
@@ -215,8 +212,12 @@ def opponents_prediction_overrides(config: SimConfig) -> dict[str, Any]:
     theirs = config.opponents_prediction
     if theirs is None:
         return {}
-    changed = [f.name for f in fields(PredictionConfig) if getattr(theirs, f.name) != getattr(config.prediction, f.name)]
-    return {name: getattr(theirs, name).value if isinstance(getattr(theirs, name), Enum) else getattr(theirs, name) for name in changed}
+    overrides = {}
+    for f in fields(PredictionConfig):
+        value = getattr(theirs, f.name)
+        if value != getattr(config.prediction, f.name):
+            overrides[f.name] = value.value if isinstance(value, Enum) else value
+    return overrides
 
 
 def load_sim_config(path: str | Path | None = None) -> SimConfig:

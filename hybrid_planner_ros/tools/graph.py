@@ -95,6 +95,7 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     irp_inference, sampling_planner (the ego, on ego/trajectory), tracking_controller (with controller) and
     the simulator, which owns /clock."""
     o = check_options(options)
+    sim_config = load_sim_config()
     hybrid = o["planner"] == "hybrid"
     raceline_only = not hybrid or o["raceline_irp"] == "true"
     sim_time = {"use_sim_time": True}
@@ -106,8 +107,8 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         planner["schedule.enabled"] = o["schedule"] == "on"
     prediction: dict = dict(sim_time)
     if not hybrid:  # the studies' baseline row: the published planner the simulated opponents drive, and their prediction
-        planner.update({f"planner.{key}": value for key, value in load_sim_config().opponent_planner})
-        prediction.update({f"prediction.{key}": value for key, value in opponents_prediction_overrides(load_sim_config()).items()})
+        planner.update({f"planner.{key}": value for key, value in sim_config.opponent_planner})
+        prediction.update({f"prediction.{key}": value for key, value in opponents_prediction_overrides(sim_config).items()})
     # the scenario's ego speed scale (T1 runs the ego at 0.9 v_ref so the opponent closes in)
     planner["p_vel"] = float(o["ego_p_vel"]) if o["ego_p_vel"] else scenario_ego_p_vel(o["scenario"])
     # Solve theta* at the simulator's replanning instants (the IRP is still published at 20 Hz): the warm
@@ -117,7 +118,7 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         "sync_state": True,
         "wait_for_opponents_s": 1.0,
         "raceline_only": raceline_only,
-        "solve_period_s": load_sim_config().replan_period_s,
+        "solve_period_s": sim_config.replan_period_s,
     }
     if not raceline_only and o["model"]:
         irp["model_file"] = o["model"]
