@@ -19,5 +19,4 @@ opponent_prediction:
       speed_ratio_time_constant_s: 0.0  # 'raceline' model: the ratio to v_ref relaxes to 1 with this time constant; 0 = ratio held [s]
       follow_gap_m: 0.0       # a car predicted to close on a car ahead in its lane keeps this gap along s (no pass-through); 0 = off [m]
       brake_hold_s: 2.0       # a car measured braking is predicted no faster than if it kept that deceleration this long, then held its speed; 0 = off; the ego's own: the simulated opponents and the baseline predict without it (sim.yaml) [s]
-      brake_hold_min_gap_m: 0.0  # with brake_hold_s: only a car at least this far ahead of the ego along s keeps braking (one alongside or behind: the speed model's); 0 = every car [m]
       track_hold_offset_m: 0.0  # a car this far off the race line holds its place on the track (the centre line's shift added; less off: that share); 0 = off [m]

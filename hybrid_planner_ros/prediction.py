@@ -40,7 +40,6 @@ from numba import njit
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.errors import ConfigError
-from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.planning.types import Predictions
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
@@ -97,13 +96,6 @@ class PredictionConfig:
         "s",
         0.0,
         20.0,
-    )
-    brake_hold_min_gap_m: float = setting(
-        "with brake_hold_s: only a car at least this far ahead of the ego along s keeps braking in the prediction; "
-        "one alongside or behind is predicted as the speed model has it; 0 = every car",
-        "m",
-        0.0,
-        100.0,
     )
     track_hold_offset_m: float = setting(
         "a car this far (or more) off the race line holds its place on the track, not its offset "
@@ -222,12 +214,10 @@ def predict_opponents(
     config: PredictionConfig | None = None,
     d_dot_mps: FloatArray | None = None,
     s_ddot_mps2: FloatArray | None = None,
-    ego_s_m: float | None = None,
 ) -> OpponentPrediction:
     """Predict n_opp opponents from their current Frenet positions s, d [m], speeds s_dot, d_dot [m/s] and
     accelerations s_ddot [m/s^2], shape (n_opp,); ``d_dot_mps`` None: no lateral speed; ``s_ddot_mps2`` None:
-    not measured (only ``brake_hold_s`` reads it); ``ego_s_m`` the ego's s [m], which ``brake_hold_min_gap_m``
-    needs (ValueError without it).
+    not measured (only ``brake_hold_s`` reads it).
 
     Negative speeds are floored at 0 (cars do not reverse). Raises ValueError for mismatched shapes or
     non-finite input. See the module docstring for the equations.
@@ -270,11 +260,6 @@ def predict_opponents(
         else:
             _integrate_raceline(s0, ratio, *steps)
     if config.brake_hold_s > 0.0 and a0 is not None:
-        if config.brake_hold_min_gap_m > 0.0:
-            if ego_s_m is None or not np.isfinite(ego_s_m):
-                raise ValueError(f"brake_hold_min_gap_m needs the ego's s (a finite ego_s_m), got {ego_s_m}")
-            ahead = wrap_gap(s0 - float(ego_s_m), length) >= config.brake_hold_min_gap_m
-            a0 = np.where(ahead, a0, 0.0)  # not braking, as far as the prediction is concerned
         s, s_dot = _keep_braking(s0, v0, a0, t, s, s_dot, config.brake_hold_s)
     if config.follow_gap_m > 0.0:
         s, s_dot = _follow(s0, d0, s, s_dot, length, config.follow_gap_m)

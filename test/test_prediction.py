@@ -248,25 +248,6 @@ def test_a_car_measured_braking_is_predicted_to_keep_braking_for_the_hold_time(r
         predict_opponents(ref, s0, d0, speeds, config, None, [-1.0, 0.0])
 
 
-def test_with_a_minimum_gap_only_a_braking_car_that_far_ahead_of_the_ego_keeps_braking(ref):
-    """brake_hold_min_gap_m 5: of three cars braking at 10 m/s^2, the one 20 m ahead of the ego keeps braking;
-    the one 2 m ahead (alongside) and the one 20 m behind are the speed model's; the gap wraps at the lap
-    (a car 20 m ahead across the start line keeps braking); without the ego's s it is an error."""
-    config = replace(CONSTANT, brake_hold_s=1.0, brake_hold_min_gap_m=5.0)
-    length = ref.length_m
-    ego_s = length - 10.0
-    s0 = np.array([ego_s - 20.0, ego_s + 2.0, 10.0])  # behind, alongside, 20 m ahead across the line
-    d0, speeds, accel = np.zeros(3), np.full(3, 30.0), np.full(3, -10.0)
-    pred = predict_opponents(ref, s0, d0, speeds, config, None, accel, ego_s)
-    every = predict_opponents(ref, s0, d0, speeds, replace(config, brake_hold_min_gap_m=0.0), None, accel)
-    free = predict_opponents(ref, s0, d0, speeds, CONSTANT)
-    np.testing.assert_allclose(pred.s_m[:2], free.s_m[:2])
-    np.testing.assert_allclose(pred.s_m[2], every.s_m[2])
-    assert np.all(every.s_m[2] < free.s_m[2] - 1e-6)
-    with pytest.raises(ValueError, match="ego"):
-        predict_opponents(ref, s0, d0, speeds, config, None, accel)
-
-
 def test_the_braking_prediction_never_predicts_a_car_further_on_than_the_speed_model(ref):
     """The race-line model already brakes into a corner: where it predicts a car slower, it is kept."""
     base = load_prediction_config()

@@ -293,7 +293,7 @@ KEY_NEUTRAL_PLANNER_SETTINGS = {
 
 
 # The same for the prediction's settings (the sim config's ``prediction`` and ``opponents_prediction``).
-KEY_NEUTRAL_PREDICTION_SETTINGS = {"brake_hold_s": 0.0, "brake_hold_min_gap_m": 0.0}
+KEY_NEUTRAL_PREDICTION_SETTINGS = {"brake_hold_s": 0.0}
 
 
 def _without_neutral(settings: dict, neutral: dict) -> dict:

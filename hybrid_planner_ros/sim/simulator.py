@@ -189,10 +189,9 @@ class Simulator:
         where set; None with ``predict`` off, for a caller that only publishes the states)."""
         s_dot, s_ddot, d_dot, d_ddot = self._frenet_now()
         st = self.states
-        ego_s = float(self.s_m[self.config.ego_index])  # the braking part's gap is the ego's (brake_hold_min_gap_m)
-        prediction = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, self.config.prediction, d_dot, s_ddot, ego_s) if predict else None
+        prediction = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, self.config.prediction, d_dot, s_ddot) if predict else None
         theirs = self.config.opponents_prediction
-        opponents = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, theirs, d_dot, s_ddot, ego_s) if predict and theirs is not None else None
+        opponents = predict_opponents(self.ref, self.s_m, self.d_m, s_dot, theirs, d_dot, s_ddot) if predict and theirs is not None else None
         return Observation(
             self.time_s,
             self.scenario.agent_ids,
