@@ -21,14 +21,23 @@ from hybrid_planner_ros.eval.studies import paired_difference, row_figures as fi
 RESAMPLES, SEED = 2000, 0
 
 
-def load(path: str) -> dict:
+def read(path: str) -> dict:
+    """The parsed row file (.json or .json.gz), or exit with why it is not one."""
     try:
-        document = read_row(path)
+        return read_row(path)
     except RowFileError as error:
         sys.exit(str(error))
+
+
+def complete(document: dict, path: str) -> dict:
+    """``document``, or exit if its row is not complete."""
     if not document.get("complete"):
         sys.exit(f"{path}: the row is not complete")
     return document
+
+
+def load(path: str) -> dict:
+    return complete(read(path), path)
 
 
 def pooled(documents: list[dict]) -> dict:

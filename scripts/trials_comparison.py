@@ -11,28 +11,21 @@ paired bootstrap (eval.stats.bootstrap_ci, 2000 resamples, seed 0), episodes res
 track's episodes in one sample, as in the studies. Prints a markdown table and writes OUT_JSON.
 """
 
-import gzip
-import json
 import sys
-from pathlib import Path
 
 import numpy as np
 
 from hybrid_planner_ros.eval.stats import bootstrap_ci
-from row_comparison import load as load_study_row, main  # scripts/, the directory this script runs from
+from row_comparison import complete, main, read  # scripts/, the directory this script runs from
 
 RESAMPLES, SEED = 2000, 0
 
 
 def load(spec: str) -> dict:
     path, _, row = spec.partition("#")
-    file = Path(path)
-    if not file.is_file():
-        sys.exit(f"{path}: no such trials file")
-    raw = file.read_bytes()
-    document = json.loads(gzip.decompress(raw) if path.endswith(".gz") else raw)
+    document = read(path)  # a trials file or a study's row file, .json or .json.gz
     if "episodes" in document:  # a study's row (runs/eval cache or its archived copy): the row is the file
-        episodes = sorted(load_study_row(path)["episodes"], key=lambda e: e["index"])  # checked complete
+        episodes = sorted(complete(document, path)["episodes"], key=lambda e: e["index"])
         return {
             "collided": np.asarray([e["metrics"]["ego_collided"] for e in episodes], dtype=float),
             "dp": np.asarray([e["metrics"]["delta_position"] for e in episodes], dtype=float),

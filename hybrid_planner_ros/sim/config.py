@@ -22,7 +22,7 @@ from typing import Any, Mapping, Sequence
 
 from hybrid_planner_ros.paths import config_dir
 from hybrid_planner_ros.planning.config import PlannerConfig
-from hybrid_planner_ros.settings import read_yaml
+from hybrid_planner_ros.settings import read_yaml, values_of
 from hybrid_planner_ros.prediction import PredictionConfig, SpeedModel, load_prediction_config
 from hybrid_planner_ros.vehicle import ConfigError
 
@@ -209,15 +209,10 @@ def as_published_planner(config: SimConfig) -> SimConfig:
 def opponents_prediction_overrides(config: SimConfig) -> dict[str, Any]:
     """The prediction settings in which the opponents' prediction differs from the shared one, by name (enums as
     their values): what a node that predicts as the opponents do takes over config/opponent_prediction.yaml."""
-    theirs = config.opponents_prediction
-    if theirs is None:
+    if config.opponents_prediction is None:
         return {}
-    overrides = {}
-    for f in fields(PredictionConfig):
-        value = getattr(theirs, f.name)
-        if value != getattr(config.prediction, f.name):
-            overrides[f.name] = value.value if isinstance(value, Enum) else value
-    return overrides
+    ours = values_of(config.prediction)
+    return {name: value for name, value in values_of(config.opponents_prediction).items() if value != ours[name]}
 
 
 def load_sim_config(path: str | Path | None = None) -> SimConfig:
