@@ -174,6 +174,41 @@ def test_the_compiled_opponent_tracks_are_the_numpy_ones_bit_for_bit():
         assert np.array_equal(expected[0], got[0]) and np.array_equal(expected[1], got[1])
 
 
+def test_the_compiled_irp_offsets_are_offset_at_bit_for_bit():
+    """fused.irp_offsets (J_strat's d_IRP at every candidate's s) against IRP.offset_at: windows and whole-lap
+    paths anywhere on the lap, queries over several laps, rows that go back in s, queries on the path's own points."""
+    from hybrid_planner_ros.planning.fused import irp_offsets
+
+    length = cached_reference("Monza").length_m
+    rng = np.random.default_rng(9)
+    for case in range(150):
+        if case % 3 == 0:
+            s = np.arange(0.0, length, 2.0) + rng.uniform(-100.0, 100.0)
+        else:
+            s = rng.uniform(-length, 2.0 * length) + np.cumsum(rng.uniform(0.5, 4.0, int(rng.integers(2, 300))))
+        irp = IRP(s, rng.normal(size=s.size) * 3.0)
+        query = rng.uniform(-2.0 * length, 3.0 * length) + np.cumsum(rng.uniform(-3.0, 10.0, (40, 30)), axis=1)
+        query[:, 3] = s[min(5, s.size - 1)]
+        assert np.array_equal(irp_offsets(irp, query, length), irp.offset_at(query, length))
+
+
+def test_a_candidates_kinematics_without_kin_are_frenet_kinematics_bit_for_bit():
+    """Candidates.kinematics_of on a fused pool (kin not computed: the compiled row) equals the row of the
+    numpy kinematics of the same pool, every field, on random states."""
+    from dataclasses import fields
+
+    ref, vehicle, config = cached_reference("YasMarina"), cached_vehicle(), load_planner_config()
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    rng = np.random.default_rng(10)
+    for _ in range(40):
+        state, *_ = random_case(ref, rng)
+        full = generate_candidates(planner.tables, vehicle, config, state)
+        lean = replace(full, kin=None)
+        for pick in ((0, 0, 0), (1, 7, 13), (1, 14, 39), (0, int(rng.integers(15)), int(rng.integers(40)))):
+            ours, numpy_row = lean.kinematics_of(pick), full.kinematics_of(pick)
+            assert all(np.array_equal(getattr(ours, f.name), getattr(numpy_row, f.name)) for f in fields(numpy_row))
+
+
 @pytest.mark.parametrize(("heading", "ego_heading"), [(False, False), (True, False), (True, True)])
 @pytest.mark.parametrize("track", ["YasMarina", "Monza"])
 def test_the_compiled_contact_check_is_the_numpy_one(track, heading, ego_heading):
@@ -220,8 +255,10 @@ def test_the_first_cycle_after_the_warm_up_compiles_nothing_more():
         fused.proximity_factors,
         fused.opponents_at,
         fused.contact_pool,
+        fused._irp_offsets,
         candidates._lateral_profiles,
         candidates._lookup_grid,
+        candidates._kinematics_row,
     )
     before = [len(k.signatures) for k in kernels]
     t = np.arange(1, 31) * 0.1

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter1d
 
 from hybrid_planner_ros.planning.config import PlannerConfig
-from hybrid_planner_ros.planning.kinematics import PathKinematics, frenet_kinematics
+from hybrid_planner_ros.planning.kinematics import MIN_G, MIN_V_MPS, PathKinematics, frenet_kinematics
 from hybrid_planner_ros.planning.polynomials import power_basis, quartic_coefficients, quintic_coefficients
 from hybrid_planner_ros.planning.types import FrenetState
 from hybrid_planner_ros.track import Reference
@@ -180,6 +180,34 @@ def _lateral_profiles(lat_c, basis5, blend, shift, shift_dot, shift_ddot, n_sets
     return d, d_dot, d_ddot
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _kinematics_row(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, dkappa_ref, min_s_dot):
+    """frenet_kinematics of one candidate (n_t,), the same expressions in the same order (so the same bits):
+    rows kappa, v, ax, ay, tan theta, g of a (6, n_t) array. The chosen trajectory's kinematics in one call
+    instead of some twenty numpy calls on 30 values each."""
+    n_t = d.size
+    out = np.empty((6, n_t))
+    for t in range(n_t):
+        sd, sdd, dd0, dd1, dd2, kr, dkr = s_dot[t], s_ddot[t], d[t], d_dot[t], d_ddot[t], kappa_ref[t], dkappa_ref[t]
+        g = max(1.0 - kr * dd0, MIN_G)
+        inv_s_dot = 1.0 / max(sd, min_s_dot)
+        d_s = dd1 * inv_s_dot
+        d_ss = (dd2 - d_s * sdd) * (inv_s_dot * inv_s_dot)
+        inv_g = 1.0 / g
+        tan_theta = d_s * inv_g
+        cos2 = 1.0 / (1.0 + tan_theta * tan_theta)
+        kappa = ((d_ss + (dkr * dd0 + kr * d_s) * tan_theta) * cos2 * inv_g + kr) * np.sqrt(cos2) * inv_g
+        sg = sd * g
+        v = max(np.sqrt(sg * sg + dd1 * dd1), MIN_V_MPS)
+        out[0, t] = kappa
+        out[1, t] = v
+        out[2, t] = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
+        out[3, t] = v * v * kappa
+        out[4, t] = tan_theta
+        out[5, t] = g
+    return out
+
+
 @dataclass(frozen=True)
 class LateralSource:
     """What a pool's lateral profiles are computed from: the quintics' coefficients (n_lat, n_lon, 6), the power
@@ -221,6 +249,8 @@ def warm_up() -> None:
     grid = np.zeros((1, 2))
     _lookup_grid(grid, np.zeros((2, 8)), np.zeros((1, 8)), 1.0, 1.0, 1)
     _lateral_profiles(np.zeros((1, 1, 6)), np.zeros((3, 6, 2)), np.zeros((3, 2)), grid, grid, grid, 2)
+    row = np.ones(2)
+    _kinematics_row(row, row, row, row, row, row, row, 0.5)
 
 
 @dataclass(frozen=True)
@@ -292,17 +322,12 @@ class Candidates:
         if self.dkappa_ref_1pm2 is None or self.min_s_dot_mps is None:
             raise ValueError("Candidates without kin need dkappa_ref_1pm2 and min_s_dot_mps to compute a candidate's kinematics")
         k_lon = pick[2]
-        d, d_dot, d_ddot = self.lateral_of(pick)
-        return frenet_kinematics(
-            self.s_dot_mps[k_lon],
-            self.s_ddot_mps2[k_lon],
-            d,
-            d_dot,
-            d_ddot,
-            self.kappa_ref_1pm[k_lon],
-            self.dkappa_ref_1pm2[k_lon],
-            self.min_s_dot_mps,
+        d, d_dot, d_ddot = (np.ascontiguousarray(values) for values in self.lateral_of(pick))
+        s_dot, s_ddot, kappa_ref, dkappa_ref = (
+            np.ascontiguousarray(values[k_lon]) for values in (self.s_dot_mps, self.s_ddot_mps2, self.kappa_ref_1pm, self.dkappa_ref_1pm2)
         )
+        rows = _kinematics_row(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, dkappa_ref, float(self.min_s_dot_mps))
+        return PathKinematics(*rows)
 
     @property
     def grid_shape(self) -> tuple[int, int, int]:

@@ -21,6 +21,7 @@ cached on disk (``cache=True``), so a process after the first loads it in well u
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -63,43 +64,37 @@ PARAMETERS = (
 )
 
 
+# exp(y) - 1 - y = y^2 q(y) for |y| <= 0.342: q's Taylor coefficients 1/2!, ..., 1/12!.
+_Q = tuple(1.0 / math.factorial(k) for k in range(2, 13))
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def exp_nonpositive(x):
-    """exp(x) for x <= 0 to about 3e-13 relative, in multiplications only: exp(x / 2048) by its Taylor
-    series to degree 12 (|x / 2048| <= 0.342 once x is floored at -700), squared 11 times. Below -700 it
-    gives e^-700 (1e-304) where libm gives less: nothing a cost of order 1 can tell."""
+    """exp(x) for x <= 0 to about 8e-13 relative, in multiplications only: exp(x / 2048) by its Taylor
+    series to degree 12 (|x / 2048| <= 0.342 once x is floored at -700), squared 11 times. The series is
+    summed by Estrin's scheme (pairs, then pairs of pairs), 1 added last: Horner's rule is one chain of 24
+    dependent operations, which left the compiled loop waiting on latency (0.14 against 0.10 ms for a cycle's
+    31,000 values on the AVX2-only host). Below -700 it gives e^-700 (1e-304) where libm gives less: nothing
+    a cost of order 1 can tell."""
     y = max(x, -700.0) * (1.0 / 2048.0)
-    p = 1.0 + y * (
-        1.0
-        + y
-        * (
-            1.0 / 2.0
-            + y
-            * (
-                1.0 / 6.0
-                + y
-                * (
-                    1.0 / 24.0
-                    + y
-                    * (
-                        1.0 / 120.0
-                        + y
-                        * (
-                            1.0 / 720.0
-                            + y
-                            * (
-                                1.0 / 5040.0
-                                + y
-                                * (1.0 / 40320.0 + y * (1.0 / 362880.0 + y * (1.0 / 3628800.0 + y * (1.0 / 39916800.0 + y * (1.0 / 479001600.0)))))
-                            )
-                        )
-                    )
-                )
-            )
-        )
-    )
-    for _ in range(11):
-        p = p * p
+    y2 = y * y
+    y4 = y2 * y2
+    q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12 = _Q
+    low = (q2 + q3 * y) + (q4 + q5 * y) * y2
+    high = ((q6 + q7 * y) + (q8 + q9 * y) * y2) + ((q10 + q11 * y) + q12 * y2) * y4
+    p = 1.0 + (y + y2 * (low + high * y4))
+    # 2^11 = 2048 squarings, written out: a loop here is left as a loop inside the caller's vectorised one.
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
+    p = p * p
     return p
 
 
@@ -152,74 +147,81 @@ def evaluate_pool(
         for t in range(n_t):
             worst = max(worst, max(-s_dot[j, t], 0.0))
         backwards[j] = worst / v_max
-    # Per-step values go to small buffers in a loop without reductions or calls, which the compiler can
-    # vectorise; the reductions (max, time sums in order) follow in a second loop.
-    kappa_b = np.empty(n_t)
-    abs_kappa_b = np.empty(n_t)
-    v_b = np.empty(n_t)
-    bound_b = np.empty(n_t)
-    usage_b = np.empty(n_t)
-    excess_b = np.empty(n_t)
+    # Per-step values go to buffers in a loop without reductions or calls, which the compiler vectorises; the
+    # reductions (max, time sums in order) follow per candidate. The buffers hold one lateral row's candidates
+    # of every longitudinal profile, (n_lon, n_t) flattened, so that the main loop runs over n_lon * n_t steps
+    # at once: one candidate's 30 steps left its long chains of divisions and roots waiting on latency.
+    n_steps = n_lon * n_t
+    kappa_b = np.empty(n_steps)
+    abs_kappa_b = np.empty(n_steps)
+    v_b = np.empty(n_steps)
+    bound_b = np.empty(n_steps)
+    usage_b = np.empty(n_steps)
+    excess_b = np.empty(n_steps)
     value_b = np.empty(n_t)
-    d_b = np.empty(n_t)
-    d1_b = np.empty(n_t)
-    d2_b = np.empty(n_t)
-    inv_s_dot = np.empty((n_lon, n_t))
-    upper = np.empty((n_lon, n_t))
-    lower = np.empty((n_lon, n_t))
+    d_b = np.empty(n_steps)
+    d1_b = np.empty(n_steps)
+    d2_b = np.empty(n_steps)
+    inv_s_dot = np.empty(n_steps)
+    upper = np.empty(n_steps)
+    lower = np.empty(n_steps)
     for j in range(n_lon):
         for t in range(n_t):
-            inv_s_dot[j, t] = 1.0 / max(s_dot[j, t], min_s_dot)
-            upper[j, t] = w_left[j, t] - h
-            lower[j, t] = h - w_right[j, t]
+            inv_s_dot[j * n_t + t] = 1.0 / max(s_dot[j, t], min_s_dot)
+            upper[j * n_t + t] = w_left[j, t] - h
+            lower[j * n_t + t] = h - w_right[j, t]
+    s_dot_f, s_ddot_f, kappa_ref_f, dkappa_ref_f = s_dot.ravel(), s_ddot.ravel(), kappa_ref.ravel(), dkappa_ref.ravel()
     for i in range(n_lat):
         track_relative = i >= n_lat_one
         row = i - n_lat_one if track_relative else i
+        # The profiles first, in loops of their own (a branch inside the main loop stops it vectorising).
         for j in range(n_lon):
-            k = i * n_lon + j
             c0, c1, c2, c3, c4, c5 = lat_c[row, j, 0], lat_c[row, j, 1], lat_c[row, j, 2], lat_c[row, j, 3], lat_c[row, j, 4], lat_c[row, j, 5]
-            # The profile first, in loops of its own (a branch inside the main loop stops it vectorising).
+            first = j * n_t
             if track_relative:
                 for t in range(n_t):
                     dd0, dd1, dd2 = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
-                    d_b[t], d1_b[t], d2_b[t] = track_relative_at(
+                    d_b[first + t], d1_b[first + t], d2_b[first + t] = track_relative_at(
                         dd0, dd1, dd2, blend[0, t], blend[1, t], blend[2, t], shift[j, t], shift_dot[j, t], shift_ddot[j, t]
                     )
             else:
                 for t in range(n_t):
-                    d_b[t], d1_b[t], d2_b[t] = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
-            for t in range(n_t):
-                sd, sdd, kr, dkr = s_dot[j, t], s_ddot[j, t], kappa_ref[j, t], dkappa_ref[j, t]
-                dd0, dd1, dd2 = d_b[t], d1_b[t], d2_b[t]
-                # -- kinematics (kinematics.py) --
-                g = max(1.0 - kr * dd0, MIN_G)
-                inv = inv_s_dot[j, t]
-                d_s = dd1 * inv
-                d_ss = (dd2 - d_s * sdd) * (inv * inv)
-                inv_g = 1.0 / g
-                tan_theta = d_s * inv_g
-                cos2 = 1.0 / (1.0 + tan_theta * tan_theta)
-                kappa = ((d_ss + (dkr * dd0 + kr * d_s) * tan_theta) * cos2 * inv_g + kr) * np.sqrt(cos2) * inv_g
-                sg = sd * g
-                v = max(np.sqrt(sg * sg + dd1 * dd1), MIN_V_MPS)
-                ax = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
-                ay = v * v * kappa
-                # -- checks (feasibility.py) --
-                kappa_b[t] = kappa
-                abs_kappa_b[t] = abs(kappa)
-                v_b[t] = v
-                bound_b[t] = max(dd0 - upper[j, t], lower[j, t] - dd0)
-                a_t = ax + drag_per_mass * v * v
-                drive = max(min(ax_max, power / (mass * v)) - margin, min_limit)
-                rx = a_t / (drive if a_t >= 0.0 else brake_lim)
-                ry = ay * inv_ay_lim
-                usage_b[t] = rx * rx + ry * ry if ellipse else abs(rx) + abs(ry)
-                excess_b[t] = max((v - (v_max + speed_tol)) / v_max, 0.0)
+                    d_b[first + t], d1_b[first + t], d2_b[first + t] = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
+        for m in range(n_steps):
+            sd, sdd, kr, dkr = s_dot_f[m], s_ddot_f[m], kappa_ref_f[m], dkappa_ref_f[m]
+            dd0, dd1, dd2 = d_b[m], d1_b[m], d2_b[m]
+            # -- kinematics (kinematics.py) --
+            g = max(1.0 - kr * dd0, MIN_G)
+            inv = inv_s_dot[m]
+            d_s = dd1 * inv
+            d_ss = (dd2 - d_s * sdd) * (inv * inv)
+            inv_g = 1.0 / g
+            tan_theta = d_s * inv_g
+            cos2 = 1.0 / (1.0 + tan_theta * tan_theta)
+            kappa = ((d_ss + (dkr * dd0 + kr * d_s) * tan_theta) * cos2 * inv_g + kr) * np.sqrt(cos2) * inv_g
+            sg = sd * g
+            v = max(np.sqrt(sg * sg + dd1 * dd1), MIN_V_MPS)
+            ax = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
+            ay = v * v * kappa
+            # -- checks (feasibility.py) --
+            kappa_b[m] = kappa
+            abs_kappa_b[m] = abs(kappa)
+            v_b[m] = v
+            bound_b[m] = max(dd0 - upper[m], lower[m] - dd0)
+            a_t = ax + drag_per_mass * v * v
+            drive = max(min(ax_max, power / (mass * v)) - margin, min_limit)
+            rx = a_t / (drive if a_t >= 0.0 else brake_lim)
+            ry = ay * inv_ay_lim
+            usage_b[m] = rx * rx + ry * ry if ellipse else abs(rx) + abs(ry)
+            excess_b[m] = max((v - (v_max + speed_tol)) / v_max, 0.0)
+        for j in range(n_lon):
+            k = i * n_lon + j
+            first = j * n_t
             max_abs_kappa = -np.inf
             max_bounds = -np.inf
             max_usage = -np.inf
             max_excess = 0.0
-            for t in range(n_t):
+            for t in range(first, first + n_t):
                 max_abs_kappa = max(max_abs_kappa, abs_kappa_b[t])
                 max_bounds = max(max_bounds, bound_b[t])
                 max_usage = max(max_usage, usage_b[t])
@@ -235,20 +237,29 @@ def evaluate_pool(
                 continue
             # -- cost (cost.py) --
             for t in range(n_t):
-                rel = v_b[t] * inv_v_ref[j, t] - p_vel
-                dk = kappa_b[t] - kappa_ref[j, t]
-                dd0 = d_b[t]
+                rel = v_b[first + t] * inv_v_ref[j, t] - p_vel
+                dk = kappa_b[first + t] - kappa_ref[j, t]
+                dd0 = d_b[first + t]
                 value_b[t] = w_v * (rel * rel) + w_k * (dk * dk) + w_rl * (dd0 * dd0)
-            for o in range(n_opp):
+            # Two opponents per loop: two independent exp chains per step keep the pipelines fuller. The sum
+            # is still opponent by opponent, in order.
+            o = 0
+            while o + 1 < n_opp:
                 for t in range(n_t):
-                    gap = d_b[t] - d_opp[o, t]
+                    gap, gap_next = d_b[first + t] - d_opp[o, t], d_b[first + t] - d_opp[o + 1, t]
+                    factor, factor_next = exp_nonpositive(-b_dd * (gap * gap)), exp_nonpositive(-b_dd * (gap_next * gap_next))
+                    value_b[t] = (value_b[t] + along[o, j, t] * factor) + along[o + 1, j, t] * factor_next
+                o += 2
+            if o < n_opp:
+                for t in range(n_t):
+                    gap = d_b[first + t] - d_opp[o, t]
                     value_b[t] = value_b[t] + along[o, j, t] * exp_nonpositive(-b_dd * (gap * gap))
             integral = 0.0
             deviation = 0.0
             for t in range(n_t):
                 integral += value_b[t]
                 if has_irp:
-                    deviation += abs(d_b[t] - irp_offset[j, t])
+                    deviation += abs(d_b[first + t] - irp_offset[j, t])
             performance[k] = integral * dt
             strategy[k] = deviation * strat_scale
     return curvature, bounds, acceleration, performance, strategy
@@ -293,6 +304,43 @@ def _opponent_track_into(times, pred_s, pred_d, t_s, length_m, s_unwrapped, s_at
     for t in range(t_s.size):
         if t_s[t] > times[n_pred - 1]:
             s_at[t] += (t_s[t] - times[n_pred - 1]) * rate
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _irp_offsets(s_m, xs, ds, anchor_m, periodic, length_m):
+    """IRP.offset_at of a (n_lon, n_t) grid from IRP.interpolation's (xs, ds, anchor, periodic), the same bits:
+    the same mapping, then np.interp's formula slope (x - xs_j) + ds_j with its end values, the segment found
+    from the previous value's (a row of s rises with time) or by bisection when s went back."""
+    n_lon, n_t = s_m.shape
+    n = xs.size
+    half = 0.5 * length_m
+    out = np.empty((n_lon, n_t))
+    j = 0
+    for row in range(n_lon):
+        for t in range(n_t):
+            if periodic:
+                x = np.mod(s_m[row, t] - anchor_m, length_m) + anchor_m
+            else:
+                x = anchor_m + (np.mod(s_m[row, t] - anchor_m + half, length_m) - half)
+            if x <= xs[0]:
+                out[row, t] = ds[0]
+                continue
+            if x >= xs[n - 1]:
+                out[row, t] = ds[n - 1]
+                continue
+            if xs[j] > x:
+                j = np.searchsorted(xs, x, side="right") - 1
+            while xs[j + 1] <= x:
+                j += 1
+            slope = (ds[j + 1] - ds[j]) / (xs[j + 1] - xs[j])
+            out[row, t] = slope * (x - xs[j]) + ds[j]
+    return out
+
+
+def irp_offsets(irp: IRP, s_m: np.ndarray, lap_length_m: float) -> np.ndarray:
+    """``irp.offset_at(s_m, lap_length_m)`` of a (n_lon, n_t) grid in one compiled pass (the same bits)."""
+    xs, ds, anchor_m, periodic = irp.interpolation(lap_length_m)
+    return _irp_offsets(np.ascontiguousarray(s_m), np.array(xs, order="C"), np.array(ds, order="C"), anchor_m, periodic, float(lap_length_m))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -362,6 +410,43 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
         "all_costs": 1.0,
     }
     return np.array([values[name] for name in PARAMETERS])
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def footprint_reach(s_opp, d_opp, t_s, length_m, width_m, margin_m):
+    """planner.footprint_reach with the heading footprint, compiled: the hypotheses' rates by np.gradient's
+    arithmetic (planner.time_rates), psi = atan2(dd/dt, ds/dt) and the turned rectangle's reach along and
+    across, the same expressions in the same order (the same bits where numpy's trigonometry is libm's, as on
+    the AVX2-only host; numpy's own SIMD loops on other hosts may differ in the last bit). n_t >= 2."""
+    n_h, n_t = s_opp.shape
+    along = np.empty((n_h, n_t))
+    across = np.empty((n_h, n_t))
+    uniform = True
+    for t in range(1, n_t - 1):
+        uniform = uniform and (t_s[t + 1] - t_s[t]) == (t_s[1] - t_s[0])
+    for h in range(n_h):
+        for t in range(n_t):
+            if t == 0 or t == n_t - 1:
+                lo, hi = (0, 1) if t == 0 else (n_t - 2, n_t - 1)
+                step = t_s[hi] - t_s[lo]
+                d_rate = (d_opp[h, hi] - d_opp[h, lo]) / step
+                s_rate = (s_opp[h, hi] - s_opp[h, lo]) / step
+            elif uniform:
+                step = t_s[1] - t_s[0]
+                d_rate = (d_opp[h, t + 1] - d_opp[h, t - 1]) / (2.0 * step)
+                s_rate = (s_opp[h, t + 1] - s_opp[h, t - 1]) / (2.0 * step)
+            else:
+                dx1, dx2 = t_s[t] - t_s[t - 1], t_s[t + 1] - t_s[t]
+                a = -(dx2) / (dx1 * (dx1 + dx2))
+                b = (dx2 - dx1) / (dx1 * dx2)
+                c = dx1 / (dx2 * (dx1 + dx2))
+                d_rate = a * d_opp[h, t - 1] + b * d_opp[h, t] + c * d_opp[h, t + 1]
+                s_rate = a * s_opp[h, t - 1] + b * s_opp[h, t] + c * s_opp[h, t + 1]
+            heading = np.arctan2(d_rate, s_rate)
+            cos, sin = abs(np.cos(heading)), abs(np.sin(heading))
+            along[h, t] = 0.5 * length_m + (0.5 * length_m * cos + 0.5 * width_m * sin) + margin_m
+            across[h, t] = 0.5 * width_m + (0.5 * length_m * sin + 0.5 * width_m * cos) + margin_m
+    return along, across
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -435,6 +520,8 @@ def warm_up() -> None:
     proximity_factors(lon, np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0, 1.0, 1.0)
     opponents_at(np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0)
     contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, lon, lon, lon, lon, 0.0, 1.0)
+    _irp_offsets(lon, np.array([0.0, 1.0]), np.array([0.0, 1.0]), 0.5, False, 10.0)
+    footprint_reach(lon, lon, np.array([0.5, 1.5]), 4.0, 2.0, 0.3)
 
 
 def fused_evaluation(
@@ -472,7 +559,7 @@ def fused_evaluation(
         )
     else:
         along, d_opp = np.zeros((0, n_lon, n_t)), np.zeros((0, n_t))
-    irp_offset = irp.offset_at(cands.s_m, lap_length_m) if irp is not None else cands.s_m  # the latter is not read
+    irp_offset = irp_offsets(irp, cands.s_m, lap_length_m) if irp is not None else cands.s_m  # the latter is not read
     prm = _static_parameters(vehicle, config).copy()
     prm[_P_VEL], prm[_DT], prm[_HAS_IRP] = float(p_vel), dt, float(irp is not None)
     prm[_STRAT_SCALE] = max(cands.s_dot0_mps, config.min_s_dot_mps) * dt

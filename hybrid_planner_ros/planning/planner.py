@@ -288,7 +288,7 @@ def predicted_contact(
         s_alternatives.append(braking_alternative(t, s_pred, config.collision_brake_decel_mps2))
         d_alternatives.append(d_pred)
     s_opp, d_opp = np.concatenate(s_alternatives), np.concatenate(d_alternatives)
-    along_m, across_m = footprint_reach(s_opp, d_opp, t, vehicle, config)
+    along_m, across_m = footprint_reach(s_opp, d_opp, t, vehicle, config, compiled)
     # The ego's own reach across beyond half its width, per candidate (collision_ego_heading_footprint); 0 = aligned.
     ego_length = vehicle.length_m if config.collision_ego_heading_footprint else 0.0
     if compiled and source is not None:
@@ -332,18 +332,23 @@ def ego_heading_reach(d_dot: np.ndarray, s_dot: np.ndarray, length_m: float, wid
 
 
 def footprint_reach(
-    s_opp: np.ndarray, d_opp: np.ndarray, t_s: np.ndarray, vehicle: VehicleParams, config: PlannerConfig
+    s_opp: np.ndarray, d_opp: np.ndarray, t_s: np.ndarray, vehicle: VehicleParams, config: PlannerConfig, compiled: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """(along_m, across_m), each (n_h, n_t): how far apart along s and across the centres of the ego and
     opponent hypothesis h must be at step t to keep clear. Aligned with the race line: a car length and a car
     width, plus ``collision_margin_m``. With ``collision_heading_footprint`` the opponent's half of each is that of
     its rectangle turned by its heading relative to the race line, psi = atan2(dd/dt, ds/dt) of the hypothesis
     (L/2 |sin psi| + W/2 cos psi across): the cars that ran into the ego alongside in Monza's chicanes were
-    turned 12-28 degrees to the line, their centres 2.3-3.1 m from the ego's centre line (docs/evaluation.md)."""
+    turned 12-28 degrees to the line, their centres 2.3-3.1 m from the ego's centre line (docs/evaluation.md).
+    ``compiled``: by ``fused.footprint_reach`` (the same expressions in one pass); this numpy code is the reference."""
     length, width, margin = vehicle.length_m, vehicle.width_m, config.collision_margin_m
     shape = s_opp.shape
     if not config.collision_heading_footprint or shape[1] < 2:
         return np.full(shape, length + margin), np.full(shape, width + margin)
+    if compiled:
+        return fused_kernel.footprint_reach(
+            np.ascontiguousarray(s_opp), np.ascontiguousarray(d_opp), np.ascontiguousarray(t_s), length, width, margin
+        )
     d_rate, s_rate = time_rates(np.stack((d_opp, s_opp)), t_s)
     heading = np.arctan2(d_rate, s_rate)
     cos, sin = np.abs(np.cos(heading)), np.abs(np.sin(heading))

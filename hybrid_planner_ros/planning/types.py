@@ -119,18 +119,22 @@ class IRP:
 
     def offset_at(self, s_query_m: FloatArray, lap_length_m: float) -> FloatArray:
         """d_IRP at arc lengths ``s_query_m`` (any shape, any lap) by linear interpolation."""
+        query = np.asarray(s_query_m, dtype=np.float64)
+        xs, ds, anchor_m, periodic = self.interpolation(lap_length_m)
+        if periodic:
+            return np.interp(np.mod(query - anchor_m, lap_length_m) + anchor_m, xs, ds)
+        return np.interp(anchor_m + wrap_gap(query - anchor_m, lap_length_m), xs, ds)
+
+    def interpolation(self, lap_length_m: float) -> tuple[FloatArray, FloatArray, float, bool]:
+        """(xs, ds, anchor_m, periodic): ``offset_at`` is np.interp of the query mapped onto xs. Periodic (the
+        path spans a lap): the query wrapped onto [anchor, anchor + L), anchor = s_m[0], and xs closed by the
+        first point one lap on. A window: the query on the lap copy nearest anchor, the window's middle."""
         s0, s1 = float(self.s_m[0]), float(self.s_m[-1])
         spacing = float(np.max(np.diff(self.s_m)))
-        query = np.asarray(s_query_m, dtype=np.float64)
         if s1 - s0 >= lap_length_m - spacing - 1e-9:
-            base = np.mod(query - s0, lap_length_m) + s0
             keep = self.s_m < s0 + lap_length_m
-            xs = np.concatenate([self.s_m[keep], [s0 + lap_length_m]])
-            ds = np.concatenate([self.d_m[keep], self.d_m[:1]])
-            return np.interp(base, xs, ds)
-        centre = 0.5 * (s0 + s1)
-        mapped = centre + wrap_gap(query - centre, lap_length_m)
-        return np.interp(mapped, self.s_m, self.d_m)
+            return np.concatenate([self.s_m[keep], [s0 + lap_length_m]]), np.concatenate([self.d_m[keep], self.d_m[:1]]), s0, True
+        return self.s_m, self.d_m, 0.5 * (s0 + s1), False
 
 
 @dataclass(frozen=True)

@@ -107,7 +107,8 @@ class Reference:
         """c(s) = (w_l - w_r) / 2 [m]: where the track's centre line is, left of the race line. Its change
         along s is how fast the race line sweeps across the track (a car holding its place on the track
         moves by that much relative to the race line)."""
-        return 0.5 * (self.interp(self.w_left_m, s_m) - self.interp(self.w_right_m, s_m))
+        k, u = self._segment(s_m)  # one lookup for both widths
+        return 0.5 * (self._interp_at(self.w_left_m, k, u) - self._interp_at(self.w_right_m, k, u))
 
     def at(self, s_m: FloatArray) -> "ReferenceAt":
         """The reference at fixed arc lengths: interp, heading and to_cartesian there with the segment lookup
