@@ -496,17 +496,20 @@ def test_the_contact_check_can_turn_the_egos_footprint_by_each_candidates_headin
     assert np.any(after & ~before & (d_early.min(axis=1) < -0.05))  # a move towards the car, its corner first
 
 
-def test_time_rates_are_numpys_gradient_bit_for_bit():
-    """planner.time_rates, which the heading footprint uses, against np.gradient on the check's own time grids
-    and on uneven ones, for stacked rows."""
-    from hybrid_planner_ros.planning.planner import time_rates
+def test_the_last_axis_gradient_is_numpys_gradient_bit_for_bit():
+    """rates.gradient_along_last_axis, which the heading footprint and the IRP's heading use, against np.gradient
+    on the check's own time grids, on uneven ones and on the IRP's arc-length grid, for stacked rows and one row."""
+    from hybrid_planner_ros.rates import gradient_along_last_axis
 
     rng = np.random.default_rng(5)
     grids = [np.arange(16) * 0.1, np.arange(1, 16) * 0.1, np.linspace(0.0, 1.5, 16), np.cumsum(rng.uniform(0.05, 0.2, 12)), np.array([0.1, 0.2])]
     for t in grids:
         values = rng.normal(size=(2, 3, t.size)) * 50.0
         expected = np.gradient(values, t, axis=-1) if t.size > 2 else np.stack([np.gradient(v, t, axis=-1) for v in values])
-        assert np.array_equal(time_rates(values, t), expected)
+        assert np.array_equal(gradient_along_last_axis(values, t), expected)
+    irp_grid = 3499.9 + 2.0 * np.arange(201)  # s_ego + k spacing: steps equal to the last bit or not
+    one_row = rng.normal(size=irp_grid.size)
+    assert np.array_equal(gradient_along_last_axis(one_row, irp_grid), np.gradient(one_row, irp_grid))
 
 
 def test_the_rejoin_hypothesis_can_be_kept_to_cars_far_below_the_race_lines_speed(ref, vehicle):

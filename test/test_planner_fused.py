@@ -192,6 +192,24 @@ def test_the_compiled_irp_offsets_are_offset_at_bit_for_bit():
         assert np.array_equal(irp_offsets(irp, query, length), irp.offset_at(query, length))
 
 
+def test_the_compiled_heading_footprint_is_the_numpy_one():
+    """fused.footprint_reach against planner.footprint_reach's numpy path on random hypotheses (uniform and uneven
+    stamps, two to twenty steps): within 2 ulp, the same bits where numpy's trigonometry is libm's (the AVX2-only
+    host); numpy's own SIMD loops elsewhere may round the last bit otherwise, as for the proximity factors."""
+    from hybrid_planner_ros.planning.planner import footprint_reach
+
+    vehicle, config = cached_vehicle(), load_planner_config()
+    assert config.collision_heading_footprint  # the shipped contact check turns the opponents' rectangles
+    rng = np.random.default_rng(12)
+    for case in range(200):
+        n_t, n_h = int(rng.integers(2, 20)), int(rng.integers(1, 7))
+        t = np.arange(1, n_t + 1) * 0.1 if case % 2 else np.cumsum(rng.uniform(0.05, 0.2, n_t))
+        s = rng.uniform(0.0, 5000.0) + np.cumsum(rng.uniform(-1.0, 10.0, (n_h, n_t)), axis=1)
+        d = rng.normal(size=(n_h, n_t)) * 3.0
+        for expected, got in zip(footprint_reach(s, d, t, vehicle, config), footprint_reach(s, d, t, vehicle, config, compiled=True)):
+            np.testing.assert_array_max_ulp(expected, got, maxulp=2)
+
+
 def test_a_candidates_kinematics_without_kin_are_frenet_kinematics_bit_for_bit():
     """Candidates.kinematics_of on a fused pool (kin not computed: the compiled row) equals the row of the
     numpy kinematics of the same pool, every field, on random states."""
@@ -256,6 +274,7 @@ def test_the_first_cycle_after_the_warm_up_compiles_nothing_more():
         fused.opponents_at,
         fused.contact_pool,
         fused._irp_offsets,
+        fused.footprint_reach,
         candidates._lateral_profiles,
         candidates._lookup_grid,
         candidates._kinematics_row,

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from hybrid_planner_ros.planning.types import IRP
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.laps import wrap_gap
+from hybrid_planner_ros.rates import gradient_along_last_axis
 from hybrid_planner_ros.track import Reference
 from hybrid_planner_ros.track.reference import ReferenceAt
 
@@ -224,8 +225,9 @@ def _lateral_shift(
                 blocking = blocking * _overlap_fade(-gap, config.block_overlap_gap_m)
             # Overtaking: the ego's side of the opponent, or the roomier side when level with it.
             rel = ego.d_m - d_i
-            room_left = ref.interp(ref.w_left_m, s_i) - d_i
-            room_right = ref.interp(ref.w_right_m, s_i) + d_i
+            at_opponents = ref.at(s_i)  # one segment lookup for both widths
+            room_left = at_opponents.interp(ref.w_left_m) - d_i
+            room_right = at_opponents.interp(ref.w_right_m) + d_i
             roomier = np.where(room_left >= room_right, 1.0, -1.0)
             side = np.where(np.abs(rel) >= config.side_deadband_m, np.sign(rel), roomier)
             w_side = np.where(side[:, None] > 0.0, w_left[None, :], w_right[None, :])
@@ -279,7 +281,7 @@ def build_irp(
     grid = ref.at(s_grid)  # one segment lookup for the widths, the poses, the curvature and the heading
     d_raw, d_irp = _lateral_shift(ref, grid, s_grid, ego, opponents, theta, config)
     x, y = grid.to_cartesian(d_irp)
-    slope = np.gradient(d_irp, s_grid)
+    slope = gradient_along_last_axis(d_irp, s_grid)
     kappa = grid.interp(ref.kappa_1pm)
     yaw = grid.heading() + np.arctan2(slope, 1.0 - kappa * d_irp)
     yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi

@@ -415,7 +415,7 @@ def _static_parameters(vehicle: VehicleParams, config: PlannerConfig) -> np.ndar
 @njit(cache=True, nogil=True, error_model="numpy")
 def footprint_reach(s_opp, d_opp, t_s, length_m, width_m, margin_m):
     """planner.footprint_reach with the heading footprint, compiled: the hypotheses' rates by np.gradient's
-    arithmetic (planner.time_rates), psi = atan2(dd/dt, ds/dt) and the turned rectangle's reach along and
+    arithmetic (rates.gradient_along_last_axis), psi = atan2(dd/dt, ds/dt) and the turned rectangle's reach along and
     across, the same expressions in the same order (the same bits where numpy's trigonometry is libm's, as on
     the AVX2-only host; numpy's own SIMD loops on other hosts may differ in the last bit). n_t >= 2."""
     n_h, n_t = s_opp.shape

@@ -32,6 +32,7 @@ from hybrid_planner_ros.planning import candidates as candidate_kernels
 from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, evasive_candidates, generate_candidates
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.laps import wrap_gap
+from hybrid_planner_ros.rates import gradient_along_last_axis
 from hybrid_planner_ros.planning.cost import candidate_costs, opponents_at
 from hybrid_planner_ros.planning.feasibility import check_feasibility
 from hybrid_planner_ros.planning import fused as fused_kernel
@@ -349,37 +350,12 @@ def footprint_reach(
         return fused_kernel.footprint_reach(
             np.ascontiguousarray(s_opp), np.ascontiguousarray(d_opp), np.ascontiguousarray(t_s), length, width, margin
         )
-    d_rate, s_rate = time_rates(np.stack((d_opp, s_opp)), t_s)
+    d_rate, s_rate = gradient_along_last_axis(np.stack((d_opp, s_opp)), t_s)
     heading = np.arctan2(d_rate, s_rate)
     cos, sin = np.abs(np.cos(heading)), np.abs(np.sin(heading))
     along = 0.5 * length + (0.5 * length * cos + 0.5 * width * sin) + margin
     across = 0.5 * width + (0.5 * length * sin + 0.5 * width * cos) + margin
     return along, across
-
-
-def time_rates(values: np.ndarray, t_s: np.ndarray) -> np.ndarray:
-    """d/dt of ``values`` (..., n_t) at the times ``t_s`` (n_t >= 2): np.gradient's arithmetic along the last axis
-    (second-order central differences inside, one-sided at the ends, the uniform-spacing form when every step is
-    the same), the same bits in one pass over stacked rows instead of a call per array, which cost 30 us each."""
-    steps = np.diff(t_s)
-    out = np.empty_like(values)
-    if steps.size < 2:
-        out[..., 0] = out[..., -1] = (values[..., -1] - values[..., 0]) / steps[0]
-        return out
-    if (steps == steps[0]).all():
-        step = steps[0]
-        out[..., 1:-1] = (values[..., 2:] - values[..., :-2]) / (2.0 * step)
-        first = last = step
-    else:
-        dx1, dx2 = steps[:-1], steps[1:]
-        a = -(dx2) / (dx1 * (dx1 + dx2))
-        b = (dx2 - dx1) / (dx1 * dx2)
-        c = dx1 / (dx2 * (dx1 + dx2))
-        out[..., 1:-1] = a * values[..., :-2] + b * values[..., 1:-1] + c * values[..., 2:]
-        first, last = steps[0], steps[-1]
-    out[..., 0] = (values[..., 1] - values[..., 0]) / first
-    out[..., -1] = (values[..., -1] - values[..., -2]) / last
-    return out
 
 
 def rejoin_alternative(t_s: np.ndarray, d_m: np.ndarray, time_constant_s: float) -> np.ndarray:
