@@ -543,6 +543,29 @@ def test_the_rejoin_hypothesis_can_be_kept_to_cars_far_below_the_race_lines_spee
         np.testing.assert_array_equal(only_slow, every if counted else alone)
 
 
+def test_a_car_moving_across_towards_a_candidate_reaches_further_with_the_closing_time(ref, vehicle):
+    """collision_closing_time_s: a car alongside moving across at 1 m/s flags more candidates, those on the side
+    it moves to, than with the setting off; the same car moving away flags the same ones as with it off."""
+    from hybrid_planner_ros.planning.planner import predicted_contact
+
+    t = np.arange(0.1, 3.05, 0.1)
+    state = FrenetState(STRAIGHT_S_M, 30.0, 0.0, 0.0, 0.0, 0.0)
+    plain = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5, collision_hold_offset_m=0.0, collision_closing_time_s=0.0)
+    closing = dataclasses.replace(plain, collision_closing_time_s=1.0)
+    cands = SamplingPlanner.create(ref, vehicle, plain).candidates(state)
+    s_opp = (STRAIGHT_S_M + 2.0 + 30.0 * t)[None, :]
+    d_end = cands.d_m[..., -1].ravel()
+    for rate, towards in ((1.0, True), (-1.0, False)):
+        predictions = Predictions(t, s_opp, (-4.0 + rate * t)[None, :])
+        off, on = (predicted_contact(cands, predictions, ref.length_m, vehicle, c, ref) for c in (plain, closing))
+        assert not (off & ~on).any()  # the reach only grows
+        if towards:
+            added = on & ~off
+            assert added.any() and (d_end[added] > -4.0).all()  # on the side the car moves to
+        else:
+            np.testing.assert_array_equal(on, off)
+
+
 def test_with_the_prediction_fallback_a_pool_blocked_by_a_hypothesis_keeps_clear_of_the_prediction(ref, vehicle):
     """collision_prediction_fallback: a car 4 m off the line alongside, rejoining with tau = 0.2 s, leaves no
     candidate clear of both hypotheses. Without the fallback the check then finds none clear (and the plan takes

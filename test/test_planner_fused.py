@@ -227,12 +227,13 @@ def test_a_candidates_kinematics_without_kin_are_frenet_kinematics_bit_for_bit()
             assert all(np.array_equal(getattr(ours, f.name), getattr(numpy_row, f.name)) for f in fields(numpy_row))
 
 
-@pytest.mark.parametrize(("heading", "ego_heading"), [(False, False), (True, False), (True, True)])
+@pytest.mark.parametrize(("heading", "ego_heading", "closing_s"), [(False, False, 0.0), (True, False, 0.0), (True, True, 0.0), (True, False, 0.5)])
 @pytest.mark.parametrize("track", ["YasMarina", "Monza"])
-def test_the_compiled_contact_check_is_the_numpy_one(track, heading, ego_heading):
+def test_the_compiled_contact_check_is_the_numpy_one(track, heading, ego_heading, closing_s):
     """planner.predicted_contact on a fused pool (fused.contact_pool, from the LateralSource) and on the same
     pool with its profiles (the numpy reference), with the shipped hypotheses and the rejoin and brake ones too,
-    with the footprints aligned with the race line, turned by the opponents' headings, and the ego's turned too."""
+    with the footprints aligned with the race line, turned by the opponents' headings, and the ego's turned too,
+    and with the reach of cars moving across (collision_closing_time_s)."""
     from hybrid_planner_ros.planning.planner import predicted_contact
 
     ref, vehicle = cached_reference(track), cached_vehicle()
@@ -242,6 +243,7 @@ def test_the_compiled_contact_check_is_the_numpy_one(track, heading, ego_heading
         collision_brake_decel_mps2=3.0,
         collision_heading_footprint=heading,
         collision_ego_heading_footprint=ego_heading,
+        collision_closing_time_s=closing_s,
     )
     assert config.collision_horizon_s > 0.0 and config.collision_hold_offset_m > 0.0
     planner = SamplingPlanner.create(ref, vehicle, config)

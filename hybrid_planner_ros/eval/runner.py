@@ -289,6 +289,7 @@ KEY_NEUTRAL_PLANNER_SETTINGS = {
     "evasive_lateral_s": 0.0,
     "collision_heading_footprint": False,
     "collision_ego_heading_footprint": False,
+    "collision_closing_time_s": 0.0,
 }
 
 

@@ -102,6 +102,13 @@ class PlannerConfig:
         "with collision_horizon_s: the ego's own rectangle is turned by each candidate's heading relative to the race line "
         "(atan2(d_dot, s_dot)) across the line, so a candidate that moves over reaches further across; false: aligned"
     )
+    collision_closing_time_s: float = setting(
+        "with collision_horizon_s: an opponent hypothesis moving across towards a candidate must be this many seconds of "
+        "its lateral speed further away across (its reach grows by this times |dd/dt| on the side it moves to); 0 = off",
+        "s",
+        0.0,
+        5.0,
+    )
     collision_margin_m: float = setting(
         "a candidate keeps clear when its centre is at least a car length (along s) or a car width (across) plus this from the opponent's",
         "m",

@@ -451,7 +451,24 @@ def footprint_reach(s_opp, d_opp, t_s, length_m, width_m, margin_m):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def contact_pool(
-    coefficients, basis5, blend, shift, n_sets, n_check, s_m, s_opp, d_opp, length_m, along_m, across_m, s_dot, shift_dot, ego_length_m, ego_width_m
+    coefficients,
+    basis5,
+    blend,
+    shift,
+    n_sets,
+    n_check,
+    s_m,
+    s_opp,
+    d_opp,
+    length_m,
+    along_m,
+    across_m,
+    s_dot,
+    shift_dot,
+    ego_length_m,
+    ego_width_m,
+    closing_s,
+    d_rate,
 ):
     """The planner's predicted_contact on a pool's LateralSource: (n_sets * n_lat * n_lon,) True where, at a
     step t < n_check, a candidate's d is within ``across_m[h, t]`` of opponent hypothesis h's d_opp[h, t] while its
@@ -459,7 +476,8 @@ def contact_pool(
     d is the lateral profiles' own expression (quintic_at, track_relative_at), so the answer is the numpy one
     bit for bit; a longitudinal profile that no opponent comes near skips its lateral profiles, and a hit ends
     the search. ``ego_length_m`` > 0 widens each threshold by the ego's own reach across when turned by the
-    candidate's heading (planner.ego_heading_reach's arithmetic, from d's rate and s_dot[j, t]); 0 = aligned."""
+    candidate's heading (planner.ego_heading_reach's arithmetic, from d's rate and s_dot[j, t]); 0 = aligned.
+    ``closing_s`` > 0 widens it by closing_s |d_rate[h, t]| where hypothesis h moves across towards the candidate."""
     n_lat, n_lon, _ = coefficients.shape
     n_h = d_opp.shape[0]
     half = 0.5 * length_m
@@ -501,9 +519,14 @@ def contact_pool(
                         if norm > 0.0:
                             extra = (0.5 * ego_length_m * abs(rate) + 0.5 * ego_width_m * (v - norm)) / norm
                     for h in range(n_h):
-                        if along[h, j, t] and abs(value - d_opp[h, t]) < across_m[h, t] + extra:
-                            hit = True
-                            break
+                        if along[h, j, t]:
+                            gap = value - d_opp[h, t]
+                            reach = across_m[h, t] + extra
+                            if closing_s > 0.0 and gap * d_rate[h, t] > 0.0:
+                                reach = reach + closing_s * abs(d_rate[h, t])
+                            if abs(gap) < reach:
+                                hit = True
+                                break
                     if hit:
                         break
                 out[(k * n_lat + i) * n_lon + j] = hit
@@ -519,7 +542,7 @@ def warm_up() -> None:
     stamps = np.array([[0.0, 1.0]])
     proximity_factors(lon, np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0, 1.0, 1.0)
     opponents_at(np.array([0.5, 1.5]), stamps, stamps, stamps, 10.0)
-    contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, lon, lon, lon, lon, 0.0, 1.0)
+    contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, lon, lon, lon, lon, 0.0, 1.0, 0.0, lon)
     _irp_offsets(lon, np.array([0.0, 1.0]), np.array([0.0, 1.0]), 0.5, False, 10.0)
     footprint_reach(lon, lon, np.array([0.5, 1.5]), 4.0, 2.0, 0.3)
 

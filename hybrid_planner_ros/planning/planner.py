@@ -264,6 +264,9 @@ def predicted_contact(
     (``rejoin_alternative``; with ``collision_rejoin_speed_ratio`` > 0 only the slow ones, ``slow_opponents``).
     With ``collision_brake_decel_mps2`` > 0 each is also checked as if it braked that much harder than predicted
     (``braking_alternative``): before the ego's rear-end contacts the car met was slower than its prediction.
+    With ``collision_closing_time_s`` > 0 a hypothesis moving across towards a candidate reaches that many seconds
+    of its lateral speed further across: the cars that turned back from wide into the ego on Catalunya's turn 10
+    were checked just clear (2.3 m against 2.2 m) while they moved over faster than predicted.
     ``alternatives`` False checks the prediction alone. A pool whose lateral
     profiles were not computed (the fused path) is checked by the compiled ``fused.contact_pool`` from its
     LateralSource, with the same answer; this numpy code is the reference."""
@@ -292,6 +295,9 @@ def predicted_contact(
     along_m, across_m = footprint_reach(s_opp, d_opp, t, vehicle, config, compiled)
     # The ego's own reach across beyond half its width, per candidate (collision_ego_heading_footprint); 0 = aligned.
     ego_length = vehicle.length_m if config.collision_ego_heading_footprint else 0.0
+    # A hypothesis moving across reaches further on the side it moves to (collision_closing_time_s).
+    closing_s = config.collision_closing_time_s if t.size >= 2 else 0.0
+    d_rate = gradient_along_last_axis(d_opp, t) if closing_s > 0.0 else np.zeros_like(d_opp)
     if compiled and source is not None:
         return fused_kernel.contact_pool(
             source.coefficients,
@@ -310,6 +316,8 @@ def predicted_contact(
             source.shift_dot,
             ego_length,
             vehicle.width_m,
+            closing_s,
+            d_rate,
         )
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < along_m[:, None, :]
     n_sets, n_lat, n_lon = cands.grid_shape
@@ -318,7 +326,11 @@ def predicted_contact(
     if ego_length > 0.0:
         d_dot = cands.d_dot_mps.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
         reach = reach + ego_heading_reach(d_dot, cands.s_dot_mps[None, :, steps], ego_length, vehicle.width_m)[None]
-    across = np.abs(d[None] - d_opp[:, None, None, :]) < reach
+    gap = d[None] - d_opp[:, None, None, :]
+    if closing_s > 0.0:
+        rate = d_rate[:, None, None, :]
+        reach = reach + np.where(gap * rate > 0.0, closing_s * np.abs(rate), 0.0)
+    across = np.abs(gap) < reach
     return (across & along[:, None]).any(axis=(0, 3)).ravel()
 
 
