@@ -27,7 +27,6 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
-from scipy.ndimage import gaussian_filter1d
 
 from hybrid_planner_ros.planning.config import PlannerConfig
 from hybrid_planner_ros.planning.kinematics import MIN_G, MIN_V_MPS, PathKinematics, frenet_kinematics
@@ -79,6 +78,7 @@ class PlannerTables:
             ]
         )
         ds = ref.ds_m
+        from scipy.ndimage import gaussian_filter1d  # here: importing scipy.ndimage costs every node 0.2 s at start-up
 
         def periodic_derivative(values: FloatArray) -> FloatArray:
             return (np.roll(values, -1) - np.roll(values, 1)) / (2.0 * ds)

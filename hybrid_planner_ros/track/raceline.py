@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import osqp
-import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.track.bounds import centre_reference, edge_distances
 from hybrid_planner_ros.track.io import Centerline
 from hybrid_planner_ros.track.reference import resample_closed_curve
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 FloatArray = NDArray[np.float64]
 
@@ -30,6 +33,8 @@ def min_curvature_raceline(centerline: Centerline, margin_m: float, ds_m: float 
     resampled uniformly (linearly, so no spline overshoot pushes it towards an edge), with its own normals
     and edge distances (as TUM iterate their QP).
     """
+    import scipy.sparse as sp  # here: only a race-line build needs it (every node imports the track package)
+
     if margin_m < 0:
         raise ValueError(f"margin_m must be >= 0, got {margin_m}")
     centre = centre_reference(centerline)
@@ -60,6 +65,9 @@ def _solve_box_least_squares(a_matrix: sp.csr_matrix, rhs: FloatArray, lower: Fl
     A'A of second differences is nearly singular (a uniform shift barely changes curvature); the small
     penalty on the shift makes the QP well conditioned and acts as a trust region around the base line.
     """
+    import osqp
+    import scipy.sparse as sp
+
     n = lower.size
     hessian = sp.triu(2.0 * (a_matrix.T @ a_matrix) + 2.0 * SHIFT_REGULARISATION * sp.identity(n)).tocsc()
     gradient = -2.0 * (a_matrix.T @ rhs)

@@ -12,10 +12,10 @@ from __future__ import annotations
 import hashlib
 import os
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from hybrid_planner_ros.track.cache import track_cache_dir
 
@@ -45,7 +45,7 @@ class Reference:
     w_right_m: FloatArray
     v_ref_mps: FloatArray
     length_m: float
-    _tree: cKDTree = field(init=False, repr=False, compare=False)
+    _tree: Any = field(init=False, repr=False, compare=False, default=None)  # scipy's cKDTree, built when first needed
     # Per-segment constants of the Frenet map, set by __post_init__.
     _nx: FloatArray = field(init=False, repr=False, compare=False)
     _ny: FloatArray = field(init=False, repr=False, compare=False)
@@ -65,7 +65,6 @@ class Reference:
                 raise ValueError(f"Reference.{name} must have shape ({n},), got {getattr(self, name).shape}")
         if n < 10 or not np.allclose(np.diff(self.s_m), self.ds_m, rtol=1e-6, atol=1e-9) or self.s_m[0] != 0.0:
             raise ValueError("Reference.s_m must start at 0 and be uniformly spaced with at least 10 samples")
-        object.__setattr__(self, "_tree", cKDTree(np.column_stack([self.x_m, self.y_m])))
         # Per-segment constants of the Frenet map (segment k runs from sample k to k+1).
         nx, ny = -np.sin(self.yaw_rad), np.cos(self.yaw_rad)
         derived = {
@@ -80,6 +79,15 @@ class Reference:
         derived["_seg_cross_dn0"] = derived["_seg_dx"] * ny - derived["_seg_dy"] * nx
         for name, value in derived.items():
             object.__setattr__(self, name, value)
+
+    def _kd_tree(self) -> Any:
+        """The samples' KD-tree, built on first use: a node that only reads the cached projection grid never
+        needs it, and importing scipy.spatial cost every node about 0.3 s of CPU at start-up."""
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            object.__setattr__(self, "_tree", cKDTree(np.column_stack([self.x_m, self.y_m])))
+        return self._tree
 
     @property
     def n(self) -> int:
@@ -174,7 +182,7 @@ class Reference:
         idx = np.empty(px.size, dtype=np.int64)
         idx[inside] = grid[ix[inside], iy[inside]]
         if not np.all(inside):
-            idx[~inside] = self._tree.query(np.column_stack([px[~inside], py[~inside]]), k=1)[1]
+            idx[~inside] = self._kd_tree().query(np.column_stack([px[~inside], py[~inside]]), k=1)[1]
         return self.s_m[idx]
 
     def _lookup_grid(self) -> tuple[float, float, NDArray[np.int32]]:
@@ -193,7 +201,7 @@ class Reference:
         except (OSError, ValueError):
             pass
         cx, cy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * GRID_CELL_M, y0 + (np.arange(ny) + 0.5) * GRID_CELL_M, indexing="ij")
-        _, idx = self._tree.query(np.column_stack([cx.ravel(), cy.ravel()]), k=1)
+        _, idx = self._kd_tree().query(np.column_stack([cx.ravel(), cy.ravel()]), k=1)
         grid = np.asarray(idx, dtype=np.int32).reshape(nx, ny)
         try:  # a cache that cannot be written only costs the next start the build
             path.parent.mkdir(parents=True, exist_ok=True)
