@@ -265,6 +265,37 @@ def test_the_projection_grid_is_cached_on_disk_and_a_bad_cache_file_is_rebuilt(t
     np.testing.assert_allclose(s, [100.0, 2000.0], atol=1e-6)
 
 
+def test_a_built_reference_is_cached_on_disk_and_used_only_for_the_same_inputs(tmp_path, monkeypatch):
+    """build_reference stores its arrays in the track cache: a second build of the same inputs loads them (the
+    same Reference, and no spline), other inputs (another vehicle) build their own, a bad file is rebuilt."""
+    from dataclasses import fields, replace
+
+    from hybrid_planner_ros.track import builder
+    from hybrid_planner_ros.vehicle import load_vehicle
+
+    monkeypatch.setenv("HYBRID_PLANNER_CACHE", str(tmp_path))
+    vehicle = load_vehicle()
+    centre_path, line_path = vendored_paths("Monza", "tum")
+    centreline, line = load_centerline(centre_path), load_raceline(line_path)
+    built = builder.build_reference("Monza", centreline, line, vehicle)
+    (stored,) = (tmp_path / "references").glob("*.npz")
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("built again")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(builder, "_build_arrays", no_build)
+        loaded = builder.build_reference("Monza", centreline, line, vehicle)
+    for f in fields(built):
+        if f.init and isinstance(getattr(built, f.name), np.ndarray):
+            assert np.array_equal(getattr(loaded, f.name), getattr(built, f.name)), f.name
+    assert loaded.length_m == built.length_m and loaded.name == built.name
+    heavier = builder.build_reference("Monza", centreline, line, replace(vehicle, mass_kg=vehicle.mass_kg + 100.0))
+    assert len(list((tmp_path / "references").glob("*.npz"))) == 2 and not np.array_equal(heavier.v_ref_mps, built.v_ref_mps)
+    stored.write_bytes(b"not a build")
+    assert np.array_equal(builder.build_reference("Monza", centreline, line, vehicle).v_ref_mps, built.v_ref_mps)
+
+
 def test_the_twelve_tracks_of_the_database_are_vendored_with_their_licence():
     names = vendored_track_names()
     assert len(names) == 12 and {"YasMarina", "Monza", "Silverstone", "Zandvoort"} <= set(names)

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import hashlib
+import os
+from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.track.bounds import centre_reference, edge_distances
+from hybrid_planner_ros.track.cache import track_cache_dir
 from hybrid_planner_ros.track.io import Centerline, TrackFileError, load_centerline, load_raceline, vendored_paths
 from hybrid_planner_ros.track.reference import Reference, resample_closed_curve
 from hybrid_planner_ros.track.speed_profile import speed_profile
@@ -30,7 +34,62 @@ def build_reference(
     w_right are measured from each race-line sample along its normal to the edges given by the centre line
     and its widths; v_ref comes from ``speed_profile``. The race line must lie inside the track (up to
     EDGE_TOLERANCE_M, where the distance is clipped to 0). ``spec`` is stored on the Reference (its doc).
+    A build is kept in the track cache (``_cached_build``): the track server builds at every start, and the
+    spline's import and the speed profile took it about 0.7 s of CPU, with every other node starting beside it.
     """
+    key = _build_key(name, centerline, raceline_xy, vehicle, ds_m)
+    arrays = _cached_build(key)
+    if arrays is None:
+        arrays = _build_arrays(name, centerline, raceline_xy, vehicle, ds_m)
+        _store_build(key, arrays)
+    s, x, y, yaw, kappa, w_left, w_right, v_ref, length = (arrays[field] for field in _BUILD_FIELDS)
+    return Reference(name, s, x, y, yaw, kappa, w_left, w_right, v_ref, float(length), spec=spec)
+
+
+# What a build stores, in Reference's order; and the modules and libraries whose code decides it (a cached
+# build is used only while every one of them is the same).
+_BUILD_FIELDS = ("s", "x", "y", "yaw", "kappa", "w_left", "w_right", "v_ref", "length")
+_BUILD_MODULES = ("builder.py", "reference.py", "bounds.py", "speed_profile.py", "io.py")
+
+
+def _build_key(name: str, centerline: Centerline, raceline_xy: FloatArray, vehicle: VehicleParams, ds_m: float) -> str:
+    digest = hashlib.sha256()
+    here = Path(__file__).parent
+    for module in _BUILD_MODULES:
+        digest.update((here / module).read_bytes())
+    digest.update(f"{name}|{vehicle!r}|{float(ds_m)!r}|numpy {version('numpy')}|scipy {version('scipy')}".encode())
+    for values in (centerline.x_m, centerline.y_m, centerline.w_right_m, centerline.w_left_m, raceline_xy):
+        array = np.ascontiguousarray(values, dtype=np.float64)
+        digest.update(str(array.shape).encode() + array.tobytes())
+    return digest.hexdigest()[:24]
+
+
+def _build_path(key: str) -> Path:
+    return track_cache_dir() / "references" / f"{key}.npz"
+
+
+def _cached_build(key: str) -> dict[str, FloatArray] | None:
+    try:
+        with np.load(_build_path(key)) as stored:
+            return {field: stored[field] for field in _BUILD_FIELDS}
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def _store_build(key: str, arrays: dict[str, FloatArray]) -> None:
+    path = _build_path(key)
+    try:  # a cache that cannot be written only costs the next start the build
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)  # type: ignore[arg-type]  # numpy types the keyword arrays as allow_pickle
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
+def _build_arrays(name: str, centerline: Centerline, raceline_xy: FloatArray, vehicle: VehicleParams, ds_m: float) -> dict[str, FloatArray]:
+    """build_reference's arrays, computed."""
     x, y, yaw, kappa, length = resample_closed_curve(raceline_xy[:, 0], raceline_xy[:, 1], ds_m)
     centre = centre_reference(centerline)
     w_left, w_right = edge_distances(centre, x, y, yaw)
@@ -40,7 +99,8 @@ def build_reference(
     w_left, w_right = np.maximum(w_left, 0.0), np.maximum(w_right, 0.0)
     ds = length / x.size
     v_ref = speed_profile(kappa, ds, vehicle)
-    return Reference(name, np.arange(x.size, dtype=np.float64) * ds, x, y, yaw, kappa, w_left, w_right, v_ref, length, spec=spec)
+    s = np.arange(x.size, dtype=np.float64) * ds
+    return dict(zip(_BUILD_FIELDS, (s, x, y, yaw, kappa, w_left, w_right, v_ref, np.array(length))))
 
 
 def load_track(
