@@ -3,8 +3,9 @@
 ``evaluate_pool`` computes, for each candidate and each time step, exactly the quantities of
 kinematics.py, feasibility.py and cost.py (same equations, same floors, same order of operations), and
 reduces them per candidate to what the planner needs: the curvature, bounds and acceleration violations,
-J_perf and J_strat. Per candidate, the step values go to small buffers in a loop without reductions or
-calls (so the compiler vectorises it) and the maxima and sums follow. The proximity term's lateral
+J_perf and J_strat. For each lateral row, the step values of all its candidates (every longitudinal profile,
+n_lon * n_t steps) go to buffers in one loop without reductions or calls, which the compiler vectorises, and
+each candidate's maxima and sums follow. The proximity term's lateral
 Gaussians exp(-b dd^2) use ``exp_nonpositive``, plain arithmetic that vectorises, not libm's exp: a
 scalar libm call in a compiled loop, or numpy's exp on a host without AVX-512, costs about 5 ns a value
 (72,000 values a cycle with two opponents). That is what makes it faster than the numpy path (about 90
