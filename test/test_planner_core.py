@@ -566,6 +566,35 @@ def test_a_car_moving_across_towards_a_candidate_reaches_further_with_the_closin
             np.testing.assert_array_equal(on, off)
 
 
+def test_with_none_clear_the_latest_contact_setting_takes_a_candidate_whose_first_contact_comes_last(ref, vehicle):
+    """collision_latest_contact: three cars abreast 12 m ahead, 10 m/s slower, leave no candidate clear over 1.5 s
+    (nor of the evasive pool). Off, the plan takes the cheapest feasible candidate as if nothing were checked;
+    on, the cheapest of those whose first predicted contact is the latest of the feasible ones."""
+    from hybrid_planner_ros.planning.feasibility import check_feasibility
+    from hybrid_planner_ros.planning.planner import first_contact_steps
+
+    t = np.arange(0.1, 3.05, 0.1)
+    state = FrenetState(STRAIGHT_S_M, 35.0, 0.0, 0.0, 0.0, 0.0)
+    offsets = np.array([[-5.0], [0.0], [5.0]])
+    predictions = Predictions(np.tile(t, (3, 1)), STRAIGHT_S_M + 12.0 + 25.0 * t + 0.0 * offsets, np.tile(offsets, (1, t.size)))
+    blind = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5)
+    latest = dataclasses.replace(blind, collision_latest_contact=True)
+    assert not blind.collision_latest_contact and blind.evasive_lateral_s > 0.0  # the shipped default: off, evasive pool on
+    cands = SamplingPlanner.create(ref, vehicle, blind).candidates(state)
+    feasible = check_feasibility(cands, vehicle, blind).feasible
+    steps, n_check = first_contact_steps(cands, predictions, ref.length_m, vehicle, blind, ref)
+    assert feasible.any() and (steps < n_check).all()  # none clear
+    assert len(set(steps[feasible])) > 1  # some meet the cars later than others
+    off, on = (SamplingPlanner.create(ref, vehicle, c).plan(state, predictions) for c in (blind, latest))
+    assert not off.evasive and not on.evasive
+    assert feasible[on.index] and steps[on.index] == steps[feasible].max()
+    assert steps[off.index] < steps[on.index]  # as if unchecked, the plan met the cars sooner
+    # a pool with a clear candidate is planned the same with the setting on or off
+    far = Predictions(np.tile(t, (3, 1)), STRAIGHT_S_M + 90.0 + 25.0 * t + 0.0 * offsets, np.tile(offsets, (1, t.size)))
+    assert (first_contact_steps(cands, far, ref.length_m, vehicle, blind, ref)[0][feasible] == n_check).any()
+    assert SamplingPlanner.create(ref, vehicle, blind).plan(state, far).index == SamplingPlanner.create(ref, vehicle, latest).plan(state, far).index
+
+
 def test_with_the_prediction_fallback_a_pool_blocked_by_a_hypothesis_keeps_clear_of_the_prediction(ref, vehicle):
     """collision_prediction_fallback: a car 4 m off the line alongside, rejoining with tau = 0.2 s, leaves no
     candidate clear of both hypotheses. Without the fallback the check then finds none clear (and the plan takes

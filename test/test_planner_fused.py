@@ -230,11 +230,11 @@ def test_a_candidates_kinematics_without_kin_are_frenet_kinematics_bit_for_bit()
 @pytest.mark.parametrize(("heading", "ego_heading", "closing_s"), [(False, False, 0.0), (True, False, 0.0), (True, True, 0.0), (True, False, 0.5)])
 @pytest.mark.parametrize("track", ["YasMarina", "Monza"])
 def test_the_compiled_contact_check_is_the_numpy_one(track, heading, ego_heading, closing_s):
-    """planner.predicted_contact on a fused pool (fused.contact_pool, from the LateralSource) and on the same
+    """planner.predicted_contact and first_contact_steps on a fused pool (fused.contact_pool, from the LateralSource) and on the same
     pool with its profiles (the numpy reference), with the shipped hypotheses and the rejoin and brake ones too,
     with the footprints aligned with the race line, turned by the opponents' headings, and the ego's turned too,
     and with the reach of cars moving across (collision_closing_time_s)."""
-    from hybrid_planner_ros.planning.planner import predicted_contact
+    from hybrid_planner_ros.planning.planner import first_contact_steps, predicted_contact
 
     ref, vehicle = cached_reference(track), cached_vehicle()
     config = replace(
@@ -257,6 +257,8 @@ def test_the_compiled_contact_check_is_the_numpy_one(track, heading, ego_heading
         fast, reference = (predicted_contact(c, predictions, ref.length_m, vehicle, config, planner.reference) for c in pools)
         assert pools[0].profiles is None  # the compiled path ran
         assert np.array_equal(fast, reference)
+        first_fast, first_reference = (first_contact_steps(c, predictions, ref.length_m, vehicle, config, planner.reference) for c in pools)
+        assert first_fast[1] == first_reference[1] and np.array_equal(first_fast[0], first_reference[0])
         flagged += int(fast.sum())
     assert flagged > 0
 

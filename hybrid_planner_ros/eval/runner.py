@@ -290,6 +290,7 @@ KEY_NEUTRAL_PLANNER_SETTINGS = {
     "collision_heading_footprint": False,
     "collision_ego_heading_footprint": False,
     "collision_closing_time_s": 0.0,
+    "collision_latest_contact": False,
 }
 
 

@@ -102,6 +102,10 @@ class PlannerConfig:
         "with collision_horizon_s: the ego's own rectangle is turned by each candidate's heading relative to the race line "
         "(atan2(d_dot, s_dot)) across the line, so a candidate that moves over reaches further across; false: aligned"
     )
+    collision_latest_contact: bool = setting(
+        "with collision_horizon_s: when no feasible candidate keeps clear (nor one of the evasive pool), choose among those "
+        "whose first predicted contact comes latest; false: among all feasible candidates, as if nothing were checked"
+    )
     collision_closing_time_s: float = setting(
         "with collision_horizon_s: an opponent hypothesis moving across towards a candidate must be this many seconds of "
         "its lateral speed further away across (its reach grows by this times |dd/dt| on the side it moves to); 0 = off",

@@ -471,8 +471,8 @@ def contact_pool(
     closing_s,
     d_rate,
 ):
-    """The planner's predicted_contact on a pool's LateralSource: (n_sets * n_lat * n_lon,) True where, at a
-    step t < n_check, a candidate's d is within ``across_m[h, t]`` of opponent hypothesis h's d_opp[h, t] while its
+    """The planner's first_contact_steps on a pool's LateralSource: (n_sets * n_lat * n_lon,) the first step t <
+    n_check (n_check: none) at which a candidate's d is within ``across_m[h, t]`` of opponent hypothesis h's d_opp[h, t] while its
     s (longitudinal profile j, s_m[j, t]) is within ``along_m[h, t]`` of s_opp[h, t] (the gap wrapped as wrap_gap does).
     d is the lateral profiles' own expression (quintic_at, track_relative_at), so the answer is the numpy one
     bit for bit; a longitudinal profile that no opponent comes near skips its lateral profiles, and a hit ends
@@ -487,7 +487,7 @@ def contact_pool(
         for j in range(n_lon):
             for t in range(n_check):
                 along[h, j, t] = abs(np.mod(s_m[j, t] - s_opp[h, t] + half, length_m) - half) < along_m[h, t]
-    out = np.zeros(n_sets * n_lat * n_lon, dtype=np.bool_)
+    out = np.full(n_sets * n_lat * n_lon, n_check, dtype=np.int64)
     b0, b1, b2 = basis5[0], basis5[1], basis5[2]
     for j in range(n_lon):
         near = False
@@ -507,6 +507,7 @@ def contact_pool(
             )
             for k in range(n_sets):
                 hit = False
+                first = n_check
                 for t in range(n_check):
                     value, rate, accel = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
                     if k == 1:
@@ -529,8 +530,9 @@ def contact_pool(
                                 hit = True
                                 break
                     if hit:
+                        first = t
                         break
-                out[(k * n_lat + i) * n_lon + j] = hit
+                out[(k * n_lat + i) * n_lon + j] = first
     return out
 
 

@@ -108,6 +108,8 @@ class SamplingPlanner:
                     and (evasive := self._evasive_choice(state, cands, predictions, irp, p_vel, w_strat)) is not None
                 ):
                     return evasive
+                elif self.config.collision_latest_contact:
+                    allowed = self._latest_contact(cands, predictions, allowed)
             index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
         else:
@@ -151,6 +153,13 @@ class SamplingPlanner:
         if not clear.any() and config.collision_prediction_fallback and has_alternatives:
             clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference, alternatives=False)
         return clear
+
+    def _latest_contact(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> np.ndarray:
+        """The feasible candidates whose first predicted contact (every hypothesis) comes latest, for a pool with
+        none clear (``collision_latest_contact``): the least bad of them rather than any feasible one."""
+        steps, _ = first_contact_steps(cands, predictions, self.tables.length_m, self.vehicle, self.config, self.reference)
+        latest = np.where(feasible, steps, -1)
+        return latest == latest.max()
 
     def _fallback_index(self, feas, total_cost) -> int:
         """The fallback choice of the module doc."""
@@ -253,8 +262,24 @@ def predicted_contact(
     reference: Reference | None = None,
     alternatives: bool = True,
 ) -> np.ndarray:
-    """(n_candidates,) True where a candidate comes within a car length along s and a car width across (each
-    plus ``collision_margin_m``) of a predicted opponent at a step within ``collision_horizon_s``: the
+    """(n_candidates,) True where ``first_contact_steps`` finds a contact (the contact check; its doc)."""
+    steps, n_check = first_contact_steps(cands, predictions, lap_length_m, vehicle, config, reference, alternatives)
+    return steps < n_check
+
+
+def first_contact_steps(
+    cands: Candidates,
+    predictions: Predictions,
+    lap_length_m: float,
+    vehicle: VehicleParams,
+    config: PlannerConfig,
+    reference: Reference | None = None,
+    alternatives: bool = True,
+) -> tuple[np.ndarray, int]:
+    """(steps, n_check): steps (n_candidates,) the first of the n_check steps within ``collision_horizon_s`` at
+    which a candidate meets a hypothesis, n_check where it keeps clear of every one. A contact is where a
+    candidate comes within a car length along s and a car width across (each plus ``collision_margin_m``) of
+    a predicted opponent at a step within ``collision_horizon_s``: the
     rectangles of two cars aligned with the race line overlap (with ``collision_heading_footprint`` the
     opponent's turned by its heading, ``footprint_reach``). The proximity cost alone trades such a
     trajectory against speed and, in the hybrid, J_strat. With ``collision_hold_offset_m`` > 0 (and the
@@ -299,7 +324,7 @@ def predicted_contact(
     closing_s = config.collision_closing_time_s if t.size >= 2 else 0.0
     d_rate = gradient_along_last_axis(d_opp, t) if closing_s > 0.0 else np.zeros_like(d_opp)
     if compiled and source is not None:
-        return fused_kernel.contact_pool(
+        steps_first = fused_kernel.contact_pool(
             source.coefficients,
             source.basis5,
             source.blend,
@@ -319,6 +344,7 @@ def predicted_contact(
             closing_s,
             d_rate,
         )
+        return steps_first, t.size
     along = np.abs(wrap_gap(cands.s_m[None, :, steps] - s_opp[:, None, :], lap_length_m)) < along_m[:, None, :]
     n_sets, n_lat, n_lon = cands.grid_shape
     d = cands.d_m.reshape(n_sets * n_lat, n_lon, -1)[:, :, steps]
@@ -331,7 +357,10 @@ def predicted_contact(
         rate = d_rate[:, None, None, :]
         reach = reach + np.where(gap * rate > 0.0, closing_s * np.abs(rate), 0.0)
     across = np.abs(gap) < reach
-    return (across & along[:, None]).any(axis=(0, 3)).ravel()
+    if not t.size:
+        return np.zeros(cands.n_candidates, dtype=np.int64), 0
+    hits = (across & along[:, None]).any(axis=0).reshape(-1, t.size)  # (n_candidates, n_check)
+    return np.where(hits.any(axis=1), hits.argmax(axis=1), t.size), t.size
 
 
 def ego_heading_reach(d_dot: np.ndarray, s_dot: np.ndarray, length_m: float, width_m: float) -> np.ndarray:
