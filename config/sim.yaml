@@ -34,3 +34,5 @@ simulator:
   opponent_planner_evasive_lateral_s: 0.0
   opponent_planner_collision_heading_footprint: false
   opponent_planner_collision_ego_heading_footprint: false
+  opponent_planner_collision_closing_time_s: 0.0
+  opponent_planner_collision_latest_contact: false
