@@ -8,7 +8,9 @@ extra hypotheses (a car holding its place on the track, a car turning back to th
 With ``evasive_lateral_s`` > 0, a pool with none clear is followed by the evasive pool (the same end speeds
 and offsets, its lateral moves ending at that time instead of the horizon): the cheapest of it that keeps
 clear is taken, else the main pool's choice as before. A move that takes the whole horizon is too slow to
-get round a car met within a second or two; a car that keeps clear never plans from that pool.
+get round a car met within a second or two; a car that keeps clear never plans from that pool. With
+``collision_latest_contact``, when neither pool has a candidate clear, the choice is among the feasible ones whose
+first predicted contact comes latest (``first_contact_steps``), not among all of them.
 If no candidate is feasible, tau* is flagged ``fallback``: among the candidates that pass the curvature and
 acceleration checks, the cheapest whose bounds violation is within ``fallback_bounds_relief_m`` of the
 least of them; if none passes those two checks (or the relief is 0), the candidate with the least total
@@ -297,6 +299,8 @@ def first_contact_steps(
     LateralSource, with the same answer; this numpy code is the reference."""
     steps = cands.t_s <= config.collision_horizon_s + 1e-9
     t = cands.t_s[steps]
+    if not t.size:  # a horizon shorter than the first step checks nothing
+        return np.zeros(cands.n_candidates, dtype=np.int64), 0
     source = cands.lateral
     compiled = cands.profiles is None and source is not None
     if compiled:  # the same bits as opponents_at; writable C copies, the types the warm-up compiled for
@@ -357,8 +361,6 @@ def first_contact_steps(
         rate = d_rate[:, None, None, :]
         reach = reach + np.where(gap * rate > 0.0, closing_s * np.abs(rate), 0.0)
     across = np.abs(gap) < reach
-    if not t.size:
-        return np.zeros(cands.n_candidates, dtype=np.int64), 0
     hits = (across & along[:, None]).any(axis=0).reshape(-1, t.size)  # (n_candidates, n_check)
     return np.where(hits.any(axis=1), hits.argmax(axis=1), t.size), t.size
 
