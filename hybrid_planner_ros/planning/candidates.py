@@ -180,28 +180,35 @@ def _lateral_profiles(lat_c, basis5, blend, shift, shift_dot, shift_ddot, n_sets
     return d, d_dot, d_ddot
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def path_kinematics_at(sd, sdd, dd0, dd1, dd2, kr, dkr, inv_s_dot):
+    """kappa, v, ax, tan theta, g of one time step (kinematics.frenet_kinematics' expressions in its order, so its
+    bits), with inv_s_dot = 1 / max(s', min_s_dot); the one copy that the chosen row and the fused evaluation use."""
+    g = max(1.0 - kr * dd0, MIN_G)
+    d_s = dd1 * inv_s_dot
+    d_ss = (dd2 - d_s * sdd) * (inv_s_dot * inv_s_dot)
+    inv_g = 1.0 / g
+    tan_theta = d_s * inv_g
+    cos2 = 1.0 / (1.0 + tan_theta * tan_theta)
+    kappa = ((d_ss + (dkr * dd0 + kr * d_s) * tan_theta) * cos2 * inv_g + kr) * np.sqrt(cos2) * inv_g
+    sg = sd * g
+    v = max(np.sqrt(sg * sg + dd1 * dd1), MIN_V_MPS)
+    ax = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
+    return kappa, v, ax, tan_theta, g
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _kinematics_row(s_dot, s_ddot, d, d_dot, d_ddot, kappa_ref, dkappa_ref, min_s_dot):
-    """frenet_kinematics of one candidate (n_t,), the same expressions in the same order (so the same bits):
-    rows kappa, v, ax, ay, tan theta, g of a (6, n_t) array. The chosen trajectory's kinematics in one call
-    instead of some twenty numpy calls on 30 values each."""
+    """frenet_kinematics of one candidate (n_t,): rows kappa, v, ax, ay, tan theta, g of a (6, n_t) array. The
+    chosen trajectory's kinematics in one call instead of some twenty numpy calls on 30 values each."""
     n_t = d.size
     out = np.empty((6, n_t))
     for t in range(n_t):
-        sd, sdd, dd0, dd1, dd2, kr, dkr = s_dot[t], s_ddot[t], d[t], d_dot[t], d_ddot[t], kappa_ref[t], dkappa_ref[t]
-        g = max(1.0 - kr * dd0, MIN_G)
-        inv_s_dot = 1.0 / max(sd, min_s_dot)
-        d_s = dd1 * inv_s_dot
-        d_ss = (dd2 - d_s * sdd) * (inv_s_dot * inv_s_dot)
-        inv_g = 1.0 / g
-        tan_theta = d_s * inv_g
-        cos2 = 1.0 / (1.0 + tan_theta * tan_theta)
-        kappa = ((d_ss + (dkr * dd0 + kr * d_s) * tan_theta) * cos2 * inv_g + kr) * np.sqrt(cos2) * inv_g
-        sg = sd * g
-        v = max(np.sqrt(sg * sg + dd1 * dd1), MIN_V_MPS)
+        inv_s_dot = 1.0 / max(s_dot[t], min_s_dot)
+        kappa, v, ax, tan_theta, g = path_kinematics_at(s_dot[t], s_ddot[t], d[t], d_dot[t], d_ddot[t], kappa_ref[t], dkappa_ref[t], inv_s_dot)
         out[0, t] = kappa
         out[1, t] = v
-        out[2, t] = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
+        out[2, t] = ax
         out[3, t] = v * v * kappa
         out[4, t] = tan_theta
         out[5, t] = g

@@ -28,11 +28,10 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-from hybrid_planner_ros.planning.candidates import Candidates, quintic_at, track_relative_at
+from hybrid_planner_ros.planning.candidates import Candidates, path_kinematics_at, quintic_at, track_relative_at
 from hybrid_planner_ros.planning.config import GGShape, PlannerConfig
 from hybrid_planner_ros.planning.cost import Costs
 from hybrid_planner_ros.planning.feasibility import BOUNDS_TOLERANCE_M, MIN_LIMIT_MPS2, Feasibility, from_violations
-from hybrid_planner_ros.planning.kinematics import MIN_G, MIN_V_MPS
 from hybrid_planner_ros.planning.types import IRP, Predictions
 from hybrid_planner_ros.vehicle import VehicleParams
 
@@ -97,6 +96,13 @@ def exp_nonpositive(x):
     p = p * p
     p = p * p
     return p
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def lateral_factor(d, d_opp, b_dd):
+    """The proximity term's lateral Gaussian exp(-b dd^2) of one step (cost.py's expression)."""
+    gap = d - d_opp
+    return exp_nonpositive(-b_dd * (gap * gap))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -192,17 +198,7 @@ def evaluate_pool(
             sd, sdd, kr, dkr = s_dot_f[m], s_ddot_f[m], kappa_ref_f[m], dkappa_ref_f[m]
             dd0, dd1, dd2 = d_b[m], d1_b[m], d2_b[m]
             # -- kinematics (kinematics.py) --
-            g = max(1.0 - kr * dd0, MIN_G)
-            inv = inv_s_dot[m]
-            d_s = dd1 * inv
-            d_ss = (dd2 - d_s * sdd) * (inv * inv)
-            inv_g = 1.0 / g
-            tan_theta = d_s * inv_g
-            cos2 = 1.0 / (1.0 + tan_theta * tan_theta)
-            kappa = ((d_ss + (dkr * dd0 + kr * d_s) * tan_theta) * cos2 * inv_g + kr) * np.sqrt(cos2) * inv_g
-            sg = sd * g
-            v = max(np.sqrt(sg * sg + dd1 * dd1), MIN_V_MPS)
-            ax = (sg * (sdd * g - sd * (dkr * sd * dd0 + kr * dd1)) + dd1 * dd2) / v
+            kappa, v, ax, _, _ = path_kinematics_at(sd, sdd, dd0, dd1, dd2, kr, dkr, inv_s_dot[m])
             ay = v * v * kappa
             # -- checks (feasibility.py) --
             kappa_b[m] = kappa
@@ -247,14 +243,13 @@ def evaluate_pool(
             o = 0
             while o + 1 < n_opp:
                 for t in range(n_t):
-                    gap, gap_next = d_b[first + t] - d_opp[o, t], d_b[first + t] - d_opp[o + 1, t]
-                    factor, factor_next = exp_nonpositive(-b_dd * (gap * gap)), exp_nonpositive(-b_dd * (gap_next * gap_next))
-                    value_b[t] = (value_b[t] + along[o, j, t] * factor) + along[o + 1, j, t] * factor_next
+                    term = along[o, j, t] * lateral_factor(d_b[first + t], d_opp[o, t], b_dd)
+                    term_next = along[o + 1, j, t] * lateral_factor(d_b[first + t], d_opp[o + 1, t], b_dd)
+                    value_b[t] = (value_b[t] + term) + term_next
                 o += 2
             if o < n_opp:
                 for t in range(n_t):
-                    gap = d_b[first + t] - d_opp[o, t]
-                    value_b[t] = value_b[t] + along[o, j, t] * exp_nonpositive(-b_dd * (gap * gap))
+                    value_b[t] = value_b[t] + along[o, j, t] * lateral_factor(d_b[first + t], d_opp[o, t], b_dd)
             integral = 0.0
             deviation = 0.0
             for t in range(n_t):
