@@ -51,7 +51,7 @@ sampling_planner:
       collision_prediction_fallback: false # with the hold, rejoin or brake hypotheses: none clear of all of them -> among those clear of the prediction alone; false: among all feasible
       collision_ego_heading_footprint: false  # with collision_horizon_s: the ego's own rectangle turned by each candidate's heading (across the line); false: aligned
       collision_heading_footprint: true  # with collision_horizon_s: each opponent's rectangle turned by its heading relative to the race line (predicted s, d); false: aligned with the line
-      collision_latest_contact: false  # with collision_horizon_s: with no candidate clear, the ones whose first predicted contact is latest; false: any feasible one
+      collision_latest_contact: true  # with collision_horizon_s: with no candidate clear, the ones whose first predicted contact is latest (the ninth study); false: any feasible one
       collision_closing_time_s: 0.0  # with collision_horizon_s: a car moving across towards a candidate reaches this times its lateral speed further; 0 = off [s]
       collision_margin_m: 0.3      # clear: centres a car length along s or a car width across apart, plus this [m]
       evasive_lateral_s: 1.2       # with collision_horizon_s: none clear -> also try lateral moves ending after this time (then held); 0 = off [s]

@@ -577,9 +577,9 @@ def test_with_none_clear_the_latest_contact_setting_takes_a_candidate_whose_firs
     state = FrenetState(STRAIGHT_S_M, 35.0, 0.0, 0.0, 0.0, 0.0)
     offsets = np.array([[-5.0], [0.0], [5.0]])
     predictions = Predictions(np.tile(t, (3, 1)), STRAIGHT_S_M + 12.0 + 25.0 * t + 0.0 * offsets, np.tile(offsets, (1, t.size)))
-    blind = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5)
-    latest = dataclasses.replace(blind, collision_latest_contact=True)
-    assert not blind.collision_latest_contact and blind.evasive_lateral_s > 0.0  # the shipped default: off, evasive pool on
+    latest = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5)
+    blind = dataclasses.replace(latest, collision_latest_contact=False)
+    assert latest.collision_latest_contact and latest.evasive_lateral_s > 0.0  # the shipped default: on, evasive pool on
     cands = SamplingPlanner.create(ref, vehicle, blind).candidates(state)
     feasible = check_feasibility(cands, vehicle, blind).feasible
     steps, n_check = first_contact_steps(cands, predictions, ref.length_m, vehicle, blind, ref)
