@@ -501,7 +501,6 @@ def contact_pool(
                 coefficients[i, j, 5],
             )
             for k in range(n_sets):
-                hit = False
                 first = n_check
                 for t in range(n_check):
                     value, rate, accel = quintic_at(c0, c1, c2, c3, c4, c5, b0, b1, b2, t)
@@ -522,10 +521,9 @@ def contact_pool(
                             if closing_s > 0.0 and gap * d_rate[h, t] > 0.0:
                                 reach = reach + closing_s * abs(d_rate[h, t])
                             if abs(gap) < reach:
-                                hit = True
+                                first = t
                                 break
-                    if hit:
-                        first = t
+                    if first < n_check:
                         break
                 out[(k * n_lat + i) * n_lon + j] = first
     return out

@@ -102,7 +102,7 @@ class SamplingPlanner:
         if feas.counts.feasible:
             allowed = feas.feasible
             if self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents:
-                clear = self._clear_of_contact(cands, predictions, allowed)
+                clear, first_contact = self._contact_check(cands, predictions, allowed)
                 if clear.any():
                     allowed = clear
                 elif (
@@ -111,7 +111,7 @@ class SamplingPlanner:
                 ):
                     return evasive
                 elif self.config.collision_latest_contact:
-                    allowed = self._latest_contact(cands, predictions, allowed)
+                    allowed = latest_contact(first_contact, allowed)
             index = int(np.argmin(np.where(allowed, costs.total, np.inf)))
             fallback = False
         else:
@@ -146,22 +146,22 @@ class SamplingPlanner:
         return replace(result, index=main.n_candidates + index, evasive=True)
 
     def _clear_of_contact(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> np.ndarray:
-        """The feasible candidates that the contact check allows (module doc): those clear of every hypothesis;
-        with ``collision_prediction_fallback``, if there are none, those clear of the prediction alone. None of
-        them (all False) means the check found none clear: the caller then takes every feasible candidate."""
+        """The feasible candidates that the contact check allows (``_contact_check``'s first part)."""
+        return self._contact_check(cands, predictions, feasible)[0]
+
+    def _contact_check(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(clear, first_contact): the feasible candidates that the contact check allows (module doc), those clear
+        of every hypothesis (with ``collision_prediction_fallback``, if there are none, those clear of the
+        prediction alone), and each candidate's first contact step with every hypothesis (``first_contact_steps``).
+        None clear (all False) means the check found none clear: the caller then takes every feasible candidate,
+        or with ``collision_latest_contact`` those whose first contact is latest."""
         config, length = self.config, self.tables.length_m
-        clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference)
+        first_contact, n_check = first_contact_steps(cands, predictions, length, self.vehicle, config, self.reference)
+        clear = feasible & (first_contact >= n_check)
         has_alternatives = config.collision_hold_offset_m > 0.0 or config.collision_rejoin_time_s > 0.0 or config.collision_brake_decel_mps2 > 0.0
         if not clear.any() and config.collision_prediction_fallback and has_alternatives:
             clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference, alternatives=False)
-        return clear
-
-    def _latest_contact(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> np.ndarray:
-        """The feasible candidates whose first predicted contact (every hypothesis) comes latest, for a pool with
-        none clear (``collision_latest_contact``): the least bad of them rather than any feasible one."""
-        steps, _ = first_contact_steps(cands, predictions, self.tables.length_m, self.vehicle, self.config, self.reference)
-        latest = np.where(feasible, steps, -1)
-        return latest == latest.max()
+        return clear, first_contact
 
     def _fallback_index(self, feas, total_cost) -> int:
         """The fallback choice of the module doc."""
@@ -253,6 +253,13 @@ def plan(
 def braking_trajectory(ref: Reference, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState) -> PlanResult:
     """``SamplingPlanner.braking_trajectory`` with the planner's tables cached per (ref, vehicle, config)."""
     return _planner(ref, vehicle, config).braking_trajectory(state)
+
+
+def latest_contact(first_contact: np.ndarray, feasible: np.ndarray) -> np.ndarray:
+    """The feasible candidates whose first predicted contact step (``first_contact_steps``) comes latest, for a pool
+    with none clear (``collision_latest_contact``): the least bad of them rather than any feasible one."""
+    latest = np.where(feasible, first_contact, -1)
+    return latest == latest.max()
 
 
 def predicted_contact(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import os
 from importlib.metadata import version
 from pathlib import Path
 
@@ -11,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.track.bounds import centre_reference, edge_distances
-from hybrid_planner_ros.track.cache import track_cache_dir
+from hybrid_planner_ros.track.cache import keep_in_cache, track_cache_dir
 from hybrid_planner_ros.track.io import Centerline, TrackFileError, load_centerline, load_raceline, vendored_paths
 from hybrid_planner_ros.track.reference import Reference, resample_closed_curve
 from hybrid_planner_ros.track.speed_profile import speed_profile
@@ -41,7 +40,7 @@ def build_reference(
     arrays = _cached_build(key)
     if arrays is None:
         arrays = _build_arrays(name, centerline, raceline_xy, vehicle, ds_m)
-        _store_build(key, arrays)
+        keep_in_cache(_build_path(key), lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]  # numpy types the keyword arrays as allow_pickle
     s, x, y, yaw, kappa, w_left, w_right, v_ref, length = (arrays[field] for field in _BUILD_FIELDS)
     return Reference(name, s, x, y, yaw, kappa, w_left, w_right, v_ref, float(length), spec=spec)
 
@@ -74,18 +73,6 @@ def _cached_build(key: str) -> dict[str, FloatArray] | None:
             return {field: stored[field] for field in _BUILD_FIELDS}
     except (OSError, ValueError, KeyError):
         return None
-
-
-def _store_build(key: str, arrays: dict[str, FloatArray]) -> None:
-    path = _build_path(key)
-    try:  # a cache that cannot be written only costs the next start the build
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)  # type: ignore[arg-type]  # numpy types the keyword arrays as allow_pickle
-        os.replace(tmp, path)
-    except OSError:
-        pass
 
 
 def _build_arrays(name: str, centerline: Centerline, raceline_xy: FloatArray, vehicle: VehicleParams, ds_m: float) -> dict[str, FloatArray]:

@@ -10,14 +10,13 @@ Cartesian -> Frenet -> Cartesian round trip is exact up to rounding.
 from __future__ import annotations
 
 import hashlib
-import os
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from hybrid_planner_ros.track.cache import track_cache_dir
+from hybrid_planner_ros.track.cache import keep_in_cache, track_cache_dir
 
 FloatArray = NDArray[np.float64]
 
@@ -203,14 +202,7 @@ class Reference:
         cx, cy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * GRID_CELL_M, y0 + (np.arange(ny) + 0.5) * GRID_CELL_M, indexing="ij")
         _, idx = self._kd_tree().query(np.column_stack([cx.ravel(), cy.ravel()]), k=1)
         grid = np.asarray(idx, dtype=np.int32).reshape(nx, ny)
-        try:  # a cache that cannot be written only costs the next start the build
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            with open(tmp, "wb") as f:
-                np.save(f, grid)
-            os.replace(tmp, path)
-        except OSError:
-            pass
+        keep_in_cache(path, lambda f: np.save(f, grid))
         return x0, y0, grid
 
     def _slide_from_hint(self, px: FloatArray, py: FloatArray, s: FloatArray, steps: int = 4) -> NDArray[np.int64]:
