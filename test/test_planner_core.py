@@ -696,6 +696,66 @@ def test_the_evasive_pool_changes_nothing_while_a_candidate_keeps_clear(ref, veh
         np.testing.assert_array_equal(a.s_m, b.s_m)
 
 
+def test_the_braking_profiles_brake_at_once_then_hold_their_speed():
+    from hybrid_planner_ros.planning.candidates import braking_profiles
+
+    t = np.arange(0.0, 3.0001, 0.001)
+    s, v, a = braking_profiles(t, 100.0, 45.0, 1.0, np.array([17.2, 8.6, 17.2]), np.array([28.0, 28.0, 0.0]), 100.0)
+    assert np.all(a >= -17.2 - 1e-12) and a[0, 500] == -17.2 and a[1, 500] == -8.6  # the brake built up within 0.2 s
+    np.testing.assert_allclose(v[0, -1], 28.0) and np.testing.assert_allclose(a[0, -1], 0.0)  # held from where it got there
+    assert v[1, 1400] > v[0, 1400] and v[2].min() >= 0.0 and np.all(np.diff(s, axis=1) >= 0.0)  # no reversing
+    np.testing.assert_allclose(np.gradient(s, t, axis=1)[:, 1:-1], v[:, 1:-1], atol=2e-3)  # s, s_dot, s_ddot of one motion
+    inside = (np.abs(np.diff(a, axis=1)) < 0.5)[:, :-1] & (np.abs(np.diff(a, axis=1)) < 0.5)[:, 1:]
+    np.testing.assert_allclose(np.gradient(v, t, axis=1)[:, 1:-1][inside], a[:, 1:-1][inside], atol=0.03)  # 0.025 at the fall's kink
+    # a quartic to the same end speed at the horizon has shed far less by 1.4 s
+    quartic_loss = (45.0 - 28.0) * (3 * (1.4 / 3.0) ** 2 - 2 * (1.4 / 3.0) ** 3)
+    assert 45.0 - v[0, 1400] > 16.0 > quartic_loss + 8.0
+
+
+@pytest.mark.parametrize("evaluation", ["fused", "numpy"])
+def test_with_neither_pool_clear_the_braking_pool_stops_behind_a_slow_car_that_cannot_be_passed(ref, vehicle, evaluation):
+    """A car 15 m ahead at 25 m/s, the ego at 40 m/s, and a second car beside it on either side (no room to
+    swerve): the main and the evasive pool have no feasible candidate that keeps clear; the braking pool has,
+    and its plan keeps the check's car length behind the slow car within the check's horizon."""
+    from hybrid_planner_ros.planning.planner import predicted_contact
+
+    t = np.arange(1, 31) * 0.1
+    state = FrenetState(STRAIGHT_S_M, 40.0, 0.0, 0.0, 0.0, 0.0)
+    ahead = STRAIGHT_S_M + 15.0 + 25.0 * t
+    beside = STRAIGHT_S_M + 40.0 * t
+    predictions = Predictions(
+        np.tile(t, (3, 1)), np.vstack([ahead, beside, beside]), np.vstack([np.zeros(t.size), np.full(t.size, 3.0), np.full(t.size, -3.0)])
+    )
+    config = dataclasses.replace(load_planner_config(), evaluation=evaluation, evasive_lateral_s=1.2, evasive_brake_decel_mps2=0.0)
+    braking_config = dataclasses.replace(config, evasive_brake_decel_mps2=17.0)
+    planner, braking_planner = SamplingPlanner.create(ref, vehicle, config), SamplingPlanner.create(ref, vehicle, braking_config)
+    cands = planner.candidates(state)
+    feasible = check_feasibility(cands, vehicle, config).feasible
+    assert feasible.any() and not planner._clear_of_contact(cands, predictions, feasible).any()
+    plain, braked = planner.plan(state, predictions), braking_planner.plan(state, predictions)
+    assert not plain.evasive and braked.evasive and not braked.fallback
+    assert braked.index >= cands.n_candidates + cands.n_candidates // config.n_sets  # counted on past the main and the evasive pool
+    within = braked.t_s <= config.collision_horizon_s + 1e-9
+    gap = ahead[within] - braked.s_m[within]
+    assert gap.min() > CAR_LENGTH_M + config.collision_margin_m and (ahead[within] - plain.s_m[within]).min() < CAR_LENGTH_M
+    assert braked.ax_mps2[0] < -5.0 and np.all(np.abs(braked.d_m[within]) < 1.5)
+    assert predicted_contact(cands, predictions, ref.length_m, vehicle, config, ref)[feasible].all()
+
+
+def test_the_braking_pool_changes_nothing_while_a_candidate_keeps_clear(ref, vehicle):
+    config = load_planner_config()
+    plain = SamplingPlanner.create(ref, vehicle, dataclasses.replace(config, evasive_brake_decel_mps2=0.0))
+    braking = SamplingPlanner.create(ref, vehicle, dataclasses.replace(config, evasive_brake_decel_mps2=17.0))
+    far_state, far = _slow_car_ahead(50.0, 45.0, 200.0)
+    near_state, near = _slow_car_ahead(40.0, 38.0, 30.0)
+    swerve_state, swerve = _slow_car_ahead(50.0, 20.0, 25.0)  # the evasive pool has a clear candidate
+    for state, predictions in ((far_state, far), (far_state, None), (near_state, near), (swerve_state, swerve)):
+        a, b = plain.plan(state, predictions), braking.plan(state, predictions)
+        assert a.index == b.index and a.evasive == b.evasive
+        np.testing.assert_array_equal(a.d_m, b.d_m)
+        np.testing.assert_array_equal(a.s_m, b.s_m)
+
+
 def test_an_evasive_time_not_below_the_horizon_is_refused():
     with pytest.raises(ConfigError, match="evasive_lateral_s"):
         dataclasses.replace(load_planner_config(), evasive_lateral_s=3.0)

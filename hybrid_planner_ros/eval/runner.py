@@ -291,6 +291,7 @@ KEY_NEUTRAL_PLANNER_SETTINGS = {
     "collision_ego_heading_footprint": False,
     "collision_closing_time_s": 0.0,
     "collision_latest_contact": False,
+    "evasive_brake_decel_mps2": 0.0,
 }
 
 

@@ -398,17 +398,34 @@ def generate_candidates(
     speeds = end_speeds(state, v_rl0, vehicle, config, p_vel)
     lon_c = quartic_coefficients(s0, state.s_dot_mps, state.s_ddot_mps2, speeds, T)
     s, s_dot, s_ddot = lon_c @ tables.basis4[0], lon_c @ tables.basis4[1], lon_c @ tables.basis4[2]
+    return _pool(tables, config, state, s0, (s, s_dot, s_ddot), speeds, (T, tables.basis5, config.n_sets), kinematics)
+
+
+def _pool(
+    tables: PlannerTables,
+    config: PlannerConfig,
+    state: FrenetState,
+    s0: float,
+    longitudinal: tuple[FloatArray, FloatArray, FloatArray],
+    speeds: FloatArray,
+    lateral_timing: tuple[float, FloatArray, int],
+    kinematics: bool,
+) -> Candidates:
+    """The pool of the longitudinal profiles (s, s_dot, s_ddot (n_lon, n_t)) and the quintics to the end offsets
+    at their ends, reached at T_lat on ``basis5`` (lateral_timing = (T_lat, basis5, n_sets))."""
+    s, s_dot, s_ddot = longitudinal
+    lateral_T, basis5, n_sets = lateral_timing
     ref_at = tables.lookup_grid(s)
     kappa_ref = ref_at[..., _COL["kappa"]]
     w_left, w_right = ref_at[..., _COL["w_left"]], ref_at[..., _COL["w_right"]]
     offsets = end_offsets(w_left[:, -1], w_right[:, -1], tables.half_width_m, config.n_end_offsets)
-    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, T)
+    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, lateral_T)
     # Set 1's shift from the track centre: c(s(t)) - c(s_end) and its first two time derivatives.
     centre, dcentre, ddcentre = ref_at[..., _COL["centre"]], ref_at[..., _COL["dcentre"]], ref_at[..., _COL["ddcentre"]]
     shift = centre - centre[:, -1:]
     shift_dot = dcentre * s_dot
     shift_ddot = ddcentre * s_dot * s_dot + dcentre * s_ddot
-    lateral = LateralSource(lat_c, tables.basis5, tables.blend, shift, shift_dot, shift_ddot, config.n_sets)
+    lateral = LateralSource(lat_c, basis5, tables.blend, shift, shift_dot, shift_ddot, n_sets)
     dkappa = ref_at[..., _COL["dkappa"]]
     kin, profiles = None, None
     if kinematics:  # every candidate's arrays (the numpy path, inspection); the fused path reads ``lateral``
@@ -433,6 +450,63 @@ def generate_candidates(
         min_s_dot_mps=config.min_s_dot_mps,
         profiles=profiles,
     )
+
+
+# The braking pool: how fast the brake builds up from the current acceleration, and the shares of
+# config.evasive_brake_decel_mps2 it brakes at. A car in a bend has less to brake with than on a straight (at
+# 66 m/s in Monza's Curva Grande the gg check allows about 9 of 17 m/s^2), and the check keeps only the levels
+# the bend allows: with half and all alone, the hardest braking left was often half, too little to stop behind
+# the car ahead (docs/evaluation.md, "The braking pool again").
+BRAKE_JERK_MPS3 = 100.0
+BRAKE_LEVELS = (0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+
+
+def braking_profiles(
+    t_s: FloatArray, s0_m: float, v0_mps: float, a0_mps2: float, decel_mps2: FloatArray, hold_mps: FloatArray, jerk_mps3: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """s, s_dot, s_ddot (n, n_t) at t_s of profiles that brake at once: the acceleration falls at ``jerk_mps3``
+    from a0 to -decel[k], stays there until the speed is hold[k] (or what the fall alone left, when less),
+    then the speed is held. A quartic that ends its braking at the horizon sheds only 45 % of its speed change
+    in the first 1.4 s, where the median start contact of the ego into a car ahead comes."""
+    t = np.asarray(t_s, dtype=np.float64)[None, :]
+    b = np.asarray(decel_mps2, dtype=np.float64)[:, None]
+    t1 = np.maximum(a0_mps2 + b, 0.0) / jerk_mps3  # end of the fall to -b
+    v1 = v0_mps + a0_mps2 * t1 - 0.5 * jerk_mps3 * t1 * t1
+    s1 = s0_m + v0_mps * t1 + 0.5 * a0_mps2 * t1 * t1 - jerk_mps3 * t1**3 / 6.0
+    hold = np.maximum(np.minimum(np.asarray(hold_mps, dtype=np.float64)[:, None], v1), 0.0)
+    t2 = t1 + (v1 - hold) / b  # the held speed reached
+    s2 = s1 + v1 * (t2 - t1) - 0.5 * b * (t2 - t1) ** 2
+    falling, braking = t < t1, t < t2
+    tb, th = t - t1, t - t2
+    s = np.where(
+        falling,
+        s0_m + v0_mps * t + 0.5 * a0_mps2 * t * t - jerk_mps3 * t**3 / 6.0,
+        np.where(braking, s1 + v1 * tb - 0.5 * b * tb * tb, s2 + hold * th),
+    )
+    s_dot = np.where(falling, v0_mps + a0_mps2 * t - 0.5 * jerk_mps3 * t * t, np.where(braking, v1 - b * tb, hold + 0.0 * th))
+    s_ddot = np.where(falling, a0_mps2 - jerk_mps3 * t, np.where(braking, -b + 0.0 * t, 0.0 * t))
+    return s, s_dot, s_ddot
+
+
+def braking_candidates(tables: PlannerTables, config: PlannerConfig, state: FrenetState, main: Candidates) -> Candidates | None:
+    """The braking pool of ``main`` (a pool ``generate_candidates`` made from ``state``): ``braking_profiles`` at
+    each of BRAKE_LEVELS of config.evasive_brake_decel_mps2 to each of main's end speeds below the current
+    speed, each with the quintics to the end offsets at its end, reached at config.evasive_lateral_s (the
+    horizon when that is 0), in the race-line-relative set. None when no end speed is below the current speed."""
+    if config.evasive_brake_decel_mps2 <= 0.0:
+        raise ValueError("the braking pool needs config.evasive_brake_decel_mps2 > 0")
+    holds = main.end_speeds_mps[main.end_speeds_mps < state.s_dot_mps]
+    if holds.size == 0:
+        return None
+    levels = np.repeat(np.asarray(BRAKE_LEVELS) * config.evasive_brake_decel_mps2, holds.size)
+    longitudinal = braking_profiles(
+        tables.t_s, main.s0_m, state.s_dot_mps, state.s_ddot_mps2, levels, np.tile(holds, len(BRAKE_LEVELS)), BRAKE_JERK_MPS3
+    )
+    if tables.basis5_evasive is not None:
+        timing = (config.evasive_lateral_s, tables.basis5_evasive, 1)
+    else:
+        timing = (config.horizon_s, tables.basis5, 1)
+    return _pool(tables, config, state, main.s0_m, longitudinal, np.tile(holds, len(BRAKE_LEVELS)), timing, main.kin is not None)
 
 
 def evasive_candidates(tables: PlannerTables, config: PlannerConfig, state: FrenetState, main: Candidates) -> Candidates:

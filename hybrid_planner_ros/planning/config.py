@@ -126,6 +126,14 @@ class PlannerConfig:
         0.0,
         10.0,
     )
+    evasive_brake_decel_mps2: float = setting(
+        "with collision_horizon_s: when neither the main nor the evasive pool has a feasible candidate that keeps clear, also try a "
+        "pool that brakes at once, at 0.4, 0.5, ... 1.0 of this deceleration, to each lower end speed and holds it, and take the "
+        "cheapest of it that keeps clear; 0 = off",
+        "m/s^2",
+        0.0,
+        100.0,
+    )
     # -- cost -----------------------------------------------------------------------------------------
     w_velocity: float = setting("w_v on int ((v - p_vel v_ref) / v_ref)^2 dt", "1/s", 0.0, 1e9)
     w_curvature: float = setting("w_k on int (kappa - kappa_ref)^2 dt", "m^2/s", 0.0, 1e9)

@@ -9,6 +9,9 @@ With ``evasive_lateral_s`` > 0, a pool with none clear is followed by the evasiv
 and offsets, its lateral moves ending at that time instead of the horizon): the cheapest of it that keeps
 clear is taken, else the main pool's choice as before. A move that takes the whole horizon is too slow to
 get round a car met within a second or two; a car that keeps clear never plans from that pool. With
+``evasive_brake_decel_mps2`` > 0, a braking pool follows the evasive one when that has none clear either:
+profiles that brake at once, at a ladder of decelerations, to each lower end speed (``braking_candidates``);
+a quartic that ends its braking at the horizon sheds its speed too late for a car met within a second. With
 ``collision_latest_contact``, when neither pool has a candidate clear, the choice is among the feasible ones whose
 first predicted contact comes latest (``first_contact_steps``), not among all of them.
 If no candidate is feasible, tau* is flagged ``fallback``: among the candidates that pass the curvature and
@@ -27,11 +30,19 @@ the same calls with a small cache of planners keyed by (reference, vehicle, conf
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 
 from hybrid_planner_ros.planning import candidates as candidate_kernels
-from hybrid_planner_ros.planning.candidates import Candidates, PlannerTables, braking_candidate, evasive_candidates, generate_candidates
+from hybrid_planner_ros.planning.candidates import (
+    Candidates,
+    PlannerTables,
+    braking_candidate,
+    braking_candidates,
+    evasive_candidates,
+    generate_candidates,
+)
 from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_config
 from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.rates import gradient_along_last_axis
@@ -105,10 +116,9 @@ class SamplingPlanner:
                 clear, first_contact = self._contact_check(cands, predictions, allowed)
                 if clear.any():
                     allowed = clear
-                elif (
-                    self.config.evasive_lateral_s > 0.0
-                    and (evasive := self._evasive_choice(state, cands, predictions, irp, p_vel, w_strat)) is not None
-                ):
+                elif (self.config.evasive_lateral_s > 0.0 or self.config.evasive_brake_decel_mps2 > 0.0) and (
+                    evasive := self._evasive_choice(state, cands, predictions, irp, p_vel, w_strat)
+                ) is not None:
                     return evasive
                 elif self.config.collision_latest_contact:
                     allowed = latest_contact(first_contact, allowed)
@@ -133,17 +143,29 @@ class SamplingPlanner:
     def _evasive_choice(
         self, state: FrenetState, main: Candidates, predictions: Predictions, irp: IRP | None, p_vel: float, w_strat: float
     ) -> PlanResult | None:
-        """The cheapest feasible candidate of the evasive pool (``evasive_candidates`` of the main pool) that the
-        contact check allows, when no candidate of the main pool keeps clear; None when none of it does either.
-        Its index is counted on from the main pool's candidates."""
-        cands = evasive_candidates(self.tables, self.config, state, main)
-        feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat, all_costs=False)
-        clear = self._clear_of_contact(cands, predictions, feas.feasible)
-        if not clear.any():
-            return None
-        index = int(np.argmin(np.where(clear, costs.total, np.inf)))
-        result = self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, False, False)
-        return replace(result, index=main.n_candidates + index, evasive=True)
+        """The cheapest feasible candidate that the contact check allows, when no candidate of the main pool keeps
+        clear: of the evasive pool (``evasive_candidates``), else of the braking pool (``braking_candidates``);
+        None when neither has one. Its index is counted on from the main pool's candidates, then the evasive
+        pool's."""
+        config = self.config
+        pools: list[Callable[[], Candidates | None]] = []
+        if config.evasive_lateral_s > 0.0:
+            pools.append(lambda: evasive_candidates(self.tables, config, state, main))
+        if config.evasive_brake_decel_mps2 > 0.0:
+            pools.append(lambda: braking_candidates(self.tables, config, state, main))
+        offset = main.n_candidates
+        for make in pools:
+            cands = make()
+            if cands is None:
+                continue
+            feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat, all_costs=False)
+            clear = self._clear_of_contact(cands, predictions, feas.feasible)
+            if clear.any():
+                index = int(np.argmin(np.where(clear, costs.total, np.inf)))
+                result = self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, False, False)
+                return replace(result, index=offset + index, evasive=True)
+            offset += cands.n_candidates
+        return None
 
     def _clear_of_contact(self, cands: Candidates, predictions: Predictions, feasible: np.ndarray) -> np.ndarray:
         """The feasible candidates that the contact check allows (``_contact_check``'s first part)."""
