@@ -2,9 +2,11 @@
 and how often those episodes end in an ego collision (docs/evaluation.md, "Why the baseline collides").
 
 A pair (car behind, car ahead within 200 m) is "tight" at the start when the car behind cannot come down to
-the speed of the car ahead within the gap at a braking deceleration of BRAKE_MPS2:
-(v_behind^2 - v_ahead^2) / (2 BRAKE_MPS2) + car length > gap. An episode is tight when a pair with the ego
-in it is. Reads the cached 1000-episode study of a configuration (run `hybrid-eval study --episodes 1000`
+the speed of the car ahead within the gap at a braking deceleration of BRAKE_MPS2 while the car ahead holds
+its speed: (v_behind - v_ahead)^2 / (2 BRAKE_MPS2) + car length > gap. An episode is tight when a pair with
+the ego in it is. (Until 2026-12-24 the test was (v_behind^2 - v_ahead^2) / (2 BRAKE_MPS2) + car length > gap,
+which leaves out the car ahead's own travel and flagged far too many starts: docs/evaluation.md, "Start
+collisions".) Reads the cached 1000-episode study of a configuration (run `hybrid-eval study --episodes 1000`
 first); runs no episode.
 
     .venv/bin/python scripts/start_feasibility.py [--track YasMarina] [--config w0] [--episodes 1000]
@@ -34,7 +36,7 @@ def tight_start(states, length_m: float, car_length_m: float) -> bool:
             if behind == ahead or 0 not in (behind, ahead):
                 continue
             gap = wrap_gap(s[ahead] - s[behind], length_m)
-            if 0.0 < gap < LOOK_AHEAD_M and max(v[behind] ** 2 - v[ahead] ** 2, 0.0) / (2.0 * BRAKE_MPS2) + car_length_m > gap:
+            if 0.0 < gap < LOOK_AHEAD_M and max(v[behind] - v[ahead], 0.0) ** 2 / (2.0 * BRAKE_MPS2) + car_length_m > gap:
                 return True
     return False
 

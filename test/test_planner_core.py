@@ -742,6 +742,26 @@ def test_with_neither_pool_clear_the_braking_pool_stops_behind_a_slow_car_that_c
     assert predicted_contact(cands, predictions, ref.length_m, vehicle, config, ref)[feasible].all()
 
 
+def test_in_a_bend_the_braking_pool_keeps_the_levels_the_gg_allows(ref, vehicle):
+    """Yas Marina at s = 745 m (a bend, kappa -0.0043 1/m) at the race line's 51 m/s: the gg check removes every
+    profile that brakes at the whole 17 m/s^2 and almost every one at 0.9 of it, and keeps some at each lower
+    level of the ladder, the hardest braking the bend allows (with half and all alone, half would be the hardest left)."""
+    from hybrid_planner_ros.planning.candidates import BRAKE_LEVELS, braking_candidates, generate_candidates
+
+    config = dataclasses.replace(load_planner_config(), evasive_brake_decel_mps2=17.0, evaluation="numpy")
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    state = FrenetState(745.0, 51.0, 0.0, 0.0, 0.0, 0.0)
+    pool = braking_candidates(planner.tables, config, state, generate_candidates(planner.tables, vehicle, config, state))
+    assert pool is not None
+    feasible = check_feasibility(pool, vehicle, config).feasible.reshape(pool.grid_shape)
+    per_level = feasible.reshape(*pool.grid_shape[:2], len(BRAKE_LEVELS), -1).sum(axis=(0, 1, 3))
+    assert BRAKE_LEVELS[-2:] == (0.9, 1.0) and per_level[-1] == 0 and per_level[-2] <= 2
+    assert np.all(per_level[:5] > 0) and per_level[3] > 10  # 0.7 of 17 = 11.9 m/s^2 kept, well above half
+    # the profiles brake at their level after the fall: at 0.7, -11.9 m/s^2 from 0.2 s on
+    n_hold = pool.grid_shape[2] // len(BRAKE_LEVELS)
+    np.testing.assert_allclose(pool.s_ddot_mps2[3 * n_hold, 2:5], -0.7 * 17.0)
+
+
 def test_the_braking_pool_changes_nothing_while_a_candidate_keeps_clear(ref, vehicle):
     config = load_planner_config()
     plain = SamplingPlanner.create(ref, vehicle, dataclasses.replace(config, evasive_brake_decel_mps2=0.0))
