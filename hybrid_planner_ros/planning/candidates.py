@@ -456,7 +456,7 @@ def _pool(
 # config.evasive_brake_decel_mps2 it brakes at. A car in a bend has less to brake with than on a straight (at
 # 66 m/s in Monza's Curva Grande the gg check allows about 9 of 17 m/s^2), and the check keeps only the levels
 # the bend allows: with half and all alone, the hardest braking left was often half, too little to stop behind
-# the car ahead (docs/evaluation.md, "The braking pool again").
+# the car ahead (docs/evaluation.md, "Start collisions, measured again").
 BRAKE_JERK_MPS3 = 100.0
 BRAKE_LEVELS = (0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 

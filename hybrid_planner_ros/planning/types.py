@@ -179,7 +179,7 @@ class PlanResult:
     fallback: bool
     braking: bool
     index: int
-    evasive: bool = False  # taken from the evasive pool (planner module doc); index counts on from the main pool
+    evasive: bool = False  # taken from the evasive or the braking pool (planner module doc); index counts on from the main pool
 
     def state_at(self, step: int) -> FrenetState:
         """Frenet state at sample ``step`` (0: t = dt), e.g. to advance a simulation by one step."""
