@@ -568,8 +568,9 @@ def test_a_car_moving_across_towards_a_candidate_reaches_further_with_the_closin
 
 def test_with_none_clear_the_latest_contact_setting_takes_a_candidate_whose_first_contact_comes_last(ref, vehicle):
     """collision_latest_contact: three cars abreast 12 m ahead, 10 m/s slower, leave no candidate clear over 1.5 s
-    (nor of the evasive pool). Off, the plan takes the cheapest feasible candidate as if nothing were checked;
-    on, the cheapest of those whose first predicted contact is the latest of the feasible ones."""
+    (nor of the evasive pool; the braking pool, off here, brakes clear of them). Off, the plan takes the cheapest
+    feasible candidate as if nothing were checked; on, the cheapest of those whose first predicted contact is the
+    latest of the feasible ones."""
     from hybrid_planner_ros.planning.feasibility import check_feasibility
     from hybrid_planner_ros.planning.planner import first_contact_steps
 
@@ -577,9 +578,11 @@ def test_with_none_clear_the_latest_contact_setting_takes_a_candidate_whose_firs
     state = FrenetState(STRAIGHT_S_M, 35.0, 0.0, 0.0, 0.0, 0.0)
     offsets = np.array([[-5.0], [0.0], [5.0]])
     predictions = Predictions(np.tile(t, (3, 1)), STRAIGHT_S_M + 12.0 + 25.0 * t + 0.0 * offsets, np.tile(offsets, (1, t.size)))
-    latest = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5)
+    shipped = dataclasses.replace(load_planner_config(), collision_horizon_s=1.5)
+    latest = dataclasses.replace(shipped, evasive_brake_decel_mps2=0.0)
     blind = dataclasses.replace(latest, collision_latest_contact=False)
     assert latest.collision_latest_contact and latest.evasive_lateral_s > 0.0  # the shipped default: on, evasive pool on
+    assert SamplingPlanner.create(ref, vehicle, shipped).plan(state, predictions).evasive  # the shipped braking pool has one clear
     cands = SamplingPlanner.create(ref, vehicle, blind).candidates(state)
     feasible = check_feasibility(cands, vehicle, blind).feasible
     steps, n_check = first_contact_steps(cands, predictions, ref.length_m, vehicle, blind, ref)
@@ -662,7 +665,7 @@ def test_with_no_candidate_clear_the_evasive_pool_swerves_around_a_slow_car(ref,
     from hybrid_planner_ros.planning.planner import predicted_contact
 
     state, predictions = _slow_car_ahead(*case)
-    config = dataclasses.replace(load_planner_config(), evaluation=evaluation, evasive_lateral_s=0.0)
+    config = dataclasses.replace(load_planner_config(), evaluation=evaluation, evasive_lateral_s=0.0, evasive_brake_decel_mps2=0.0)
     evasive_config = dataclasses.replace(config, evasive_lateral_s=1.2)
     planner, evasive_planner = SamplingPlanner.create(ref, vehicle, config), SamplingPlanner.create(ref, vehicle, evasive_config)
     cands = planner.candidates(state)

@@ -55,7 +55,8 @@ def test_hybrid_race_finishes_on_a_track_that_is_not_vendored(tmp_path):
     assert result.returncode == 0, result.stdout + result.stderr
     assert (
         "track: oval" in result.stdout
-        and "hybrid ego (w_strat = 10 with the schedule, contact check over 1.5 s with the evasive pool at 1.2 s)" in result.stdout
+        and "hybrid ego (w_strat = 10 with the schedule, contact check over 1.5 s with the evasive pool at 1.2 s and the braking pool at 17 m/s^2)"
+        in result.stdout
     )
     summary = json.loads(next((tmp_path / "runs").glob("race_T1_hybrid_*/summary.json")).read_text())
     assert summary["metrics"]["duration_s"] == 15.0 and summary["trajectory_timeouts"] == 0

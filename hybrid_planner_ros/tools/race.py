@@ -238,7 +238,8 @@ def _interrupt(signum, frame) -> None:
 
 
 def guidance_text(args: argparse.Namespace) -> str:
-    """'w_strat = 10 with the schedule, contact check over 1.5 s with the evasive pool at 1.2 s', 'w_strat = 0' (baseline), ...
+    """'w_strat = 10 with the schedule, contact check over 1.5 s with the evasive pool at 1.2 s and the braking pool at
+    17 m/s^2', 'w_strat = 0' (baseline), ...
     from the options and config/."""
     if args.planner == "baseline":
         return "w_strat = 0"
@@ -253,6 +254,8 @@ def guidance_text(args: argparse.Namespace) -> str:
     check = f", contact check over {planner.collision_horizon_s:g} s" if planner.collision_horizon_s > 0.0 else ""
     if check and planner.evasive_lateral_s > 0.0:
         check += f" with the evasive pool at {planner.evasive_lateral_s:g} s"
+    if check and planner.evasive_brake_decel_mps2 > 0.0:
+        check += f" {'and' if planner.evasive_lateral_s > 0.0 else 'with'} the braking pool at {planner.evasive_brake_decel_mps2:g} m/s^2"
     return f"w_strat = {w:g}{' with the schedule' if scheduled else ''}{irp}{check}"
 
 
