@@ -10,7 +10,7 @@ within that gap while the car ahead holds its speed, (v_behind - v_ahead)^2 / (2
 braking that the car's gg limits leave the car behind at its start speed on the race line's curvature there,
 and the lateral offset between the two. (Until 2026-12-24 the braking needed was (v_behind^2 - v_ahead^2) /
 (2 (gap - car length)), which leaves out the car ahead's own travel while the car behind brakes, and so
-came out several times too high: docs/evaluation.md, "Start collisions".)
+came out several times too high: docs/evaluation.md, "Start collisions, measured again".)
 Reads the cache files (ROW.json or an archived ROW.json.gz); runs no episode.
 
     .venv/bin/python scripts/start_collisions.py TRACK CACHE_DIR [STUDY] [BASELINE_ROW] [DEFAULT_ROW]

@@ -5,8 +5,8 @@ A pair (car behind, car ahead within 200 m) is "tight" at the start when the car
 the speed of the car ahead within the gap at a braking deceleration of BRAKE_MPS2 while the car ahead holds
 its speed: (v_behind - v_ahead)^2 / (2 BRAKE_MPS2) + car length > gap. An episode is tight when a pair with
 the ego in it is. (Until 2026-12-24 the test was (v_behind^2 - v_ahead^2) / (2 BRAKE_MPS2) + car length > gap,
-which leaves out the car ahead's own travel and flagged far too many starts: docs/evaluation.md, "Start
-collisions".) Reads the cached 1000-episode study of a configuration (run `hybrid-eval study --episodes 1000`
+which leaves out the car ahead's own travel and flagged far too many starts: docs/evaluation.md, "Start collisions,
+measured again".) Reads the cached 1000-episode study of a configuration (run `hybrid-eval study --episodes 1000`
 first); runs no episode.
 
     .venv/bin/python scripts/start_feasibility.py [--track YasMarina] [--config w0] [--episodes 1000]
