@@ -19,13 +19,12 @@ STUDY defaults to TRACK-random-n1000-d0, the rows to w0 and schedule; STUDY '.' 
 itself (an archived study's rows/ folder).
 """
 
-import gzip
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from hybrid_planner_ros.eval.archive import read_row
 from hybrid_planner_ros.eval.contacts import START_PHASE_S, classified_contacts, start_collisions
 from hybrid_planner_ros.eval.studies import StudyOptions, scenario_set
 from hybrid_planner_ros.laps import wrap_gap
@@ -77,12 +76,10 @@ def describe(label: str, values: list[tuple[float, float, float, float]]) -> str
     )
 
 
-def read_row(folder: Path, row: str) -> dict:
-    plain, packed = folder / f"{row}.json", folder / f"{row}.json.gz"
-    if plain.is_file():
-        return json.loads(plain.read_text())
-    with gzip.open(packed, "rt") as handle:
-        return json.load(handle)
+def row_in(folder: Path, row: str) -> dict:
+    """The cached ROW.json in ``folder``, else its archive ROW.json.gz."""
+    plain = folder / f"{row}.json"
+    return read_row(plain if plain.is_file() else folder / f"{row}.json.gz")
 
 
 def main() -> None:
@@ -91,7 +88,7 @@ def main() -> None:
     track, cache = sys.argv[1], Path(sys.argv[2])
     study = sys.argv[3] if len(sys.argv) > 3 else f"{track}-random-n1000-d0"
     rows = (sys.argv[4] if len(sys.argv) > 4 else "w0", sys.argv[5] if len(sys.argv) > 5 else "schedule")
-    docs = {row: read_row(cache / study, row) for row in rows}
+    docs = {row: row_in(cache / study, row) for row in rows}
     n = len(docs[rows[0]]["episodes"])
     ref, vehicle = cached_reference(track), cached_vehicle()
     scenarios = scenario_set(ref, vehicle, "random", StudyOptions(guidance="game", w_default=10.0, episodes=n))

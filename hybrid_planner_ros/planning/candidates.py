@@ -483,8 +483,9 @@ def braking_profiles(
         s0_m + v0_mps * t + 0.5 * a0_mps2 * t * t - jerk_mps3 * t**3 / 6.0,
         np.where(braking, s1 + v1 * tb - 0.5 * b * tb * tb, s2 + hold * th),
     )
-    s_dot = np.where(falling, v0_mps + a0_mps2 * t - 0.5 * jerk_mps3 * t * t, np.where(braking, v1 - b * tb, hold + 0.0 * th))
-    s_ddot = np.where(falling, a0_mps2 - jerk_mps3 * t, np.where(braking, -b + 0.0 * t, 0.0 * t))
+    shape = np.broadcast_shapes(b.shape, t.shape)
+    s_dot = np.where(falling, v0_mps + a0_mps2 * t - 0.5 * jerk_mps3 * t * t, np.where(braking, v1 - b * tb, np.broadcast_to(hold, shape)))
+    s_ddot = np.where(falling, a0_mps2 - jerk_mps3 * t, np.where(braking, np.broadcast_to(-b, shape), np.zeros(shape)))
     return s, s_dot, s_ddot
 
 
@@ -499,14 +500,13 @@ def braking_candidates(tables: PlannerTables, config: PlannerConfig, state: Fren
     if holds.size == 0:
         return None
     levels = np.repeat(np.asarray(BRAKE_LEVELS) * config.evasive_brake_decel_mps2, holds.size)
-    longitudinal = braking_profiles(
-        tables.t_s, main.s0_m, state.s_dot_mps, state.s_ddot_mps2, levels, np.tile(holds, len(BRAKE_LEVELS)), BRAKE_JERK_MPS3
-    )
+    speeds = np.tile(holds, len(BRAKE_LEVELS))  # level-major: profile k brakes at levels[k] to speeds[k]
+    longitudinal = braking_profiles(tables.t_s, main.s0_m, state.s_dot_mps, state.s_ddot_mps2, levels, speeds, BRAKE_JERK_MPS3)
     if tables.basis5_evasive is not None:
         timing = (config.evasive_lateral_s, tables.basis5_evasive, 1)
     else:
         timing = (config.horizon_s, tables.basis5, 1)
-    return _pool(tables, config, state, main.s0_m, longitudinal, np.tile(holds, len(BRAKE_LEVELS)), timing, main.kin is not None)
+    return _pool(tables, config, state, main.s0_m, longitudinal, speeds, timing, main.kin is not None)
 
 
 def evasive_candidates(tables: PlannerTables, config: PlannerConfig, state: FrenetState, main: Candidates) -> Candidates:

@@ -116,9 +116,7 @@ class SamplingPlanner:
                 clear, first_contact = self._contact_check(cands, predictions, allowed)
                 if clear.any():
                     allowed = clear
-                elif (self.config.evasive_lateral_s > 0.0 or self.config.evasive_brake_decel_mps2 > 0.0) and (
-                    evasive := self._evasive_choice(state, cands, predictions, irp, p_vel, w_strat)
-                ) is not None:
+                elif (evasive := self._evasive_choice(state, cands, predictions, irp, p_vel, w_strat)) is not None:
                     return evasive
                 elif self.config.collision_latest_contact:
                     allowed = latest_contact(first_contact, allowed)
@@ -145,8 +143,8 @@ class SamplingPlanner:
     ) -> PlanResult | None:
         """The cheapest feasible candidate that the contact check allows, when no candidate of the main pool keeps
         clear: of the evasive pool (``evasive_candidates``), else of the braking pool (``braking_candidates``);
-        None when neither has one. Its index is counted on from the main pool's candidates, then the evasive
-        pool's."""
+        None when neither has one, or neither is on. Its index is counted on from the main pool's candidates, then
+        the evasive pool's."""
         config = self.config
         pools: list[Callable[[], Candidates | None]] = []
         if config.evasive_lateral_s > 0.0:
