@@ -134,6 +134,11 @@ class PlannerConfig:
         0.0,
         100.0,
     )
+    fallback_keep_clear: bool = setting(
+        "with collision_horizon_s: when no candidate is feasible and the fallback's choice meets a predicted opponent, the "
+        "fallback rule is applied to the candidates that keep clear (none: whose first contact comes latest), of the main "
+        "pool and, with evasive_brake_decel_mps2 > 0, of the braking pool; false: the fallback ignores the other cars"
+    )
     # -- cost -----------------------------------------------------------------------------------------
     w_velocity: float = setting("w_v on int ((v - p_vel v_ref) / v_ref)^2 dt", "1/s", 0.0, 1e9)
     w_curvature: float = setting("w_k on int (kappa - kappa_ref)^2 dt", "m^2/s", 0.0, 1e9)

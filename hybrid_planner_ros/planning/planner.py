@@ -47,7 +47,7 @@ from hybrid_planner_ros.planning.config import PlannerConfig, load_planner_confi
 from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.rates import gradient_along_last_axis
 from hybrid_planner_ros.planning.cost import candidate_costs, opponents_at
-from hybrid_planner_ros.planning.feasibility import check_feasibility
+from hybrid_planner_ros.planning.feasibility import check_feasibility, from_violations
 from hybrid_planner_ros.planning import fused as fused_kernel
 from hybrid_planner_ros.planning.fused import fused_evaluation
 from hybrid_planner_ros.planning.types import IRP, FrenetState, PlanResult, Predictions
@@ -126,6 +126,10 @@ class SamplingPlanner:
             if not np.isfinite(costs.total).all():  # the fallback weighs every candidate's cost
                 feas, costs = self._evaluate(cands, predictions, irp, p_vel, w_strat)
             index = self._fallback_index(feas, costs.total)
+            if self.config.fallback_keep_clear and self.config.collision_horizon_s > 0.0 and predictions is not None and predictions.n_opponents:
+                kept = self._fallback_keeping_clear(state, cands, feas, costs, index, predictions, irp, p_vel, w_strat)
+                if kept is not None:
+                    return kept
             fallback = True
         return self._result(cands, index, float(costs.total[index]), float(costs.strategy[index]), feas.counts, fallback, False)
 
@@ -183,16 +187,55 @@ class SamplingPlanner:
             clear = feasible & ~predicted_contact(cands, predictions, length, self.vehicle, config, self.reference, alternatives=False)
         return clear, first_contact
 
-    def _fallback_index(self, feas, total_cost) -> int:
-        """The fallback choice of the module doc."""
+    def _fallback_index(self, feas, total_cost, allowed: np.ndarray | None = None) -> int:
+        """The fallback choice of the module doc, among the ``allowed`` candidates (None: all)."""
         relief = self.config.fallback_bounds_relief_m
         drivable = (feas.curvature_violation <= 0.0) & (feas.acceleration_violation <= 0.0)
+        if allowed is not None:
+            drivable = drivable & allowed
         if relief > 0.0 and drivable.any():
             bounds = np.where(drivable, feas.bounds_violation_m, np.inf)
             return int(np.argmin(np.where(bounds <= bounds.min() + relief, total_cost, np.inf)))
-        violation = feas.total_violation
+        violation = feas.total_violation if allowed is None else np.where(allowed, feas.total_violation, np.inf)
         least = violation <= violation.min() * (1.0 + 1e-9) + 1e-12
         return int(np.argmin(np.where(least, total_cost, np.inf)))
+
+    def _fallback_keeping_clear(
+        self, state: FrenetState, main: Candidates, feas, costs, index: int, predictions: Predictions, irp: IRP | None, p_vel: float, w_strat: float
+    ) -> PlanResult | None:
+        """``fallback_keep_clear``: None when the fallback's choice ``index`` keeps clear of every predicted opponent;
+        else the fallback rule over the candidates of the main pool and of the braking pool that keep clear (none:
+        those whose first contact comes latest). A car too fast for the bend ahead has no feasible candidate, and
+        the least violating one brakes late, as the quartics do; the braking pool's, a little over the limits,
+        brakes at once. The braking pool's index counts on as in ``_evasive_choice``."""
+        every = np.ones(main.n_candidates, dtype=bool)
+        clear, first_contact = self._contact_check(main, predictions, every)
+        if clear[index]:
+            return None
+        pools, checks, totals, strategies, clears, firsts = [main], [feas], [costs.total], [costs.strategy], [clear], [first_contact]
+        braking = braking_candidates(self.tables, self.config, state, main) if self.config.evasive_brake_decel_mps2 > 0.0 else None
+        if braking is not None:
+            b_feas, b_costs = self._evaluate(braking, predictions, irp, p_vel, w_strat)
+            b_clear, b_first = self._contact_check(braking, predictions, np.ones(braking.n_candidates, dtype=bool))
+            pools.append(braking)
+            checks.append(b_feas)
+            totals.append(b_costs.total)
+            strategies.append(b_costs.strategy)
+            clears.append(b_clear)
+            firsts.append(b_first)
+        union = from_violations(*(np.concatenate([getattr(f, name) for f in checks]) for name in _VIOLATIONS))
+        clear_all, first_all = np.concatenate(clears), np.concatenate(firsts)
+        allowed = clear_all if clear_all.any() else latest_contact(first_all, np.ones(clear_all.size, dtype=bool))
+        pick = self._fallback_index(union, np.concatenate(totals), allowed)
+        if pick < main.n_candidates:
+            result = self._result(main, pick, float(costs.total[pick]), float(costs.strategy[pick]), feas.counts, True, False)
+            return result
+        local = pick - main.n_candidates
+        assert braking is not None
+        cost, strategy = float(totals[1][local]), float(strategies[1][local])
+        result = self._result(braking, local, cost, strategy, feas.counts, True, False)
+        offset = main.n_candidates * (2 if self.config.evasive_lateral_s > 0.0 else 1)
+        return replace(result, index=offset + local, evasive=True)
 
     def braking_trajectory(self, state: FrenetState) -> PlanResult:
         """Brake at config.braking_decel_mps2 to a stop, holding the current offset (clipped into the bounds).
@@ -240,6 +283,10 @@ class SamplingPlanner:
             index=-1 if braking else int(index),
         )
 
+
+# The signed check values from_violations takes, in its order; a Feasibility keeps them clipped at 0, which
+# from_violations leaves as they are except the bounds, where 0 is within its tolerance.
+_VIOLATIONS = ("curvature_violation", "bounds_violation_m", "acceleration_violation")
 
 _CACHE: dict[tuple[int, int, PlannerConfig], SamplingPlanner] = {}
 _CACHE_SIZE = 4
