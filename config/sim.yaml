@@ -37,3 +37,4 @@ simulator:
   opponent_planner_collision_closing_time_s: 0.0
   opponent_planner_collision_latest_contact: false
   opponent_planner_evasive_brake_decel_mps2: 0.0
+  opponent_planner_fallback_keep_clear: false

@@ -779,6 +779,50 @@ def test_the_braking_pool_changes_nothing_while_a_candidate_keeps_clear(ref, veh
         np.testing.assert_array_equal(a.s_m, b.s_m)
 
 
+def _too_fast_for_the_bend(gap_m: float, v_opp: float) -> tuple[FrenetState, Predictions]:
+    """Yas Marina before the bend at s = 745 m at 66 m/s (its race line: 51 m/s), so no candidate is feasible, and
+    a car gap_m ahead on the line at v_opp."""
+    t = np.arange(1, 31) * 0.1
+    return FrenetState(700.0, 66.0, 0.0, 0.0, 0.0, 0.0), Predictions(t, (700.0 + gap_m + v_opp * t)[None, :], np.zeros((1, t.size)))
+
+
+@pytest.mark.parametrize("evaluation", ["fused", "numpy"])
+def test_with_nothing_feasible_the_fallback_keeping_clear_brakes_at_once_behind_the_car_ahead(ref, vehicle, evaluation):
+    """The fallback's least violating candidate brakes as the quartics do, late, and meets the car 25 m ahead at
+    45 m/s; with fallback_keep_clear the choice is a braking-pool candidate that keeps the check's car length
+    behind it (still a fallback: a little over the limits)."""
+    from hybrid_planner_ros.planning.planner import predicted_contact
+
+    state, predictions = _too_fast_for_the_bend(25.0, 45.0)
+    config = dataclasses.replace(load_planner_config(), evaluation=evaluation, fallback_keep_clear=False)
+    planner = SamplingPlanner.create(ref, vehicle, config)
+    keeping = SamplingPlanner.create(ref, vehicle, dataclasses.replace(config, fallback_keep_clear=True))
+    plain, kept = planner.plan(state, predictions), keeping.plan(state, predictions)
+    assert plain.fallback and kept.fallback and plain.counts.feasible == kept.counts.feasible == 0
+    cands = planner.candidates(state)
+    assert predicted_contact(cands, predictions, ref.length_m, vehicle, config, ref)[plain.index]
+    assert kept.evasive and kept.index >= cands.n_candidates + cands.n_candidates // config.n_sets  # past the main and the evasive pool
+    within = kept.t_s <= config.collision_horizon_s + 1e-9
+    ahead = predictions.s_m[0]
+    assert (ahead - kept.s_m)[within].min() > CAR_LENGTH_M + config.collision_margin_m > (ahead - plain.s_m)[within].min()
+    assert kept.ax_mps2[0] < -8.0 < -3.0 < plain.ax_mps2[0]
+
+
+def test_the_fallback_keeping_clear_changes_nothing_where_the_fallback_keeps_clear(ref, vehicle):
+    """Nothing feasible, and no car or one far ahead: the same plan, bit for bit, with and without the setting; and
+    with a feasible candidate it never acts."""
+    config = dataclasses.replace(load_planner_config(), fallback_keep_clear=False)
+    plain = SamplingPlanner.create(ref, vehicle, config)
+    keeping = SamplingPlanner.create(ref, vehicle, dataclasses.replace(config, fallback_keep_clear=True))
+    state, far = _too_fast_for_the_bend(300.0, 60.0)
+    near_state, near = _slow_car_ahead(40.0, 38.0, 30.0)
+    for state, predictions in ((state, far), (state, None), (near_state, near)):
+        a, b = plain.plan(state, predictions), keeping.plan(state, predictions)
+        assert a.index == b.index and a.fallback == b.fallback == (state is not near_state) and a.evasive == b.evasive
+        np.testing.assert_array_equal(a.d_m, b.d_m)
+        np.testing.assert_array_equal(a.s_m, b.s_m)
+
+
 def test_an_evasive_time_not_below_the_horizon_is_refused():
     with pytest.raises(ConfigError, match="evasive_lateral_s"):
         dataclasses.replace(load_planner_config(), evasive_lateral_s=3.0)

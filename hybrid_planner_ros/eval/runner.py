@@ -292,6 +292,7 @@ KEY_NEUTRAL_PLANNER_SETTINGS = {
     "collision_closing_time_s": 0.0,
     "collision_latest_contact": False,
     "evasive_brake_decel_mps2": 0.0,
+    "fallback_keep_clear": False,
 }
 
 

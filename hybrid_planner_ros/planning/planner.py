@@ -20,7 +20,10 @@ least of them; if none passes those two checks (or the relief is 0), the candida
 violation (ties: the cheaper). The relief is there because the bounds violation is a maximum over the
 horizon at each candidate's own s(t): a car outside the corridor before a narrowing finds its least
 violation in the candidates too slow to reach the narrowing, and the published rule (least violation
-only) braked it to a near stop in front of the cars behind.
+only) braked it to a near stop in front of the cars behind. With ``fallback_keep_clear`` (and the contact check),
+a fallback choice that meets a predicted opponent gives way to the fallback rule over the candidates that keep
+clear (none: whose first contact comes latest), of the main pool and of the braking pool: a car too fast for
+the bend ahead otherwise brakes as late as the least violating quartic does, into the car braking ahead of it.
 
 Map poses (x, y, yaw) are computed for the chosen trajectory only: no check or cost needs them.
 ``SamplingPlanner`` holds the state-independent tables; ``plan`` / ``braking_trajectory`` are
@@ -234,7 +237,8 @@ class SamplingPlanner:
         assert braking is not None
         cost, strategy = float(totals[1][local]), float(strategies[1][local])
         result = self._result(braking, local, cost, strategy, feas.counts, True, False)
-        offset = main.n_candidates * (2 if self.config.evasive_lateral_s > 0.0 else 1)
+        _, n_lat, n_lon = main.grid_shape
+        offset = main.n_candidates + (n_lat * n_lon if self.config.evasive_lateral_s > 0.0 else 0)  # the evasive pool is one set
         return replace(result, index=offset + local, evasive=True)
 
     def braking_trajectory(self, state: FrenetState) -> PlanResult:

@@ -41,6 +41,7 @@ DEFAULT_OPPONENT_PLANNER: tuple[tuple[str, Any], ...] = (
     ("collision_closing_time_s", 0.0),
     ("collision_latest_contact", False),
     ("evasive_brake_decel_mps2", 0.0),
+    ("fallback_keep_clear", False),
 )
 # The prediction's parts that are the ego's own: the opponents (and the studies' baseline row) predict without them.
 DEFAULT_OPPONENTS_PREDICTION: tuple[tuple[str, Any], ...] = (("brake_hold_s", 0.0),)
