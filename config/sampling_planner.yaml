@@ -56,7 +56,7 @@ sampling_planner:
       collision_margin_m: 0.3      # clear: centres a car length along s or a car width across apart, plus this [m]
       evasive_lateral_s: 1.2       # with collision_horizon_s: none clear -> also try lateral moves ending after this time (then held); 0 = off [s]
       evasive_brake_decel_mps2: 17.0 # with collision_horizon_s: none clear in the evasive pool either -> also try braking at once at 0.4 .. 1.0 of this, to each lower end speed (then held; the tenth study); 0 = off [m/s^2]
-      fallback_keep_clear: false   # with collision_horizon_s: nothing feasible and the fallback's choice meets a predicted car -> the fallback rule over those that keep clear (none: latest first contact), the braking pool included
+      fallback_keep_clear: true    # with collision_horizon_s: nothing feasible and the fallback's choice meets a predicted car -> the fallback rule over those that keep clear (none: latest first contact), the braking pool included (the eleventh study); false = the fallback ignores the other cars
       # -- cost J = w_v c_v + w_k c_k + w_rl c_rl + w_pr sum_i c_pr,i + w J_strat ----------------------
       w_velocity: 100.0            # c_v = int ((v - p_vel v_ref(s)) / v_ref(s))^2 dt   [s]  -> weight [1/s]
       w_curvature: 1000.0          # c_k = int (kappa - kappa_ref(s))^2 dt           [s/m^2] -> [m^2/s]

@@ -338,9 +338,11 @@ def test_the_simulators_own_cars_drive_the_published_planner_without_the_egos_co
         "collision_heading_footprint": ego.collision_heading_footprint,
         "collision_latest_contact": ego.collision_latest_contact,
         "evasive_brake_decel_mps2": ego.evasive_brake_decel_mps2,
+        "fallback_keep_clear": ego.fallback_keep_clear,
     }
     assert ego.collision_latest_contact and not opponents.collision_latest_contact
     assert ego.evasive_brake_decel_mps2 > 0.0 == opponents.evasive_brake_decel_mps2
+    assert ego.fallback_keep_clear and not opponents.fallback_keep_clear
     assert replace(opponents, **ego_only) == ego
     # a key of the file is laid over the defaults; the order of the pairs does not matter
     body = {"opponent_planner_w_proximity": 100.0}
