@@ -215,12 +215,11 @@ class SamplingPlanner:
         clear, first_contact = self._contact_check(main, predictions, every)
         if clear[index]:
             return None
-        pools, checks, totals, strategies, clears, firsts = [main], [feas], [costs.total], [costs.strategy], [clear], [first_contact]
+        checks, totals, strategies, clears, firsts = [feas], [costs.total], [costs.strategy], [clear], [first_contact]
         braking = braking_candidates(self.tables, self.config, state, main) if self.config.evasive_brake_decel_mps2 > 0.0 else None
         if braking is not None:
             b_feas, b_costs = self._evaluate(braking, predictions, irp, p_vel, w_strat)
             b_clear, b_first = self._contact_check(braking, predictions, np.ones(braking.n_candidates, dtype=bool))
-            pools.append(braking)
             checks.append(b_feas)
             totals.append(b_costs.total)
             strategies.append(b_costs.strategy)
@@ -231,8 +230,7 @@ class SamplingPlanner:
         allowed = clear_all if clear_all.any() else latest_contact(first_all, np.ones(clear_all.size, dtype=bool))
         pick = self._fallback_index(union, np.concatenate(totals), allowed)
         if pick < main.n_candidates:
-            result = self._result(main, pick, float(costs.total[pick]), float(costs.strategy[pick]), feas.counts, True, False)
-            return result
+            return self._result(main, pick, float(costs.total[pick]), float(costs.strategy[pick]), feas.counts, True, False)
         local = pick - main.n_candidates
         assert braking is not None
         cost, strategy = float(totals[1][local]), float(strategies[1][local])
