@@ -24,6 +24,7 @@ from tf2_msgs.msg import TFMessage
 from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.frames import FrameTree
 from hybrid_planner_ros.nodes.conversions import WrongFrameError, pose_from_odometry
+from hybrid_planner_ros.nodes.executor import LeanExecutor
 from hybrid_planner_ros.settings import ParamSpec, build, node_defaults, specs
 
 NodeT = TypeVar("NodeT", bound=Node)  # run_node: the factory's node is the one its body gets
@@ -188,6 +189,18 @@ class NodeStartupError(RuntimeError):
     """Raised in a node's constructor for a bad configuration; main() prints it as one line and exits 1."""
 
 
+def spin(node: Node) -> None:
+    """Spin ``node`` until shutdown on a LeanExecutor (nodes/executor.py): rclpy.spin's loop without its
+    per-message rebuild of the wait set."""
+    executor = LeanExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()
+
+
 def run_node(name: str, factory: Callable[[], NodeT], args: list[str] | None = None, body: Callable[[NodeT], None] | None = None) -> int:
     """Jazzy idiom: init, construct, spin until shutdown (or run ``body(node)``), destroy; startup errors
     become one line + exit 1."""
@@ -201,7 +214,7 @@ def run_node(name: str, factory: Callable[[], NodeT], args: list[str] | None = N
     try:
         node = factory()
         with profile or contextlib.nullcontext():
-            (body or rclpy.spin)(node)
+            (body or spin)(node)
     except NodeStartupError as err:
         print(f"{name}: error: {' '.join(str(err).split())}", file=sys.stderr)  # one line, whatever the cause
         return 1

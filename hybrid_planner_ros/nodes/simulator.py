@@ -33,13 +33,13 @@ from hybrid_planner_msgs.msg import Trajectory, VehicleState, VehicleStateArray
 from lifecycle_msgs.msg import Transition as LifecycleTransition
 from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.nodes.endpoints import QuietNode
+from hybrid_planner_ros.nodes.executor import LeanExecutor
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.health import DIAGNOSTICS_TOPIC, Health
 from hybrid_planner_ros.nodes.cdr import transforms_cdr, vehicle_state_array_cdr, vehicle_state_cdr
@@ -176,7 +176,7 @@ class SimulatorNode(QuietNode):
 
     def spin(self, timeout_s: float) -> None:
         if self.executor_ is None:
-            self.executor_ = SingleThreadedExecutor()
+            self.executor_ = LeanExecutor()
             self.executor_.add_node(self)
         self.executor_.spin_once(timeout_sec=timeout_s)
 
