@@ -9,6 +9,7 @@ import rclpy
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.srv import GetParameters
+from rclpy.exceptions import InvalidHandle
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.node import Node
 from std_msgs.msg import Int32
@@ -94,6 +95,9 @@ def test_entities_made_and_destroyed_while_spinning_are_seen(ros):
     pub.publish(Int32(data=3))
     spin_until(ros, lambda: got)
     assert got == [3] and not dropped
+    with pytest.raises(InvalidHandle):  # held while the wait set had it, freed at the rebuild after its destroy
+        with sub.handle:
+            pass
 
 
 def test_services_clients_and_futures(ros):

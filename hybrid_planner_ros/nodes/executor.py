@@ -44,6 +44,7 @@ class _Entities:
     clients: list = field(default_factory=list)
     services: list = field(default_factory=list)
     lean: bool = True  # False: something only rclpy's own implementation runs (module doc)
+    handles: tuple = ()  # the handles of subscriptions, clients, services, timers and guards, in that order
     wait_set: Any = None  # rclpy's _rclpy.WaitSet (a pybind11 class without stubs)
 
 
@@ -53,6 +54,19 @@ class LeanExecutor(SingleThreadedExecutor):
     def __init__(self, *, context=None) -> None:
         super().__init__(context=context)
         self._entities: _Entities | None = None
+        self._held: ExitStack | None = None  # the handles of the entities of the last gather, in use
+
+    def _release(self) -> None:
+        """Let go of the handles of the last gather (destroys deferred meanwhile happen here)."""
+        held, self._held = self._held, None
+        if held is not None:
+            held.close()
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        self._entities = None
+        done = super().shutdown(timeout_sec)
+        self._release()
+        return done
 
     # Everything that changes the entities wakes the executor: each wake makes the next wait rebuild them.
     def wake(self) -> None:
@@ -89,6 +103,7 @@ class LeanExecutor(SingleThreadedExecutor):
                 return
 
     def _gather(self) -> _Entities:
+        self._release()
         entities = _Entities()
         for node in self.get_nodes():
             entities.timers += node.timers
@@ -98,6 +113,18 @@ class LeanExecutor(SingleThreadedExecutor):
             entities.services += node.services
             if any(True for _ in node.waitables):  # rclpy's entity properties are generators
                 entities.lean = False
+        # Held from here to the next rebuild (or shutdown): a handle destroyed meanwhile (by a callback, or
+        # between spins) is freed only then, never while the wait set points at it.
+        held = ExitStack()
+        groups = (entities.subscriptions, entities.clients, entities.services, entities.timers, entities.guards)
+        for group in groups:
+            for entity in list(group):
+                try:
+                    held.enter_context(entity.handle)
+                except InvalidHandle:  # destroyed already: not waited on
+                    group.remove(entity)
+        entities.handles = tuple([e.handle for e in group] for group in groups)
+        self._held = held
         callbacks = [e.callback for e in (*entities.timers, *entities.subscriptions, *entities.guards, *entities.services)]
         if any(inspect.iscoroutinefunction(c) for c in callbacks):
             entities.lean = False
@@ -116,20 +143,9 @@ class LeanExecutor(SingleThreadedExecutor):
     def _wait(self, entities: _Entities, timeout_ns: int):
         """One rcl wait; the ready entities' handles, or None where the executor was woken (to rebuild)."""
         wait_set = entities.wait_set
-        with ExitStack() as in_use:  # no handle may be destroyed while the wait set holds it
-            try:
-                context_handle: Any = self._context.handle
-                in_use.enter_context(context_handle)
-                handles = []
-                for group in (entities.subscriptions, entities.clients, entities.services, entities.timers, entities.guards):
-                    group_handles = [e.handle for e in group]
-                    for handle in group_handles:
-                        in_use.enter_context(handle)
-                    handles.append(group_handles)
-            except InvalidHandle:  # destroyed since the gather: its node has woken us, so rebuild
-                self._entities = None
-                return None
-            subscriptions, clients, services, timers, guards = handles
+        context_handle: Any = self._context.handle
+        with context_handle:
+            subscriptions, clients, services, timers, guards = entities.handles
             wait_set.clear_entities()
             for handle in subscriptions:
                 wait_set.add_subscription(handle)

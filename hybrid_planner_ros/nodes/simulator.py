@@ -124,6 +124,7 @@ class SimulatorNode(QuietNode):
     def __init__(self, executor=None, **kwargs) -> None:
         super().__init__("simulator", **kwargs)
         self.executor_ = executor
+        self.own_executor: LeanExecutor | None = None
         self.settings = NodeSettings(self, "simulator", SimulatorNodeSettings, {})
         own = self.settings.node
         self.seed, self.ego_id, self.frame_id = own.seed, own.ego_id, own.frame_id
@@ -176,9 +177,14 @@ class SimulatorNode(QuietNode):
 
     def spin(self, timeout_s: float) -> None:
         if self.executor_ is None:
-            self.executor_ = LeanExecutor()
+            self.executor_ = self.own_executor = LeanExecutor()
             self.executor_.add_node(self)
         self.executor_.spin_once(timeout_sec=timeout_s)
+
+    def destroy_node(self) -> None:
+        if self.own_executor is not None:
+            self.own_executor.shutdown()  # it holds our entities' handles until then
+        super().destroy_node()
 
     def on_trajectory(self, data: bytes) -> None:
         self.health.received("ego trajectory")
