@@ -303,3 +303,64 @@ def test_the_twelve_tracks_of_the_database_are_vendored_with_their_licence():
     assert (tracks / "LICENSE").read_text().startswith("                   GNU LESSER GENERAL PUBLIC LICENSE")
     origin = (tracks / "ORIGIN.md").read_text()
     assert all(name in origin for name in names)
+
+
+def _numpy_projection(ref, px, py, s, steps):
+    """The projection as numpy formulated it before frenet_kernel, kept as its reference: the same Newton slide
+    from s, the nearest sample, then the point solved on the segment after it or the one before it."""
+    s = s.copy()
+    for _ in range(steps):
+        k, u = ref._segment(s)
+        k1 = (k + 1) % ref.n
+        rx = ref.x_m[k] + u * ref._seg_dx[k] - px
+        ry = ref.y_m[k] + u * ref._seg_dy[k] - py
+        tx, ty = ref._ny[k], -ref._nx[k]
+        along = -(rx * tx + ry * ty)
+        lateral = -(-rx * ty + ry * tx)
+        kappa = ref.kappa_1pm[k] * (1.0 - u) + ref.kappa_1pm[k1] * u
+        s += along / np.maximum(1.0 - kappa * lateral, 0.2)
+    k = np.rint(np.mod(s, ref.length_m) / ref.ds_m).astype(np.int64) % ref.n
+
+    def fraction(px, py, k):
+        qx, qy = px - ref.x_m[k], py - ref.y_m[k]
+        a1 = qx * ref._seg_dny[k] - qy * ref._seg_dnx[k] - ref._seg_cross_dn0[k]
+        a0 = qx * ref._ny[k] - qy * ref._nx[k]
+        disc = np.sqrt(np.maximum(a1 * a1 - 4.0 * ref._seg_a2[k] * a0, 0.0))
+        denom = a1 + np.copysign(disc, a1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(np.abs(denom) > 1e-15, -2.0 * a0 / denom, 0.0)
+
+    u = fraction(px, py, k)
+    before = u < 0.0
+    k_prev = (k[before] - 1) % ref.n
+    k[before], u[before] = k_prev, fraction(px[before], py[before], k_prev)
+    u = np.clip(u, 0.0, 1.0)
+    fx, fy = ref.x_m[k] + u * ref._seg_dx[k], ref.y_m[k] + u * ref._seg_dy[k]
+    nx, ny = ref._nx[k] + u * ref._seg_dnx[k], ref._ny[k] + u * ref._seg_dny[k]
+    d = ((px - fx) * nx + (py - fy) * ny) / np.hypot(nx, ny)
+    return np.mod(ref.s_m[k] + u * ref.ds_m, ref.length_m), d
+
+
+@pytest.mark.parametrize("track", ["yas", "monza"])
+def test_the_compiled_projection_gives_numpys_bits(request, track):
+    ref = request.getfixturevalue(track)
+    rng = np.random.default_rng(3)
+    n = 20000
+    s_true, d_true = rng.uniform(0.0, ref.length_m, n), rng.uniform(-15.0, 15.0, n)
+    x, y = ref.to_cartesian(s_true, d_true)
+    x, y = x + rng.normal(0.0, 0.5, n), y + rng.normal(0.0, 0.5, n)
+    x[:2], y[:2] = [1e9, -3e5], [1e9, 2e4]  # far off the track: the slide still ends on a segment
+    hint = s_true + rng.normal(0.0, 5.0, n)
+    for s_hint, steps in ((hint, 4), (None, 2)):
+        got_s, got_d = ref.to_frenet(x, y, s_hint_m=s_hint)
+        start = hint if s_hint is not None else ref._coarse_s(x, y)
+        want_s, want_d = _numpy_projection(ref, x, y, start, steps)
+        assert np.array_equal(got_s.view(np.int64), want_s.view(np.int64))
+        assert np.array_equal(got_d.view(np.int64), want_d.view(np.int64))
+
+
+def test_a_point_that_is_not_finite_is_a_clear_error(yas):
+    with pytest.raises(ValueError, match="not finite"):
+        yas.to_frenet(np.array([np.nan]), np.array([0.0]))
+    with pytest.raises(ValueError, match="hint is not finite"):
+        yas.to_frenet(np.array([0.0]), np.array([0.0]), s_hint_m=np.array([np.inf]))

@@ -55,6 +55,7 @@ class Reference:
     _seg_a2: FloatArray = field(init=False, repr=False, compare=False)
     _seg_cross_dn0: FloatArray = field(init=False, repr=False, compare=False)
     _grid: tuple[float, float, NDArray[np.int32]] | None = field(init=False, repr=False, compare=False, default=None)
+    _tables: tuple[FloatArray, ...] | None = field(init=False, repr=False, compare=False, default=None)  # _frenet_tables
     spec: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -156,17 +157,32 @@ class Reference:
         on the along-track error, so a point near a hairpin or a crossing stays on the intended branch;
         hints within a few tens of metres of the truth converge.
         """
+        from hybrid_planner_ros.track import frenet_kernel  # here: a process that never projects never loads numba
+
         x_m, y_m = np.broadcast_arrays(np.asarray(x_m, dtype=np.float64), np.asarray(y_m, dtype=np.float64))
         shape = x_m.shape
-        px, py = x_m.ravel(), y_m.ravel()
+        px, py = _kernel_array(x_m.ravel()), _kernel_array(y_m.ravel())
+        if not (np.isfinite(px).all() and np.isfinite(py).all()):
+            raise ValueError("to_frenet: a point is not finite")
         if s_hint_m is None:
-            s_start = self._coarse_s(px, py)
-            nearest = self._slide_from_hint(px, py, s_start, steps=2)
+            s_start, steps = _kernel_array(self._coarse_s(px, py)), 2
         else:
-            s_start = np.broadcast_to(np.asarray(s_hint_m, dtype=np.float64), shape).ravel()
-            nearest = self._slide_from_hint(px, py, s_start)
-        s, d = self._project(px, py, nearest)
+            s_start, steps = _kernel_array(np.broadcast_to(np.asarray(s_hint_m, dtype=np.float64), shape).ravel()), 4
+            if not np.isfinite(s_start).all():
+                raise ValueError("to_frenet: a hint is not finite")
+        s, d = frenet_kernel.project(px, py, s_start, steps, self._frenet_tables(), self.length_m, self.ds_m)
         return s.reshape(shape), d.reshape(shape)
+
+    def _frenet_tables(self) -> tuple[FloatArray, ...]:
+        """The per-sample arrays frenet_kernel.project reads, in its order, as writable C arrays (one compiled
+        signature: a read-only array, as np.load or a message buffer gives, is another type to numba, and would
+        compile again in the middle of a race)."""
+        tables = self._tables
+        if tables is None:
+            names = ("x_m", "y_m", "_nx", "_ny", "_seg_dx", "_seg_dy", "_seg_dnx", "_seg_dny", "_seg_a2", "_seg_cross_dn0", "kappa_1pm", "s_m")
+            tables = tuple(_kernel_array(getattr(self, name)) for name in names)
+            object.__setattr__(self, "_tables", tables)
+        return tables
 
     def _coarse_s(self, px: FloatArray, py: FloatArray) -> FloatArray:
         """Arc length of the sample nearest to each point's grid cell (points off the grid: KD-tree)."""
@@ -205,49 +221,12 @@ class Reference:
         keep_in_cache(path, lambda f: np.save(f, grid))
         return x0, y0, grid
 
-    def _slide_from_hint(self, px: FloatArray, py: FloatArray, s: FloatArray, steps: int = 4) -> NDArray[np.int64]:
-        """Nearest sample index after Newton steps s += e / (1 - kappa d), e the along-track error."""
-        s = s.copy()
-        for _ in range(steps):
-            k, u = self._segment(s)
-            k1 = (k + 1) % self.n
-            rx = self.x_m[k] + u * self._seg_dx[k] - px
-            ry = self.y_m[k] + u * self._seg_dy[k] - py
-            tx, ty = self._ny[k], -self._nx[k]
-            along = -(rx * tx + ry * ty)
-            lateral = -(-rx * ty + ry * tx)
-            kappa = self.kappa_1pm[k] * (1.0 - u) + self.kappa_1pm[k1] * u
-            s += along / np.maximum(1.0 - kappa * lateral, 0.2)
-        return np.rint(np.mod(s, self.length_m) / self.ds_m).astype(np.int64) % self.n
 
-    def _project(self, px: FloatArray, py: FloatArray, nearest: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
-        """Solve p = P_k(u) + d N_k(u) on the segment after the nearest sample, or the one before it."""
-        k = nearest.copy()
-        u = self._segment_fraction(px, py, k)
-        before = u < 0.0
-        if np.any(before):
-            k_prev = (k[before] - 1) % self.n
-            u_prev = self._segment_fraction(px[before], py[before], k_prev)
-            k[before], u[before] = k_prev, u_prev
-        u = np.clip(u, 0.0, 1.0)
-        fx = self.x_m[k] + u * self._seg_dx[k]
-        fy = self.y_m[k] + u * self._seg_dy[k]
-        nx = self._nx[k] + u * self._seg_dnx[k]
-        ny = self._ny[k] + u * self._seg_dny[k]
-        d = ((px - fx) * nx + (py - fy) * ny) / np.hypot(nx, ny)
-        return np.mod(self.s_m[k] + u * self.ds_m, self.length_m), d
-
-    def _segment_fraction(self, px: FloatArray, py: FloatArray, k: NDArray[np.int64]) -> FloatArray:
-        """u solving cross(p - P_k - u D, N0 + u dN) = 0 (a quadratic), the root nearest the linear one."""
-        qx, qy = px - self.x_m[k], py - self.y_m[k]
-        a2 = self._seg_a2[k]
-        a1 = qx * self._seg_dny[k] - qy * self._seg_dnx[k] - self._seg_cross_dn0[k]
-        a0 = qx * self._ny[k] - qy * self._nx[k]
-        disc = np.sqrt(np.maximum(a1 * a1 - 4.0 * a2 * a0, 0.0))
-        # Citardauq form: stable when a2 -> 0 (straight segments), where it tends to -a0 / a1.
-        denom = a1 + np.copysign(disc, a1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(np.abs(denom) > 1e-15, -2.0 * a0 / denom, 0.0)
+def _kernel_array(values: FloatArray) -> FloatArray:
+    """``values`` as a writable C-contiguous float64 array, the one type the compiled kernels are built for."""
+    if values.dtype == np.float64 and values.flags.c_contiguous and values.flags.writeable:
+        return values
+    return np.array(values, dtype=np.float64, order="C")
 
 
 def resample_closed_curve(x_m: FloatArray, y_m: FloatArray, ds_target_m: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float]:
