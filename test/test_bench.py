@@ -55,6 +55,10 @@ def test_bench_graph_times_a_race_over_the_real_nodes():
     report = json.loads(result.stdout)
     assert report["name"] == "graph" and report["duration_s"] == 2.0 and report["trajectory_timeouts"] == 0
     assert 0 < report["startup_s"] < report["total_wall_s"] and report["sim_s_per_wall_s"] > 0
+    milestones = report["startup_milestones_s"]
+    assert list(milestones) == ["simulator_up", "nodes_activated", "tracks_built", "subscriptions_matched", "publishers_matched"]
+    assert 0 < milestones["simulator_up"] <= milestones["publishers_matched"] <= report["startup_s"]
+    assert list(milestones.values()) == sorted(milestones.values())
     assert report["planner"] == (
         "w_strat = 10 with the schedule, contact check over 1.5 s with the evasive pool at 1.2 s and the braking pool at 17 m/s^2"
     )

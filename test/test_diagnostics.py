@@ -118,6 +118,18 @@ def test_track_server_recorder_and_simulator_report_too(ros, tmp_path):
             node.destroy_node()
 
 
+def prediction_and_listener():
+    """opponent_prediction and a node that keeps every /diagnostics message in ``inbox``, on one executor."""
+    prediction = OpponentPredictionNode(parameter_overrides=[Parameter("use_sim_time", value=True)])
+    listener = Node("listener")
+    executor = SingleThreadedExecutor()
+    for node in (prediction, listener):
+        executor.add_node(node)
+    inbox: list = []
+    listener.create_subscription(DiagnosticArray, "/diagnostics", inbox.append, 50)
+    return prediction, listener, executor, inbox
+
+
 def test_an_endpoint_that_cannot_talk_to_a_node_is_a_warning_without_rclpys_event_handlers(ros):
     """nodes/endpoints.py: the graph's nodes have no default QoS event handlers in their wait sets, and the
     health check finds what those handlers would have logged: another node's publisher with incompatible QoS
@@ -126,13 +138,7 @@ def test_an_endpoint_that_cannot_talk_to_a_node_is_a_warning_without_rclpys_even
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    prediction = OpponentPredictionNode(parameter_overrides=[Parameter("use_sim_time", value=True)])
-    listener = Node("listener")
-    executor = SingleThreadedExecutor()
-    for node in (prediction, listener):
-        executor.add_node(node)
-    inbox = []
-    listener.create_subscription(DiagnosticArray, "/diagnostics", inbox.append, 50)
+    prediction, listener, executor, inbox = prediction_and_listener()
     team = rclpy.Context()  # a participant of its own: one process refuses a second type on a topic
     rclpy.init(context=team)
     other = Node("team_stack", context=team)
@@ -155,6 +161,37 @@ def test_an_endpoint_that_cannot_talk_to_a_node_is_a_warning_without_rclpys_even
     finally:
         other.destroy_node()
         rclpy.try_shutdown(context=team)
+        for node in (prediction, listener):
+            executor.remove_node(node)
+            node.destroy_node()
+
+
+def test_a_node_reports_its_publishers_matches_as_they_change_and_the_simulator_reads_them(ros):
+    """Health's ``matched`` fact, which the simulator waits on before its first step instead of a blind settle:
+    each publisher's matched subscriptions, reported at once when a subscriber matches."""
+    from hybrid_planner_msgs.msg import PredictionArray
+
+    from hybrid_planner_ros.nodes.simulator import NodeReports
+
+    prediction, listener, executor, inbox = prediction_and_listener()
+    reports = NodeReports(expected=["/opponent_prediction"])
+    listener.create_subscription(DiagnosticArray, "/diagnostics", reports.on_diagnostics, 50)
+    try:
+        matched = values(next_status(executor, inbox, "/opponent_prediction"))["matched"]
+        assert "/predictions=0" in matched.split(";")
+        started = time.monotonic()
+        listener.create_subscription(PredictionArray, "predictions", lambda _: None, 1)
+        deadline = started + 10.0
+        while time.monotonic() < deadline and reports.matched.get("/opponent_prediction", {}).get("/predictions") != 1:
+            executor.spin_once(timeout_sec=0.01)
+        assert reports.matched["/opponent_prediction"]["/predictions"] == 1
+        assert time.monotonic() - started < 0.9  # at once, not at the next 1 s report
+        assert not reports.unmatched(listener.count_subscribers)
+        assert reports.unmatched(lambda topic: 2 if topic == "/predictions" else 0) == [
+            "/opponent_prediction's publisher of /predictions matched 1 of 2 subscriptions"
+        ]
+        assert NodeReports(expected=["/irp_inference"]).unmatched(listener.count_subscribers) == ["/irp_inference has not reported its publishers"]
+    finally:
         for node in (prediction, listener):
             executor.remove_node(node)
             node.destroy_node()

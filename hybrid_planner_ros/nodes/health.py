@@ -28,6 +28,8 @@ DIAGNOSTICS_TOPIC = "/diagnostics"  # absolute, as diagnostic aggregators expect
 PERIOD_S = 1.0
 STALE_AFTER_S = 1.0
 ERROR_HOLD_S = 5.0
+MATCH_CHECK_S = 0.02  # how often the matched fact is checked for a change (a few calls; published only on change)
+UNWATCHED_TOPICS = ("/parameter_events", "/rosout", DIAGNOSTICS_TOPIC)  # rclpy's and our own reports: not a race's messages
 
 
 class Health:
@@ -48,10 +50,17 @@ class Health:
         self.endpoints = EndpointCheck(node)
         self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         node.create_timer(period_s, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.matched: str | None = None
+        # Checked often until the first input comes (a race starts only once everything has matched), then with
+        # each report: in a race the timer would be one more wake-up in every node, every few steps.
+        self.match_timer = node.create_timer(MATCH_CHECK_S, self.report_matches, clock=Clock(clock_type=ClockType.STEADY_TIME)) if inputs else None
 
     def received(self, name: str) -> None:
         self.last_seen[name] = time.monotonic()
         self.in_period[name] += 1
+        if self.match_timer is not None:
+            self.match_timer.cancel()
+            self.match_timer = None
 
     def count(self, name: str, n: int = 1) -> None:
         self.counters[name] += n
@@ -67,6 +76,25 @@ class Health:
         up waits for it (SimulatorNode.tracks_reported)."""
         self.fact("track", f"{name} ({length_m:.1f} m)")
         self.publish()
+
+    def report_matches(self) -> None:
+        """The ``matched`` fact: how many subscriptions each of the node's publishers has matched, as
+        'topic=count;...', published as soon as it changes. A message sent before its subscriber is matched is
+        lost; a simulator that brings the graph up waits until every publisher of the nodes it manages has
+        matched every subscription it sees on the graph (SimulatorNode.wait_for_graph), which it cannot see
+        from its own publishers."""
+        if self.report_matches_quietly():
+            self.publish()
+
+    def report_matches_quietly(self) -> bool:
+        """Update the ``matched`` fact; whether it changed."""
+        counts = sorted((p.topic_name, p.get_subscription_count()) for p in self.node.publishers if p.topic_name not in UNWATCHED_TOPICS)
+        matched = ";".join(f"{topic}={count}" for topic, count in counts)
+        if matched == self.matched:
+            return False
+        self.matched = matched
+        self.fact("matched", matched)
+        return True
 
     def noted(self, text: str) -> str:
         """Keep ``text`` as the last error and give it back, for the caller's own log line
@@ -111,4 +139,5 @@ class Health:
         )
 
     def publish(self) -> None:
+        self.report_matches_quietly()
         self.pub.publish(DiagnosticArray(header=Header(stamp=self.node.get_clock().now().to_msg()), status=[self.status()]))

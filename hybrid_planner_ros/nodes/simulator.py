@@ -22,7 +22,7 @@ import contextlib
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -84,7 +84,7 @@ class SimulatorNodeSettings:
     summary_file: str = setting("write the episode's metrics as JSON here ('' = do not)", read_only=True)
     startup_timeout_s: float = setting("wall time to wait for the ego planner to appear", "s", 0.0, 3600.0, read_only=True)
     settle_s: float = setting(
-        "wall time between the graph being ready and the first step (lets the other nodes match each other and a recorder subscribe)",
+        "wall time between the graph being ready (every publisher matched, the managed nodes' as they report) and the first step",
         "s",
         0.0,
         600.0,
@@ -117,6 +117,40 @@ class SimulatorNodeSettings:
     )
 
 
+@dataclass
+class NodeReports:
+    """The managed nodes' /diagnostics facts the start-up waits on: who has built its track (``track``), and
+    how many subscriptions each of their publishers has matched (``matched``, 'topic=count;...', Health)."""
+
+    expected: list[str]
+    tracks: set[str] = field(default_factory=set)
+    matched: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name not in self.expected:
+                continue
+            for kv in status.values:
+                if kv.key == "track":
+                    self.tracks.add(status.name)
+                elif kv.key == "matched":
+                    pairs = (item.rpartition("=") for item in kv.value.split(";") if item)
+                    self.matched[status.name] = {topic: int(count) for topic, _, count in pairs}
+
+    def unmatched(self, count_subscribers) -> list[str]:
+        """One line per managed node that has not reported, or per publisher with fewer matches than the
+        subscriptions ``count_subscribers`` (the graph) shows on its topic."""
+        lines = []
+        for name in self.expected:
+            if name not in self.matched:
+                lines.append(f"{name} has not reported its publishers")
+                continue
+            for topic, count in self.matched[name].items():
+                if count < (seen := count_subscribers(topic)):
+                    lines.append(f"{name}'s publisher of {topic} matched {count} of {seen} subscriptions")
+        return lines
+
+
 class SimulatorNode(QuietNode):
     """``executor``: the executor ``run`` spins while it waits (e.g. one shared with the other nodes in a
     test); None = an executor of its own."""
@@ -136,6 +170,7 @@ class SimulatorNode(QuietNode):
         self.wait_for_subscriber_topics = [t.strip() for t in own.wait_for_subscriber_topics.split(",") if t.strip()]
         self.manage_nodes = [n.strip() for n in own.manage_nodes.split(",") if n.strip()]
         self.lifecycle_transitions: dict[str, list[str]] = {}
+        self.startup_marks: dict[str, float] = {}  # milestone -> unix time (mark)
         scenario_name, episode_index, track, raceline_csv = own.scenario, own.episode_index, own.track, own.raceline_csv
         duration_s, sim_config_file, collision_mode = own.duration_s, own.sim_config, own.collision_mode
         self.drive_control = own.ego_control == "drive"
@@ -254,18 +289,41 @@ class SimulatorNode(QuietNode):
             )
 
     def wait_for_graph(self) -> None:
-        """Until the ego planner subscribes to the ego state and publishes trajectories, every topic of
-        ``wait_for_topics`` has a publisher and every subscription to our topics has matched, then ``settle_s``."""
+        """Until the managed nodes are active and have built their tracks, the ego planner subscribes to the ego
+        state and publishes trajectories, every topic of ``wait_for_topics`` has a publisher, every subscription
+        to our topics has matched and every publisher of the managed nodes has matched every subscription the
+        graph shows on its topic; then ``settle_s``."""
         deadline = time.monotonic() + self.startup_timeout_s
-        with self.tracks_reported() as waiting:  # listening from before the bring-up: a node reports its track once it has built it
-            for name in self.manage_nodes:
-                self.bring_up(name, deadline)
-            while waiting:
+        self.mark("simulator_up")
+        with self.node_reports() as reports:  # listening from before the bring-up: a node reports its track once it has built it
+            self.bring_up(self.manage_nodes, deadline)
+            self.mark("nodes_activated")
+            while waiting := sorted(set(reports.expected) - reports.tracks):
                 if time.monotonic() > deadline:
                     raise NodeStartupError(
-                        f"{', '.join(sorted(waiting))} did not report a track after {self.startup_timeout_s:.0f} s; is track_server running?"
+                        f"{', '.join(waiting)} did not report a track after {self.startup_timeout_s:.0f} s; is track_server running?"
                     )
                 self.spin(0.05)
+            self.mark("tracks_built")
+            self.wait_for_endpoints(deadline)
+            self.mark("subscriptions_matched")
+            # A message from prediction or IRP to the planner (or from any managed node to a recorder) sent before
+            # its publisher has matched is lost, and the race differs from the same race run again: wait until
+            # each managed node reports that its publishers have matched every subscription we see on their topics.
+            match_deadline = time.monotonic() + MATCH_TIMEOUT_S
+            while unmatched := reports.unmatched(self.count_subscribers):
+                if time.monotonic() > match_deadline:
+                    self.get_logger().warn(f"{'; '.join(unmatched)} after {MATCH_TIMEOUT_S:.0f} s (incompatible QoS?): starting anyway")
+                    break
+                self.spin(0.01)
+            self.mark("publishers_matched")
+        end = time.monotonic() + self.settle_s
+        while time.monotonic() < end:
+            self.spin(0.05)
+
+    def wait_for_endpoints(self, deadline: float) -> None:
+        """The planner, a controller, ``wait_for_topics``, a recorder's subscriptions, and every subscription to
+        our own topics matched."""
         topic_state, topic_traj = f"{self.ego_id}/state", f"{self.ego_id}/trajectory"
         while not (self.count_subscribers(topic_state) > 0 and self.count_publishers(topic_traj) > 0):
             if time.monotonic() > deadline:
@@ -308,54 +366,51 @@ class SimulatorNode(QuietNode):
                 )
                 break
             self.spin(0.01)
-        end = time.monotonic() + self.settle_s
-        while time.monotonic() < end:
-            self.spin(0.05)
 
-    def bring_up(self, name: str, deadline: float) -> None:
-        """configure then activate the managed node ``name`` (in our namespace) through its change_state
-        service, as ``ros2 lifecycle set`` does; a node that is not there or refuses stops the race with one line."""
-        service = f"{name}/change_state"
-        client = self.create_client(ChangeState, service)
+    def mark(self, milestone: str) -> None:
+        """The wall time (unix) a start-up milestone was reached, for the summary's start-up breakdown."""
+        self.startup_marks[milestone] = time.time()
+
+    def bring_up(self, names: list[str], deadline: float) -> None:
+        """configure then activate the managed nodes ``names`` (in our namespace) through their change_state
+        services, as ``ros2 lifecycle set`` does: each transition asked of every node at once, so that one node's
+        slow configure (its track tables, its model) does not hold up the others'. A node that is not there or
+        refuses stops the race with one line."""
+        clients = {name: self.create_client(ChangeState, f"{name}/change_state") for name in names}
         try:
-            while not client.service_is_ready():
+            while missing := [name for name, client in clients.items() if not client.service_is_ready()]:
                 if time.monotonic() > deadline:
                     raise NodeStartupError(
-                        f"no lifecycle service {client.srv_name} after {self.startup_timeout_s:.0f} s "
-                        f"(manage_nodes): is {name} running on this graph with autostart false?"
+                        f"no lifecycle service {clients[missing[0]].srv_name} after {self.startup_timeout_s:.0f} s "
+                        f"(manage_nodes): is {missing[0]} running on this graph with autostart false?"
                     )
                 self.spin(0.05)
-            done = []
             for label, transition in (("configure", LifecycleTransition.TRANSITION_CONFIGURE), ("activate", LifecycleTransition.TRANSITION_ACTIVATE)):
-                future = client.call_async(ChangeState.Request(transition=LifecycleTransition(id=transition)))
-                while not future.done():
+                request = ChangeState.Request(transition=LifecycleTransition(id=transition))
+                futures = {name: client.call_async(request) for name, client in clients.items()}
+                while waiting := [name for name, future in futures.items() if not future.done()]:
                     if time.monotonic() > deadline:
-                        raise NodeStartupError(f"{name} did not answer {client.srv_name} after {self.startup_timeout_s:.0f} s")
+                        raise NodeStartupError(f"{waiting[0]} did not answer {clients[waiting[0]].srv_name} after {self.startup_timeout_s:.0f} s")
                     self.spin(0.02)
-                if not future.result().success:
-                    raise NodeStartupError(f"{name} refused {label} (its log says why)")
-                done.append(label)
-            self.lifecycle_transitions[name] = done
+                for name, future in futures.items():
+                    if not future.result().success:
+                        raise NodeStartupError(f"{name} refused {label} (its log says why)")
+                    self.lifecycle_transitions.setdefault(name, []).append(label)
         finally:
-            self.destroy_client(client)
+            for client in clients.values():
+                self.destroy_client(client)
 
     @contextlib.contextmanager
-    def tracks_reported(self):
-        """The managed nodes that have not yet reported on /diagnostics that they built their track (a set that
-        empties as they do). A node turns the latched track into its reference (the planner its tables too) in
-        its own callback, seconds on a loaded start; a first state that comes before that is not predicted or
-        planned, and the race differs from the same race run again."""
+    def node_reports(self):
+        """What the managed nodes report on /diagnostics while the graph comes up (NodeReports). A node turns the
+        latched track into its reference (the planner its tables too) in its own callback, seconds on a loaded
+        start; a first state that comes before that is not predicted or planned, and the race differs from the
+        same race run again."""
         namespace = self.get_namespace().rstrip("/")
-        waiting = {f"{namespace}/{name}" for name in self.manage_nodes}
-
-        def on_diagnostics(msg: DiagnosticArray) -> None:
-            for status in msg.status:
-                if any(kv.key == "track" for kv in status.values):
-                    waiting.discard(status.name)
-
-        subscription = self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diagnostics, 50)
+        reports = NodeReports(expected=[f"{namespace}/{name}" for name in self.manage_nodes])
+        subscription = self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, reports.on_diagnostics, 50)
         try:
-            yield waiting
+            yield reports
         finally:
             self.destroy_subscription(subscription)
 
@@ -411,6 +466,7 @@ class SimulatorNode(QuietNode):
             "seed": self.seed,
             "wall_s": round(time.monotonic() - wall_start, 2),
             "first_step_unix_s": first_step_unix_s,
+            "startup_marks_unix_s": self.startup_marks,
             "trajectory_timeouts": self.timeouts,
             "agent_ids": list(self.scenario.agent_ids),
             "ego_control": self.settings.node.ego_control,

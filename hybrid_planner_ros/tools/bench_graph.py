@@ -55,6 +55,10 @@ def bench_graph(args: argparse.Namespace) -> dict:
         "name": "graph",
         "duration_s": duration,
         "startup_s": round(summary["first_step_unix_s"] - start, 2),
+        # When the simulator reached each milestone of its start-up, from the launch: its process up (imports,
+        # track, scenario), the managed nodes activated, every track built, the planner and the topics there,
+        # every subscription matched; the first step follows after settle_s.
+        "startup_milestones_s": {name: round(t - start, 2) for name, t in summary.get("startup_marks_unix_s", {}).items()},
         "episode_wall_s": episode_wall,
         "sim_s_per_wall_s": round(duration / episode_wall, 3),
         "total_wall_s": round(total, 1),

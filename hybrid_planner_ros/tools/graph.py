@@ -130,9 +130,9 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         "duration_s": float(o["duration"]),
         "wait_for_topics": "irp,strategy,predictions",
     }
-    # The simulator waits for the subscriptions to its own topics and, when recording, for the recorder's; the
-    # settle (config/simulator.yaml) still covers the hops between the other nodes (prediction and IRP to the
-    # planner), whose matching the simulator cannot see: a first message lost there breaks determinism.
+    # The simulator waits for the subscriptions to its own topics, when recording for the recorder's, and for the
+    # managed nodes' reports that their publishers have matched (prediction and IRP to the planner, every node to
+    # the recorder): a first message lost there breaks determinism.
     if o["record"] == "true":
         recorded = [t.strip().lstrip("/") for t in o["topics"].split(",") if t.strip()]
         watched = [t for t in ("/clock", "ego/state", "opponents", "irp", "strategy", "predictions") if not recorded or t.lstrip("/") in recorded]
