@@ -14,8 +14,8 @@ simulator:
     wait_every_step: true        # wait for the ego's answer to every state, not only at replanning steps
     summary_file: ""             # write the episode's metrics as JSON here ("" = do not)
     startup_timeout_s: 60.0      # wall time to wait for the ego planner to appear [s]
-    settle_s: 0.2                # wall time between the graph being ready (every publisher matched, nodes' included) and the first step [s]
-    wait_for_topics: ""          # comma-separated topics that need a publisher before the first step, e.g. "irp,predictions"
+    settle_s: 0.2                # wall time between the graph being ready (every publisher matched, the managed nodes' and wait_for_topics' publishers' included) and the first step; without either, about 1.5 [s]
+    wait_for_topics: ""          # comma-separated topics that need a publisher before the first step, e.g. "irp,predictions"; their publishers' matches are waited for too
     wait_for_subscriber: ""      # a node (e.g. recorder) that must subscribe to wait_for_subscriber_topics first; "" = none
     wait_for_subscriber_topics: ""  # comma-separated topics that node must subscribe to
     manage_nodes: ""             # comma-separated lifecycle nodes to configure and activate before the first step (started with autostart false)

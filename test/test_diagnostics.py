@@ -174,7 +174,7 @@ def test_a_node_reports_its_publishers_matches_as_they_change_and_the_simulator_
     from hybrid_planner_ros.nodes.simulator import NodeReports
 
     prediction, listener, executor, inbox = prediction_and_listener()
-    reports = NodeReports(expected=["/opponent_prediction"])
+    reports = NodeReports(expected=[])  # a node that is not managed reports its matches too
     listener.create_subscription(DiagnosticArray, "/diagnostics", reports.on_diagnostics, 50)
     try:
         matched = values(next_status(executor, inbox, "/opponent_prediction"))["matched"]
@@ -186,12 +186,32 @@ def test_a_node_reports_its_publishers_matches_as_they_change_and_the_simulator_
             executor.spin_once(timeout_sec=0.01)
         assert reports.matched["/opponent_prediction"]["/predictions"] == 1
         assert time.monotonic() - started < 0.9  # at once, not at the next 1 s report
-        assert not reports.unmatched(listener.count_subscribers)
-        assert reports.unmatched(lambda topic: 2 if topic == "/predictions" else 0) == [
+        assert not reports.unmatched(["/opponent_prediction"], listener.count_subscribers)
+        assert reports.unmatched(["/opponent_prediction"], lambda topic: 2 if topic == "/predictions" else 0) == [
             "/opponent_prediction's publisher of /predictions matched 1 of 2 subscriptions"
         ]
-        assert NodeReports(expected=["/irp_inference"]).unmatched(listener.count_subscribers) == ["/irp_inference has not reported its publishers"]
+        assert reports.unmatched(["/irp_inference"], listener.count_subscribers) == ["/irp_inference has not reported its publishers"]
     finally:
         for node in (prediction, listener):
+            executor.remove_node(node)
+            node.destroy_node()
+
+
+def test_the_simulator_waits_on_the_publishers_of_its_wait_for_topics_too(ros):
+    """A graph started by hand (autostart nodes, no manage_nodes) names the topics it needs in wait_for_topics:
+    their publishers are the nodes whose matches the simulator waits for."""
+    from hybrid_planner_ros.nodes.simulator import SimulatorNode
+
+    prediction, listener, executor, _ = prediction_and_listener()
+    sim = SimulatorNode(executor=executor, parameter_overrides=[Parameter("wait_for_topics", value="predictions")])
+    executor.add_node(sim)
+    try:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not sim.publishers_of(sim.wait_for_topics):
+            executor.spin_once(timeout_sec=0.05)
+        assert sim.publishers_of(sim.wait_for_topics) == {"/opponent_prediction"}
+        assert sim.publishers_of(["no_such_topic"]) == set()
+    finally:
+        for node in (prediction, listener, sim):
             executor.remove_node(node)
             node.destroy_node()

@@ -84,7 +84,8 @@ class SimulatorNodeSettings:
     summary_file: str = setting("write the episode's metrics as JSON here ('' = do not)", read_only=True)
     startup_timeout_s: float = setting("wall time to wait for the ego planner to appear", "s", 0.0, 3600.0, read_only=True)
     settle_s: float = setting(
-        "wall time between the graph being ready (every publisher matched, the managed nodes' as they report) and the first step",
+        "wall time between the graph being ready (every publisher matched, those of the managed nodes and of wait_for_topics as "
+        "they report) and the first step; a graph with neither needs more (about 1.5 s), for its nodes to match each other",
         "s",
         0.0,
         600.0,
@@ -92,7 +93,7 @@ class SimulatorNodeSettings:
     )
     wait_for_topics: str = setting(
         "comma-separated topics that must have a publisher before the first step (e.g. 'irp,predictions': "
-        "nodes that load a model publish only once it is loaded); empty: none",
+        "nodes that load a model publish only once it is loaded), whose publishers' reported matches are then waited for too; empty: none",
         read_only=True,
     )
     wait_for_subscriber: str = setting(
@@ -119,8 +120,9 @@ class SimulatorNodeSettings:
 
 @dataclass
 class NodeReports:
-    """The managed nodes' /diagnostics facts the start-up waits on: who has built its track (``track``), and
-    how many subscriptions each of their publishers has matched (``matched``, 'topic=count;...', Health)."""
+    """The /diagnostics facts the start-up waits on: which managed node (``expected``) has built its track
+    (``track``), and how many subscriptions each node's publishers have matched (``matched``, 'topic=count;...',
+    Health), of every node that reports it."""
 
     expected: list[str]
     tracks: set[str] = field(default_factory=set)
@@ -128,20 +130,18 @@ class NodeReports:
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
-            if status.name not in self.expected:
-                continue
             for kv in status.values:
-                if kv.key == "track":
+                if kv.key == "track" and status.name in self.expected:
                     self.tracks.add(status.name)
                 elif kv.key == "matched":
                     pairs = (item.rpartition("=") for item in kv.value.split(";") if item)
                     self.matched[status.name] = {topic: int(count) for topic, _, count in pairs}
 
-    def unmatched(self, count_subscribers) -> list[str]:
-        """One line per managed node that has not reported, or per publisher with fewer matches than the
-        subscriptions ``count_subscribers`` (the graph) shows on its topic."""
+    def unmatched(self, reporters: list[str], count_subscribers) -> list[str]:
+        """One line per node of ``reporters`` that has not reported, or per publisher of theirs with fewer matches
+        than the subscriptions ``count_subscribers`` (the graph) shows on its topic."""
         lines = []
-        for name in self.expected:
+        for name in reporters:
             if name not in self.matched:
                 lines.append(f"{name} has not reported its publishers")
                 continue
@@ -307,11 +307,13 @@ class SimulatorNode(QuietNode):
             self.mark("tracks_built")
             self.wait_for_endpoints(deadline)
             self.mark("subscriptions_matched")
-            # A message from prediction or IRP to the planner (or from any managed node to a recorder) sent before
-            # its publisher has matched is lost, and the race differs from the same race run again: wait until
-            # each managed node reports that its publishers have matched every subscription we see on their topics.
+            # A message from prediction or IRP to the planner (or from any of them to a recorder) sent before its
+            # publisher has matched is lost, and the race differs from the same race run again: wait until each
+            # managed node, and each publisher of wait_for_topics, reports that its publishers have matched every
+            # subscription we see on their topics.
+            reporters = sorted(set(reports.expected) | self.publishers_of(self.wait_for_topics))
             match_deadline = time.monotonic() + MATCH_TIMEOUT_S
-            while unmatched := reports.unmatched(self.count_subscribers):
+            while unmatched := reports.unmatched(reporters, self.count_subscribers):
                 if time.monotonic() > match_deadline:
                     self.get_logger().warn(f"{'; '.join(unmatched)} after {MATCH_TIMEOUT_S:.0f} s (incompatible QoS?): starting anyway")
                     break
@@ -366,6 +368,14 @@ class SimulatorNode(QuietNode):
                 )
                 break
             self.spin(0.01)
+
+    def publishers_of(self, topics: list[str]) -> set[str]:
+        """The fully qualified names of the nodes that publish ``topics`` (the graph's view)."""
+        names = set()
+        for topic in topics:
+            for info in self.get_publishers_info_by_topic(self.resolve_topic_name(topic)):
+                names.add(f"{info.node_namespace.rstrip('/')}/{info.node_name}")
+        return names
 
     def mark(self, milestone: str) -> None:
         """The wall time (unix) a start-up milestone was reached, for the summary's start-up breakdown."""
