@@ -66,7 +66,7 @@ class EndpointCheck:
                     pairs = [(peer.qos_profile, own.qos_profile) if we_subscribe else (own.qos_profile, peer.qos_profile) for own in ours]
                     problem = self._problem(msg_type, peer.topic_type, [qos_check_compatible(pub, sub) for pub, sub in pairs])
                     if problem:
-                        found.append(((topic, kind, bytes(peer.endpoint_gid)), f"{kind} {_who(peer)} on {topic}: {problem}"))
+                        found.append(((topic, kind, bytes(peer.endpoint_gid)), f"{kind} {node_path(peer)} on {topic}: {problem}"))
         for key, text in found:
             if key not in self.reported:
                 self.reported.add(key)
@@ -93,7 +93,8 @@ class EndpointCheck:
         return ""
 
 
-def _who(info) -> str:
+def node_path(info) -> str:
+    """'/namespace/name' of the node of a graph endpoint info (TopicEndpointInfo)."""
     namespace = info.node_namespace.rstrip("/")
     return f"{namespace}/{info.node_name}" if info.node_name else "(unknown node)"
 

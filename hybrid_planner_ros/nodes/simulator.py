@@ -38,7 +38,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from hybrid_planner_ros.nodes.endpoints import QuietNode
+from hybrid_planner_ros.nodes.endpoints import QuietNode, node_path
 from hybrid_planner_ros.nodes.executor import LeanExecutor
 from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.health import DIAGNOSTICS_TOPIC, Health
@@ -371,11 +371,7 @@ class SimulatorNode(QuietNode):
 
     def publishers_of(self, topics: list[str]) -> set[str]:
         """The fully qualified names of the nodes that publish ``topics`` (the graph's view)."""
-        names = set()
-        for topic in topics:
-            for info in self.get_publishers_info_by_topic(self.resolve_topic_name(topic)):
-                names.add(f"{info.node_namespace.rstrip('/')}/{info.node_name}")
-        return names
+        return {node_path(info) for topic in topics for info in self.get_publishers_info_by_topic(self.resolve_topic_name(topic))}
 
     def mark(self, milestone: str) -> None:
         """The wall time (unix) a start-up milestone was reached, for the summary's start-up breakdown."""
