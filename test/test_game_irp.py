@@ -10,7 +10,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hybrid_planner_ros.game import THETA_HIGH, THETA_LOW, AgentState, Theta, build_irp, clip_bounds, irp_grid, load_irp_config, wrap_gap
+from hybrid_planner_ros.game import (
+    THETA_HIGH,
+    THETA_LOW,
+    AgentState,
+    Theta,
+    build_irp,
+    clip_bounds,
+    irp_grid,
+    lateral_shift,
+    load_irp_config,
+    wrap_gap,
+)
 from hybrid_planner_ros.planning.types import IRP
 
 S0 = 2000.0
@@ -257,3 +268,94 @@ def test_a_pass_lasts_until_the_overtaken_car_is_the_hold_gap_behind(yas):
     # Beyond H a faster car behind is blocked as before.
     far = AgentState(S0 - 10.0, -3.0, 50.0)
     np.testing.assert_allclose(build_irp(yas, ego, [far], THETA, config).irp.d_m, build_irp(yas, ego, [far], THETA).irp.d_m, rtol=1e-12)
+
+
+def _numpy_irp(ref, ego, opponents, theta, config):
+    """(d_raw, d_irp, x, y, yaw) as numpy formulated them before game.irp_kernel, kept as its reference (the
+    module doc's equations, vectorised over the opponents in range and the grid)."""
+    from hybrid_planner_ros.rates import gradient_along_last_axis
+
+    s_grid = irp_grid(ego.s_m, config)
+    grid = ref.at(s_grid)
+    w_left, w_right = grid.interp(ref.w_left_m), grid.interp(ref.w_right_m)
+    d_raw = np.zeros_like(s_grid)
+    if opponents:
+        s_i, d_i, v_i = (np.array([getattr(o, name) for o in opponents]) for name in ("s_m", "d_m", "v_mps"))
+        gap = wrap_gap(s_i - ego.s_m, ref.length_m)
+        dv = v_i - ego.v_mps
+        hold = config.pass_hold_gap_m
+        block = (gap < -hold) & (-gap <= config.block_range_m) & (dv > 0.0)
+        active = block | ((gap > -hold) & (gap <= config.overtake_range_m))
+        if np.any(active):
+            s_i, d_i, gap, dv, block = s_i[active], d_i[active], gap[active], dv[active], block[active]
+            z = (s_grid[None, :] - (ego.s_m + gap)[:, None]) / config.decay_length_m
+            gauss = np.exp(-theta.p_decay * z * z)
+            blocking = d_i * (1.0 - np.exp(-theta.p_block * np.maximum(dv, 0.0)))
+            if config.block_overlap_gap_m > 0.0:
+                blocking = blocking * np.clip((-gap - config.block_overlap_gap_m) / config.block_overlap_gap_m, 0.0, 1.0)
+            rel = ego.d_m - d_i
+            at = ref.at(s_i)
+            roomier = np.where(at.interp(ref.w_left_m) - d_i >= at.interp(ref.w_right_m) + d_i, 1.0, -1.0)
+            side = np.where(np.abs(rel) >= config.side_deadband_m, np.sign(rel), roomier)
+            passing = theta.p_amp * np.where(side[:, None] > 0.0, w_left[None, :], w_right[None, :])
+            if config.pass_clearance_m > 0.0:
+                passing = np.maximum(passing, (side * d_i + config.pass_clearance_m)[:, None])
+            d_raw = (np.where(block[:, None], blocking[:, None], side[:, None] * passing) * gauss).sum(axis=0)
+    low, high = np.minimum(-w_right + config.clip_margin_m, 0.0), np.maximum(w_left - config.clip_margin_m, 0.0)
+    d_irp = np.clip(d_raw, low, high)
+    x, y = grid.to_cartesian(d_irp)
+    slope = gradient_along_last_axis(d_irp, s_grid)
+    yaw = grid.heading() + np.arctan2(slope, 1.0 - grid.interp(ref.kappa_1pm) * d_irp)
+    return d_raw, d_irp, x, y, np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
+
+
+# numpy has its own float64 exp for AVX-512 only; elsewhere it calls libm's, as the kernel does.
+_NUMPY_EXP_IS_LIBM = not np._core._multiarray_umath.__cpu_features__.get("AVX512F", False)
+
+
+@pytest.mark.parametrize("track", ["yas", "monza"])
+def test_compiled_irp_matches_the_numpy_formulation(track, request):
+    """The kernel against _numpy_irp on random states: opponents on any lap copy, ahead, behind, beside, out of
+    range; every setting's branch. The same bits on a host where numpy's float64 exp is libm's (one without
+    AVX-512, as this project's machine); 1e-12 elsewhere."""
+    ref = request.getfixturevalue(track)
+    rng = np.random.default_rng(7)
+    base = load_irp_config()
+    for trial in range(400):
+        s0 = rng.uniform(-100.0, ref.length_m + 100.0)
+        ego = AgentState(s0, rng.uniform(-4.0, 4.0), rng.uniform(0.0, 80.0))
+        laps = rng.choice([0.0, ref.length_m, -ref.length_m], size=3)
+        opponents = [
+            AgentState(s0 + rng.uniform(-150.0, 150.0) + laps[k], rng.uniform(-6.0, 6.0), rng.uniform(0.0, 90.0)) for k in range(rng.integers(0, 4))
+        ]
+        theta = Theta.from_normalised(rng.uniform(0.0, 1.0, 4))
+        config = base
+        if trial % 3 == 1:
+            config = replace(
+                base, block_overlap_gap_m=rng.uniform(0.0, 10.0), pass_clearance_m=rng.uniform(0.0, 4.0), pass_hold_gap_m=rng.uniform(0.0, 10.0)
+            )
+        elif trial % 3 == 2:
+            config = replace(
+                base,
+                block_overlap_gap_m=0.0,
+                pass_clearance_m=0.0,
+                pass_hold_gap_m=0.0,
+                side_deadband_m=0.0,
+                clip_margin_m=0.0,
+                spacing_m=rng.uniform(0.5, 5.0),
+            )
+        path = build_irp(ref, ego, opponents, theta, config)
+        expected = _numpy_irp(ref, ego, opponents, theta, config)
+        for got, want in zip((path.d_raw_m, path.irp.d_m, path.x_m, path.y_m, path.yaw_rad), expected):
+            if _NUMPY_EXP_IS_LIBM:
+                np.testing.assert_array_equal(got, want)
+            else:
+                np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(path.irp.s_m, irp_grid(s0, config))
+
+
+def test_lateral_shift_rejects_a_bad_grid(yas):
+    ego = AgentState(S0, 0.0, 50.0)
+    for grid in (np.array([S0, np.nan, S0 + 4.0]), np.full((2, 3), S0), np.array([S0])):
+        with pytest.raises(ValueError, match="grid"):
+            lateral_shift(yas, grid, ego, [], THETA)

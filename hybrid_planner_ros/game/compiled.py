@@ -24,15 +24,22 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _add_rows(out, rows, coeff, mask):
-    """out += sum over the j with mask[j] of coeff[j] * rows[j] (rows (m, n), out (n,)), four rows per pass so
-    that out is loaded and stored once per four rows."""
+def _active(mask):
+    """The indices j with mask[j], in order, in the first m entries of an array; (indices, m)."""
     idx = np.empty(mask.size, np.int64)
     m = 0
     for j in range(mask.size):
         if mask[j]:
             idx[m] = j
             m += 1
+    return idx, m
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _add_rows(out, rows, coeff, mask):
+    """out += sum over the j with mask[j] of coeff[j] * rows[j] (rows (m, n), out (n,)), four rows per pass so
+    that out is loaded and stored once per four rows."""
+    idx, m = _active(mask)
     n = out.size
     q = 0
     while q + 4 <= m:
@@ -45,6 +52,34 @@ def _add_rows(out, rows, coeff, mask):
         r, c = rows[idx[q]], coeff[idx[q]]
         for i in range(n):
             out[i] += r[i] * c
+        q += 1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _add_rows_to_each(outs, rows, coeffs, mask):
+    """outs[o] += sum over the j with mask[j] of coeffs[o, j] * rows[j] for every o, in _add_rows's order (so the
+    same bits as one _add_rows per o), reading each row once for all of them: the ascent's set-up (c2 and the k
+    rows of M2) read about 300 KB of W2 five times."""
+    idx, m = _active(mask)
+    n = outs.shape[1]
+    q = 0
+    while q + 4 <= m:
+        j0, j1, j2, j3 = idx[q], idx[q + 1], idx[q + 2], idx[q + 3]
+        r0, r1, r2, r3 = rows[j0], rows[j1], rows[j2], rows[j3]
+        for o in range(outs.shape[0]):
+            out = outs[o]
+            c0, c1, c2, c3 = coeffs[o, j0], coeffs[o, j1], coeffs[o, j2], coeffs[o, j3]
+            for i in range(n):
+                out[i] += (r0[i] * c0 + r1[i] * c1) + (r2[i] * c2 + r3[i] * c3)
+        q += 4
+    while q < m:
+        j = idx[q]
+        r = rows[j]
+        for o in range(outs.shape[0]):
+            out = outs[o]
+            c = coeffs[o, j]
+            for i in range(n):
+                out[i] += r[i] * c
         q += 1
 
 
@@ -74,29 +109,42 @@ def compiled_ascent(u_start, a1_base, w1u, w2t, b2, w3, w3t, b3, w_out, b_out, m
     a1, a2, a3 = np.empty(n1, np.float32), np.empty(n2, np.float32), np.empty(n3, np.float32)
     du = np.empty(k, np.float32)
     on1 = a1_base > 0.0
-    c2 = b2.copy()
-    _add_rows(c2, w2t, a1_base, on1)
-    m2t = np.zeros((k, n2), np.float32)
+    # Row 0: c2; rows 1 .. k: M2's transpose; one pass over W2's active rows for all of them.
+    layer2 = np.zeros((k + 1, n2), np.float32)
+    layer2[0] = b2
+    coeffs = np.empty((k + 1, n1), np.float32)
+    coeffs[0] = a1_base
     for c in range(k):
-        _add_rows(m2t[c], w2t, np.ascontiguousarray(w1u[:, c]), on1)
+        coeffs[c + 1] = w1u[:, c]
+    _add_rows_to_each(layer2, w2t, coeffs, on1)
+    c2 = layer2[0]
+    m2t = layer2[1:]
+
+    # The sums over the k columns run with the column outermost, so the loop over units vectorises; each unit's
+    # sum still adds its terms in column order, so the same bits as a loop over columns per unit.
+    w1u_t = np.ascontiguousarray(w1u.T)
+    acc1 = np.empty(n1, np.float32)
 
     def forward(u):
         for c in range(k):
             du[c] = np.float32(u[c] - u_start[c])
+        acc1[:] = 0.0
+        for c in range(k):
+            col, step = w1u_t[c], du[c]
+            for j in range(n1):
+                acc1[j] += col[j] * step
         for j in range(n1):
-            acc = np.float32(0.0)
-            for c in range(k):
-                acc += w1u[j, c] * du[c]
-            a1[j] = a1_base[j] + acc
+            a1[j] = a1_base[j] + acc1[j]
+        for j in range(n1):
             on = a1[j] > 0.0
             if on != on1[j]:
                 _toggle_layer1(j, 1 if on else -1, a1_base, w1u, w2t, c2, m2t)
                 on1[j] = on
-        for i in range(n2):
-            acc = c2[i]
-            for c in range(k):
-                acc += m2t[c, i] * du[c]
-            a2[i] = acc
+        a2[:] = c2
+        for c in range(k):
+            row, step = m2t[c], du[c]
+            for i in range(n2):
+                a2[i] += row[i] * step
         a3[:] = b3
         _add_rows(a3, w3t, a2, a2 > 0.0)
         value = np.float32(0.0)
@@ -108,12 +156,13 @@ def compiled_ascent(u_start, a1_base, w1u, w2t, b2, w3, w3t, b3, w_out, b_out, m
     def gradient(grad):
         g2 = np.zeros(n2, np.float32)
         _add_rows(g2, w3, w_out, a3 > 0.0)
-        for c in range(k):
-            acc = 0.0
-            for i in range(n2):
-                if a2[i] > 0.0:
-                    acc += np.float64(g2[i] * m2t[c, i])
-            grad[c] = acc
+        # Units outermost: the k sums are independent chains that overlap, each still in unit order.
+        grad[:] = 0.0
+        for i in range(n2):
+            if a2[i] > 0.0:
+                g = g2[i]
+                for c in range(k):
+                    grad[c] += np.float64(g * m2t[c, i])
 
     u_best = np.minimum(np.maximum(u_start, 0.0), 1.0)
     g_best = forward(u_best)

@@ -27,7 +27,8 @@ off the race line (d = 0, positive left):
   where the track is narrower than 2 m the bound is 0 (the race line).
 
 The IRP is sampled from the ego's s to s + horizon_m every spacing_m (s may exceed the lap length). With no
-opponent in range it is the race line (d = 0). Plain numpy, no I/O, no clock.
+opponent in range it is the race line (d = 0). No I/O, no clock; the arithmetic is one compiled
+call (game.irp_kernel).
 """
 
 from __future__ import annotations
@@ -40,10 +41,8 @@ from numpy.typing import NDArray
 
 from hybrid_planner_ros.planning.types import IRP
 from hybrid_planner_ros.settings import check_fields, load_section, setting
-from hybrid_planner_ros.laps import wrap_gap
-from hybrid_planner_ros.rates import gradient_along_last_axis
+from hybrid_planner_ros.laps import wrap_gap  # noqa: F401 - exported by the game package (game.__init__)
 from hybrid_planner_ros.track import Reference
-from hybrid_planner_ros.track.reference import ReferenceAt
 
 FloatArray = NDArray[np.float64]
 
@@ -188,61 +187,50 @@ def lateral_shift(
     theta: Theta,
     config: IRPConfig | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """d_raw(s) and d_IRP(s) [m] on ``s_grid_m`` (module doc equations), one column per opponent summed.
+    """d_raw(s) and d_IRP(s) [m] on ``s_grid_m`` (module doc equations), one term per opponent summed.
 
-    s_grid_m: (n,) arc lengths on the ego's lap copy (s_ego .. s_ego + horizon); opponents: 0 or more.
+    s_grid_m: (n,) arc lengths on the ego's lap copy (s_ego .. s_ego + horizon), increasing; opponents: 0 or more.
     Returns (d_raw, d_irp), both (n,).
     """
     config = config if config is not None else load_irp_config()
-    s_grid = np.asarray(s_grid_m, dtype=np.float64)
-    return _lateral_shift(ref, ref.at(s_grid), s_grid, ego, opponents, theta, config)
+    d_raw, d_irp, _, _, _ = _irp_path(ref, np.asarray(s_grid_m, dtype=np.float64), ego, opponents, theta, config)
+    return d_raw, d_irp
 
 
-def _lateral_shift(
-    ref: Reference, grid: ReferenceAt, s_grid: FloatArray, ego: AgentState, opponents: Sequence[AgentState], theta: Theta, config: IRPConfig
-) -> tuple[FloatArray, FloatArray]:
-    """lateral_shift with the grid's reference lookup (``ref.at(s_grid)``) done by the caller."""
-    w_left, w_right = grid.interp(ref.w_left_m), grid.interp(ref.w_right_m)
-    d_raw = np.zeros_like(s_grid)
-    if opponents:
-        s_i = np.array([o.s_m for o in opponents])
-        d_i = np.array([o.d_m for o in opponents])
-        v_i = np.array([o.v_mps for o in opponents])
-        gap = wrap_gap(s_i - ego.s_m, ref.length_m)  # > 0: opponent ahead
-        dv = v_i - ego.v_mps
-        hold = config.pass_hold_gap_m
-        block = (gap < -hold) & (-gap <= config.block_range_m) & (dv > 0.0)
-        overtake = (gap > -hold) & (gap <= config.overtake_range_m)  # H = 0: strictly ahead
-        active = block | overtake
-        if np.any(active):
-            s_i, d_i, gap, dv, block = s_i[active], d_i[active], gap[active], dv[active], block[active]
-            s_opp = ego.s_m + gap  # the opponent's lap copy nearest the ego
-            z = (s_grid[None, :] - s_opp[:, None]) / config.decay_length_m
-            gauss = np.exp(-theta.p_decay * z * z)  # (n_active, n)
-            # Blocking: towards the opponent's lateral offset, saturating in the closing speed.
-            blocking = d_i * (1.0 - np.exp(-theta.p_block * np.maximum(dv, 0.0)))
-            if config.block_overlap_gap_m > 0.0:
-                blocking = blocking * _overlap_fade(-gap, config.block_overlap_gap_m)
-            # Overtaking: the ego's side of the opponent, or the roomier side when level with it.
-            rel = ego.d_m - d_i
-            at_opponents = ref.at(s_i)  # one segment lookup for both widths
-            room_left = at_opponents.interp(ref.w_left_m) - d_i
-            room_right = at_opponents.interp(ref.w_right_m) + d_i
-            roomier = np.where(room_left >= room_right, 1.0, -1.0)
-            side = np.where(np.abs(rel) >= config.side_deadband_m, np.sign(rel), roomier)
-            w_side = np.where(side[:, None] > 0.0, w_left[None, :], w_right[None, :])
-            passing = theta.p_amp * w_side  # how far to the ego's side of the race line, >= 0
-            if config.pass_clearance_m > 0.0:
-                passing = np.maximum(passing, (side * d_i + config.pass_clearance_m)[:, None])
-            amplitude = np.where(block[:, None], blocking[:, None], side[:, None] * passing)
-            d_raw = (amplitude * gauss).sum(axis=0)
-    low, high = _bounds(w_left, w_right, config.clip_margin_m)
-    return d_raw, np.clip(d_raw, low, high)
+# The reference's arrays game.irp_kernel.irp_path reads, in its order.
+_KERNEL_TABLES = ("x_m", "y_m", "_nx", "_ny", "_seg_dx", "_seg_dy", "_seg_dnx", "_seg_dny", "kappa_1pm", "w_left_m", "w_right_m")
 
 
-def _overlap_fade(behind_m: FloatArray, gap_m: float) -> FloatArray:
-    """0 while a car behind is within ``gap_m`` along s (overlapping the ego), 1 from 2 ``gap_m``, linear between."""
-    return np.clip((behind_m - gap_m) / gap_m, 0.0, 1.0)
+def _irp_path(
+    ref: Reference, s_grid: FloatArray, ego: AgentState, opponents: Sequence[AgentState], theta: Theta, config: IRPConfig
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(d_raw, d_irp, x, y, yaw) on ``s_grid`` by the compiled kernel (game.irp_kernel)."""
+    from hybrid_planner_ros.game import irp_kernel  # here: importing the game package never loads numba
+
+    if s_grid.ndim != 1 or s_grid.size < 2 or not np.isfinite(s_grid).all():
+        raise ValueError(f"the IRP's grid must be 1-D, finite, with at least 2 arc lengths, got shape {s_grid.shape}")
+    opp = np.array([[o.s_m, o.d_m, o.v_mps] for o in opponents], dtype=np.float64).reshape(-1, 3).T.copy()
+    values = {
+        "ego_s": ego.s_m,
+        "ego_d": ego.d_m,
+        "ego_v": ego.v_mps,
+        "p_amp": theta.p_amp,
+        "p_decay": theta.p_decay,
+        "p_block": theta.p_block,
+        "block_range": config.block_range_m,
+        "overtake_range": config.overtake_range_m,
+        "decay_length": config.decay_length_m,
+        "clip_margin": config.clip_margin_m,
+        "side_deadband": config.side_deadband_m,
+        "block_overlap_gap": config.block_overlap_gap_m,
+        "pass_clearance": config.pass_clearance_m,
+        "pass_hold_gap": config.pass_hold_gap_m,
+        "length": ref.length_m,
+        "ds": ref.ds_m,
+    }
+    scalars = np.array([values[name] for name in irp_kernel.SCALARS])
+    grid = s_grid if s_grid.flags.c_contiguous and s_grid.flags.writeable else s_grid.copy()
+    return irp_kernel.irp_path(grid, opp[0], opp[1], opp[2], scalars, ref.kernel_tables(_KERNEL_TABLES))
 
 
 def clip_bounds(ref: Reference, s_m: FloatArray, margin_m: float) -> tuple[FloatArray, FloatArray]:
@@ -278,11 +266,5 @@ def build_irp(
         raise ValueError(f"theta must be a Theta, got {type(theta).__name__}")
     config = config if config is not None else load_irp_config()
     s_grid = irp_grid(ego.s_m, config)
-    grid = ref.at(s_grid)  # one segment lookup for the widths, the poses, the curvature and the heading
-    d_raw, d_irp = _lateral_shift(ref, grid, s_grid, ego, opponents, theta, config)
-    x, y = grid.to_cartesian(d_irp)
-    slope = gradient_along_last_axis(d_irp, s_grid)
-    kappa = grid.interp(ref.kappa_1pm)
-    yaw = grid.heading() + np.arctan2(slope, 1.0 - kappa * d_irp)
-    yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
+    d_raw, d_irp, x, y, yaw = _irp_path(ref, s_grid, ego, opponents, theta, config)
     return IRPPath(IRP(s_grid, d_irp), x, y, yaw, d_raw)

@@ -22,7 +22,7 @@ def _finite_array(name: str, value: object, ndim: int | None = None) -> FloatArr
         raise ValueError(f"{name} must be numeric, got {value!r}") from None
     if ndim is not None and array.ndim != ndim:
         raise ValueError(f"{name} must have {ndim} dimension(s), got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ValueError(f"{name} must be finite (no NaN or inf)")
     array.setflags(write=False)
     return array
@@ -112,7 +112,7 @@ class IRP:
         d = _finite_array("IRP.d_m", self.d_m, 1)
         if s.shape != d.shape or s.size < 2:
             raise ValueError(f"IRP.s_m and IRP.d_m must be 1-D of the same size >= 2, got {s.shape} and {d.shape}")
-        if not np.all(np.diff(s) > 0.0):
+        if not (s[1:] > s[:-1]).all():
             raise ValueError("IRP.s_m must be strictly increasing")
         object.__setattr__(self, "s_m", s)
         object.__setattr__(self, "d_m", d)

@@ -55,7 +55,7 @@ class Reference:
     _seg_a2: FloatArray = field(init=False, repr=False, compare=False)
     _seg_cross_dn0: FloatArray = field(init=False, repr=False, compare=False)
     _grid: tuple[float, float, NDArray[np.int32]] | None = field(init=False, repr=False, compare=False, default=None)
-    _tables: tuple[FloatArray, ...] | None = field(init=False, repr=False, compare=False, default=None)  # _frenet_tables
+    _tables: dict[tuple[str, ...], tuple[FloatArray, ...]] = field(init=False, repr=False, compare=False, default_factory=dict)  # kernel_tables
     spec: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -174,14 +174,19 @@ class Reference:
         return s.reshape(shape), d.reshape(shape)
 
     def _frenet_tables(self) -> tuple[FloatArray, ...]:
-        """The per-sample arrays frenet_kernel.project reads, in its order, as writable C arrays (one compiled
-        signature: a read-only array, as np.load or a message buffer gives, is another type to numba, and would
-        compile again in the middle of a race)."""
-        tables = self._tables
+        """The per-sample arrays frenet_kernel.project reads, in its order."""
+        return self.kernel_tables(
+            ("x_m", "y_m", "_nx", "_ny", "_seg_dx", "_seg_dy", "_seg_dnx", "_seg_dny", "_seg_a2", "_seg_cross_dn0", "kappa_1pm", "s_m")
+        )
+
+    def kernel_tables(self, names: tuple[str, ...]) -> tuple[FloatArray, ...]:
+        """The per-sample arrays ``names`` (fields, or the segment constants such as ``_nx``) as writable C arrays,
+        made once per tuple of names: the one type a compiled kernel is built for (a read-only array, as np.load
+        or a message buffer gives, is another type to numba, and would compile again in the middle of a race)."""
+        tables = self._tables.get(names)
         if tables is None:
-            names = ("x_m", "y_m", "_nx", "_ny", "_seg_dx", "_seg_dy", "_seg_dnx", "_seg_dny", "_seg_a2", "_seg_cross_dn0", "kappa_1pm", "s_m")
             tables = tuple(_kernel_array(getattr(self, name)) for name in names)
-            object.__setattr__(self, "_tables", tables)
+            self._tables[names] = tables
         return tables
 
     def _coarse_s(self, px: FloatArray, py: FloatArray) -> FloatArray:
