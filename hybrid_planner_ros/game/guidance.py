@@ -31,6 +31,7 @@ import numpy as np
 from hybrid_planner_ros.game import compiled
 from hybrid_planner_ros.game.inference import AscentConfig, check_model, load_ascent_config, solve
 from hybrid_planner_ros.game.irp import AgentState, IRPPath, Theta, build_irp
+from hybrid_planner_ros.game.irp import warm_up as warm_up_irp
 from hybrid_planner_ros.game.potential import PotentialWeights
 from hybrid_planner_ros.laps import wrap_gap
 from hybrid_planner_ros.settings import check_fields, load_section, setting
@@ -103,7 +104,8 @@ class GuidanceEngine:
         self.config = config if config is not None else load_guidance_config()
         self.opponent_thetas = tuple(opponent_thetas) if opponent_thetas is not None else None
         if model is not None and self.ascent.backend == "compiled":
-            compiled.warm_up()  # compile or load the kernel now, not in the first solve
+            compiled.warm_up()  # compile or load the kernels now, not in the first solve
+        warm_up_irp()
         self._previous: Theta | np.ndarray | None = None
         self._last_time_s: float | None = None
         self._last: Guidance | None = None

@@ -159,6 +159,13 @@ class IRPConfig:
             raise ValueError(f"IRPConfig.spacing_m ({self.spacing_m}) must not exceed horizon_m ({self.horizon_m})")
 
 
+def warm_up() -> None:
+    """Compile or load the IRP's kernel now (numba's disk cache), not in the first build_irp."""
+    from hybrid_planner_ros.game import irp_kernel
+
+    irp_kernel.warm_up()
+
+
 def load_irp_config(path=None) -> IRPConfig:
     """IRPConfig from config/irp_inference.yaml (``irp``), ``path``'s keys laid over it."""
     return load_section(IRPConfig, "irp_inference", "irp", path)

@@ -164,3 +164,11 @@ def _gradient(values, x):
     out[0] = (values[1] - values[0]) / first
     out[n - 1] = (values[n - 1] - values[n - 2]) / last
     return out
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the kernel on a tiny reference, so no real call pays for it."""
+    tables = tuple(np.ones(10) for _ in range(11))
+    opponent = np.ones(1)
+    scalars = np.ones(len(SCALARS))
+    irp_path(np.arange(3.0), opponent, opponent.copy(), opponent.copy(), scalars, tables)

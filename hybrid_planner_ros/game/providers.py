@@ -30,6 +30,7 @@ from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.game.guidance import Guidance, GuidanceConfig, GuidanceEngine, load_guidance_config
 from hybrid_planner_ros.game.inference import AscentConfig, load_ascent_config
 from hybrid_planner_ros.game.irp import AgentState, IRPConfig, Theta, build_irp, load_irp_config
+from hybrid_planner_ros.game.irp import warm_up as warm_up_irp
 from hybrid_planner_ros.game.model import GameModel
 from hybrid_planner_ros.observation import Observation
 from hybrid_planner_ros.planning.types import IRP
@@ -95,6 +96,7 @@ class FixedThetaIRP:
         self.ref = ref
         self.theta = theta
         self.config = config if config is not None else load_irp_config()
+        warm_up_irp()
 
     def __call__(self, agent_index: int, time_s: float, observation: Observation) -> tuple[IRP | None, float]:
         ego, others = _split(observation_agents(self.ref, observation), agent_index)
