@@ -826,3 +826,16 @@ def test_the_fallback_keeping_clear_changes_nothing_where_the_fallback_keeps_cle
 def test_an_evasive_time_not_below_the_horizon_is_refused():
     with pytest.raises(ConfigError, match="evasive_lateral_s"):
         dataclasses.replace(load_planner_config(), evasive_lateral_s=3.0)
+
+
+def test_even_spread_is_linspace():
+    """candidates._even_spread gives np.linspace's bits: equal ends, a zero step (denormal spread), 0 and 1 values."""
+    from hybrid_planner_ros.planning.candidates import _even_spread
+
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        start = float(rng.uniform(0.0, 30.0))
+        stop = start + float(rng.choice([0.0, 1e-310, rng.uniform(0.0, 100.0)]))
+        out = np.empty(int(rng.integers(0, 40)))
+        _even_spread(start, stop, out)
+        np.testing.assert_array_equal(out, np.linspace(start, stop, out.size))

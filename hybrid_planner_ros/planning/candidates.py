@@ -23,6 +23,7 @@ Sampling (from the current Frenet state x0 = (s, s_dot, s_ddot, d, d_dot, d_ddot
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from functools import lru_cache
 
 import numpy as np
 from numba import njit
@@ -322,14 +323,17 @@ class Candidates:
             raise ValueError(f"{user} needs the candidates' kinematics (kin), which were not computed (fused evaluation)")
         return self.kin
 
-    def kinematics_of(self, pick: tuple[int | np.integer, int | np.integer, int | np.integer]) -> PathKinematics:
-        """PathKinematics of one candidate (n_t,), from kin or computed for that row alone."""
+    def kinematics_of(
+        self, pick: tuple[int | np.integer, int | np.integer, int | np.integer], lateral: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    ) -> PathKinematics:
+        """PathKinematics of one candidate (n_t,), from kin or computed for that row alone (from ``lateral``, its
+        ``lateral_of(pick)``, where the caller has it)."""
         if self.kin is not None:
             return PathKinematics(*(getattr(self.kin, f.name)[pick] for f in fields(PathKinematics)))
         if self.dkappa_ref_1pm2 is None or self.min_s_dot_mps is None:
             raise ValueError("Candidates without kin need dkappa_ref_1pm2 and min_s_dot_mps to compute a candidate's kinematics")
         k_lon = pick[2]
-        d, d_dot, d_ddot = (np.ascontiguousarray(values) for values in self.lateral_of(pick))
+        d, d_dot, d_ddot = (np.ascontiguousarray(values) for values in (lateral if lateral is not None else self.lateral_of(pick)))
         s_dot, s_ddot, kappa_ref, dkappa_ref = (
             np.ascontiguousarray(values[k_lon]) for values in (self.s_dot_mps, self.s_ddot_mps2, self.kappa_ref_1pm, self.dkappa_ref_1pm2)
         )
@@ -364,8 +368,39 @@ def end_speeds(state: FrenetState, v_rl_mps: float, vehicle: VehicleParams, conf
     """Sampled end speeds [m/s] (n_end_speeds,): linspace(v_min, v_hi, n - 1) plus min(p_vel v_rl, v_max)."""
     v_hi = min(config.end_speed_scale * max(state.s_dot_mps, v_rl_mps), vehicle.v_max_mps)
     v_hi = max(v_hi, config.end_speed_min_mps)
-    spread = np.linspace(config.end_speed_min_mps, v_hi, config.n_end_speeds - 1)
-    return np.append(spread, min(p_vel * v_rl_mps, vehicle.v_max_mps))
+    speeds = np.empty(config.n_end_speeds)
+    _even_spread(config.end_speed_min_mps, v_hi, speeds[:-1])
+    speeds[-1] = min(p_vel * v_rl_mps, vehicle.v_max_mps)
+    return speeds
+
+
+def _even_spread(start: float, stop: float, out: FloatArray) -> None:
+    """np.linspace(start, stop, out.size) of two floats into ``out``, its arithmetic (k * step + start, the last
+    value stop; k * delta / div where the step is 0), so the same bits, without its ~10 us of argument handling."""
+    num = out.size
+    div = num - 1
+    delta = float(stop) - float(start)
+    out[:] = np.arange(num, dtype=np.float64)
+    if div > 0:
+        step = delta / div
+        if step == 0.0:
+            out /= div
+            out *= delta
+        else:
+            out *= step
+    else:
+        out *= delta
+    out += start
+    if num > 1:
+        out[-1] = stop
+
+
+@lru_cache(maxsize=16)
+def _fractions(n: int) -> FloatArray:
+    """np.linspace(0, 1, n) as a read-only column (n, 1), made once per n."""
+    fraction = np.linspace(0.0, 1.0, n)[:, None]
+    fraction.setflags(write=False)
+    return fraction
 
 
 def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float, n_offsets: int) -> FloatArray:
@@ -377,9 +412,10 @@ def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float
     high = np.asarray(w_left_m) - half_width_m
     middle = 0.5 * (low + high)
     low, high = np.minimum(low, middle), np.maximum(high, middle)
-    fraction = np.linspace(0.0, 1.0, n_offsets - 1)[:, None]
-    spread = low[None, :] + fraction * (high - low)[None, :]
-    return np.vstack([spread, np.zeros((1, low.size))])
+    offsets = np.empty((n_offsets, low.size))
+    np.add(low[None, :], _fractions(n_offsets - 1) * (high - low)[None, :], out=offsets[:-1])
+    offsets[-1] = 0.0
+    return offsets
 
 
 def generate_candidates(

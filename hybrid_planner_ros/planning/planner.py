@@ -256,8 +256,9 @@ class SamplingPlanner:
         k_set, k_lat, k_lon = np.unravel_index(index, grid)
         pick = (k_set, k_lat, k_lon)
         s = cands.s_m[k_lon].copy()
-        d, d_dot, d_ddot = (values.copy() for values in cands.lateral_of(pick))
-        kin = cands.kinematics_of(pick)
+        lateral = cands.lateral_of(pick)
+        kin = cands.kinematics_of(pick, lateral)
+        d, d_dot, d_ddot = (values.copy() for values in lateral)
         at = self.reference.at(s)  # one segment lookup and normal for both the position and the heading
         x, y = at.to_cartesian(d)
         yaw = at.heading() + np.arctan(kin.heading_error_tan)
