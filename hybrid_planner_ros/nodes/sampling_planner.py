@@ -3,7 +3,7 @@
 Inputs (relative names): track (latched Track), the ego state from one source (``ego_input``: ego/state
 as VehicleState, or ego/odom as Odometry; one source, so one plan per state), irp (Path), strategy
 (StrategyParams), predictions (PredictionArray), opponents (VehicleStateArray, for the weight schedule).
-Outputs: trajectory (Trajectory) and trajectory_path (Path for RViz).
+Outputs: trajectory (Trajectory) and trajectory_path (Path for RViz, published while something subscribes).
 
 Every setting is a parameter from config/sampling_planner.yaml (``planner.*``, ``schedule.*`` and the
 node's own); ``ros2 param set`` of any of them is checked as a whole and used from the next cycle, or
@@ -383,7 +383,8 @@ class SamplingPlannerNode(ManagedNode):
         self.health.count("plans")
         self.health.latency(elapsed_ms)
         self.traj_pub.publish(plan_to_trajectory_bytes(result, own.agent_id, own.frame_id, stamp, elapsed_ms))
-        self.path_pub.publish(plan_to_path_bytes(result, own.frame_id, stamp))
+        if self.path_pub.get_subscription_count():  # for a viewer or a recorder: built only when one listens
+            self.path_pub.publish(plan_to_path_bytes(result, own.frame_id, stamp))
 
 
 def _as_new(msg, t_s: float) -> bool:
