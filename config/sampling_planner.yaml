@@ -22,6 +22,7 @@ sampling_planner:
     prediction_timeout_s: 0.5  # predictions older than this are ignored [s]
     offtrack_tolerance_m: 1.0  # car centre this far beyond an edge counts as off track [m]
     plan_rate_hz: 0.0          # read-only. 0 = plan on each new ego state (lockstep); > 0 = fixed rate [Hz]
+    plan_period_s: 0.0         # read-only. lockstep: plan only the states stamped at multiples of this (hybrid-race: the simulator's replan_period_s); 0 = every state [s]
     autostart: true            # read-only. configure and activate at start; false = wait for the lifecycle transitions (docs/integration.md)
     # Frenet sampling planner (hybrid_planner_ros.planning.PlannerConfig): the published baseline's settings
     # where it has one (REFERENCE section 3). Time integrals are sums over t = dt .. T times dt.

@@ -11,7 +11,7 @@ simulator:
     frame_id: map                # frame of the published poses
     trajectory_timeout_s: 2.0    # wall time to wait for the ego's trajectory before reusing the last [s]
     max_consecutive_timeouts: 5  # end the episode with an error after this many steps in a row without a trajectory
-    wait_every_step: true        # wait for the ego's answer to every state, not only at replanning steps
+    wait_between_replans: trajectory  # what answers a state between replanning steps: 'trajectory' (a planner planning every state), 'strategy' (the IRP node's, for a planner with plan_period_s; hybrid-race's), 'none'
     summary_file: ""             # write the episode's metrics as JSON here ("" = do not)
     startup_timeout_s: 60.0      # wall time to wait for the ego planner to appear [s]
     settle_s: 0.2                # wall time between the graph being ready (every publisher matched, the managed nodes' and wait_for_topics' publishers' included) and the first step; without either, about 1.5 [s]

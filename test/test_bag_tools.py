@@ -250,9 +250,12 @@ def test_bag_player_skips_damaged_messages_and_exits_1(faulty_bag):
     assert "end of bag: 10 messages published, 1 damaged messages not published" in output and "Traceback" not in output
 
 
-def test_race_figures_count_states_planned_without_their_instants_inputs(tmp_path):
-    """hybrid-race's degraded report: a state whose predictions or IRP of the same instant are missing."""
-    from hybrid_planner_msgs.msg import PredictionArray
+@pytest.mark.parametrize("planned", [None, (0, 2, 3, 4, 6, 8)])
+def test_race_figures_count_states_planned_without_their_instants_inputs(tmp_path, planned):
+    """hybrid-race's degraded report: a planned state whose predictions or IRP of the same instant are missing
+    (every state without recorded trajectories; with them, the states that have one: a planner with
+    plan_period_s plans the replanning instants only)."""
+    from hybrid_planner_msgs.msg import PredictionArray, Trajectory
     from nav_msgs.msg import Path as PathMsg
 
     from hybrid_planner_ros.tools.race import bag_figures
@@ -261,7 +264,12 @@ def test_race_figures_count_states_planned_without_their_instants_inputs(tmp_pat
     writer.add_topic(TopicSpec("/ego/state", "hybrid_planner_msgs/msg/VehicleState", make_qos(True, False)))
     writer.add_topic(TopicSpec("/predictions", "hybrid_planner_msgs/msg/PredictionArray", make_qos(True, False)))
     writer.add_topic(TopicSpec("/irp", "nav_msgs/msg/Path", make_qos(True, False)))
+    writer.add_topic(TopicSpec("/ego/trajectory", "hybrid_planner_msgs/msg/Trajectory", make_qos(True, False)))
     for k in range(10):
+        if planned is not None and k in planned:
+            trajectory = Trajectory()
+            trajectory.header.stamp = s_to_stamp(1.0 + 0.05 * k)
+            writer.write("/ego/trajectory", 1_000_000_000 + k * 50_000_000, serialize_message(trajectory))
         stamp = s_to_stamp(1.0 + 0.05 * k)
         t_ns = 1_000_000_000 + k * 50_000_000
         state = VehicleState(id="ego")
@@ -277,7 +285,10 @@ def test_race_figures_count_states_planned_without_their_instants_inputs(tmp_pat
             writer.write("/irp", t_ns, serialize_message(irp))
     writer.close()
     figures = bag_figures(tmp_path / "bag")
-    assert figures["steps"] == 10 and figures["steps_without_predictions"] == 2 and figures["steps_without_irp"] == 1
+    if planned is None:
+        assert figures["steps"] == 10 and figures["steps_without_predictions"] == 2 and figures["steps_without_irp"] == 1
+    else:  # of 3 and 7 without predictions only 3 was planned; 5, without its IRP, was not
+        assert figures["steps_with_trajectory"] == 6 and figures["steps_without_predictions"] == 1 and figures["steps_without_irp"] == 0
 
 
 def test_a_failed_nodes_line_is_its_own_error_not_its_last_line():

@@ -50,9 +50,15 @@ class TrajectoryLog(Node):
         self.by_stamp[round(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, 6)] = msg
 
 
-def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, solve_period_s=None, at_step=None):
+def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, solve_period_s=None, at_step=None, every_state=False):
     """The whole graph on one executor; ``at_step(step, client_node, executor)`` runs before each simulator step.
-    Returns (summary, {stamp: Trajectory})."""
+    As hybrid-race runs it, the planner plans the replanning instants only and the simulator steps on the IRP
+    node's answer between them; ``every_state``: the planner plans every state and the simulator waits for each
+    trajectory. Returns (summary, {stamp: Trajectory})."""
+    replan_period_s = load_sim_config().replan_period_s
+    protocol = (
+        ({}, {"wait_between_replans": "trajectory"}) if every_state else ({"plan_period_s": replan_period_s}, {"wait_between_replans": "strategy"})
+    )
     rclpy.init()
     try:
         executor = SingleThreadedExecutor()
@@ -69,23 +75,25 @@ def run_graph_in_process(scenario_name, duration_s, seed, hybrid=False, solve_pe
                     raceline_only=not hybrid,
                     sync_state=True,
                     wait_for_opponents_s=5.0,
-                    solve_period_s=load_sim_config().replan_period_s if solve_period_s is None else solve_period_s,
+                    solve_period_s=replan_period_s if solve_period_s is None else solve_period_s,
                 )
             ),
             SamplingPlannerNode(
-                parameter_overrides=params(**sim_time, **planner_mode, p_vel=scenario.p_vel[0], wait_for_predictions_s=5.0),
+                parameter_overrides=params(**sim_time, **planner_mode, **protocol[0], p_vel=scenario.p_vel[0], wait_for_predictions_s=5.0),
                 cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"],
             ),
             log,
         ]
-        sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario=scenario_name, duration_s=duration_s, seed=seed, settle_s=0.3))
+        sim = SimulatorNode(
+            executor=executor, parameter_overrides=params(scenario=scenario_name, duration_s=duration_s, seed=seed, settle_s=0.3, **protocol[1])
+        )
         for node in nodes + [sim]:
             executor.add_node(node)
         if at_step is not None:
             step = sim.sim.step
             sim.sim.step = lambda: (at_step(sim.sim.step_count, log, executor), step())
         summary = sim.run()
-        last = round(summary["metrics"]["steps"] * load_sim_config().dt_s - load_sim_config().replan_period_s, 6)
+        last = round(summary["metrics"]["steps"] * load_sim_config().dt_s - replan_period_s, 6)
         deadline = time.monotonic() + 5.0
         while last not in log.by_stamp and time.monotonic() < deadline:  # the log takes the last plan after the simulator
             executor.spin_once(timeout_sec=0.05)
@@ -147,12 +155,16 @@ def assert_same_episode(graph, core):
     assert metrics["min_clearance_m"] == pytest.approx(core.min_clearance_m, abs=1e-6)
 
 
-def test_in_process_graph_equals_the_core_run():
-    graph, graph_plans = run_graph_in_process("T1", DURATION_S, seed=3)
+@pytest.mark.parametrize("every_state", [False, True])
+def test_in_process_graph_equals_the_core_run(every_state):
+    """Either protocol: the planner plans the replanning instants (hybrid-race's), or every state, each waited for."""
+    graph, graph_plans = run_graph_in_process("T1", DURATION_S, seed=3, every_state=every_state)
     core, core_plans = run_core("T1", DURATION_S, seed=3)
     assert core.steps == int(DURATION_S / 0.05)
     assert_same_episode(graph, core)
     assert max_plan_difference_m(graph_plans, core_plans) < 1e-6
+    # A plan for every state, or for each replanning instant only (t = 0, 0.1, .., the last replanning step).
+    assert len(graph_plans) == (core.steps if every_state else len(core_plans))
 
 
 @pytest.mark.parametrize("scenario", ["T1", "T5"])
@@ -202,7 +214,7 @@ def test_core_runs_are_deterministic():
     assert run_core("T5", 1.5, seed=1)[0] == run_core("T5", 1.5, seed=1)[0]
 
 
-def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_step(tmp_path):
+def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_replanning_step(tmp_path):
     domain = str((int(os.environ["ROS_DOMAIN_ID"]) + 2) % 200)
     result = subprocess.run(
         [executable("hybrid-race"), "--scenario", "T1", "--duration", "3", "--out", str(tmp_path), "--domain-id", domain, "--raceline-irp"],
@@ -213,7 +225,8 @@ def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_ste
     assert result.returncode == 0, result.stdout + result.stderr
     summary = json.loads(next(tmp_path.glob("race_T1_hybrid_*/summary.json")).read_text())
     bag = summary["race"]["bag"]
-    assert bag["steps"] == 61 and bag["steps_with_trajectory"] == bag["steps"]
+    assert bag["steps"] == 61 and bag["steps_with_trajectory"] == 31  # the planner plans the replanning instants (0.1 s)
+    assert bag["steps_without_predictions"] == 0 and bag["steps_without_irp"] == 0
     assert 19.0 <= bag["irp_rate_hz"] <= 21.0
     assert summary["trajectory_timeouts"] == 0
     assert next(tmp_path.glob("race_T1_hybrid_*/race.png")).stat().st_size > 10_000
@@ -225,7 +238,7 @@ def test_hybrid_race_over_processes_records_irp_at_20hz_and_a_trajectory_per_ste
     )
     assert replan.returncode == 0, replan.stdout + replan.stderr
     report = json.loads(replan.stdout)
-    assert report["compared"] == 61 and report["missing"] == 0 and report["max_position_diff_m"] <= 1e-6
+    assert report["compared"] == 31 and report["missing"] == 0 and report["max_position_diff_m"] <= 1e-6
 
 
 def test_the_simulator_ends_with_an_error_when_the_planner_stops_answering():
@@ -263,6 +276,36 @@ def test_the_simulator_ends_with_an_error_when_the_planner_stops_answering():
         with pytest.raises(NodeStartupError, match="3 steps in a row"):
             sim.run()
         assert sim.timeouts == 3 and time.monotonic() - started < 30.0
+        executor.shutdown()
+        for node in nodes + [sim]:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+
+
+def test_without_the_irp_nodes_answer_the_simulator_steps_on_after_the_timeout():
+    """wait_between_replans 'strategy' with no IRP node on the graph: each state between replanning steps waits
+    trajectory_timeout_s, is counted and warned, and the episode ends normally with the planner's answers."""
+    rclpy.init()
+    try:
+        executor = SingleThreadedExecutor()
+        nodes = [
+            TrackServer(parameter_overrides=params(track="YasMarina")),
+            OpponentPredictionNode(parameter_overrides=params(use_sim_time=True)),
+            SamplingPlannerNode(
+                parameter_overrides=params(use_sim_time=True, mode="baseline", wait_for_predictions_s=2.0, plan_period_s=0.1),
+                cli_args=["--ros-args", "-r", "trajectory:=ego/trajectory"],
+            ),
+        ]
+        sim = SimulatorNode(
+            executor=executor,
+            parameter_overrides=params(scenario="T1", duration_s=0.3, settle_s=0.3, trajectory_timeout_s=0.2, wait_between_replans="strategy"),
+        )
+        for node in nodes + [sim]:
+            executor.add_node(node)
+        summary = sim.run()
+        assert summary["metrics"]["steps"] == 6
+        assert summary["trajectory_timeouts"] == 0 and summary["strategy_timeouts"] == 3  # t = 0.05, 0.15, 0.25 s
         executor.shutdown()
         for node in nodes + [sim]:
             node.destroy_node()

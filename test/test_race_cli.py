@@ -137,7 +137,7 @@ def test_the_same_race_twice_gives_the_same_trajectories(tmp_path, planner):
         )
         assert result.returncode == 0, result.stdout + result.stderr
         runs.append(recorded_trajectories(next(out.glob("race_*/bag"))))
-    assert len(runs[0]) == 61  # one trajectory per state, t = 0 .. 3 s
+    assert len(runs[0]) == 31  # one trajectory per replanning instant, t = 0, 0.1, .., 3 s
     assert runs[0] == runs[1]
 
 

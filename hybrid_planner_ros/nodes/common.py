@@ -35,6 +35,12 @@ WAIT_CHECK_S = 0.005
 WAIT_SLACK_S = 1e-3
 
 
+def on_grid(t_s: float, rate_hz: float) -> bool:
+    """Whether t_s is a tick instant k / rate_hz (to 1 us): the ticks of a lockstep race, t = 0 included."""
+    k = round(t_s * rate_hz)
+    return abs(t_s - k / rate_hz) < 1e-6
+
+
 def wait_timer(node: Node, callback: Callable[[], None]) -> Timer:
     """The timer that ends a held input's wait, created stopped (start it with ``restart_wait``). On the wall
     clock: in a lockstep race the sim clock stands still while the simulator waits for the node."""

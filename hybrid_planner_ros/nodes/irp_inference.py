@@ -31,6 +31,7 @@ from hybrid_planner_ros.nodes.common import (
     LATCHED_QOS,
     LATEST_QOS,
     WAIT_SLACK_S,
+    on_grid,
     NodeSettings,
     NodeStartupError,
     restart_wait,
@@ -163,7 +164,7 @@ class IRPInference(ManagedNode):
     def on_ego(self, pose: dict) -> None:
         self.health.received("ego")
         self.ego = pose
-        if self.settings.node.sync_state and _on_grid(pose["t_s"], self.settings.node.rate_hz):
+        if self.settings.node.sync_state and on_grid(pose["t_s"], self.settings.node.rate_hz):
             self.pending, self.pending_since = pose, time.monotonic()
             self.compute_when_ready()
             if self.pending is not None:
@@ -227,7 +228,7 @@ class IRPInference(ManagedNode):
             period <= 0.0
             or self.last_solve_t_s is None
             or t_s < self.last_solve_t_s
-            or (_on_grid(t_s, 1.0 / period) if self.settings.node.sync_state else t_s - self.last_solve_t_s >= period - 1e-6)
+            or (on_grid(t_s, 1.0 / period) if self.settings.node.sync_state else t_s - self.last_solve_t_s >= period - 1e-6)
         )
         try:
             if due:
@@ -255,12 +256,6 @@ class IRPInference(ManagedNode):
         # As CDR bytes (nodes/cdr.py): a Path of Python objects per pose took milliseconds per IRP.
         self.irp_pub.publish(path_cdr(path.x_m, path.y_m, path.yaw_rad, self.settings.node.frame_id, stamp.sec, stamp.nanosec))
         self.strategy_pub.publish(params)
-
-
-def _on_grid(t_s: float, rate_hz: float) -> bool:
-    """Whether t_s is a tick instant k / rate_hz (to 1 us): the ticks of a lockstep race, t = 0 included."""
-    k = round(t_s * rate_hz)
-    return abs(t_s - k / rate_hz) < 1e-6
 
 
 def main(args: list[str] | None = None) -> int:

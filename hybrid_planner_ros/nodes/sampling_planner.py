@@ -28,6 +28,7 @@ from hybrid_planner_ros.nodes.common import (
     LATCHED_QOS,
     LATEST_QOS,
     WAIT_SLACK_S,
+    on_grid,
     NodeSettings,
     NodeStartupError,
     restart_wait,
@@ -88,6 +89,13 @@ class PlannerNodeSettings:
     offtrack_tolerance_m: float = setting("car centre this far beyond an edge counts as off track", "m", 0.0, 50.0)
     plan_rate_hz: float = setting(
         "0 = plan on each new ego state (lockstep); > 0 = plan at this rate on the newest state", "Hz", 0.0, 1000.0, read_only=True
+    )
+    plan_period_s: float = setting(
+        "lockstep: plan only the ego states stamped at multiples of this (a simulator's replanning instants); 0 = every state",
+        "s",
+        0.0,
+        60.0,
+        read_only=True,
     )
     autostart: bool = setting("configure and activate at start (false: wait for the lifecycle transitions)", read_only=True)
 
@@ -204,6 +212,9 @@ class SamplingPlannerNode(ManagedNode):
 
     def on_pose(self, pose: dict) -> None:
         self.health.received("ego")
+        period = self.settings.node.plan_period_s
+        if self.lockstep and period > 0.0 and not on_grid(pose["t_s"], 1.0 / period):
+            return  # a state between the planning instants: nobody waits for its trajectory
         self.pending_pose = pose
         self.held_since = time.monotonic()
         if self.lockstep:

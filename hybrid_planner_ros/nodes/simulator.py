@@ -29,7 +29,7 @@ import numpy as np
 import rclpy
 from ackermann_msgs.msg import AckermannDriveStamped
 from diagnostic_msgs.msg import DiagnosticArray
-from hybrid_planner_msgs.msg import Trajectory, VehicleState, VehicleStateArray
+from hybrid_planner_msgs.msg import StrategyParams, Trajectory, VehicleState, VehicleStateArray
 from lifecycle_msgs.msg import Transition as LifecycleTransition
 from lifecycle_msgs.srv import ChangeState
 from nav_msgs.msg import Odometry
@@ -61,6 +61,9 @@ from hybrid_planner_ros.sim.simulator import Simulator
 MATCH_TIMEOUT_S = 5.0  # wall time to wait for the subscriptions to our topics to match before the first step
 
 
+WAIT_BETWEEN_REPLANS = ("trajectory", "strategy", "none")
+
+
 @dataclass(frozen=True)
 class SimulatorNodeSettings:
     """The simulator node's parameters (values in config/simulator.yaml); all are read at start (read-only:
@@ -78,8 +81,12 @@ class SimulatorNodeSettings:
     max_consecutive_timeouts: int = setting(
         "end the episode with an error after this many steps in a row without the ego's trajectory", "", 1, 1_000_000, read_only=True
     )
-    wait_every_step: bool = setting(
-        "wait for the ego's answer to every state (a trajectory per step, as recorded), not only at replanning steps", read_only=True
+    wait_between_replans: str = setting(
+        "what answers a state between two replanning steps before the next step: 'trajectory' (the ego's, from a planner that "
+        "plans every state), 'strategy' (the IRP node's StrategyParams for it, for a planner that plans the replanning steps "
+        "only, plan_period_s: the IRP node's warm start carries over from state to state, so it must see every one) or 'none'",
+        choices=WAIT_BETWEEN_REPLANS,
+        read_only=True,
     )
     summary_file: str = setting("write the episode's metrics as JSON here ('' = do not)", read_only=True)
     startup_timeout_s: float = setting("wall time to wait for the ego planner to appear", "s", 0.0, 3600.0, read_only=True)
@@ -163,7 +170,7 @@ class SimulatorNode(QuietNode):
         own = self.settings.node
         self.seed, self.ego_id, self.frame_id = own.seed, own.ego_id, own.frame_id
         self.timeout_s, self.max_consecutive_timeouts = own.trajectory_timeout_s, own.max_consecutive_timeouts
-        self.wait_every_step, self.summary_file = own.wait_every_step, own.summary_file
+        self.wait_between_replans, self.summary_file = own.wait_between_replans, own.summary_file
         self.startup_timeout_s, self.settle_s = own.startup_timeout_s, own.settle_s
         self.wait_for_topics = [t.strip() for t in own.wait_for_topics.split(",") if t.strip()]
         self.wait_for_subscriber = own.wait_for_subscriber
@@ -202,10 +209,14 @@ class SimulatorNode(QuietNode):
         self.trajectory: bytes | None = None  # the last Trajectory, as CDR bytes
         # Taken as bytes and read with numpy (nodes/cdr.py): 31 TrajectoryPoint objects a step otherwise.
         self.create_subscription(Trajectory, f"{self.ego_id}/trajectory", self.on_trajectory, LATEST_QOS, raw=True)
+        self.strategy: bytes | None = None  # the last StrategyParams, as CDR bytes (only its stamp is read)
+        if self.wait_between_replans == "strategy":
+            self.create_subscription(StrategyParams, "strategy", self.on_strategy, LATEST_QOS, raw=True)
+        self.strategy_timeouts = 0
         self.timeouts = 0
         self.consecutive_timeouts = 0
         # /diagnostics: steps, the ego's answers (trajectory and drive timeouts warn), the episode
-        self.health = Health(self, inputs=("ego trajectory",), warn_counters=("trajectory timeouts", "drive timeouts"))
+        self.health = Health(self, inputs=("ego trajectory",), warn_counters=("trajectory timeouts", "drive timeouts", "strategy timeouts"))
         self.health.fact("scenario", self.scenario.name)
         self.health.fact("ego control", own.ego_control)
         self.get_logger().info(f"scenario {self.scenario.name}: {self.scenario.n_agents} cars, {self.scenario.duration_s:.1f} s, seed {self.seed}")
@@ -224,6 +235,22 @@ class SimulatorNode(QuietNode):
     def on_trajectory(self, data: bytes) -> None:
         self.health.received("ego trajectory")
         self.trajectory = data
+
+    def on_strategy(self, data: bytes) -> None:
+        self.strategy = data
+
+    def wait_for_strategy(self, t_s: float) -> None:
+        """Wait for the IRP node's StrategyParams stamped t (``wait_between_replans`` 'strategy'); after the timeout the
+        step goes on, warned and counted."""
+        deadline = time.monotonic() + self.timeout_s
+        while time.monotonic() < deadline:
+            data = self.strategy
+            if data is not None and abs(header_stamp_s(data) - t_s) < 1e-6:
+                return
+            self.spin(0.01)
+        self.strategy_timeouts += 1
+        self.health.count("strategy timeouts")
+        self.get_logger().warn(f"no strategy for t = {t_s:.2f} s after {self.timeout_s:.1f} s: stepping on")
 
     def on_drive(self, msg: AckermannDriveStamped) -> None:
         self.drive = msg
@@ -441,8 +468,9 @@ class SimulatorNode(QuietNode):
         wall_start = time.monotonic()
         first_step_unix_s = time.time()  # for start-up figures (hybrid-bench graph); never feeds the episode
         # Where a step's wall time goes (hybrid-bench graph): publishing, planning the other cars (while the
-        # graph plans the ego, on the other core), waiting for the ego's answer (what is left of every hop and
-        # node behind it), and the core step.
+        # graph plans the ego, on the other core), waiting for the state's answer (the ego's trajectory, or between
+        # replanning steps what wait_between_replans names: what is left of every hop and node behind it), and the
+        # core step.
         phases: dict[str, list[float]] = {"publish": [], "plan_others": [], "wait_for_trajectory": [], "core_step": []}
         while self.sim.step_count < n_steps and rclpy.ok():
             t_s = self.sim.time_s
@@ -453,8 +481,10 @@ class SimulatorNode(QuietNode):
             self.sim.plan_ahead(skip=(self.config.ego_index,))
             planned = time.perf_counter()
             replan = self.sim.step_count % replan_every == 0
-            if replan or self.wait_every_step:
+            if replan or self.wait_between_replans == "trajectory":
                 self.wait_for_trajectory(t_s, use=replan)
+            elif self.wait_between_replans == "strategy":
+                self.wait_for_strategy(t_s)
             command = self.wait_for_drive(t_s) if self.drive_control else None
             self.spin(0.0)
             answered = time.perf_counter()
@@ -474,6 +504,7 @@ class SimulatorNode(QuietNode):
             "first_step_unix_s": first_step_unix_s,
             "startup_marks_unix_s": self.startup_marks,
             "trajectory_timeouts": self.timeouts,
+            **({"strategy_timeouts": self.strategy_timeouts} if self.wait_between_replans == "strategy" else {}),
             "agent_ids": list(self.scenario.agent_ids),
             "ego_control": self.settings.node.ego_control,
             **({"drive_timeouts": self.drive_timeouts} if self.drive_control else {}),

@@ -3,9 +3,11 @@
 Runs `hybrid-race --duration D --no-record` (the shipped default: hybrid with the schedule, T1) in a domain
 of its own and reports the start-up time (from launching hybrid-race to the simulator's first step, which
 needs every node up, the track served and the model loaded), the episode's sim seconds per wall second
-after that, the trajectory timeouts (which must be 0) and where a step's wall time goes (the simulator's
-``step_wall_ms``: publishing the states, planning the other cars while the graph plans the ego, waiting for
-what is left of the ego's trajectory, i.e. every hop and node behind it, and the core step). For each node's CPU by function, run a race with
+after that, the trajectory and strategy timeouts (which must be 0) and where a step's wall time goes (the
+simulator's ``step_wall_ms``: publishing the states, planning the other cars while the graph plans the ego,
+waiting for what is left of the state's answer, i.e. every hop and node behind it, and the core step; the
+answer is the ego's trajectory at replanning steps and the IRP node's StrategyParams between them, key
+``wait_for_trajectory``). For each node's CPU by function, run a race with
 HYBRID_PROFILE_DIR set (docs/benchmarks.md, "graph").
 """
 
@@ -63,6 +65,7 @@ def bench_graph(args: argparse.Namespace) -> dict:
         "sim_s_per_wall_s": round(duration / episode_wall, 3),
         "total_wall_s": round(total, 1),
         "trajectory_timeouts": summary["trajectory_timeouts"],
+        "strategy_timeouts": summary.get("strategy_timeouts", 0),
         "step_wall_ms": summary.get("step_wall_ms"),
         "planner": summary["race"]["guidance"],
         "scenario": summary["scenario"],

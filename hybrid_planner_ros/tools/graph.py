@@ -140,6 +140,12 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
             simulator.update({"wait_for_subscriber": "recorder", "wait_for_subscriber_topics": ",".join(watched)})
     if o["summary_file"]:
         simulator["summary_file"] = o["summary_file"]
+    if o["controller"] != "true":
+        # The ego is planned at the replanning instants only, the states the simulator uses a trajectory of (half the
+        # plans at 20 Hz states and 0.1 s replanning); between them the simulator steps on the IRP node's answer,
+        # whose warm start carries over from state to state. The controller follows every state's trajectory.
+        planner["plan_period_s"] = sim_config.replan_period_s
+        simulator["wait_between_replans"] = "strategy"
     nodes = [NodeProcess("track_server", track)]
     if o["record"] == "true":
         topics = [t.strip() for t in o["topics"].split(",") if t.strip()]

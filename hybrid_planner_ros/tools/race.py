@@ -54,6 +54,7 @@ def bag_figures(bag: Path) -> dict:
     irp = np.unique(np.round(irp_stamps, 6))
     states = np.unique(np.round(state_stamps, 6))
     with_traj = np.isin(states, np.unique(np.round(traj_stamps, 6)))
+    planned = states[with_traj] if traj_stamps else states
     return {
         "sim_time_s": round(sim_span, 3),
         "irp_messages": len(irp_stamps),
@@ -64,10 +65,11 @@ def bag_figures(bag: Path) -> dict:
         "planner_ms_p95": round(float(np.percentile(plan_ms, 95)), 3) if plan_ms else None,
         # The planner answers each state within the same sim instant (lockstep): its latency in sim time is 0.
         "planner_latency_sim_s": 0.0 if plan_ms else None,
-        # Lockstep inputs: every state should have the predictions and the IRP of its own instant; a state
+        # Lockstep inputs: every planned state should have the predictions and the IRP of its own instant; one
         # without them was planned on older ones or without them (degraded). None: the topic was not recorded.
-        "steps_without_predictions": _missing(states, prediction_stamps) if "/predictions" in topics_seen else None,
-        "steps_without_irp": _missing(states, irp_stamps) if "/irp" in topics_seen else None,
+        # (A planner with plan_period_s plans the replanning instants only; the states between are not counted.)
+        "steps_without_predictions": _missing(planned, prediction_stamps) if "/predictions" in topics_seen else None,
+        "steps_without_irp": _missing(planned, irp_stamps) if "/irp" in topics_seen else None,
     }
 
 
@@ -206,6 +208,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(f"  positions: {ranks}; progress {', '.join(f'{a} {p:.0f} m' for a, p in zip(summary['agent_ids'], metrics['progress_m']))}")
     drive = f"; driven through tracking_controller, drive timeouts {summary['drive_timeouts']}" if "drive_timeouts" in summary else ""
+    if summary.get("strategy_timeouts"):
+        drive += f"; strategy timeouts {summary['strategy_timeouts']}"
     print(
         f"  collisions (ego): {metrics['ego_collision_events']}; min clearance {metrics['min_clearance_m']:.2f} m; "
         f"trajectory timeouts {summary['trajectory_timeouts']}{drive}"

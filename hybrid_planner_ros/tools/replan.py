@@ -3,7 +3,8 @@ nodes and compare their trajectories with the recorded ones.
 
 The recorded /track, and for every recorded ego state its /clock, /opponents and /ego/state, are published
 in lockstep to the nodes (real rclpy nodes on one executor, sim time): for each state the driver waits for
-the planner's answer stamped with it before publishing the next. Same code, same model and same
+the planner's answer stamped with it before publishing the next (for a race whose planner planned only the
+replanning instants, ``plan_period_s``, the IRP node's StrategyParams between them, as the simulator did). Same code, same model and same
 parameters give the same trajectories; the report says by how much they differ.
 """
 
@@ -46,7 +47,7 @@ def recorded_inputs(bag: Path) -> dict:
 def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, tolerance_m: float = 1e-6, timeout_s: float = 5.0) -> dict:
     """Replan every recorded ego state; returns counts and the largest differences to the recorded plans."""
     import rclpy
-    from hybrid_planner_msgs.msg import Trajectory, Track, VehicleState, VehicleStateArray
+    from hybrid_planner_msgs.msg import StrategyParams, Trajectory, Track, VehicleState, VehicleStateArray
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
@@ -54,7 +55,7 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
     from rclpy.serialization import deserialize_message
     from rosgraph_msgs.msg import Clock
 
-    from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS
+    from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, on_grid
     from hybrid_planner_ros.nodes.irp_inference import IRPInference
     from hybrid_planner_ros.nodes.opponent_prediction import OpponentPredictionNode
     from hybrid_planner_ros.nodes.sampling_planner import SamplingPlannerNode
@@ -82,11 +83,20 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
         state_pub = driver.create_publisher(VehicleState, "/ego/state", LATEST_QOS)
         opp_pub = driver.create_publisher(VehicleStateArray, "/opponents", LATEST_QOS)
         answers: dict[tuple[int, int], Trajectory] = {}
+        strategies: set[tuple[int, int]] = set()
 
         def on_trajectory(m: Trajectory) -> None:
             answers[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
 
         driver.create_subscription(Trajectory, TRAJECTORY_TOPIC, on_trajectory, LATEST_QOS)
+        # A race whose planner planned the replanning instants only (plan_period_s) stepped on the IRP node's answer
+        # between them, as the simulator did (its wait_between_replans): the IRP node sees every state here too.
+        period = float(planner_params.get("plan_period_s", 0.0))
+
+        def on_strategy(m: StrategyParams) -> None:
+            strategies.add((m.header.stamp.sec, m.header.stamp.nanosec))
+
+        driver.create_subscription(StrategyParams, "/strategy", on_strategy, LATEST_QOS)
         for node in nodes + [driver]:
             executor.add_node(node)
         track_pub.publish(data["track"])
@@ -101,6 +111,10 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
                 opp_pub.publish(data["opponents"][key])
             state_pub.publish(raw)
             deadline = time.monotonic() + timeout_s
+            if period > 0.0 and not on_grid(sec + 1e-9 * nanosec, 1.0 / period):
+                while key not in strategies and time.monotonic() < deadline:
+                    executor.spin_once(timeout_sec=0.01)
+                continue  # no plan for this state, in the race or here
             while key not in answers and time.monotonic() < deadline:
                 executor.spin_once(timeout_sec=0.01)
             recorded = data["trajectories"].get(key)
@@ -123,6 +137,7 @@ def replan_bag(bag: str | Path, planner_params: dict, irp_params: dict, toleranc
     return {
         "bag": str(bag),
         "states": len(data["states"]),
+        "planned_states": compared + missing,
         "compared": compared,
         "missing": missing,
         "max_position_diff_m": worst_xy,
