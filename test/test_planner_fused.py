@@ -290,3 +290,41 @@ def test_the_first_cycle_after_the_warm_up_compiles_nothing_more():
     result = planner.plan(FrenetState(1000.0, 40.0, 0.0, 0.3, 0.0, 0.0), predictions, irp, w_strat=10.0)
     assert result.counts.feasible > 0
     assert [len(k.signatures) for k in kernels] == before
+
+
+def test_compiled_feasibility_is_from_violations():
+    """fused.feasibility_of against feasibility.from_violations: the same mask, violations (bits, NaN and -0.0
+    included) and counts, on random signed check values around 0 and the bounds tolerance."""
+    from hybrid_planner_ros.planning.feasibility import BOUNDS_TOLERANCE_M, from_violations
+    from hybrid_planner_ros.planning.fused import feasibility_of
+
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        n = int(rng.integers(1, 400))
+        values = [rng.choice([-1.0, -0.0, 0.0, 1.0, BOUNDS_TOLERANCE_M, np.nan], n) * rng.uniform(0.0, 2.0, n) for _ in range(3)]
+        values = [np.where(rng.uniform(size=n) < 0.3, v, rng.normal(0.0, 0.05, n)) for v in values]
+        got, want = feasibility_of(*values), from_violations(*values)
+        assert got.counts == want.counts
+        np.testing.assert_array_equal(got.feasible, want.feasible)
+        for name in ("curvature_violation", "bounds_violation_m", "acceleration_violation"):
+            a, b = getattr(got, name), getattr(want, name)
+            np.testing.assert_array_equal(a, b)
+            assert np.array_equal(np.signbit(a), np.signbit(b))
+
+
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_compiled_track_hold_is_the_numpy_one(track):
+    """fused.track_hold_offsets against planner.track_hold_alternative, bit for bit, on opponents anywhere on the
+    lap (any lap copy, across the line) with offsets from 0 to beyond the share's full weight."""
+    from hybrid_planner_ros.planning.fused import track_hold_offsets
+    from hybrid_planner_ros.planning.planner import track_hold_alternative
+
+    ref = cached_reference(track)
+    w_left, w_right = ref.kernel_tables(("w_left_m", "w_right_m"))
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        n_opp, n_t = int(rng.integers(1, 5)), int(rng.integers(1, 31))
+        s = rng.uniform(-ref.length_m, 2.0 * ref.length_m, (n_opp, 1)) + np.cumsum(rng.uniform(0.0, 9.0, (n_opp, n_t)), axis=1)
+        d = rng.uniform(-8.0, 8.0, (n_opp, n_t))
+        offset = float(rng.uniform(0.1, 6.0))
+        np.testing.assert_array_equal(track_hold_offsets(s, d, offset, w_left, w_right, ref.length_m), track_hold_alternative(ref, s, d, offset))

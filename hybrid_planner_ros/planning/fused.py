@@ -31,8 +31,8 @@ from numba import njit
 from hybrid_planner_ros.planning.candidates import Candidates, path_kinematics_at, quintic_at, track_relative_at
 from hybrid_planner_ros.planning.config import GGShape, PlannerConfig
 from hybrid_planner_ros.planning.cost import Costs
-from hybrid_planner_ros.planning.feasibility import BOUNDS_TOLERANCE_M, MIN_LIMIT_MPS2, Feasibility, from_violations
-from hybrid_planner_ros.planning.types import IRP, Predictions
+from hybrid_planner_ros.planning.feasibility import BOUNDS_TOLERANCE_M, MIN_LIMIT_MPS2, Feasibility
+from hybrid_planner_ros.planning.types import IRP, CheckCounts, Predictions
 from hybrid_planner_ros.vehicle import VehicleParams
 
 # Order of the scalar parameters handed to the kernel (one float64 array, so the signature stays short).
@@ -529,6 +529,58 @@ def contact_pool(
     return out
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def violation_summary(curvature, bounds, acceleration, bounds_tolerance):
+    """feasibility.from_violations' arrays and counts in one pass, the same values: (feasible, the curvature and
+    acceleration violations clipped at 0 as np.maximum(x, 0.0) clips them (NaN kept, -0.0 to 0.0), the bounds violation
+    (0 within the tolerance), counts (removed by curvature, by bounds, by acceleration, feasible))."""
+    n = curvature.size
+    feasible = np.empty(n, np.bool_)
+    curvature_v, bounds_v, acceleration_v = np.empty(n), np.empty(n), np.empty(n)
+    counts = np.zeros(4, np.int64)
+    for k in range(n):
+        c, b, a = curvature[k], bounds[k], acceleration[k]
+        ok_bounds = b <= bounds_tolerance
+        curvature_v[k] = c if (c > 0.0 or c != c) else 0.0
+        bounds_v[k] = 0.0 if ok_bounds else b
+        acceleration_v[k] = a if (a > 0.0 or a != a) else 0.0
+        passed = False
+        if not c <= 0.0:
+            counts[0] += 1
+        elif not ok_bounds:
+            counts[1] += 1
+        elif not a <= 0.0:
+            counts[2] += 1
+        else:
+            counts[3] += 1
+            passed = True
+        feasible[k] = passed
+    return feasible, curvature_v, bounds_v, acceleration_v, counts
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def track_hold_offsets(s_m, d_m, offset_m, w_left, w_right, length_m):
+    """planner.track_hold_alternative's d (n_opp, n_t), the same bits: the share min(|d(t_1)| / offset, 1) of the
+    centre line's shift c(s(t)) - c(s(t_1)), c = (w_l - w_r) / 2 by Reference.centre_offset's lookup."""
+    n_opp, n_t = s_m.shape
+    n = w_left.size
+    ds = length_m / n
+    out = np.empty((n_opp, n_t))
+    centre = np.empty(n_t)
+    for o in range(n_opp):
+        share = abs(d_m[o, 0]) / offset_m
+        share = share if (share <= 1.0 or share != share) else 1.0
+        for t in range(n_t):
+            pos = np.mod(np.mod(s_m[o, t], length_m), length_m) / ds
+            k = min(int(np.floor(pos)), n - 1)
+            u = pos - k
+            k1 = (k + 1) % n
+            centre[t] = 0.5 * ((w_left[k] * (1.0 - u) + w_left[k1] * u) - (w_right[k] * (1.0 - u) + w_right[k1] * u))
+        for t in range(n_t):
+            out[o, t] = d_m[o, t] + share * (centre[t] - centre[0])
+    return out
+
+
 def warm_up() -> None:
     """Compile (or load from the disk cache) the kernels on a tiny pool."""
     lon = np.ones((1, 2))
@@ -541,6 +593,8 @@ def warm_up() -> None:
     contact_pool(coefficients, basis, blend, lon, 2, 2, lon, lon, lon, 10.0, lon, lon, lon, lon, 0.0, 1.0, 0.0, lon)
     _irp_offsets(lon, np.array([0.0, 1.0]), np.array([0.0, 1.0]), 0.5, False, 10.0)
     footprint_reach(lon, lon, np.array([0.5, 1.5]), 4.0, 2.0, 0.3)
+    violation_summary(np.zeros(2), np.zeros(2), np.zeros(2), 0.0)
+    track_hold_offsets(lon, lon, 1.0, np.ones(2), np.ones(2), 10.0)
 
 
 def fused_evaluation(
@@ -620,4 +674,17 @@ def fused_evaluation(
     if irp is None:
         strategy = np.zeros_like(performance)
     total = performance + w_strat * strategy if w_strat else performance
-    return from_violations(curvature, bounds, acceleration), Costs(total, performance, strategy)
+    return feasibility_of(curvature, bounds, acceleration), Costs(total, performance, strategy)
+
+
+def feasibility_of(curvature: np.ndarray, bounds: np.ndarray, acceleration: np.ndarray) -> Feasibility:
+    """feasibility.from_violations by the compiled ``violation_summary`` (the same Feasibility)."""
+    feasible, curvature_v, bounds_v, acceleration_v, counts = violation_summary(curvature, bounds, acceleration, BOUNDS_TOLERANCE_M)
+    removed_curvature, removed_bounds, removed_acceleration, n_feasible = (int(c) for c in counts)
+    return Feasibility(
+        feasible,
+        curvature_v,
+        bounds_v,
+        acceleration_v,
+        CheckCounts(curvature.size, removed_curvature, removed_bounds, removed_acceleration, n_feasible),
+    )

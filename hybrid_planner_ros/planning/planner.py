@@ -388,7 +388,13 @@ def first_contact_steps(
     s_alternatives, d_alternatives = [s_pred], [d_pred]  # each opponent once per hypothesis
     if alternatives and config.collision_hold_offset_m > 0.0 and reference is not None and t.size:
         s_alternatives.append(s_pred)
-        d_alternatives.append(track_hold_alternative(reference, s_pred, d_pred, config.collision_hold_offset_m))
+        if compiled:  # the same bits, one call instead of about ten numpy calls on (n_opp, n_t) arrays
+            w_left, w_right = reference.kernel_tables(("w_left_m", "w_right_m"))
+            d_alternatives.append(
+                fused_kernel.track_hold_offsets(s_pred, d_pred, config.collision_hold_offset_m, w_left, w_right, reference.length_m)
+            )
+        else:
+            d_alternatives.append(track_hold_alternative(reference, s_pred, d_pred, config.collision_hold_offset_m))
     if alternatives and config.collision_rejoin_time_s > 0.0 and t.size:
         s_alternatives.append(s_pred)
         rejoining = rejoin_alternative(t, d_pred, config.collision_rejoin_time_s)
