@@ -55,6 +55,8 @@ def test_bad_inputs_are_rejected():
         AgentState(0.0, 0.0, -1.0)
     with pytest.raises(ValueError, match="finite"):
         AgentState(float("nan"), 0.0, 1.0)
+    with pytest.raises(ValueError, match="finite"):
+        AgentState(10**400, 0.0, 1.0)  # an int no float holds
     with pytest.raises(ValueError, match="horizon_m"):
         replace(load_irp_config(), horizon_m=0.0)
     with pytest.raises(ValueError, match="block_range_m"):

@@ -33,6 +33,7 @@ call (game.irp_kernel).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from typing import Sequence
 
@@ -55,14 +56,19 @@ for _array in (THETA_LOW, THETA_HIGH, THETA_RANGE):
 
 # Slack on the range check of Theta, for values that went through float32 or a round trip through [0, 1].
 _RANGE_SLACK = 1e-6
+_LOW, _HIGH = tuple(THETA_LOW.tolist()), tuple(THETA_HIGH.tolist())
 
 
 def _number(owner: str, name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
-    if not np.isfinite(value):
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ValueError(f"{owner}.{name} must be finite, got {value}") from None
+    if not math.isfinite(number):  # math's: numpy's isfinite costs a microsecond per call on a Python float
         raise ValueError(f"{owner}.{name} must be finite, got {value}")
-    return float(value)
+    return number
 
 
 @dataclass(frozen=True)
@@ -80,9 +86,8 @@ class Theta:
     p_block: float
 
     def __post_init__(self) -> None:
-        for k, name in enumerate(THETA_NAMES):
+        for name, low, high in zip(THETA_NAMES, _LOW, _HIGH):
             value = _number("Theta", name, getattr(self, name))
-            low, high = float(THETA_LOW[k]), float(THETA_HIGH[k])
             if not low - _RANGE_SLACK <= value <= high + _RANGE_SLACK:
                 raise ValueError(f"Theta.{name} must be in [{low}, {high}], got {value}")
             object.__setattr__(self, name, min(max(value, low), high))
