@@ -135,7 +135,10 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
     # the recorder): a first message lost there breaks determinism.
     if o["record"] == "true":
         recorded = [t.strip().lstrip("/") for t in o["topics"].split(",") if t.strip()]
-        watched = [t for t in ("/clock", "ego/state", "opponents", "irp", "strategy", "predictions") if not recorded or t.lstrip("/") in recorded]
+        # The ego's trajectory too: the planner's publisher appears only at its configure, so the recorder subscribes
+        # to it a discovery tick after the others, and a race that started before that lost its first plans.
+        topics_of_the_race = ("/clock", "ego/state", "opponents", "irp", "strategy", "predictions", "ego/trajectory", "ego/trajectory_path")
+        watched = [t for t in topics_of_the_race if not recorded or t.lstrip("/") in recorded]
         if watched:
             simulator.update({"wait_for_subscriber": "recorder", "wait_for_subscriber_topics": ",".join(watched)})
     if o["summary_file"]:
