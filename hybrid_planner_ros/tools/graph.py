@@ -137,7 +137,18 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         recorded = [t.strip().lstrip("/") for t in o["topics"].split(",") if t.strip()]
         # The ego's trajectory too: the planner's publisher appears only at its configure, so the recorder subscribes
         # to it a discovery tick after the others, and a race that started before that lost its first plans.
-        topics_of_the_race = ("/clock", "ego/state", "opponents", "irp", "strategy", "predictions", "ego/trajectory", "ego/trajectory_path")
+        topics_of_the_race: tuple[str, ...] = (
+            "/clock",
+            "ego/state",
+            "opponents",
+            "irp",
+            "strategy",
+            "predictions",
+            "ego/trajectory",
+            "ego/trajectory_path",
+        )
+        if o["controller"] == "true":  # the controller's commands, for the same reason
+            topics_of_the_race += ("ego/drive",)
         watched = [t for t in topics_of_the_race if not recorded or t.lstrip("/") in recorded]
         if watched:
             simulator.update({"wait_for_subscriber": "recorder", "wait_for_subscriber_topics": ",".join(watched)})
