@@ -17,7 +17,7 @@ simulator:
     settle_s: 0.2                # wall time between the graph being ready (every publisher matched, the managed nodes' and wait_for_topics' publishers' included) and the first step; without either, about 1.5 [s]
     wait_for_topics: ""          # comma-separated topics that need a publisher before the first step, e.g. "irp,predictions"; their publishers' matches are waited for too
     wait_for_subscriber: ""      # a node (e.g. recorder) that must subscribe to wait_for_subscriber_topics first; "" = none
-    wait_for_subscriber_topics: ""  # comma-separated topics that node must subscribe to
+    wait_for_subscriber_topics: ""  # comma-separated topics that node must subscribe to (those with a publisher once the managed nodes are up); "" = every topic with one
     manage_nodes: ""             # comma-separated lifecycle nodes to configure and activate before the first step (started with autostart false)
     sim_config: ""               # core simulator settings; "" = config/sim.yaml
     collision_mode: evaluation   # 'evaluation' (count) or 'data_generation' (penalise speeds)

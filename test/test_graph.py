@@ -311,3 +311,43 @@ def test_without_the_irp_nodes_answer_the_simulator_steps_on_after_the_timeout()
             node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+def test_the_simulator_waits_for_a_recorder_of_every_topic_to_subscribe_to_each_published_one(tmp_path):
+    """wait_for_subscriber with no topic list: every topic that has a publisher, one that appears after the
+    recorder's last discovery included (as the planner's trajectory does at its configure); a topic nobody
+    publishes is not waited for, and a listed one only once it has a publisher."""
+    from hybrid_planner_ros.nodes.recorder import Recorder
+
+    rclpy.init()
+    try:
+        executor = SingleThreadedExecutor()
+        recorder = Recorder(parameter_overrides=params(output=str(tmp_path / "bag"), discovery_period_s=60.0))  # no discovery tick in the test
+        sim = SimulatorNode(executor=executor, parameter_overrides=params(scenario="T1", wait_for_subscriber="recorder"))
+        late = Node("late_publisher")
+        for node in (recorder, sim, late):
+            executor.add_node(node)
+        late.create_publisher(Trajectory, "late/trajectory", QoSProfile(depth=1))
+        late.create_subscription(Trajectory, "nobody/publishes", lambda msg: None, QoSProfile(depth=1))
+
+        def spin_until(condition, what):
+            deadline = time.monotonic() + 10.0
+            while not condition():
+                assert time.monotonic() < deadline, what
+                executor.spin_once(timeout_sec=0.05)
+
+        spin_until(lambda: sim.count_publishers("/late/trajectory") > 0 and sim.count_subscribers("/nobody/publishes") > 0, "graph not updated")
+        missing = sim.unsubscribed_topics()
+        assert "/late/trajectory" in missing and "/clock" in missing  # both appeared after the recorder's discovery
+        assert "/nobody/publishes" not in missing and "/rosout" not in missing and "/parameter_events" not in missing
+        recorder.discover()
+        spin_until(lambda: not sim.unsubscribed_topics(), f"still waiting for {sim.unsubscribed_topics()}")
+        sim.wait_for_subscriber_topics = ["late/trajectory", "nobody/publishes", "ego/state"]
+        assert sim.unsubscribed_topics() == []
+        late.create_publisher(Trajectory, "nobody/publishes", QoSProfile(depth=1))
+        spin_until(lambda: sim.unsubscribed_topics() == ["/nobody/publishes"], "the listed topic's new publisher not seen")
+        executor.shutdown()
+        for node in (recorder, sim, late):
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -35,6 +35,10 @@ WAIT_CHECK_S = 0.005
 WAIT_SLACK_S = 1e-3
 
 
+# Graph bookkeeping topics: a recorder of "every topic" skips them, so nobody waits for it to subscribe to them.
+BOOKKEEPING_TOPICS = frozenset({"/parameter_events", "/rosout"})
+
+
 def on_grid(t_s: float, rate_hz: float) -> bool:
     """Whether t_s is a tick instant k / rate_hz (to 1 us): the ticks of a lockstep race, t = 0 included."""
     k = round(t_s * rate_hz)

@@ -20,11 +20,8 @@ from rclpy.subscription import Subscription
 
 from hybrid_planner_ros.bag.writer import SplitBagWriter, TopicSpec, make_qos
 from hybrid_planner_ros.nodes.endpoints import QuietNode
-from hybrid_planner_ros.nodes.common import NodeStartupError, declare, run_node
+from hybrid_planner_ros.nodes.common import BOOKKEEPING_TOPICS, NodeStartupError, declare, run_node
 from hybrid_planner_ros.nodes.health import Health
-
-# Graph bookkeeping topics nobody wants in a race bag.
-SKIPPED_TOPICS = {"/parameter_events", "/rosout"}
 
 
 def message_class(type_name: str):
@@ -78,7 +75,7 @@ class Recorder(QuietNode):
 
     def discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.subscriptions_by_topic or topic in SKIPPED_TOPICS or (self.wanted and topic not in self.wanted):
+            if topic in self.subscriptions_by_topic or topic in BOOKKEEPING_TOPICS or (self.wanted and topic not in self.wanted):
                 continue
             if not types:
                 continue

@@ -24,6 +24,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Callable, TypeVar
 
 import numpy as np
 import rclpy
@@ -40,7 +41,7 @@ from tf2_msgs.msg import TFMessage
 
 from hybrid_planner_ros.nodes.endpoints import QuietNode, node_path
 from hybrid_planner_ros.nodes.executor import LeanExecutor
-from hybrid_planner_ros.nodes.common import LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
+from hybrid_planner_ros.nodes.common import BOOKKEEPING_TOPICS, LATCHED_QOS, LATEST_QOS, NodeSettings, NodeStartupError, run_node
 from hybrid_planner_ros.nodes.health import DIAGNOSTICS_TOPIC, Health
 from hybrid_planner_ros.nodes.cdr import transforms_cdr, vehicle_state_array_cdr, vehicle_state_cdr
 from hybrid_planner_ros.nodes.conversions import (
@@ -57,6 +58,8 @@ from hybrid_planner_ros.sim.runner import cached_reference, cached_vehicle
 from hybrid_planner_ros.settings import setting
 from hybrid_planner_ros.sim.simulator import Simulator
 
+
+MessageT = TypeVar("MessageT")  # wait_for_stamped: what a latest-message getter gives
 
 MATCH_TIMEOUT_S = 5.0  # wall time to wait for the subscriptions to our topics to match before the first step
 
@@ -106,7 +109,11 @@ class SimulatorNodeSettings:
     wait_for_subscriber: str = setting(
         "a node (e.g. 'recorder') that must subscribe to wait_for_subscriber_topics before the first step; '' = none", read_only=True
     )
-    wait_for_subscriber_topics: str = setting("comma-separated topics that wait_for_subscriber must subscribe to", read_only=True)
+    wait_for_subscriber_topics: str = setting(
+        "comma-separated topics that wait_for_subscriber must subscribe to, of those that have a publisher once the managed "
+        "nodes are up; '' = every topic that has one (a recorder of every topic)",
+        read_only=True,
+    )
     manage_nodes: str = setting(
         "comma-separated managed (lifecycle) nodes that the simulator configures and activates before the "
         "first step, in this order, through their change_state services (started with autostart false); "
@@ -239,15 +246,25 @@ class SimulatorNode(QuietNode):
     def on_strategy(self, data: bytes) -> None:
         self.strategy = data
 
+    def wait_for_stamped(
+        self, latest: Callable[[], MessageT | None], stamp_s: Callable[[MessageT], float], t_s: float, poll_s: float
+    ) -> MessageT | None:
+        """The message ``latest()`` returns once its stamp (``stamp_s``) is t, spinning ``poll_s`` between looks;
+        None after trajectory_timeout_s. The callers wait for a stamp, not for any message: a late answer to the
+        state before must not stand for this one."""
+        deadline = time.monotonic() + self.timeout_s
+        while time.monotonic() < deadline:
+            message = latest()
+            if message is not None and abs(stamp_s(message) - t_s) < 1e-6:
+                return message
+            self.spin(poll_s)
+        return None
+
     def wait_for_strategy(self, t_s: float) -> None:
         """Wait for the IRP node's StrategyParams stamped t (``wait_between_replans`` 'strategy'); after the timeout the
         step goes on, warned and counted."""
-        deadline = time.monotonic() + self.timeout_s
-        while time.monotonic() < deadline:
-            data = self.strategy
-            if data is not None and abs(header_stamp_s(data) - t_s) < 1e-6:
-                return
-            self.spin(0.01)
+        if self.wait_for_stamped(lambda: self.strategy, header_stamp_s, t_s, 0.01) is not None:
+            return
         self.strategy_timeouts += 1
         self.health.count("strategy timeouts")
         self.get_logger().warn(f"no strategy for t = {t_s:.2f} s after {self.timeout_s:.1f} s: stepping on")
@@ -258,12 +275,9 @@ class SimulatorNode(QuietNode):
     def wait_for_drive(self, t_s: float) -> tuple[float, float] | None:
         """The ego's (steering angle, acceleration) commanded for the state at t; None after the timeout (then the
         simulator tracks the plan itself for this step, warned)."""
-        deadline = time.monotonic() + self.timeout_s
-        while time.monotonic() < deadline:
-            msg = self.drive
-            if msg is not None and abs(stamp_to_s(msg.header.stamp) - t_s) < 1e-6:
-                return float(msg.drive.steering_angle), float(msg.drive.acceleration)
-            self.spin(0.002)
+        msg = self.wait_for_stamped(lambda: self.drive, lambda m: stamp_to_s(m.header.stamp), t_s, 0.002)
+        if msg is not None:
+            return float(msg.drive.steering_angle), float(msg.drive.acceleration)
         self.drive_timeouts += 1
         self.health.count("drive timeouts")
         self.get_logger().warn(f"no drive command for t = {t_s:.2f} s after {self.timeout_s:.1f} s: tracking the plan in the simulator for this step")
@@ -289,20 +303,16 @@ class SimulatorNode(QuietNode):
 
     def wait_for_trajectory(self, t_s: float, use: bool) -> None:
         """Wait for the ego's trajectory stamped t; ``use`` hands it to the simulator (a replanning step)."""
-        deadline = time.monotonic() + self.timeout_s
-        while time.monotonic() < deadline:
-            data = self.trajectory
-            if data is not None and abs(header_stamp_s(data) - t_s) < 1e-6:
-                self.consecutive_timeouts = 0
-                try:
-                    _, plan = trajectory_bytes_to_plan(data)
-                    if use:
-                        self.external.set_plan(plan)
-                    return
-                except ValueError as err:
-                    self.get_logger().error(f"unusable ego trajectory ({err}); reusing the last one")
-                    break
-            self.spin(0.01)
+        data = self.wait_for_stamped(lambda: self.trajectory, header_stamp_s, t_s, 0.01)
+        if data is not None:
+            self.consecutive_timeouts = 0
+            try:
+                _, plan = trajectory_bytes_to_plan(data)
+                if use:
+                    self.external.set_plan(plan)
+                return
+            except ValueError as err:
+                self.get_logger().error(f"unusable ego trajectory ({err}); reusing the last one")
         self.timeouts += 1
         self.consecutive_timeouts += 1
         self.health.count("trajectory timeouts")
@@ -375,9 +385,16 @@ class SimulatorNode(QuietNode):
                     f"(wait_for_topics); is that node running on this graph?"
                 )
             self.spin(0.05)
-        # A recorder subscribes to a topic only after it has discovered it: without this wait a fast race can
-        # be over before the bag holds it.
+        # A recorder subscribes to a topic only after it has discovered a publisher of it, and some publishers
+        # appear only at their node's configure: without this wait the bag can lack a race's first messages.
+        every_topic_deadline = time.monotonic() + MATCH_TIMEOUT_S
         while self.wait_for_subscriber and (missing := self.unsubscribed_topics()):
+            if not self.wait_for_subscriber_topics and time.monotonic() > every_topic_deadline:
+                self.get_logger().warn(
+                    f"{self.wait_for_subscriber} does not subscribe to {', '.join(missing)} after {MATCH_TIMEOUT_S:.0f} s "
+                    "(a message type it cannot load?): starting anyway"
+                )
+                break
             if time.monotonic() > deadline:
                 raise NodeStartupError(
                     f"{self.wait_for_subscriber} does not subscribe to {', '.join(missing)} after "
@@ -448,13 +465,19 @@ class SimulatorNode(QuietNode):
             self.destroy_subscription(subscription)
 
     def unsubscribed_topics(self) -> list[str]:
-        """wait_for_subscriber_topics that the node wait_for_subscriber does not subscribe to yet."""
-        missing = []
-        for topic in self.wait_for_subscriber_topics:
-            name = self.resolve_topic_name(topic)
-            if self.wait_for_subscriber not in {info.node_name for info in self.get_subscriptions_info_by_topic(name)}:
-                missing.append(name)
-        return missing
+        """The topics with a publisher that the node wait_for_subscriber does not subscribe to yet: of
+        wait_for_subscriber_topics, or of every topic on the graph but its bookkeeping when that is empty. A
+        topic nobody publishes is left out: a recorder cannot subscribe to it before it has a publisher."""
+        if self.wait_for_subscriber_topics:
+            names = [self.resolve_topic_name(topic) for topic in self.wait_for_subscriber_topics]
+        else:
+            names = [name for name, _ in self.get_topic_names_and_types() if name not in BOOKKEEPING_TOPICS]
+        return [
+            name
+            for name in names
+            if self.count_publishers(name) > 0
+            and self.wait_for_subscriber not in {info.node_name for info in self.get_subscriptions_info_by_topic(name)}
+        ]
 
     def unmatched_topics(self) -> list[str]:
         """Our topics with subscriptions on the graph that our publisher has not matched yet."""

@@ -130,28 +130,14 @@ def race_graph(options: dict[str, str]) -> list[NodeProcess]:
         "duration_s": float(o["duration"]),
         "wait_for_topics": "irp,strategy,predictions",
     }
-    # The simulator waits for the subscriptions to its own topics, when recording for the recorder's, and for the
-    # managed nodes' reports that their publishers have matched (prediction and IRP to the planner, every node to
-    # the recorder): a first message lost there breaks determinism.
+    # The simulator waits for the subscriptions to its own topics, when recording for the recorder's to every
+    # recorded topic that has a publisher once the managed nodes are up, and for the managed nodes' reports that
+    # their publishers have matched (prediction and IRP to the planner, every node to the recorder): a first
+    # message lost there breaks determinism.
     if o["record"] == "true":
-        recorded = [t.strip().lstrip("/") for t in o["topics"].split(",") if t.strip()]
-        # The ego's trajectory too: the planner's publisher appears only at its configure, so the recorder subscribes
-        # to it a discovery tick after the others, and a race that started before that lost its first plans.
-        topics_of_the_race: tuple[str, ...] = (
-            "/clock",
-            "ego/state",
-            "opponents",
-            "irp",
-            "strategy",
-            "predictions",
-            "ego/trajectory",
-            "ego/trajectory_path",
-        )
-        if o["controller"] == "true":  # the controller's commands, for the same reason
-            topics_of_the_race += ("ego/drive",)
-        watched = [t for t in topics_of_the_race if not recorded or t.lstrip("/") in recorded]
-        if watched:
-            simulator.update({"wait_for_subscriber": "recorder", "wait_for_subscriber_topics": ",".join(watched)})
+        simulator["wait_for_subscriber"] = "recorder"
+        if o["topics"]:  # none: every topic, the simulator's default (an empty value is no ROS argument)
+            simulator["wait_for_subscriber_topics"] = o["topics"]
     if o["summary_file"]:
         simulator["summary_file"] = o["summary_file"]
     if o["controller"] != "true":
