@@ -291,6 +291,15 @@ def test_bad_input_raises_value_error(planner):
         Predictions(np.arange(3.0), np.zeros((2, 3)), np.zeros((2, 4)))
     with pytest.raises(ValueError):
         Predictions(np.array([0.0, 0.0, 1.0]), np.zeros((1, 3)), np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="strictly increasing"):  # shared stamps tested on one row, each row on its own
+        Predictions(np.array([0.0, 1.0, 1.0]), np.zeros((2, 3)), np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="strictly increasing"):
+        Predictions(np.array([[0.0, 1.0, 2.0], [0.0, 2.0, 1.0]]), np.zeros((2, 3)), np.zeros((2, 3)))
+    assert Predictions(np.arange(3.0), np.zeros((0, 3)), np.zeros((0, 3))).n_opponents == 0
+    with pytest.raises(ValueError, match="must be finite"):
+        FrenetState(10**400, 10.0, 0.0, 0.0, 0.0, 0.0)  # an int too large for a float
+    with pytest.raises(ValueError, match="must be finite"):
+        FrenetState(0.0, 10.0, 0.0, np.float32("inf"), 0.0, 0.0)
     with pytest.raises(ValueError):
         IRP(np.array([0.0, 2.0, 1.0]), np.zeros(3))
     state = FrenetState(0.0, 10.0, 0.0, 0.0, 0.0, 0.0)

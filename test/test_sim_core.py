@@ -568,3 +568,52 @@ def test_the_cars_of_the_published_planner_predict_a_braking_car_without_the_ego
     assert np.all(ego_view <= ego_view_published + 1e-9) and ego_view[-1] < ego_view_published[-1] - 1.0
     # the opponent's view of the ego is the same in both
     np.testing.assert_array_equal(ours.predictions_of_others(1).s_m, theirs.predictions_of_others(1).s_m)
+
+
+# numpy's float64 trigonometry has its own SIMD loops with AVX-512 only; elsewhere it calls libm's, as the kernels do.
+_NUMPY_TRIG_IS_LIBM = not np._core._multiarray_umath.__cpu_features__.get("AVX512F", False)
+
+
+def assert_same_values(expected, got):
+    """The same bits where numpy's trigonometry is libm's (this project's host), 2 ulp elsewhere."""
+    for e, g in zip(expected, got):
+        if _NUMPY_TRIG_IS_LIBM:
+            assert np.array_equal(e, g), (e, g)
+        else:
+            np.testing.assert_array_max_ulp(e, g, maxulp=2)
+
+
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_the_compiled_tracking_and_bicycle_step_are_the_numpy_ones(vehicle, track):
+    """sim.kernels against tracking_commands' and step_bicycle's numpy formulation (compiled=False), the
+    reference: every step of a random episode on each track, then random commands at and past the limits, a
+    straight wheel (np.sinc's zero), standing cars and headings at +-pi."""
+    ref = cached_reference(track)
+    scenario = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=1, duration_s=4.0, seed=3))[0]
+    sim = Simulator(ref, vehicle, scenario, BaselinePolicyFactory()(scenario), SimConfig(), 3)
+    params, controller, dt = sim.params, sim.config.controller, sim.config.dt_s
+    rng = np.random.default_rng(4)
+    fields = ("x_m", "y_m", "yaw_rad", "v_mps", "a_mps2", "steer_rad")
+    for _ in range(80):
+        due = sim._due()
+        if due.any():
+            sim._replan(due)
+        elapsed = sim.time_s - sim._plan_time_s
+        for elapsed_case in (elapsed, elapsed + rng.uniform(-0.2, 3.5, elapsed.shape)):  # before the plan and past its end too
+            commands = tracking_commands(sim.states, sim._batch, elapsed_case, params, controller, dt)
+            assert_same_values(tracking_commands(sim.states, sim._batch, elapsed_case, params, controller, dt, compiled=False), commands)
+        n = sim.states.n_agents
+        states = replace(
+            sim.states,
+            yaw_rad=rng.choice([np.pi, -np.pi, 0.0, rng.uniform(-np.pi, np.pi)], n),
+            v_mps=rng.choice([0.0, params.v_max_mps, rng.uniform(0.0, 90.0)], n),
+            steer_rad=rng.uniform(-params.max_steer_rad, params.max_steer_rad, n),
+        )
+        steer = rng.choice([0.0, 2.0 * params.max_steer_rad, -2.0 * params.max_steer_rad, rng.normal() * 0.1], n)
+        accel = rng.choice([0.0, 3.0 * params.ax_min_mps2, 3.0 * params.ax_max_mps2, rng.normal() * 5.0], n)
+        for cars, steer_cmd, accel_cmd in ((sim.states, *commands), (states, steer, accel), (replace(states, steer_rad=np.zeros(n)), 0.0, accel)):
+            ours = step_bicycle(cars, steer_cmd, accel_cmd, params, dt)
+            reference = step_bicycle(cars, steer_cmd, accel_cmd, params, dt, compiled=False)
+            assert_same_values([getattr(reference, f) for f in fields], [getattr(ours, f) for f in fields])
+        sim._ahead = None
+        sim.step()

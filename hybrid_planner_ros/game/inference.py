@@ -337,6 +337,6 @@ def solve(
     else:
         u, g, steps = _torch_ascent(model.game_model() if isinstance(model, PotentialWeights) else model, z0, u0, agents, config)
     thetas_out = np.clip(THETA_LOW + u * THETA_RANGE, THETA_LOW, THETA_HIGH)
-    theta = Theta(*thetas_out[0].tolist())  # already within the ranges
+    theta = Theta.of_clipped(thetas_out[0].tolist())  # clipped onto the ranges above
     phi = N_AGENTS * model.normaliser.target_offset_m + model.normaliser.target_scale_m * g
     return SolveResult(theta, float(phi), steps, build_irp(ref, ego, opponents, theta, config.irp), thetas_out)

@@ -101,6 +101,15 @@ class Theta:
         return (self.as_array() - THETA_LOW) / THETA_RANGE
 
     @classmethod
+    def of_clipped(cls, values: Sequence[float]) -> "Theta":
+        """A Theta of four Python floats already clipped onto the ranges (the ascent's result), without the checks:
+        they would change nothing."""
+        theta = object.__new__(cls)
+        for name, value in zip(THETA_NAMES, values):
+            object.__setattr__(theta, name, value)
+        return theta
+
+    @classmethod
     def from_array(cls, values: Sequence[float] | FloatArray, clip: bool = False) -> "Theta":
         """Theta from 4 values in THETA_NAMES order; ``clip`` projects them onto the ranges first."""
         array = np.asarray(values, dtype=np.float64)

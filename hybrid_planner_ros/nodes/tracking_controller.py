@@ -27,6 +27,7 @@ from hybrid_planner_ros.nodes.common import LATEST_QOS, NodeStartupError, declar
 from hybrid_planner_ros.nodes.conversions import s_to_stamp, stamp_to_s, trajectory_msg_to_plan
 from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.sim.config import load_sim_config
+from hybrid_planner_ros.sim import kernels
 from hybrid_planner_ros.sim.controller import track_one
 from hybrid_planner_ros.sim.dynamics import BicycleParams
 from hybrid_planner_ros.assets import cached_vehicle
@@ -58,6 +59,7 @@ class TrackingControllerNode(QuietNode):
             raise NodeStartupError(str(err)) from None
         self.law, self.dt_s = config.controller, config.dt_s
         self.params = BicycleParams.from_vehicle(cached_vehicle(), config.rear_axle_to_centre_m)
+        kernels.warm_up()  # the law's compiled loop, loaded now rather than at the first pose
         self.poses: OrderedDict[float, dict] = OrderedDict()
         self.pending: dict | None = None
         self.held_since = 0.0

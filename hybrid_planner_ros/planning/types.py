@@ -5,6 +5,7 @@ Times are relative to the ego state (t = 0 is "now"); the core never reads a clo
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,9 +48,13 @@ class FrenetState:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
                 raise ValueError(f"FrenetState.{name} must be a number, got {value!r}")
-            if not np.isfinite(value):
+            try:
+                number = float(value)
+            except OverflowError:  # an int too large for a float
+                raise ValueError(f"FrenetState.{name} must be finite, got {value}") from None
+            if not math.isfinite(number):  # math's: numpy's isfinite costs a microsecond per call on a Python float
                 raise ValueError(f"FrenetState.{name} must be finite, got {value}")
-            object.__setattr__(self, name, float(value))
+            object.__setattr__(self, name, number)
         if self.s_dot_mps < 0.0:
             raise ValueError(f"FrenetState.s_dot_mps must be >= 0, got {self.s_dot_mps}")
 
@@ -76,11 +81,13 @@ class Predictions:
             raise ValueError(f"Predictions.d_m shape {d.shape} must equal s_m shape {s.shape}")
         if s.shape[1] < 2 and s.shape[0] > 0:
             raise ValueError("Predictions need at least 2 time stamps per opponent")
-        if t.ndim == 1:
+        shared = t.ndim == 1
+        if shared:
             t = np.broadcast_to(t, s.shape)
         if t.shape != s.shape:
             raise ValueError(f"Predictions.t_s shape {t.shape} must be ({s.shape[1]},) or {s.shape}")
-        if t.size and not np.all(np.diff(t, axis=1) > 0.0):
+        rows = t[:1] if shared else t  # shared stamps: one row to test, the others are views of it
+        if t.size and not (rows[:, 1:] > rows[:, :-1]).all():
             raise ValueError("Predictions.t_s must be strictly increasing along each row")
         object.__setattr__(self, "t_s", t)
         object.__setattr__(self, "s_m", s)

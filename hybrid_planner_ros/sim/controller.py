@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from hybrid_planner_ros.sim import kernels
 from hybrid_planner_ros.sim.config import ControllerConfig
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, rear_axle
@@ -50,11 +51,31 @@ def tracking_commands(
     params: BicycleParams,
     config: ControllerConfig,
     dt_s: float,
+    compiled: bool = True,
 ) -> tuple[FloatArray, FloatArray]:
     """Steering and acceleration commands (n,) [rad], [m/s^2] following each agent's planned trajectory.
 
     elapsed_s (n,): time since each agent's plan started [s]. See the module docstring for the laws.
+    ``compiled``: by sim.kernels.tracking, the same bits (its doc); False: the numpy formulation below, the
+    reference.
     """
+    if compiled:
+        return kernels.tracking(
+            states.x_m,
+            states.y_m,
+            states.yaw_rad,
+            states.v_mps,
+            batch.t_s,
+            batch.map_values,
+            np.asarray(elapsed_s, dtype=np.float64),
+            params.wheelbase_m,
+            params.rear_axle_to_centre_m,
+            config.lookahead_time_s,
+            config.lookahead_min_m,
+            config.lookahead_max_m,
+            config.speed_gain_1ps,
+            dt_s,
+        )
     lookahead = np.clip(config.lookahead_time_s * states.v_mps, config.lookahead_min_m, config.lookahead_max_m)
     rx, ry = rear_axle(states, params)
     px, py = batch.map_values[0], batch.map_values[1]

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.angles import wrap_angle
+from hybrid_planner_ros.sim import kernels
 from hybrid_planner_ros.vehicle import VehicleParams
 
 FloatArray = NDArray[np.float64]
@@ -70,7 +71,7 @@ class AgentStates:
         shape = arrays[0].shape
         if len(shape) != 1 or any(a.shape != shape for a in arrays):
             raise ValueError(f"AgentStates arrays must all be 1-D of one length, got {[a.shape for a in arrays]}")
-        if not all(np.all(np.isfinite(a)) for a in arrays):
+        if not np.isfinite(np.concatenate(arrays)).all():  # one test for all six: a state is built at every step
             raise ValueError("AgentStates must be finite")
         for name, array in zip(("x_m", "y_m", "yaw_rad", "v_mps", "a_mps2", "steer_rad"), arrays):
             object.__setattr__(self, name, array)
@@ -95,17 +96,39 @@ def rear_axle(states: AgentStates, params: BicycleParams) -> tuple[FloatArray, F
     return states.x_m - lr * np.cos(states.yaw_rad), states.y_m - lr * np.sin(states.yaw_rad)
 
 
-def step_bicycle(states: AgentStates, steer_cmd_rad: FloatArray, accel_cmd_mps2: FloatArray, params: BicycleParams, dt_s: float) -> AgentStates:
+def step_bicycle(
+    states: AgentStates, steer_cmd_rad: FloatArray, accel_cmd_mps2: FloatArray, params: BicycleParams, dt_s: float, compiled: bool = True
+) -> AgentStates:
     """Advance every agent by ``dt_s`` under the commands (n,) (see the module docstring); returns new states.
 
-    The returned a_mps2 is the acceleration actually applied, (v' - v) / dt, after the limits.
+    The returned a_mps2 is the acceleration actually applied, (v' - v) / dt, after the limits. ``compiled``: by
+    sim.kernels.bicycle, the same bits (its doc); False: the numpy formulation below, the reference.
     """
     if not dt_s > 0.0:
         raise ValueError(f"dt_s must be > 0, got {dt_s}")
     steer_cmd = np.broadcast_to(np.asarray(steer_cmd_rad, dtype=np.float64), states.x_m.shape)
     accel_cmd = np.broadcast_to(np.asarray(accel_cmd_mps2, dtype=np.float64), states.x_m.shape)
-    if not (np.all(np.isfinite(steer_cmd)) and np.all(np.isfinite(accel_cmd))):
+    if not (np.isfinite(steer_cmd).all() and np.isfinite(accel_cmd).all()):
         raise ValueError("steering and acceleration commands must be finite")
+    if compiled:
+        x, y, yaw, v, a, steer = kernels.bicycle(
+            states.x_m,
+            states.y_m,
+            states.yaw_rad,
+            states.v_mps,
+            states.steer_rad,
+            steer_cmd.copy(),  # broadcast_to's views are read-only: one compiled signature for every caller
+            accel_cmd.copy(),
+            params.wheelbase_m,
+            params.rear_axle_to_centre_m,
+            params.max_steer_rad,
+            params.max_steer_rate_radps,
+            params.ax_min_mps2,
+            params.ax_max_mps2,
+            params.v_max_mps,
+            dt_s,
+        )
+        return AgentStates(x_m=x, y_m=y, yaw_rad=yaw, v_mps=v, a_mps2=a, steer_rad=steer)
     max_delta_step = params.max_steer_rate_radps * dt_s
     steer = states.steer_rad + np.clip(steer_cmd - states.steer_rad, -max_delta_step, max_delta_step)
     steer = np.clip(steer, -params.max_steer_rad, params.max_steer_rad)

@@ -30,6 +30,7 @@ from hybrid_planner_ros.planning.types import PlanResult
 from hybrid_planner_ros.prediction import predict_opponents
 from hybrid_planner_ros.sim.contacts import CONTACT_LOOKBACK_S, ContactEvent
 from hybrid_planner_ros.sim.config import CollisionMode, SimConfig, StartAcceleration, TrackingMode
+from hybrid_planner_ros.sim import kernels
 from hybrid_planner_ros.sim.controller import tracking_commands
 from hybrid_planner_ros.angles import wrap_angle
 from hybrid_planner_ros.sim.dynamics import AgentStates, BicycleParams, slip_angle, step_bicycle
@@ -121,6 +122,8 @@ class Simulator:
             raise ValueError("every policy must be callable (agent_index, observation) -> trajectory")
         self.ref, self.vehicle, self.scenario, self.policies = ref, vehicle, scenario, list(policies)
         self.params = BicycleParams.from_vehicle(vehicle, self.config.rear_axle_to_centre_m)
+        if self.config.tracking is TrackingMode.KINEMATIC:
+            kernels.warm_up()  # compile or load the step's kernels now, not in the first step
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
         for index, policy in enumerate(self.policies):
