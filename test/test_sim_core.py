@@ -617,3 +617,30 @@ def test_the_compiled_tracking_and_bicycle_step_are_the_numpy_ones(vehicle, trac
             assert_same_values([getattr(reference, f) for f in fields], [getattr(ours, f) for f in fields])
         sim._ahead = None
         sim.step()
+
+
+def test_a_plans_trajectory_by_the_compiled_rows_is_the_numpy_one(ref, vehicle):
+    """Trajectory.from_plan's compiled rows (sim.kernels.trajectory_rows) against its numpy formulation, the
+    reference, bit for bit: the plans of a random episode, then the same plans across the lap's end and with
+    headings that jump by pi and more (np.unwrap's boundary rule), from starts at -0.0."""
+    from hybrid_planner_ros.planning import SamplingPlanner, load_planner_config
+
+    planner = SamplingPlanner.create(ref, vehicle, load_planner_config())
+    scenario = randomized_scenarios(ref, vehicle, RandomSettings(n_episodes=1, duration_s=2.0, seed=5))[0]
+    sim = Simulator(ref, vehicle, scenario, BaselinePolicyFactory()(scenario), SimConfig(), 5)
+    rng = np.random.default_rng(6)
+    names = ("t_s", "x_m", "y_m", "yaw_rad", "v_mps", "a_mps2", "s_m", "s_dot_mps", "s_ddot_mps2", "d_m", "d_dot_mps", "d_ddot_mps2")
+    for _ in range(20):
+        obs = sim.observation()
+        for i in range(scenario.n_agents):
+            plan = planner.plan(obs.frenet_state(i))
+            jumps = replace(plan, yaw_rad=plan.yaw_rad + np.pi * rng.integers(-3, 4, plan.yaw_rad.size))
+            shifted = replace(plan, s_m=np.mod(plan.s_m + ref.length_m - plan.s_m[5], ref.length_m))
+            for case, yaw0 in ((plan, float(obs.yaw_rad[i])), (jumps, -0.0), (shifted, np.pi)):
+                pose = (float(obs.x_m[i]), float(obs.y_m[i]), yaw0, float(obs.v_mps[i]), float(obs.a_mps2[i]), ref.length_m)
+                ours = Trajectory.from_plan(case, obs.frenet_state(i), *pose)
+                reference = Trajectory.from_plan(case, obs.frenet_state(i), *pose, compiled=False)
+                for name in names:
+                    assert np.array_equal(getattr(ours, name), getattr(reference, name)), name
+                    assert np.array_equal(np.signbit(getattr(ours, name)), np.signbit(getattr(reference, name))), name
+        sim.step()

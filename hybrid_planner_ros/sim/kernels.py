@@ -123,8 +123,44 @@ def bicycle(x, y, yaw, v, steer_now, steer_cmd, accel_cmd, wheelbase, rear_to_ce
     return out
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def trajectory_rows(start, t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot, lap_length):
+    """Trajectory.from_plan's (12, n + 1) rows: the start (12,) prepended to the plan's arrays (n,) in the rows'
+    order, s unwrapped from the start's (s0 + cumsum(wrap_gap(diff(s)))), yaw by np.unwrap's arithmetic (its
+    boundary rule, its corrections summed as cumsum does, from the first one)."""
+    n = t.size + 1
+    rows = np.empty((12, n))
+    for r in range(12):
+        rows[r, 0] = start[r]
+    for k in range(n - 1):
+        rows[0, k + 1], rows[1, k + 1], rows[2, k + 1], rows[3, k + 1] = t[k], x[k], y[k], yaw[k]
+        rows[4, k + 1], rows[5, k + 1], rows[6, k + 1], rows[7, k + 1] = v[k], a[k], s[k], s_dot[k]
+        rows[8, k + 1], rows[9, k + 1], rows[10, k + 1], rows[11, k + 1] = s_ddot[k], d[k], d_dot[k], d_ddot[k]
+    half = 0.5 * lap_length
+    s_start = rows[6, 0]
+    s_prev, s_sum = s_start, 0.0
+    yaw_prev, yaw_sum = rows[3, 0], 0.0
+    for k in range(1, n):
+        s_raw = rows[6, k]
+        gap = (s_raw - s_prev + half) % lap_length - half  # laps.wrap_gap
+        s_sum = gap if k == 1 else s_sum + gap
+        rows[6, k] = s_start + s_sum
+        s_prev = s_raw
+        yaw_raw = rows[3, k]
+        dd = yaw_raw - yaw_prev
+        dd_mod = (dd + np.pi) % (2.0 * np.pi) - np.pi
+        if dd_mod == -np.pi and dd > 0.0:
+            dd_mod = np.pi
+        correction = 0.0 if abs(dd) < np.pi else dd_mod - dd
+        yaw_sum = correction if k == 1 else yaw_sum + correction
+        rows[3, k] = yaw_raw + yaw_sum
+        yaw_prev = yaw_raw
+    return rows
+
+
 def warm_up() -> None:
-    """Compile (or load from numba's cache) both kernels on a tiny case, so no episode's first step pays for it."""
+    """Compile (or load from numba's cache) the kernels on a tiny case, so no episode's first step pays for it."""
     one = np.ones(1)
     tracking(one, one, one, one, np.array([[0.0, 1.0]]), np.ones((5, 1, 2)), one, 1.0, 0.5, 1.0, 1.0, 2.0, 1.0, 0.05)
     bicycle(one, one, one, one, one, one, one, 1.0, 0.5, 0.3, 1.0, -5.0, 5.0, 50.0, 0.05)
+    trajectory_rows(np.zeros(12), one, one, one, one, one, one, one, one, one, one, one, one, 100.0)

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hybrid_planner_ros.laps import wrap_gap
+from hybrid_planner_ros.sim import kernels
 from hybrid_planner_ros.planning.types import FrenetState, PlanResult
 
 FloatArray = NDArray[np.float64]
@@ -43,7 +44,7 @@ class Trajectory:
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t_s, dtype=np.float64)
-        if t.ndim != 1 or t.size < 2 or not np.all(np.diff(t) > 0.0) or not np.all(np.isfinite(t)):
+        if t.ndim != 1 or t.size < 2 or not (t[1:] > t[:-1]).all() or not np.isfinite(t).all():
             raise ValueError("Trajectory.t_s must be 1-D, finite, strictly increasing, with >= 2 samples")
         object.__setattr__(self, "t_s", t)
         present = [getattr(self, f) is not None for f in _FRENET_FIELDS]
@@ -71,12 +72,21 @@ class Trajectory:
 
     @classmethod
     def from_plan(
-        cls, plan: PlanResult, start: FrenetState, x_m: float, y_m: float, yaw_rad: float, v_mps: float, a_mps2: float, lap_length_m: float
+        cls,
+        plan: PlanResult,
+        start: FrenetState,
+        x_m: float,
+        y_m: float,
+        yaw_rad: float,
+        v_mps: float,
+        a_mps2: float,
+        lap_length_m: float,
+        compiled: bool = True,
     ) -> "Trajectory":
-        """The plan with the planning-time state (Frenet ``start`` and map pose) prepended at t = 0."""
-        n = plan.t_s.size + 1
-        rows = np.empty((12, n))
-        rows[:, 0] = (
+        """The plan with the planning-time state (Frenet ``start`` and map pose) prepended at t = 0, s unwrapped from
+        the start's and yaw unwrapped. ``compiled``: the rows by sim.kernels.trajectory_rows, the same bits; False:
+        by numpy, the reference."""
+        start_values = (
             0.0,
             x_m,
             y_m,
@@ -90,13 +100,18 @@ class Trajectory:
             start.d_dot_mps,
             start.d_ddot_mps2,
         )
-        for row, values in enumerate(
-            (plan.t_s, plan.x_m, plan.y_m, plan.yaw_rad, plan.v_mps, plan.ax_mps2, plan.s_m)
-            + (plan.s_dot_mps, plan.s_ddot_mps2, plan.d_m, plan.d_dot_mps, plan.d_ddot_mps2)
-        ):
-            rows[row, 1:] = values
-        rows[6, 1:] = start.s_m + np.cumsum(wrap_gap(np.diff(rows[6]), lap_length_m))  # s unwrapped from the start's
-        rows[3] = np.unwrap(rows[3])
+        plan_arrays: tuple[FloatArray, ...] = (plan.t_s, plan.x_m, plan.y_m, plan.yaw_rad, plan.v_mps, plan.ax_mps2, plan.s_m)
+        plan_arrays += (plan.s_dot_mps, plan.s_ddot_mps2, plan.d_m, plan.d_dot_mps, plan.d_ddot_mps2)
+        if compiled:
+            t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot = plan_arrays
+            rows = kernels.trajectory_rows(np.array(start_values), t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot, float(lap_length_m))
+        else:
+            rows = np.empty((12, plan.t_s.size + 1))
+            rows[:, 0] = start_values
+            for row, values in enumerate(plan_arrays):
+                rows[row, 1:] = values
+            rows[6, 1:] = start.s_m + np.cumsum(wrap_gap(np.diff(rows[6]), lap_length_m))  # s unwrapped from the start's
+            rows[3] = np.unwrap(rows[3])
         t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot = rows
         return cls(t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot)
 
