@@ -43,6 +43,7 @@ from hybrid_planner_ros.errors import ConfigError
 from hybrid_planner_ros.planning.types import Predictions
 from hybrid_planner_ros.settings import check_fields, load_section, setting
 from hybrid_planner_ros.track import Reference
+from hybrid_planner_ros.track.reference import ReferenceAt
 
 FloatArray = NDArray[np.float64]
 
@@ -264,13 +265,14 @@ def predict_opponents(
     if config.follow_gap_m > 0.0:
         s, s_dot = _follow(s0, d0, s, s_dot, length, config.follow_gap_m)
     s = np.mod(s, length)
-    d, d_dot = _lateral(ref, s, d0, lateral, t, config.lateral_time_constant_s)
+    at = ref.at(s)  # one segment lookup for every value of the track at s(t) below
+    d, d_dot = _lateral(ref, at, d0, lateral, t, config.lateral_time_constant_s)
     if config.track_hold_offset_m > 0.0:
-        d = _hold_on_track(ref, s0, s, d0, d, config.track_hold_offset_m)
+        d = _hold_on_track(ref, at, s0, d0, d, config.track_hold_offset_m)
     if config.lateral_bounds == "track":
-        d, d_dot = _keep_on_track(ref, s0, s, d0, d, d_dot, config.edge_clearance_m)
-    x, y = ref.to_cartesian(s, d)
-    along = s_dot * (1.0 - ref.interp(ref.kappa_1pm, s) * d)
+        d, d_dot = _keep_on_track(ref, at, s0, d0, d, d_dot, config.edge_clearance_m)
+    x, y = at.to_cartesian(d)
+    along = s_dot * (1.0 - at.interp(ref.kappa_1pm) * d)
     v = along if d_dot is None else np.hypot(along, d_dot)
     return OpponentPrediction(t_s=t, s_m=s, d_m=d, s_dot_mps=s_dot, x_m=x, y_m=y, v_mps=v)
 
@@ -328,37 +330,38 @@ def _follow(s0: FloatArray, d0: FloatArray, s: FloatArray, s_dot: FloatArray, le
     return s, s_dot
 
 
-def _lateral(ref: Reference, s: FloatArray, d0: FloatArray, d_dot0: FloatArray, t: FloatArray, tau_s: float):
-    """d (n_opp, n_pred) of the lateral model (module doc) and its rate (None where d is held)."""
+def _lateral(ref: Reference, at: ReferenceAt, d0: FloatArray, d_dot0: FloatArray, t: FloatArray, tau_s: float):
+    """d (n_opp, n_pred) of the lateral model (module doc) and its rate (None where d is held); ``at``: the
+    reference at the predicted s (n_opp, n_pred)."""
     if tau_s <= 0.0 or not np.any(d_dot0):
-        return np.broadcast_to(d0[:, None], s.shape).copy(), None
+        return np.broadcast_to(d0[:, None], at.u.shape).copy(), None
     decay = np.exp(-t / tau_s)[None, :]
     d = d0[:, None] + (d_dot0 * tau_s)[:, None] * (1.0 - decay)
     # Between the edges at s(t), or no further out than the car already is when it is beyond one.
-    left = np.maximum(ref.interp(ref.w_left_m, s), d0[:, None])
-    right = np.minimum(-ref.interp(ref.w_right_m, s), d0[:, None])
+    left = np.maximum(at.interp(ref.w_left_m), d0[:, None])
+    right = np.minimum(-at.interp(ref.w_right_m), d0[:, None])
     clipped = np.clip(d, right, left)
     d_dot = np.where(clipped == d, d_dot0[:, None] * decay, 0.0)
     return clipped, d_dot
 
 
-def _hold_on_track(ref: Reference, s0: FloatArray, s: FloatArray, d0: FloatArray, d: FloatArray, offset_m: float) -> FloatArray:
+def _hold_on_track(ref: Reference, at: ReferenceAt, s0: FloatArray, d0: FloatArray, d: FloatArray, offset_m: float) -> FloatArray:
     """d plus share * (c(s(t)) - c(s0)), c = (w_l - w_r) / 2 the centre line's offset from the race line and
     share = min(|d0| / offset_m, 1): a car on the race line follows it, one clearly off it keeps its place on
     the track where the race line sweeps across (Monza's first chicane), kept between the edges at s(t)."""
     share = np.minimum(np.abs(d0) / offset_m, 1.0)[:, None]
-    held = d + share * (ref.centre_offset(s) - ref.centre_offset(s0)[:, None])
-    return np.clip(held, np.minimum(-ref.interp(ref.w_right_m, s), d), np.maximum(ref.interp(ref.w_left_m, s), d))
+    held = d + share * (at.centre_offset() - ref.centre_offset(s0)[:, None])
+    return np.clip(held, np.minimum(-at.interp(ref.w_right_m), d), np.maximum(at.interp(ref.w_left_m), d))
 
 
-def _keep_on_track(ref: Reference, s0: FloatArray, s: FloatArray, d0: FloatArray, d: FloatArray, d_dot: FloatArray | None, clearance_m: float):
+def _keep_on_track(ref: Reference, at: ReferenceAt, s0: FloatArray, d0: FloatArray, d: FloatArray, d_dot: FloatArray | None, clearance_m: float):
     """d kept ``clearance_m`` inside the edges at s(t) (lateral_bounds 'track'); a car already further out
     keeps only that excess. The race line crosses the track in a chicane: a car holding its offset from it
     would be predicted off the track, where it must in fact turn back towards the line."""
     left_now = ref.interp(ref.w_left_m, s0) - clearance_m
     right_now = -ref.interp(ref.w_right_m, s0) + clearance_m
-    left = ref.interp(ref.w_left_m, s) - clearance_m + np.maximum(d0 - left_now, 0.0)[:, None]
-    right = -ref.interp(ref.w_right_m, s) + clearance_m + np.minimum(d0 - right_now, 0.0)[:, None]
+    left = at.interp(ref.w_left_m) - clearance_m + np.maximum(d0 - left_now, 0.0)[:, None]
+    right = -at.interp(ref.w_right_m) + clearance_m + np.minimum(d0 - right_now, 0.0)[:, None]
     clipped = np.clip(d, right, np.maximum(left, right))
     if d_dot is None:
         return clipped, None

@@ -168,10 +168,18 @@ class TrajectoryBatch:
         m = trajectories[0].n_points
         if any(tr.n_points != m for tr in trajectories):
             raise ValueError("TrajectoryBatch.stack needs trajectories of one length (resample them first)")
-        t = np.stack([tr.t_s for tr in trajectories])
-        map_values = np.stack([np.stack([getattr(tr, f) for f in _MAP_FIELDS]) for tr in trajectories], axis=1)
-        nan = np.full(m, np.nan)
-        frenet = np.stack([np.stack([getattr(tr, f) if tr.has_frenet else nan for f in _FRENET_FIELDS]) for tr in trajectories], axis=1)
+        n = len(trajectories)
+        t = np.empty((n, m))
+        map_values = np.empty((len(_MAP_FIELDS), n, m))
+        frenet = np.full((len(_FRENET_FIELDS), n, m), np.nan)
+        # Row by row into arrays made once: nested np.stack calls were a tenth of a replanning step.
+        for i, tr in enumerate(trajectories):
+            t[i] = tr.t_s
+            for row, name in enumerate(_MAP_FIELDS):
+                map_values[row, i] = getattr(tr, name)
+            if tr.has_frenet:
+                for row, name in enumerate(_FRENET_FIELDS):
+                    frenet[row, i] = getattr(tr, name)
         return cls(t, map_values, frenet, np.array([tr.has_frenet for tr in trajectories]))
 
     def sample_map(self, elapsed_s: FloatArray) -> FloatArray:

@@ -115,8 +115,7 @@ class Reference:
         """c(s) = (w_l - w_r) / 2 [m]: where the track's centre line is, left of the race line. Its change
         along s is how fast the race line sweeps across the track (a car holding its place on the track
         moves by that much relative to the race line)."""
-        k, u = self._segment(s_m)  # one lookup for both widths
-        return 0.5 * (self._interp_at(self.w_left_m, k, u) - self._interp_at(self.w_right_m, k, u))
+        return self.at(s_m).centre_offset()  # one lookup for both widths
 
     def at(self, s_m: FloatArray) -> "ReferenceAt":
         """The reference at fixed arc lengths: interp, heading and to_cartesian there with the segment lookup
@@ -279,6 +278,10 @@ class ReferenceAt:
 
     def interp(self, values: FloatArray) -> FloatArray:
         return self.ref._interp_at(values, self.k, self.u)
+
+    def centre_offset(self) -> FloatArray:
+        """Reference.centre_offset here."""
+        return 0.5 * (self.interp(self.ref.w_left_m) - self.interp(self.ref.w_right_m))
 
     def _normal(self) -> tuple[FloatArray, FloatArray]:
         if self._nxy is None:
