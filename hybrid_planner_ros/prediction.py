@@ -157,7 +157,7 @@ def _as_row(name: str, value: FloatArray) -> FloatArray:
     array = np.atleast_1d(np.asarray(value, dtype=np.float64))
     if array.ndim != 1:
         raise ValueError(f"{name} must be a scalar or 1-D (one value per opponent), got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ValueError(f"{name} must be finite")
     return array
 

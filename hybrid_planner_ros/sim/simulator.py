@@ -350,13 +350,14 @@ class Simulator:
         overlap = screened_overlap(*self._pair_poses(), self.vehicle.length_m, self.vehicle.width_m)
         contact = overlap > 0.0
         new = contact & ~self._contact
-        np.add.at(self.collision_events, i[new], 1)
-        np.add.at(self.collision_events, j[new], 1)
-        ego = self.config.ego_index
-        ego_new = new & ((i == ego) | (j == ego))
-        self.ego_collision_events += int(np.sum(ego_new))
-        if ego_new.any():
-            self._record_contacts(np.where(i[ego_new] == ego, j[ego_new], i[ego_new]), overlap[ego_new])
+        if new.any():  # a new contact is rare: most steps skip the bookkeeping
+            np.add.at(self.collision_events, i[new], 1)
+            np.add.at(self.collision_events, j[new], 1)
+            ego = self.config.ego_index
+            ego_new = new & ((i == ego) | (j == ego))
+            self.ego_collision_events += int(np.sum(ego_new))
+            if ego_new.any():
+                self._record_contacts(np.where(i[ego_new] == ego, j[ego_new], i[ego_new]), overlap[ego_new])
         self._contact = contact
         self._update_gaps(overlap)
         if self.config.collision_mode is CollisionMode.DATA_GENERATION and contact.any():
