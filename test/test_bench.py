@@ -19,6 +19,8 @@ def test_bench_track_prints_one_json_object():
         assert report[key] > 0
     assert report["p99_ms"] >= report["p95_ms"] >= report["min_ms"]
     assert report["max_roundtrip_error_m"] < 0.01
+    probes = report["host_probe_ms"]  # the host's speed around the run, for telling its slow phases from the code's
+    assert set(probes) == {"before", "after"} and all(probe["python_ms"] > 0 and probe["numpy_ms"] > 0 for probe in probes.values())
 
 
 def test_bench_rejects_unknown_names():

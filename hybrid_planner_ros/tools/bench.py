@@ -3,6 +3,8 @@
 Every entry warms up, then times ``--repeat`` runs on one thread (torch and BLAS pinned to one thread
 unless --threads is given) and reports name, n, median_ms, p95_ms, p99_ms and its workload size.
 ``graph`` instead times one hybrid-race over the real nodes (start-up, sim seconds per wall second).
+Every entry also reports ``host_probe_ms``: two fixed workloads timed before and after it (tools/timing.host_probe),
+which tell a slow phase of a shared host from a slower code.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import sys
 import numpy as np
 
 from hybrid_planner_ros.threads import pin_threads
-from hybrid_planner_ros.tools.timing import time_it
+from hybrid_planner_ros.tools.timing import host_probe, time_it
 
 
 def bench_track(args: argparse.Namespace) -> dict:
@@ -87,8 +89,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.repeat < 1 or args.warmup < 0:
         parser.error("--repeat must be >= 1 and --warmup >= 0")
     pin_threads(args.threads, override=True)
+    probe_before = host_probe()
     result = BENCHES[args.name](args)
     result["threads"] = args.threads
+    # The host's speed around the run: on a shared host the same code can run 1.5-2x slower for minutes.
+    result["host_probe_ms"] = {"before": probe_before, "after": host_probe()}
     print(json.dumps(result))
     return 0
 
