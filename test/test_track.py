@@ -245,6 +245,33 @@ def test_reference_at_gives_the_methods_values_bit_for_bit():
         np.testing.assert_array_equal(mine, theirs)
 
 
+# numpy's float64 arctan2 and arctan have their own SIMD loops with AVX-512 only; elsewhere they are libm's, as
+# the compiled poses' are.
+_NUMPY_TRIG_IS_LIBM = not np._core._multiarray_umath.__cpu_features__.get("AVX512F", False)
+
+
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_the_compiled_poses_are_the_methods_values(track):
+    """Reference.poses (a planned trajectory's pose) against at(s).to_cartesian(d) and at(s).heading() + arctan(tan)
+    wrapped, the numpy formulation: bit for bit where numpy's trigonometry is libm's, 2 ulp elsewhere; on arc
+    lengths of any lap, before the start, and headings up to +-89 degrees off the reference's."""
+    from hybrid_planner_ros.sim import cached_reference
+
+    ref = cached_reference(track)
+    rng = np.random.default_rng(4)
+    s = rng.uniform(-300.0, 3.0 * ref.length_m, 3000)
+    s[:4] = [0.0, ref.length_m, -0.0, ref.length_m - 1e-12]
+    d, tan = rng.uniform(-8.0, 8.0, s.size), np.tan(rng.uniform(-1.55, 1.55, s.size))
+    at = ref.at(s)
+    yaw = at.heading() + np.arctan(tan)
+    expected = (*at.to_cartesian(d), np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi)
+    for mine, theirs in zip(ref.poses(s, d, tan), expected):
+        if _NUMPY_TRIG_IS_LIBM:
+            np.testing.assert_array_equal(mine, theirs)
+        else:
+            np.testing.assert_array_max_ulp(mine, theirs, maxulp=2)
+
+
 def test_the_projection_grid_is_cached_on_disk_and_a_bad_cache_file_is_rebuilt(tmp_path, monkeypatch):
     from dataclasses import replace
 

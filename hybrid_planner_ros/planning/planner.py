@@ -87,6 +87,7 @@ class SamplingPlanner:
         candidate_kernels.warm_up()
         if config.evaluation == "fused":
             fused_kernel.warm_up()
+        reference.poses(np.zeros(2), np.zeros(2), np.zeros(2))  # the chosen trajectory's pose (compiled)
         return cls(reference, vehicle, config, PlannerTables.build(reference, vehicle, config))
 
     def candidates(self, state: FrenetState, p_vel: float = 1.0) -> Candidates:
@@ -259,10 +260,7 @@ class SamplingPlanner:
         lateral = cands.lateral_of(pick)
         kin = cands.kinematics_of(pick, lateral)
         d, d_dot, d_ddot = (values.copy() for values in lateral)
-        at = self.reference.at(s)  # one segment lookup and normal for both the position and the heading
-        x, y = at.to_cartesian(d)
-        yaw = at.heading() + np.arctan(kin.heading_error_tan)
-        yaw = np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
+        x, y, yaw = self.reference.poses(s, d, kin.heading_error_tan)  # compiled: a dozen numpy calls on 30 values
         return PlanResult(
             t_s=cands.t_s.copy(),
             s_m=np.mod(s, self.tables.length_m),

@@ -91,3 +91,25 @@ def project(px, py, s_start, steps, tables, length, ds):  # pragma: no cover - c
         out_d[i] = ((p_x - fx) * n_x + (p_y - fy) * n_y) / math.hypot(n_x, n_y)
         out_s[i] = _mod(s_samples[k] + u * ds, length)
     return out_s, out_d
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def poses(s, d, heading_tan, tables, length, ds):  # pragma: no cover - compiled
+    """x, y and yaw of the points (s, d) (n,): Reference.at(s).to_cartesian(d), and at.heading() + arctan(heading_tan)
+    wrapped to [-pi, pi), in their arithmetic; ``tables``: the reference's x_m, y_m, _nx, _ny, _seg_dx, _seg_dy,
+    _seg_dnx, _seg_dny."""
+    x_ref, y_ref, nx_ref, ny_ref, seg_dx, seg_dy, seg_dnx, seg_dny = tables
+    n_ref = x_ref.size
+    n = s.size
+    x, y, yaw = np.empty(n), np.empty(n), np.empty(n)
+    for j in range(n):
+        k, u = _segment(s[j], length, ds, n_ref)
+        nx = nx_ref[k] + u * seg_dnx[k]
+        ny = ny_ref[k] + u * seg_dny[k]
+        norm = math.hypot(nx, ny)
+        nx, ny = nx / norm, ny / norm
+        x[j] = x_ref[k] + u * seg_dx[k] + d[j] * nx
+        y[j] = y_ref[k] + u * seg_dy[k] + d[j] * ny
+        angle = math.atan2(-nx, ny) + math.atan(heading_tan[j])
+        yaw[j] = _mod(angle + np.pi, 2.0 * np.pi) - np.pi
+    return x, y, yaw

@@ -172,6 +172,16 @@ class Reference:
         s, d = frenet_kernel.project(px, py, s_start, steps, self._frenet_tables(), self.length_m, self.ds_m)
         return s.reshape(shape), d.reshape(shape)
 
+    def poses(self, s_m: FloatArray, d_m: FloatArray, heading_tan: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """x, y and yaw (n,) of a path at Frenet (s, d) (n,) whose heading makes the angle arctan(heading_tan) with
+        the reference's: ``at(s).to_cartesian(d)`` and ``at(s).heading() + arctan(heading_tan)`` wrapped to
+        [-pi, pi), the same bits, in one compiled pass (a planned trajectory's pose, every cycle)."""
+        from hybrid_planner_ros.track import frenet_kernel
+
+        tables = self.kernel_tables(("x_m", "y_m", "_nx", "_ny", "_seg_dx", "_seg_dy", "_seg_dnx", "_seg_dny"))
+        s, d, tan = (_kernel_array(np.asarray(values, dtype=np.float64)) for values in (s_m, d_m, heading_tan))
+        return frenet_kernel.poses(s, d, tan, tables, self.length_m, self.ds_m)
+
     def _frenet_tables(self) -> tuple[FloatArray, ...]:
         """The per-sample arrays frenet_kernel.project reads, in its order."""
         return self.kernel_tables(
