@@ -210,19 +210,22 @@ def evaluate_pool(
             rx = a_t / (drive if a_t >= 0.0 else brake_lim)
             ry = ay * inv_ay_lim
             usage_b[m] = rx * rx + ry * ry if ellipse else abs(rx) + abs(ry)
-            excess_b[m] = max((v - (v_max + speed_tol)) / v_max, 0.0)
+            excess_b[m] = v - (v_max + speed_tol)  # divided by v_max after the max (below)
         for j in range(n_lon):
             k = i * n_lon + j
             first = j * n_t
             max_abs_kappa = -np.inf
             max_bounds = -np.inf
             max_usage = -np.inf
-            max_excess = 0.0
+            max_over = -np.inf
             for t in range(first, first + n_t):
                 max_abs_kappa = max(max_abs_kappa, abs_kappa_b[t])
                 max_bounds = max(max_bounds, bound_b[t])
                 max_usage = max(max_usage, usage_b[t])
-                max_excess = max(max_excess, excess_b[t])
+                max_over = max(max_over, excess_b[t])
+            # max_t max(over_t / v_max, 0) in one division: a correctly rounded division by v_max > 0 keeps the
+            # order, so the largest quotient is the quotient of the largest (the same bits, a division less a step).
+            max_excess = max(max_over / v_max, 0.0)
             curvature[k] = (max_abs_kappa - kappa_max) / kappa_max
             bounds[k] = max_bounds
             acceleration[k] = max(max_usage - 1.0, max(max_excess, backwards[j]))

@@ -32,6 +32,7 @@ the same calls with a small cache of planners keyed by (reference, vehicle, conf
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Callable
 
@@ -65,9 +66,10 @@ def _check_inputs(state: FrenetState, predictions: Predictions | None, irp: IRP 
         raise ValueError(f"predictions must be Predictions or None, got {type(predictions).__name__}")
     if irp is not None and not isinstance(irp, IRP):
         raise ValueError(f"irp must be an IRP or None, got {type(irp).__name__}")
-    if not (np.isfinite(p_vel) and p_vel > 0.0):
+    # math's isfinite: numpy's costs a microsecond per call on a Python float (both are floats here, plan() made them)
+    if not (math.isfinite(p_vel) and p_vel > 0.0):
         raise ValueError(f"p_vel must be a finite number > 0, got {p_vel}")
-    if not (np.isfinite(w_strat) and w_strat >= 0.0):
+    if not (math.isfinite(w_strat) and w_strat >= 0.0):
         raise ValueError(f"w_strat must be a finite number >= 0, got {w_strat}")
 
 
