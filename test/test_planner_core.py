@@ -848,3 +848,38 @@ def test_even_spread_is_linspace():
         out = np.empty(int(rng.integers(0, 40)))
         _even_spread(start, stop, out)
         np.testing.assert_array_equal(out, np.linspace(start, stop, out.size))
+
+
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_the_compiled_lateral_setup_is_the_numpy_one(track):
+    """candidates.lateral_setup against end_offsets, quintic_coefficients and the shift's numpy expressions (the
+    reference), bit for bit, signs of zero included: random states of each track, the lateral horizon and the
+    evasive one, and a corridor squeezed to nothing (the spread's middle)."""
+    from hybrid_planner_ros.planning.candidates import COLUMNS, PlannerTables, end_offsets, lateral_setup
+    from hybrid_planner_ros.planning.polynomials import quintic_coefficients
+
+    ref, vehicle, config = load_track(track), load_vehicle(), load_planner_config()
+    tables = PlannerTables.build(ref, vehicle, config)
+    col = {name: i for i, name in enumerate(COLUMNS)}
+    rng = np.random.default_rng(8)
+    for case in range(60):
+        s0 = rng.uniform(0.0, ref.length_m)
+        s_dot = rng.uniform(5.0, 80.0) + rng.normal(0.0, 2.0, (40, 1)) * np.arange(1, 31)[None, :] * 0.1
+        s = s0 + np.cumsum(s_dot * 0.1, axis=1)
+        s_ddot = rng.normal(0.0, 5.0, s.shape)
+        ref_at = tables.lookup_grid(s)
+        if case % 10 == 9:
+            ref_at[:, -1, col["w_left"]] = ref_at[:, -1, col["w_right"]] = 0.5  # narrower than the car: the middle
+        state = FrenetState(s0, float(s_dot[0, 0]), 0.0, rng.uniform(-4.0, 4.0), rng.normal(0.0, 2.0), rng.choice([0.0, -0.0, rng.normal(0.0, 3.0)]))
+        lateral_T = config.horizon_s if case % 2 else config.evasive_lateral_s
+        offsets = end_offsets(ref_at[:, -1, col["w_left"]], ref_at[:, -1, col["w_right"]], tables.half_width_m, config.n_end_offsets)
+        centre, dcentre, ddcentre = ref_at[..., col["centre"]], ref_at[..., col["dcentre"]], ref_at[..., col["ddcentre"]]
+        expected = (
+            offsets,
+            quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, lateral_T),
+            centre - centre[:, -1:],
+            dcentre * s_dot,
+            ddcentre * s_dot * s_dot + dcentre * s_ddot,
+        )
+        for ours, theirs in zip(lateral_setup(ref_at, s_dot, s_ddot, tables.half_width_m, config.n_end_offsets, state, lateral_T), expected):
+            assert np.array_equal(ours, theirs) and np.array_equal(np.signbit(ours), np.signbit(theirs))

@@ -418,6 +418,73 @@ def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float
     return offsets
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lateral_setup(ref_at, s_dot, s_ddot, columns, half_width, fraction, start, scalars):
+    """end_offsets, quintic_coefficients and set 1's shift (_pool's numpy formulation) in one pass, the same
+    arithmetic in its order: offsets (n_offsets, n_lon), lat_c (n_offsets, n_lon, 6), shift, shift_dot,
+    shift_ddot (n_lon, n_t). ref_at: lookup_grid's (n_lon, n_t, 8); columns: w_left, w_right, centre, dcentre,
+    ddcentre's indices; fraction: np.linspace(0, 1, n_offsets - 1); start: d0, d0', d0''/2 and the quintics' e0
+    offset d0 + d0' T + d0'' T^2 / 2; scalars: the terms of c3, c4, c5 that do not depend on the end offset
+    (4 T e1, T^2 e2 / 2, T^3; 7 T e1, T^2 e2, T^4; 3 T e1, T^2 e2 / 2, T^5), computed by the caller as numpy
+    computes them from Python floats."""
+    n_lon, n_t, _ = ref_at.shape
+    n_offsets = fraction.size + 1
+    i_left, i_right, i_centre, i_dcentre, i_ddcentre = columns[0], columns[1], columns[2], columns[3], columns[4]
+    offsets = np.empty((n_offsets, n_lon))
+    for j in range(n_lon):
+        low = -ref_at[j, n_t - 1, i_right] + half_width
+        high = ref_at[j, n_t - 1, i_left] - half_width
+        middle = 0.5 * (low + high)
+        low = low if low < middle else middle  # np.minimum / np.maximum of finite values (the second on a tie)
+        high = high if high > middle else middle
+        span = high - low
+        for k in range(n_offsets - 1):
+            offsets[k, j] = low + fraction[k] * span
+        offsets[n_offsets - 1, j] = 0.0
+    d0, v0, half_a0, base = start[0], start[1], start[2], start[3]
+    a3, b3, t3, a4, b4, t4, a5, b5, t5 = scalars[0], scalars[1], scalars[2], scalars[3], scalars[4], scalars[5], scalars[6], scalars[7], scalars[8]
+    lat_c = np.empty((n_offsets, n_lon, 6))
+    for k in range(n_offsets):
+        for j in range(n_lon):
+            e0 = offsets[k, j] - base
+            lat_c[k, j, 0] = d0
+            lat_c[k, j, 1] = v0
+            lat_c[k, j, 2] = half_a0
+            lat_c[k, j, 3] = (10.0 * e0 - a3 + b3) / t3
+            lat_c[k, j, 4] = (-15.0 * e0 + a4 - b4) / t4
+            lat_c[k, j, 5] = (6.0 * e0 - a5 + b5) / t5
+    shift = np.empty((n_lon, n_t))
+    shift_dot = np.empty((n_lon, n_t))
+    shift_ddot = np.empty((n_lon, n_t))
+    for j in range(n_lon):
+        end = ref_at[j, n_t - 1, i_centre]
+        for t in range(n_t):
+            dcentre, sd = ref_at[j, t, i_dcentre], s_dot[j, t]
+            shift[j, t] = ref_at[j, t, i_centre] - end
+            shift_dot[j, t] = dcentre * sd
+            shift_ddot[j, t] = ref_at[j, t, i_ddcentre] * sd * sd + dcentre * s_ddot[j, t]
+    return offsets, lat_c, shift, shift_dot, shift_ddot
+
+
+_SETUP_COLUMNS = np.array([_COL[name] for name in ("w_left", "w_right", "centre", "dcentre", "ddcentre")], dtype=np.int64)
+
+
+def lateral_setup(
+    ref_at: FloatArray, s_dot: FloatArray, s_ddot: FloatArray, half_width_m: float, n_offsets: int, state: FrenetState, lateral_T: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """(offsets, lat_c, shift, shift_dot, shift_ddot) of a pool, by the compiled ``_lateral_setup``: the same bits as
+    end_offsets(...), quintic_coefficients(...) and the shift's numpy expressions (test_planner_core)."""
+    if not lateral_T > 0:
+        raise ValueError(f"horizon_s must be > 0, got {lateral_T}")
+    T = float(lateral_T)
+    d0, v0, a0 = float(state.d_m), float(state.d_dot_mps), float(state.d_ddot_mps2)
+    e1, e2 = -(v0 + a0 * T), -a0
+    start = np.array([d0, v0, 0.5 * a0, d0 + v0 * T + 0.5 * a0 * T * T])
+    scalars = np.array([4.0 * T * e1, 0.5 * T * T * e2, T**3, 7.0 * T * e1, T * T * e2, T**4, 3.0 * T * e1, 0.5 * T * T * e2, T**5])
+    fraction = np.ascontiguousarray(_fractions(n_offsets - 1)[:, 0])
+    return _lateral_setup(ref_at, np.ascontiguousarray(s_dot), np.ascontiguousarray(s_ddot), _SETUP_COLUMNS, half_width_m, fraction, start, scalars)
+
+
 def generate_candidates(
     tables: PlannerTables, vehicle: VehicleParams, config: PlannerConfig, state: FrenetState, p_vel: float = 1.0, kinematics: bool = True
 ) -> Candidates:
@@ -454,13 +521,9 @@ def _pool(
     ref_at = tables.lookup_grid(s)
     kappa_ref = ref_at[..., _COL["kappa"]]
     w_left, w_right = ref_at[..., _COL["w_left"]], ref_at[..., _COL["w_right"]]
-    offsets = end_offsets(w_left[:, -1], w_right[:, -1], tables.half_width_m, config.n_end_offsets)
-    lat_c = quintic_coefficients(state.d_m, state.d_dot_mps, state.d_ddot_mps2, offsets, lateral_T)
-    # Set 1's shift from the track centre: c(s(t)) - c(s_end) and its first two time derivatives.
-    centre, dcentre, ddcentre = ref_at[..., _COL["centre"]], ref_at[..., _COL["dcentre"]], ref_at[..., _COL["ddcentre"]]
-    shift = centre - centre[:, -1:]
-    shift_dot = dcentre * s_dot
-    shift_ddot = ddcentre * s_dot * s_dot + dcentre * s_ddot
+    # The end offsets, the quintics to them, and set 1's shift from the track centre (c(s(t)) - c(s_end) and its
+    # first two time derivatives), compiled (lateral_setup).
+    offsets, lat_c, shift, shift_dot, shift_ddot = lateral_setup(ref_at, s_dot, s_ddot, tables.half_width_m, config.n_end_offsets, state, lateral_T)
     lateral = LateralSource(lat_c, basis5, tables.blend, shift, shift_dot, shift_ddot, n_sets)
     dkappa = ref_at[..., _COL["dkappa"]]
     kin, profiles = None, None
