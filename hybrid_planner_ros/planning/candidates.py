@@ -406,7 +406,8 @@ def _fractions(n: int) -> FloatArray:
 def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float, n_offsets: int) -> FloatArray:
     """Sampled end offsets [m] (n_offsets, n): evenly between -w_r + h and w_l - h, plus 0 (the race line).
 
-    Where the shrunk corridor is empty (w_l + w_r < 2 h) the spread collapses to its middle.
+    Where the shrunk corridor is empty (w_l + w_r < 2 h) the spread collapses to its middle. The numpy
+    formulation: a pool takes its offsets from ``lateral_setup``, the same bits.
     """
     low = -np.asarray(w_right_m) + half_width_m
     high = np.asarray(w_left_m) - half_width_m
