@@ -278,15 +278,18 @@ def predict_opponents(
 
 
 def _keep_braking(
-    s0: FloatArray, v0: FloatArray, a0: FloatArray, t: FloatArray, s: FloatArray, s_dot: FloatArray, hold_s: float
+    s0: FloatArray, v0: FloatArray, a0: FloatArray, t: FloatArray, s: FloatArray, s_dot: FloatArray, hold_s: float, compiled: bool = True
 ) -> tuple[FloatArray, FloatArray]:
     """s, s_dot (unwrapped) no further on than a car that keeps its measured deceleration a0 < 0 for ``hold_s``
     (or until it stands) and then holds its speed. The speed model keeps a braking car's ratio to v_ref, so a
     car that brakes harder than the race line (a start, a car making room) is predicted faster than it is,
-    which is what the ego's rear-ends met; a car not braking, or predicted slower by the model, is unchanged."""
+    which is what the ego's rear-ends met; a car not braking, or predicted slower by the model, is unchanged.
+    ``compiled``: by _keep_braking_loop, the same bits; False: the numpy formulation below, the reference."""
     braking = a0 < 0.0
     if not braking.any():
         return s, s_dot
+    if compiled:
+        return _keep_braking_loop(s0, v0, a0, np.ascontiguousarray(t), s, s_dot, float(hold_s))
     a = np.where(braking, a0, 0.0)[:, None]
     v = v0[:, None]
     # Braking lasts until hold_s or until the car stands, whichever comes first.
@@ -297,6 +300,53 @@ def _keep_braking(
     v_braking = np.maximum(v + a * tb, 0.0)
     slower = braking[:, None] & (s_braking < s)
     return np.where(slower, s_braking, s), np.where(slower, np.minimum(v_braking, s_dot), s_dot)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _keep_braking_loop(s0, v0, a0, t, s, s_dot, hold_s):
+    """_keep_braking's numpy arithmetic, car by car and sample by sample (np.minimum / np.maximum of finite values:
+    the first where it is strictly smaller / larger, else the second)."""
+    n, m = s.shape
+    s_out, s_dot_out = s.copy(), s_dot.copy()
+    for i in range(n):
+        a = a0[i]
+        if not a < 0.0:
+            continue
+        v = v0[i]
+        decel = -a if -a > 1e-9 else 1e-9
+        stands = v / decel
+        t_brake = hold_s if hold_s < stands else stands
+        v_end = v + a * t_brake
+        for k in range(m):
+            tb = t[k] if t[k] < t_brake else t_brake
+            s_braking = s0[i] + v * tb + 0.5 * a * tb * tb + v_end * (t[k] - tb)
+            if s_braking < s[i, k]:
+                v_braking = v + a * tb
+                v_braking = v_braking if v_braking > 0.0 else 0.0
+                s_out[i, k] = s_braking
+                s_dot_out[i, k] = v_braking if v_braking < s_dot[i, k] else s_dot[i, k]
+    return s_out, s_dot_out
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lateral_loop(d0, d_dot0, t, tau_s, w_left, w_right):
+    """_lateral's numpy arithmetic after the edges' lookup (w_left, w_right at s(t), (n_opp, n_pred)), sample by
+    sample: np.clip(d, lo, hi) is min(max(d, lo), hi) with max x > lo ? x : lo and min y < hi ? y : hi."""
+    n, m = w_left.shape
+    d = np.empty((n, m))
+    d_dot = np.empty((n, m))
+    for k in range(m):
+        decay = np.exp(-t[k] / tau_s)
+        for i in range(n):
+            free = d0[i] + (d_dot0[i] * tau_s) * (1.0 - decay)
+            left = w_left[i, k] if w_left[i, k] > d0[i] else d0[i]
+            right = -w_right[i, k]
+            right = right if right < d0[i] else d0[i]
+            clipped = free if free > right else right
+            clipped = clipped if clipped < left else left
+            d[i, k] = clipped
+            d_dot[i, k] = d_dot0[i] * decay if clipped == free else 0.0
+    return d, d_dot
 
 
 # A car counts as in the lane of the car ahead when their offsets differ by less than this (about a car
@@ -330,11 +380,15 @@ def _follow(s0: FloatArray, d0: FloatArray, s: FloatArray, s_dot: FloatArray, le
     return s, s_dot
 
 
-def _lateral(ref: Reference, at: ReferenceAt, d0: FloatArray, d_dot0: FloatArray, t: FloatArray, tau_s: float):
+def _lateral(ref: Reference, at: ReferenceAt, d0: FloatArray, d_dot0: FloatArray, t: FloatArray, tau_s: float, compiled: bool = True):
     """d (n_opp, n_pred) of the lateral model (module doc) and its rate (None where d is held); ``at``: the
-    reference at the predicted s (n_opp, n_pred)."""
+    reference at the predicted s (n_opp, n_pred). ``compiled``: the arithmetic after the edges' lookup by
+    _lateral_loop, the same bits; False: the numpy formulation below, the reference."""
     if tau_s <= 0.0 or not np.any(d_dot0):
         return np.broadcast_to(d0[:, None], at.u.shape).copy(), None
+    if compiled:
+        w_left, w_right = at.interp(ref.w_left_m), at.interp(ref.w_right_m)
+        return _lateral_loop(d0, d_dot0, np.ascontiguousarray(t), float(tau_s), w_left, w_right)
     decay = np.exp(-t / tau_s)[None, :]
     d = d0[:, None] + (d_dot0 * tau_s)[:, None] * (1.0 - decay)
     # Between the edges at s(t), or no further out than the car already is when it is beyond one.
@@ -378,4 +432,4 @@ def predictions_for_agent(prediction: OpponentPrediction, agent_index: int) -> P
     n = prediction.n_opponents
     if not 0 <= agent_index < n:
         raise ValueError(f"agent_index must be in [0, {n}), got {agent_index}")
-    return prediction.to_predictions(np.delete(np.arange(n), agent_index))
+    return prediction.to_predictions([k for k in range(n) if k != agent_index])  # np.delete's overhead was a third of the call

@@ -258,3 +258,36 @@ def test_the_braking_prediction_never_predicts_a_car_further_on_than_the_speed_m
     ahead = np.mod(pred.s_m - s0[:, None], ref.length_m)
     assert np.all(ahead <= np.mod(free.s_m - s0[:, None], ref.length_m) + 1e-9)
     assert np.any(ahead < np.mod(free.s_m - s0[:, None], ref.length_m) - 1.0)
+
+
+@pytest.mark.parametrize("track", ["YasMarina", "Monza"])
+def test_the_compiled_braking_and_lateral_steps_are_the_numpy_ones(track):
+    """_keep_braking's and _lateral's compiled loops against their numpy formulations (compiled=False), bit for
+    bit, signs of zero included: random cars braking or not (a0 of 0 and -0.0 too), short and long holds, cars
+    beyond an edge, lateral speeds of either sign and none."""
+    from hybrid_planner_ros.prediction import _keep_braking, _lateral
+    from hybrid_planner_ros.sim import cached_reference
+
+    ref = cached_reference(track)
+    rng = np.random.default_rng(9)
+    t = np.arange(1, 31) * 0.1
+    for case in range(200):
+        n = int(rng.integers(1, 6))
+        s0 = rng.uniform(0.0, ref.length_m, n)
+        v0 = rng.choice([0.0, rng.uniform(0.0, 90.0)], n)
+        a0 = rng.choice([0.0, -0.0, rng.uniform(-30.0, 10.0), -1e-12], n)
+        s = s0[:, None] + rng.uniform(0.5, 1.5, (n, 1)) * v0[:, None] * t[None, :]
+        s_dot = rng.uniform(0.0, 90.0, (n, t.size))
+        hold = float(rng.choice([0.1, 2.0, 10.0]))
+        for ours, theirs in zip(_keep_braking(s0, v0, a0, t, s, s_dot, hold), _keep_braking(s0, v0, a0, t, s, s_dot, hold, compiled=False)):
+            assert np.array_equal(ours, theirs) and np.array_equal(np.signbit(ours), np.signbit(theirs))
+        d0 = rng.uniform(-12.0, 12.0, n)
+        d_dot0 = rng.choice([0.0, rng.normal(0.0, 3.0)], n) if case % 3 else rng.normal(0.0, 3.0, n)
+        at = ref.at(np.mod(s, ref.length_m))
+        tau = float(rng.choice([0.3, 1.0, 4.0]))
+        ours_d, ours_rate = _lateral(ref, at, d0, d_dot0, t, tau)
+        theirs_d, theirs_rate = _lateral(ref, at, d0, d_dot0, t, tau, compiled=False)
+        assert np.array_equal(ours_d, theirs_d) and np.array_equal(np.signbit(ours_d), np.signbit(theirs_d))
+        assert (ours_rate is None) == (theirs_rate is None)
+        if ours_rate is not None:
+            assert np.array_equal(ours_rate, theirs_rate) and np.array_equal(np.signbit(ours_rate), np.signbit(theirs_rate))
