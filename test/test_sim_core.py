@@ -644,3 +644,11 @@ def test_a_plans_trajectory_by_the_compiled_rows_is_the_numpy_one(ref, vehicle):
                     assert np.array_equal(getattr(ours, name), getattr(reference, name)), name
                     assert np.array_equal(np.signbit(getattr(ours, name)), np.signbit(getattr(reference, name))), name
         sim.step()
+    # The rows' one-array checks name the field at fault, as the constructor's do.
+    rows = np.vstack([getattr(ours, name) for name in names])
+    rows[4, 3] = np.nan
+    with pytest.raises(ValueError, match="Trajectory.v_mps"):
+        Trajectory._of_rows(rows)
+    rows[4, 3], rows[0, 2] = 1.0, rows[0, 1]
+    with pytest.raises(ValueError, match="strictly increasing"):
+        Trajectory._of_rows(rows)

@@ -112,8 +112,19 @@ class Trajectory:
                 rows[row, 1:] = values
             rows[6, 1:] = start.s_m + np.cumsum(wrap_gap(np.diff(rows[6]), lap_length_m))  # s unwrapped from the start's
             rows[3] = np.unwrap(rows[3])
-        t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot = rows
-        return cls(t, x, y, yaw, v, a, s, s_dot, s_ddot, d, d_dot, d_ddot)
+        return cls._of_rows(rows)
+
+    @classmethod
+    def _of_rows(cls, rows: FloatArray) -> "Trajectory":
+        """The trajectory whose fields, in their order, are the rows of one float64 (12, n) array (from_plan's), with
+        __post_init__'s checks made on that array at once; where one fails, the constructor names it."""
+        t = rows[0]
+        if not (rows.shape[1] >= 2 and (t[1:] > t[:-1]).all() and np.isfinite(rows).all()):
+            return cls(*rows)
+        trajectory = object.__new__(cls)
+        for name, row in zip(("t_s",) + _MAP_FIELDS + _FRENET_FIELDS, rows):
+            object.__setattr__(trajectory, name, row)
+        return trajectory
 
     @classmethod
     def from_plan_pose(cls, plan: PlanResult, x_m: float, y_m: float, yaw_rad: float, v_mps: float, a_mps2: float) -> "Trajectory":
