@@ -422,6 +422,17 @@ def _keep_on_track(ref: Reference, at: ReferenceAt, s0: FloatArray, d0: FloatArr
     return clipped, np.where(clipped == d, d_dot, 0.0)
 
 
+def warm_up() -> None:
+    """Compile (or load from numba's disk cache) the prediction's loops on a tiny case: a node calls it before it
+    reports its track built, so that a cold cache costs its start-up and not the first states of a race."""
+    one, grid = np.ones(1), np.ones((1, 1))
+    table = np.ones(2)
+    _integrate_raceline(one, one, table, 10.0, 5.0, 0.1, 1, 1, grid.copy(), grid.copy())
+    _integrate_relaxing(one, one, 1.0, table, 10.0, 5.0, 0.1, 1, 1, grid.copy(), grid.copy())
+    _keep_braking_loop(one, one, -one, one, grid, grid, 1.0)
+    _lateral_loop(one, one, one, 1.0, grid, grid)
+
+
 def load_prediction_config(path=None) -> PredictionConfig:
     """PredictionConfig from config/opponent_prediction.yaml (``prediction``), ``path``'s keys laid over it."""
     return load_section(PredictionConfig, "opponent_prediction", "prediction", path)

@@ -153,8 +153,12 @@ class IRPInference(ManagedNode):
         except ValueError as err:
             self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
             return
-        self.health.track_built(ref.name, ref.length_m)
+        # The engine now, not at the first solve: it compiles (or loads) the ascent's and the IRP's kernels, seconds
+        # on a cold numba cache, which cost a race its first states' guidance when it came after the start. The
+        # graph starts once the track is reported built.
         self.engine = None
+        self.current_engine()
+        self.health.track_built(ref.name, ref.length_m)
 
     def on_opponents(self, msg: VehicleStateArray) -> None:
         self.health.received("opponents")

@@ -22,6 +22,7 @@ from hybrid_planner_ros.nodes.health import Health
 from hybrid_planner_ros.nodes.managed import ManagedNode
 from hybrid_planner_ros.nodes.conversions import frenet_from_pose, pose_from_vehicle_state, prediction_to_msg, track_msg_to_reference
 from hybrid_planner_ros.prediction import PredictionConfig, predict_opponents
+from hybrid_planner_ros.prediction import warm_up as warm_up_prediction
 from hybrid_planner_ros.settings import setting
 from hybrid_planner_ros.track import Reference
 
@@ -57,6 +58,7 @@ class OpponentPredictionNode(ManagedNode):
         except ValueError as err:
             self.get_logger().error(self.health.noted(f"ignoring invalid Track message: {err}"))
             return
+        warm_up_prediction()  # before the report: the graph starts only once every node is ready
         self.health.track_built(ref.name, ref.length_m)
 
     def on_opponents(self, msg: VehicleStateArray) -> None:

@@ -259,6 +259,7 @@ def warm_up() -> None:
     _lateral_profiles(np.zeros((1, 1, 6)), np.zeros((3, 6, 2)), np.zeros((3, 2)), grid, grid, grid, 2)
     row = np.ones(2)
     _kinematics_row(row, row, row, row, row, row, row, 0.5)
+    _lateral_setup(np.ones((1, 2, 8)), grid, grid, _SETUP_COLUMNS, 0.5, np.array([0.0, 1.0]), np.zeros(4), np.ones(9))
 
 
 @dataclass(frozen=True)

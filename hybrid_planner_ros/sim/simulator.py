@@ -28,6 +28,7 @@ from numpy.typing import NDArray
 
 from hybrid_planner_ros.planning.types import PlanResult
 from hybrid_planner_ros.prediction import predict_opponents
+from hybrid_planner_ros.prediction import warm_up as warm_up_prediction
 from hybrid_planner_ros.sim.contacts import CONTACT_LOOKBACK_S, ContactEvent
 from hybrid_planner_ros.sim.config import CollisionMode, SimConfig, StartAcceleration, TrackingMode
 from hybrid_planner_ros.sim import kernels
@@ -124,6 +125,7 @@ class Simulator:
         self.params = BicycleParams.from_vehicle(vehicle, self.config.rear_axle_to_centre_m)
         if self.config.tracking is TrackingMode.KINEMATIC:
             kernels.warm_up()  # compile or load the step's kernels now, not in the first step
+        warm_up_prediction()
         self.seed = int(seed)
         self.rng = np.random.default_rng(self.seed)
         for index, policy in enumerate(self.policies):
