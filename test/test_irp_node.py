@@ -108,3 +108,29 @@ def test_missing_or_broken_model_stops_the_node_with_one_line(tmp_path, content)
     lines = [l for l in result.stderr.splitlines() if l.strip()]
     assert len(lines) == 1 and lines[0].startswith("irp_inference: error:") and str(model) in lines[0]
     assert "raceline_only" in lines[0]
+
+
+def test_the_guidance_engine_is_built_when_the_track_arrives(yas, tmp_path):
+    """The engine (and with it the compiled ascent and IRP, seconds on a cold numba cache) is ready when the node
+    reports its track built, before the first state: built at the first solve, a fresh checkout's first race
+    lost its first states' guidance to the compilation (strategy timeouts, and another race)."""
+    model_file = GameModel.create(seed=1).save(tmp_path / "model.pt")
+    rclpy.init()
+    try:
+        executor = SingleThreadedExecutor()
+        irp_node = IRPInference(parameter_overrides=[Parameter("model_file", value=str(model_file))])
+        driver = Node("irp_engine_test_driver")
+        track = driver.create_publisher(Track, "track", LATCHED_QOS)
+        for node in (irp_node, driver):
+            executor.add_node(node)
+        assert irp_node.engine is None
+        track.publish(reference_to_track_msg(yas, "map", Time()))
+        deadline = time.monotonic() + 20
+        while irp_node.reference is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert irp_node.reference is not None and irp_node.engine is not None and irp_node.engine.model is not None
+        executor.shutdown()
+        irp_node.destroy_node()
+        driver.destroy_node()
+    finally:
+        rclpy.try_shutdown()
