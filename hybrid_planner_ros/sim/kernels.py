@@ -1,11 +1,13 @@
-"""The simulator's per-step tracking and bicycle update in compiled loops (numba), the simulator's hot path.
+"""The simulator's per-step tracking and bicycle update, and a plan's trajectory rows, in compiled loops (numba),
+the simulator's hot path.
 
-``tracking_commands`` (controller.py) and ``step_bicycle`` (dynamics.py) stay the numpy formulation and the
-reference: these loops repeat their expressions in their order, with numpy's semantics where they differ from
-the plain operator (np.clip as max then min, np.sinc's zero), so the results are the same
-bits on a host where numpy's float64 sin, cos, tan, arctan, arctan2 and hypot are libm's (any x86 host
-without AVX-512; test/test_sim_core.py compares them on random states). With three cars, each numpy call
-works on three values, and the two steps were some sixty calls, a tenth of an episode's time.
+``tracking_commands`` (controller.py), ``step_bicycle`` (dynamics.py) and ``Trajectory.from_plan``
+(trajectory.py) keep the numpy formulation as the reference (``compiled=False``). These loops repeat its
+expressions in their order, with numpy's semantics where they differ from the plain operator (np.clip as max then
+min, each keeping the bound on a tie; np.sinc's zero; np.unwrap's boundary rule), so the results are the same bits
+on a host where numpy's float64 sin, cos, tan, arctan, arctan2 and hypot are libm's (any x86 host without
+AVX-512; test/test_sim_core.py compares them on random states). With three cars, each numpy call works on three
+values, and the two steps were some sixty calls, a tenth of an episode's time.
 """
 
 from __future__ import annotations
@@ -18,7 +20,10 @@ from numba import njit
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _clip(x, low, high):
-    return min(max(x, low), high)
+    """np.clip of finite values: max then min, each keeping the bound on a tie (as numpy's loop does: x > low ? x :
+    low), which decides the sign of a zero."""
+    raised = x if x > low else low
+    return raised if raised < high else high
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
