@@ -10,10 +10,10 @@ both tracks. It was about forty numpy calls on arrays of 2 and 126 values, 0.2 m
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
+
+from hybrid_planner_ros.track.frenet_kernel import frame_at, segment, wrap_angle
 
 # Order of the scalars handed to the kernel (one float64 array, so the signature stays short).
 SCALARS = (
@@ -34,14 +34,6 @@ SCALARS = (
     "length",
     "ds",
 )
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _segment(s, length, ds, n):
-    """Reference._segment of one arc length: the sample index k and the fraction u after it."""
-    pos = np.mod(s, length) / ds
-    k = min(int(math.floor(pos)), n - 1)
-    return k, pos - k
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -84,7 +76,7 @@ def irp_path(s_grid, opp_s, opp_d, opp_v, scalars, tables):  # pragma: no cover 
             amount = amount * min(max((-gap - overlap_gap) / overlap_gap, 0.0), 1.0)
         blocking[m] = amount
         rel = ego_d - d_i
-        k, u = _segment(opp_s[i], length, ds, n_ref)
+        k, u = segment(opp_s[i], length, ds, n_ref)
         room_left = _interp(w_left_ref, k, u, n_ref) - d_i
         room_right = _interp(w_right_ref, k, u, n_ref) + d_i
         roomier = 1.0 if room_left >= room_right else -1.0
@@ -99,7 +91,7 @@ def irp_path(s_grid, opp_s, opp_d, opp_v, scalars, tables):  # pragma: no cover 
     kappa, heading = np.empty(n), np.empty(n)
     for j in range(n):
         s = s_grid[j]
-        k, u = _segment(s, length, ds, n_ref)
+        k, u = segment(s, length, ds, n_ref)
         w_left, w_right = _interp(w_left_ref, k, u, n_ref), _interp(w_right_ref, k, u, n_ref)
         total = 0.0
         for i in range(m):
@@ -119,19 +111,15 @@ def irp_path(s_grid, opp_s, opp_d, opp_v, scalars, tables):  # pragma: no cover 
         d_raw[j] = total
         d = min(max(total, low), high)
         d_irp[j] = d
-        nx = nx_ref[k] + u * seg_dnx[k]
-        ny = ny_ref[k] + u * seg_dny[k]
-        norm = np.hypot(nx, ny)
-        nx, ny = nx / norm, ny / norm
-        x[j] = x_ref[k] + u * seg_dx[k] + d * nx
-        y[j] = y_ref[k] + u * seg_dy[k] + d * ny
+        cx, cy, nx, ny = frame_at(k, u, x_ref, y_ref, nx_ref, ny_ref, seg_dx, seg_dy, seg_dnx, seg_dny)
+        x[j] = cx + d * nx
+        y[j] = cy + d * ny
         kappa[j] = _interp(kappa_ref, k, u, n_ref)
         heading[j] = np.arctan2(-nx, ny)
 
     slope = _gradient(d_irp, s_grid)
     for j in range(n):
-        angle = heading[j] + np.arctan2(slope[j], 1.0 - kappa[j] * d_irp[j])
-        yaw[j] = np.mod(angle + np.pi, 2.0 * np.pi) - np.pi
+        yaw[j] = wrap_angle(heading[j] + np.arctan2(slope[j], 1.0 - kappa[j] * d_irp[j]))
     return d_raw, d_irp, x, y, yaw
 
 

@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+from hybrid_planner_ros.track.frenet_kernel import wrap_angle
+
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _clip(x, low, high):
@@ -24,13 +26,6 @@ def _clip(x, low, high):
     low), which decides the sign of a zero."""
     raised = x if x > low else low
     return raised if raised < high else high
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _wrap_angle(angle):
-    """angles.wrap_angle: np.mod(angle + pi, 2 pi) - pi. The float % here is Python's (fmod, then the divisor's
-    sign), which is np.mod's rule."""
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -88,7 +83,7 @@ def tracking(x, y, yaw, v, t, map_values, elapsed, wheelbase, rear_to_centre, lo
         frac = (target - cum[j]) / max(seg_len[j], 1e-12)
         tx = px[j] + frac * seg_x[j]
         ty = py[j] + frac * seg_y[j]
-        alpha = _wrap_angle(math.atan2(ty - ry, tx - rx) - yaw[i])
+        alpha = wrap_angle(math.atan2(ty - ry, tx - rx) - yaw[i])
         distance = max(math.hypot(tx - rx, ty - ry), 1e-3)
         steer[i] = math.atan(2.0 * wheelbase * math.sin(alpha) / distance)
         v_plan = _interp_row(elapsed[i] + dt, t[i], map_values[3, i])
@@ -121,7 +116,7 @@ def bicycle(x, y, yaw, v, steer_now, steer_cmd, accel_cmd, wheelbase, rear_to_ce
         chord = distance * (math.sin(half) / half)
         out[0, i] = x[i] + chord * math.cos(chi_mid)
         out[1, i] = y[i] + chord * math.sin(chi_mid)
-        out[2, i] = _wrap_angle(yaw[i] + dpsi)
+        out[2, i] = wrap_angle(yaw[i] + dpsi)
         out[3, i] = v_next
         out[4, i] = (v_next - v[i]) / dt
         out[5, i] = steer

@@ -36,7 +36,8 @@ def _minimum(a: float, b: float) -> float:
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _segment(s: float, length: float, ds: float, n: int) -> tuple[int, float]:
+def segment(s: float, length: float, ds: float, n: int) -> tuple[int, float]:
+    """Reference._segment of one arc length: the sample index k and the fraction u after it."""
     pos = _mod(s, length) / ds
     k = min(int(math.floor(pos)), n - 1)
     return k, pos - k
@@ -65,7 +66,7 @@ def project(px, py, s_start, steps, tables, length, ds):  # pragma: no cover - c
     for i in range(px.size):
         p_x, p_y, s = px[i], py[i], s_start[i]
         for _ in range(steps):
-            k, u = _segment(s, length, ds, n)
+            k, u = segment(s, length, ds, n)
             k1 = (k + 1) % n
             rx = x[k] + u * seg_dx[k] - p_x
             ry = y[k] + u * seg_dy[k] - p_y
@@ -93,6 +94,22 @@ def project(px, py, s_start, steps, tables, length, ds):  # pragma: no cover - c
     return out_s, out_d
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def frame_at(k, u, x_ref, y_ref, nx_ref, ny_ref, seg_dx, seg_dy, seg_dnx, seg_dny):
+    """The reference's point and unit normal at segment k, fraction u, in Reference._cartesian_at's and _normal's
+    arithmetic: (x, y, nx, ny). The point at offset d is (x + d nx, y + d ny), the heading atan2(-nx, ny)."""
+    nx = nx_ref[k] + u * seg_dnx[k]
+    ny = ny_ref[k] + u * seg_dny[k]
+    norm = math.hypot(nx, ny)
+    return x_ref[k] + u * seg_dx[k], y_ref[k] + u * seg_dy[k], nx / norm, ny / norm
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def wrap_angle(angle: float) -> float:
+    """angles.wrap_angle of one value: np.mod(angle + pi, 2 pi) - pi."""
+    return _mod(angle + np.pi, 2.0 * np.pi) - np.pi
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def poses(s, d, heading_tan, tables, length, ds):  # pragma: no cover - compiled
     """x, y and yaw of the points (s, d) (n,): Reference.at(s).to_cartesian(d), and at.heading() + arctan(heading_tan)
@@ -103,13 +120,9 @@ def poses(s, d, heading_tan, tables, length, ds):  # pragma: no cover - compiled
     n = s.size
     x, y, yaw = np.empty(n), np.empty(n), np.empty(n)
     for j in range(n):
-        k, u = _segment(s[j], length, ds, n_ref)
-        nx = nx_ref[k] + u * seg_dnx[k]
-        ny = ny_ref[k] + u * seg_dny[k]
-        norm = math.hypot(nx, ny)
-        nx, ny = nx / norm, ny / norm
-        x[j] = x_ref[k] + u * seg_dx[k] + d[j] * nx
-        y[j] = y_ref[k] + u * seg_dy[k] + d[j] * ny
-        angle = math.atan2(-nx, ny) + math.atan(heading_tan[j])
-        yaw[j] = _mod(angle + np.pi, 2.0 * np.pi) - np.pi
+        k, u = segment(s[j], length, ds, n_ref)
+        cx, cy, nx, ny = frame_at(k, u, x_ref, y_ref, nx_ref, ny_ref, seg_dx, seg_dy, seg_dnx, seg_dny)
+        x[j] = cx + d[j] * nx
+        y[j] = cy + d[j] * ny
+        yaw[j] = wrap_angle(math.atan2(-nx, ny) + math.atan(heading_tan[j]))
     return x, y, yaw
