@@ -404,6 +404,13 @@ def _fractions(n: int) -> FloatArray:
     return fraction
 
 
+@lru_cache(maxsize=16)
+def _kernel_fractions(n: int) -> FloatArray:
+    """np.linspace(0, 1, n) as a writable C array, made once per n, for _lateral_setup: a read-only one (``_fractions``'
+    column) is another type to numba, compiled again at the first cycle. Read, never written."""
+    return np.linspace(0.0, 1.0, n)
+
+
 def end_offsets(w_left_m: FloatArray, w_right_m: FloatArray, half_width_m: float, n_offsets: int) -> FloatArray:
     """Sampled end offsets [m] (n_offsets, n): evenly between -w_r + h and w_l - h, plus 0 (the race line).
 
@@ -483,7 +490,7 @@ def lateral_setup(
     e1, e2 = -(v0 + a0 * T), -a0
     start = np.array([d0, v0, 0.5 * a0, d0 + v0 * T + 0.5 * a0 * T * T])
     scalars = np.array([4.0 * T * e1, 0.5 * T * T * e2, T**3, 7.0 * T * e1, T * T * e2, T**4, 3.0 * T * e1, 0.5 * T * T * e2, T**5])
-    fraction = np.ascontiguousarray(_fractions(n_offsets - 1)[:, 0])
+    fraction = _kernel_fractions(n_offsets - 1)
     return _lateral_setup(ref_at, np.ascontiguousarray(s_dot), np.ascontiguousarray(s_ddot), _SETUP_COLUMNS, half_width_m, fraction, start, scalars)
 
 
