@@ -4,6 +4,7 @@ import os
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 # Set before any rclpy import so every participant (this process and its children) uses them.
@@ -11,6 +12,10 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
 REPO = Path(__file__).resolve().parent.parent
+
+# numpy has its own float64 SIMD loops for exp and the trigonometry with AVX-512 only; elsewhere it calls libm's, as
+# the compiled kernels do, so a kernel and its numpy reference agree bit for bit there (and to an ulp or two on AVX-512).
+NUMPY_FLOAT64_IS_LIBM = not np._core._multiarray_umath.__cpu_features__.get("AVX512F", False)
 VENV_BIN = Path(sys.executable).parent
 
 

@@ -10,6 +10,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from conftest import NUMPY_FLOAT64_IS_LIBM
+
 from hybrid_planner_ros.game import (
     THETA_HIGH,
     THETA_LOW,
@@ -311,10 +313,6 @@ def _numpy_irp(ref, ego, opponents, theta, config):
     return d_raw, d_irp, x, y, np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi
 
 
-# numpy has its own float64 exp for AVX-512 only; elsewhere it calls libm's, as the kernel does.
-_NUMPY_EXP_IS_LIBM = not np._core._multiarray_umath.__cpu_features__.get("AVX512F", False)
-
-
 @pytest.mark.parametrize("track", ["yas", "monza"])
 def test_compiled_irp_matches_the_numpy_formulation(track, request):
     """The kernel against _numpy_irp on random states: opponents on any lap copy, ahead, behind, beside, out of
@@ -349,7 +347,7 @@ def test_compiled_irp_matches_the_numpy_formulation(track, request):
         path = build_irp(ref, ego, opponents, theta, config)
         expected = _numpy_irp(ref, ego, opponents, theta, config)
         for got, want in zip((path.d_raw_m, path.irp.d_m, path.x_m, path.y_m, path.yaw_rad), expected):
-            if _NUMPY_EXP_IS_LIBM:
+            if NUMPY_FLOAT64_IS_LIBM:
                 np.testing.assert_array_equal(got, want)
             else:
                 np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

@@ -8,6 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import NUMPY_FLOAT64_IS_LIBM
+
 from hybrid_planner_ros.planning.types import FrenetState
 from hybrid_planner_ros.sim import (
     AgentStates,
@@ -570,14 +572,10 @@ def test_the_cars_of_the_published_planner_predict_a_braking_car_without_the_ego
     np.testing.assert_array_equal(ours.predictions_of_others(1).s_m, theirs.predictions_of_others(1).s_m)
 
 
-# numpy's float64 trigonometry has its own SIMD loops with AVX-512 only; elsewhere it calls libm's, as the kernels do.
-_NUMPY_TRIG_IS_LIBM = not np._core._multiarray_umath.__cpu_features__.get("AVX512F", False)
-
-
 def assert_same_values(expected, got):
     """The same bits where numpy's trigonometry is libm's (this project's host), 2 ulp elsewhere."""
     for e, g in zip(expected, got):
-        if _NUMPY_TRIG_IS_LIBM:
+        if NUMPY_FLOAT64_IS_LIBM:
             assert np.array_equal(e, g), (e, g)
         else:
             np.testing.assert_array_max_ulp(e, g, maxulp=2)

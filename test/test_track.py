@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import REPO
+from conftest import NUMPY_FLOAT64_IS_LIBM, REPO
 from hybrid_planner_ros.track import vendored_track_names, TrackFileError, build_reference, load_centerline, load_raceline, load_track
 from hybrid_planner_ros.track.io import Centerline, vendored_paths
 from hybrid_planner_ros.track.reference import resample_closed_curve
@@ -245,11 +245,6 @@ def test_reference_at_gives_the_methods_values_bit_for_bit():
         np.testing.assert_array_equal(mine, theirs)
 
 
-# numpy's float64 arctan2 and arctan have their own SIMD loops with AVX-512 only; elsewhere they are libm's, as
-# the compiled poses' are.
-_NUMPY_TRIG_IS_LIBM = not np._core._multiarray_umath.__cpu_features__.get("AVX512F", False)
-
-
 @pytest.mark.parametrize("track", ["YasMarina", "Monza"])
 def test_the_compiled_poses_are_the_methods_values(track):
     """Reference.poses (a planned trajectory's pose) against at(s).to_cartesian(d) and at(s).heading() + arctan(tan)
@@ -266,7 +261,7 @@ def test_the_compiled_poses_are_the_methods_values(track):
     yaw = at.heading() + np.arctan(tan)
     expected = (*at.to_cartesian(d), np.mod(yaw + np.pi, 2.0 * np.pi) - np.pi)
     for mine, theirs in zip(ref.poses(s, d, tan), expected):
-        if _NUMPY_TRIG_IS_LIBM:
+        if NUMPY_FLOAT64_IS_LIBM:
             np.testing.assert_array_equal(mine, theirs)
         else:
             np.testing.assert_array_max_ulp(mine, theirs, maxulp=2)
