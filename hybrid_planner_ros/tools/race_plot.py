@@ -4,6 +4,7 @@ Frenet frame; the ego's gap to its nearest car; every car's speed."""
 
 from __future__ import annotations
 
+import textwrap
 from collections import defaultdict
 from pathlib import Path
 
@@ -112,7 +113,8 @@ def plot_race(path: str | Path, out_png: str | Path, title: str | None = None, t
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(title or f"{Path(path).name} (marks every {time_marks_s:g} s)", fontsize=10)
+    # Wrapped to the map's width: a long title (the race's guidance) ran over the panels' titles beside it.
+    ax.set_title(textwrap.fill(title or f"{Path(path).name} (marks every {time_marks_s:g} s)", 70), fontsize=10)
     ax.legend(loc="best", fontsize=8)
     _race_panels(fig, grid, data)
     out_png = Path(out_png)
